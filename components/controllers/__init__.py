@@ -1,0 +1,1 @@
+"""Position controllers: SISO transfer-function factors, MIMO structures, discrete stepping."""

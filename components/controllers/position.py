@@ -1,0 +1,132 @@
+"""Discrete-time position controller for the 4 AMB channels (order 1x, 2x, 1y, 2y).
+
+Structures (Lantto 1999):
+
+* ``decentralized`` (Eq 18, Eq 20): the same SISO controller C in every channel.
+* ``rotation`` (Eq 34): per plane (x and y alike) C = R_R2 diag{C1, C2} R_R1 with
+  R(alpha) = [[cos a, -sin a], [sin a, cos a]], R_R1 = R(alpha1) acting on the sensor pair
+  (end 1, end 2), R_R2 = R(alpha2) producing the current pair.
+
+Input y [m] (sensor displacements), output i_ref = -gain * C y [A] (negative feedback).
+The continuous design is discretized at the sample period Ts by ``method`` (``tustin``,
+default, or ``zoh``, any :func:`scipy.signal.cont2discrete` method).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from math import cos, radians, sin
+
+import numpy as np
+from scipy.linalg import block_diag
+from scipy.signal import cont2discrete
+
+from .siso import StateSpace, frequency_response, siso_state_space
+
+
+def rotation(alpha_deg: float) -> np.ndarray:
+    """2x2 rotation matrix of Eq 29."""
+    a = radians(alpha_deg)
+    return np.array([[cos(a), -sin(a)], [sin(a), cos(a)]])
+
+
+@dataclass(frozen=True)
+class ControllerDesign:
+    """A controller design as read from ``controllers.toml``."""
+
+    name: str
+    structure: str                  # "decentralized" or "rotation"
+    blocks: tuple[list[dict], ...]  # (C,) or (C1, C2)
+    alpha1_deg: float = 0.0
+    alpha2_deg: float = 0.0
+    includes_amplifier_lag: bool = False
+
+    @classmethod
+    def from_dict(cls, name: str, d: dict) -> "ControllerDesign":
+        st = d.get("structure", "decentralized")
+        if st == "decentralized":
+            blocks = (d["C"],)
+        elif st == "rotation":
+            blocks = (d["C1"], d["C2"])
+        else:
+            raise ValueError(f"controller {name}: unknown structure {st!r} (decentralized, rotation)")
+        return cls(name=name, structure=st, blocks=blocks, alpha1_deg=float(d.get("alpha1_deg", 0.0)),
+                   alpha2_deg=float(d.get("alpha2_deg", 0.0)),
+                   includes_amplifier_lag=bool(d.get("includes_amplifier_lag", False)))
+
+    def plane_io(self) -> tuple[np.ndarray, np.ndarray]:
+        """(R_in, R_out): per-plane input and output mixing of the SISO blocks."""
+        if self.structure == "decentralized":
+            return np.eye(2), np.eye(2)
+        return rotation(self.alpha1_deg), rotation(self.alpha2_deg)
+
+    def continuous(self) -> StateSpace:
+        """Continuous 4x4 state space y -> C y (without the minus sign and the gain)."""
+        blocks = self.blocks if self.structure == "rotation" else self.blocks * 2
+        siso = [siso_state_space(b) for b in blocks]          # per plane: block 1, block 2
+        A = block_diag(*[s[0] for s in siso])
+        B = block_diag(*[s[1] for s in siso])
+        C = block_diag(*[s[2] for s in siso])
+        D = block_diag(*[s[3] for s in siso])
+        R_in, R_out = self.plane_io()
+        # both planes: channels (1x, 2x) then (1y, 2y)
+        Rin4 = block_diag(R_in, R_in)
+        Rout4 = block_diag(R_out, R_out)
+        A4 = block_diag(A, A)
+        return A4, block_diag(B, B) @ Rin4, Rout4 @ block_diag(C, C), Rout4 @ block_diag(D, D) @ Rin4
+
+    def frequency_response(self, w: np.ndarray) -> np.ndarray:
+        """(len(w), 4, 4) complex response of C (positive sign, gain 1)."""
+        w = np.asarray(w, float)
+        R_in, R_out = self.plane_io()
+        if self.structure == "rotation":
+            g = [frequency_response(b, w) for b in self.blocks]
+        else:
+            g = [frequency_response(self.blocks[0], w)] * 2
+        out = np.zeros((w.size, 4, 4), complex)
+        for k in range(w.size):
+            Cp = R_out @ np.diag([g[0][k], g[1][k]]) @ R_in
+            out[k, :2, :2] = Cp
+            out[k, 2:, 2:] = Cp
+        return out
+
+    def to_control(self):
+        """The continuous controller as a python-control ``StateSpace`` (y [m] -> C y [A])."""
+        import control
+        return control.ss(*self.continuous())
+
+
+class PositionController:
+    """Discrete controller stepping: i_ref[k] = -gain (Cd x[k] + Dd y[k]); x[k+1] = Ad x[k] + Bd y[k]."""
+
+    def __init__(self, design: ControllerDesign, Ts: float, method: str = "tustin", gain: float = 1.0):
+        if Ts <= 0:
+            raise ValueError(f"controller sample period must be positive, got {Ts}")
+        self.design = design
+        self.Ts = Ts
+        self.gain = gain
+        A, B, C, D = design.continuous()
+        Ad, Bd, Cd, Dd, _ = cont2discrete((A, B, C, D), Ts, method=method)
+        self.Ad, self.Bd, self.Cd, self.Dd = Ad, Bd, Cd, Dd
+        self.x = np.zeros(Ad.shape[0])
+
+    def output(self, y: np.ndarray) -> np.ndarray:
+        """i_ref [A] for the present state and measurement y [m]."""
+        return -self.gain * (self.Cd @ self.x + self.Dd @ y)
+
+    def update(self, y: np.ndarray) -> None:
+        """Advance the state one sample with measurement y [m]."""
+        self.x = self.Ad @ self.x + self.Bd @ y
+
+    def set_steady(self, i_ref: np.ndarray) -> None:
+        """Put the state where the output is ``i_ref`` [A] at rest with y = 0.
+
+        Needs integral action (an eigenvalue 1 of Ad) for a nonzero i_ref.
+        """
+        n = self.Ad.shape[0]
+        target = -np.asarray(i_ref, float) / (self.gain if self.gain != 0 else 1.0)
+        A = np.vstack([np.eye(n) - self.Ad, self.Cd])
+        b = np.concatenate([np.zeros(n), target])
+        x, *_ = np.linalg.lstsq(A, b, rcond=None)
+        if np.max(np.abs(A @ x - b)) > 1e-6 * max(1.0, np.max(np.abs(target))):
+            raise ValueError("the controller cannot hold a nonzero output at rest (no integral action)")
+        self.x = x

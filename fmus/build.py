@@ -1,0 +1,183 @@
+"""Build step: write our components as FMI 2.0 co-simulation FMUs with pythonfmu.
+
+Each FMU is self-contained: its resources hold a package ``ambc_<hash>`` with a copy of
+``components/``, the slave classes of ``fmus/slaves/`` and the model data (``models/*/*.toml``).
+The hash is taken over those sources, so two builds of different code never share a module
+name in one host process, and a host needs only Python with numpy and scipy.
+
+pythonfmu writes a modelDescription without units and without ModelStructure dependencies or
+InitialUnknowns; :func:`complete_model_description` adds SI ``<UnitDefinitions>``, a ``unit`` on
+every Real, the outputs' direct dependencies and the InitialUnknowns, so ``fmpy validate``
+passes and a master can order the feedthrough.
+"""
+from __future__ import annotations
+
+import hashlib
+import importlib
+import shutil
+import sys
+import tempfile
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: model identifier -> (slave module, slave class)
+FMUS = {
+    "AmbRotor": ("rotor", "RotorSlave"),
+    "AmbActuator": ("actuator", "ActuatorSlave"),
+    "AmbController": ("controller", "ControllerSlave"),
+}
+
+# SI base-unit exponents (kg, m, s, A, rad) and factor of each unit we use
+UNITS = {
+    "m": dict(m=1), "m/s": dict(m=1, s=-1), "m/s2": dict(m=1, s=-2), "s": dict(s=1),
+    "N": dict(kg=1, m=1, s=-2), "N/A": dict(kg=1, m=1, s=-2, A=-1), "N/m": dict(kg=1, s=-2),
+    "A": dict(A=1), "V": dict(kg=1, m=2, s=-3, A=-1), "V/A": dict(kg=1, m=2, s=-3, A=-2),
+    "Ohm": dict(kg=1, m=2, s=-3, A=-2), "H": dict(kg=1, m=2, s=-2, A=-2),
+    "rad": dict(rad=1), "rad/s": dict(rad=1, s=-1), "deg": dict(rad=1, factor=0.017453292519943295),
+    "kg.m": dict(kg=1, m=1),
+}
+
+
+def _sources() -> list[tuple[Path, str]]:
+    """(file, path inside the bundle) of everything an FMU carries."""
+    out = []
+    for f in sorted((ROOT / "components").rglob("*.py")):
+        out.append((f, "components/" + f.relative_to(ROOT / "components").as_posix()))
+    for f in sorted((ROOT / "fmus" / "slaves").glob("*.py")):
+        out.append((f, "slaves/" + f.name))
+    for f in sorted((ROOT / "models").glob("*/*.toml")):
+        out.append((f, "models/" + f.relative_to(ROOT / "models").as_posix()))
+    return out
+
+
+def bundle_name(ident: str) -> str:
+    """``ambc_<hash>_<fmu>``: a package name unique to the current sources and to one FMU.
+
+    One name per FMU: each FMU's entry point imports its whole bundle at load time, so no FMU
+    ever resolves a submodule through the folder of another (possibly unloaded) FMU.
+    """
+    h = hashlib.sha256()
+    for f, rel in _sources():
+        h.update(rel.encode())
+        h.update(f.read_bytes())
+    return f"ambc_{h.hexdigest()[:12]}_{ident.lower()}"
+
+
+def _write_bundle(dest: Path, name: str) -> Path:
+    pkg = dest / name
+    for f, rel in _sources():
+        target = pkg / rel
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(f, target)
+    (pkg / "__init__.py").write_text('"""amb-cosim code bundled into an FMU (generated)."""\n')
+    return pkg
+
+
+def complete_model_description(xml: bytes, units: dict[str, str], depends: dict[str, tuple[str, ...]]) -> bytes:
+    """Add units, UnitDefinitions, output dependencies and InitialUnknowns to a modelDescription."""
+    root = ET.fromstring(xml)
+    mv = root.find("ModelVariables")
+    index = {sv.get("name"): i + 1 for i, sv in enumerate(mv.findall("ScalarVariable"))}
+    used = set()
+    for sv in mv.findall("ScalarVariable"):
+        unit = units.get(sv.get("name"), "")
+        real = sv.find("Real")
+        if real is not None and unit:
+            if unit not in UNITS:
+                raise ValueError(f"unit {unit!r} of {sv.get('name')} has no definition")
+            real.set("unit", unit)
+            used.add(unit)
+    if used:
+        ud = ET.Element("UnitDefinitions")
+        for u in sorted(used):
+            e = ET.SubElement(ud, "Unit", name=u)
+            ET.SubElement(e, "BaseUnit", {k: repr(v) if k == "factor" else str(v) for k, v in UNITS[u].items()})
+        # UnitDefinitions goes after CoSimulation (before LogCategories/DefaultExperiment)
+        pos = list(root).index(root.find("CoSimulation")) + 1
+        root.insert(pos, ud)
+    ms = root.find("ModelStructure")
+    for child in list(ms):
+        ms.remove(child)
+    outputs = [sv.get("name") for sv in mv.findall("ScalarVariable") if sv.get("causality") == "output"]
+    if outputs:
+        o = ET.SubElement(ms, "Outputs")
+        for name in outputs:
+            deps = " ".join(str(index[d]) for d in depends.get(name, ()))
+            ET.SubElement(o, "Unknown", index=str(index[name]), dependencies=deps)
+        iu = ET.SubElement(ms, "InitialUnknowns")
+        for name in outputs:
+            ET.SubElement(iu, "Unknown", index=str(index[name]))
+    ET.indent(root)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def build(dest: Path | str = ROOT / "build" / "fmus", only: list[str] | None = None, quiet: bool = True) -> dict[str, Path]:
+    """Build our FMUs into ``dest``; returns {model identifier: .fmu path}."""
+    from pythonfmu import FmuBuilder
+
+    dest = Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    built = {}
+    for ident, (module, cls) in FMUS.items():
+        if only and ident not in only:
+            continue
+        name = bundle_name(ident)
+        with tempfile.TemporaryDirectory(prefix="ambc_build_") as tmp:
+            tmp = Path(tmp)
+            bundle = _write_bundle(tmp / "bundle", name)
+            sys.path.insert(0, str(tmp / "bundle"))
+            try:
+                script_dir = tmp / ident
+                script_dir.mkdir()
+                script = script_dir / f"{ident}.py"
+                script.write_text(
+                    f'"""FMU entry point {ident} (generated by amb-cosim build)."""\n'
+                    f"# pythonfmu's loader finds the class by the pattern 'class X(Fmi2Slave):'\n"
+                    f"from {name}.slaves.{module} import {cls} as Fmi2Slave\n\n\n"
+                    f"class {ident}(Fmi2Slave):\n    pass\n\n\n"
+                    f"# The pythonfmu 0.7 native loader releases this module's dict once too often;\n"
+                    f"# with no function holding the dict as its globals, that frees it while the\n"
+                    f"# module is still in sys.modules (heap corruption when the next FMU loads).\n"
+                    f"# This self-reference keeps it alive.\n"
+                    f"_GLOBALS_PIN = globals()\n")
+                slave_cls = getattr(importlib.import_module(f"{name}.slaves.{module}"), cls)
+                probe = slave_cls(instance_name="probe", resources=str(tmp / "bundle"))
+                out = FmuBuilder.build_FMU(script, dest=dest / f"{ident}.fmu", project_files=[bundle])
+                _rewrite_model_description(Path(out), probe.units, slave_cls.DEPENDS)
+                built[ident] = Path(out)
+                if not quiet:
+                    print(f"built {out}")
+            finally:
+                sys.path.remove(str(tmp / "bundle"))
+                for m in [m for m in sys.modules if m == name or m.startswith(name + ".")]:
+                    del sys.modules[m]
+                sys.modules.pop(ident, None)
+    return built
+
+
+def _rewrite_model_description(fmu: Path, units, depends) -> None:
+    tmp = fmu.with_suffix(".tmp")
+    with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                data = complete_model_description(data, units, depends)
+            zout.writestr(item, data)
+    tmp.replace(fmu)
+
+
+def up_to_date(dest: Path | str = ROOT / "build" / "fmus") -> bool:
+    """True when every FMU in ``dest`` was built from the current sources."""
+    dest = Path(dest)
+    for ident in FMUS:
+        f = dest / f"{ident}.fmu"
+        if not f.is_file():
+            return False
+        name = bundle_name(ident)
+        with zipfile.ZipFile(f) as z:
+            if not any(n.startswith(f"resources/{name}/") for n in z.namelist()):
+                return False
+    return True

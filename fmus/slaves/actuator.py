@@ -1,0 +1,98 @@
+"""Actuator FMU slave: amplifiers + UP/DOWN electromagnets of components.actuator (SI units).
+
+Inputs i_ref_* [A], p_* [m], v_* [m/s]. Outputs F_* total force [N] (direct feedthrough from
+p_* through the position stiffness), i_up_*, i_dn_* coil currents [A], V_up_*, V_dn_* coil
+voltages [V], sat_* 1 where the axis hit a voltage or current limit during the last step.
+Parameter ``linear`` selects Eq 2-3 of Lantto (1999) instead of the saturating model.
+"""
+from __future__ import annotations
+
+import numpy as np
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability
+
+from ..components import CHANNELS
+from ..components.actuator import Actuator, ActuatorParams
+from .base import AmbSlave, bundled_model
+
+_DEFAULTS = ActuatorParams.from_dict(bundled_model("lantto", "actuator"))
+
+
+class ActuatorSlave(AmbSlave):
+    description = "AMB power amplifier + electromagnets, 4 axes, voltage/current saturation (Lantto 1999 Sec 2.1-2.2)"
+    DEPENDS = {f"F_{c}": (f"p_{c}",) for c in CHANNELS}
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        d = _DEFAULTS
+        self.in_i = [self.real(f"i_ref_{c}", "input", "A", 0.0, f"control-current reference {c}") for c in CHANNELS]
+        self.in_p = [self.real(f"p_{c}", "input", "m", 0.0, f"rotor displacement at magnet {c}") for c in CHANNELS]
+        self.in_v = [self.real(f"v_{c}", "input", "m/s", 0.0, f"rotor velocity at magnet {c}") for c in CHANNELS]
+        self.out_F = [self.real(f"F_{c}", "output", "N", 0.0, f"total magnet force {c}") for c in CHANNELS]
+        self.out_iu = [self.real(f"i_up_{c}", "output", "A", 0.0, f"UP coil current {c}") for c in CHANNELS]
+        self.out_id = [self.real(f"i_dn_{c}", "output", "A", 0.0, f"DOWN coil current {c}") for c in CHANNELS]
+        self.out_Vu = [self.real(f"V_up_{c}", "output", "V", 0.0, f"UP coil voltage {c}") for c in CHANNELS]
+        self.out_Vd = [self.real(f"V_dn_{c}", "output", "V", 0.0, f"DOWN coil voltage {c}") for c in CHANNELS]
+        self.out_sat = [self.real(f"sat_{c}", "output", "", 0.0, f"1 if axis {c} hit a voltage/current limit in the last step") for c in CHANNELS]
+        P = lambda name, unit, val, desc, tunable=False: self.real(name, "parameter", unit, val, desc, tunable)
+        self.par = {
+            "i_bias": P("i_bias", "A", d.i_bias, "bias current"),
+            "i_max": P("i_max", "A", d.i_max, "coil current limit", True),
+            "V_max": P("V_max", "V", d.V_max, "amplifier voltage limit", True),
+            "k_cf": P("k_cf", "V/A", d.k_cf, "current feedback coefficient", True),
+            "L": P("L_dyn", "H", d.L, "dynamic coil inductance"),
+            "r": P("r", "Ohm", d.r, "coil circuit resistance (nonlinear model)"),
+            "h_f0": P("h_f0", "N/A", d.h_f0, "current stiffness of the linear model (Eq 2-3)"),
+            "c0": P("c0", "N/m", d.c0, "position stiffness of the linear model (Eq 2-3)"),
+            "h_f00": P("h_f00", "N/A", d.h_f00, "zero-load current stiffness of the magnets (nonlinear model)"),
+            "c00": P("c00", "N/m", d.c00, "zero-load position stiffness of the magnets (nonlinear model)"),
+            "F_static": P("F_static", "N", d.F_static, "static force of one magnet at i_max, nominal gap (nonlinear model)"),
+        }
+        self.in_i0 = [P(f"i_ref0_{c}", "A", 0.0, f"reference the currents start in steady state for, {c}") for c in CHANNELS]
+        self.linear = False
+        self.register_variable(Boolean("linear", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+                                       description="true: linearized Eq 2-3 (h_f0, c0, no saturation); false: saturating magnets"))
+        self.units["linear"] = ""
+        self._tunable = {self.par["i_max"], self.par["V_max"], self.par["k_cf"]}
+        self._iref = np.zeros(4)
+        self._pos = np.zeros(4)
+        self._vel = np.zeros(4)
+
+    def _params(self) -> ActuatorParams:
+        v = self.values
+        kw = {k: v[vr] for k, vr in self.par.items()}
+        return ActuatorParams(saturation_order=_DEFAULTS.saturation_order, **kw)
+
+    def build(self):
+        self.act = Actuator(self._params(), linear=bool(self.linear))
+        self.act.set_steady(np.array([self.values[vr] for vr in self.in_i0]))
+
+    def _after_set(self, vrs):
+        if self._ready and not self._tunable.isdisjoint(vrs):
+            self.act.p = self._params()
+
+    def _read(self, idx, arr):
+        v = self.values
+        for i in range(4):
+            arr[i] = v[idx[i]]
+        return arr
+
+    def refresh_outputs(self):
+        v = self.values
+        a = self.act
+        F = a.force(self._read(self.in_p, self._pos))
+        cur = a.coil_currents()
+        V = a.V_coil
+        for i in range(4):
+            v[self.out_F[i]] = float(F[i])
+            v[self.out_iu[i]] = float(cur[i])
+            v[self.out_id[i]] = float(cur[4 + i])
+            v[self.out_Vu[i]] = float(V[i])
+            v[self.out_Vd[i]] = float(V[4 + i])
+            v[self.out_sat[i]] = float(a.sat[i])
+        self._dirty = False
+
+    def do_step(self, current_time, step_size):
+        self.act.step(step_size, self._read(self.in_i, self._iref), self._read(self.in_p, self._pos),
+                      self._read(self.in_v, self._vel))
+        self._dirty = True
+        return True

@@ -1,0 +1,121 @@
+"""Common machinery of our slaves: SI units on every Real, fast vectorized get/set.
+
+A slave declares its variables with :meth:`AmbSlave.real`; values live in one list indexed
+by value reference, so ``fmi2GetReal``/``fmi2SetReal`` cost one list access per value. Outputs
+are refreshed lazily by :meth:`AmbSlave.refresh_outputs` when an input changed (direct
+feedthrough, declared per output in ``DEPENDS``) or after a step.
+"""
+from __future__ import annotations
+
+import sys
+import tomllib
+from pathlib import Path
+
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+
+BUNDLE = Path(__file__).resolve().parents[1]
+PACKAGE = __package__.split(".")[0]
+
+# The pythonfmu 0.7 native loader drops one reference to the entry module's dict each time
+# it instantiates the FMU (it looks the class up with borrowed references). Each instance
+# gives one back here, so loading an FMU any number of times never frees a live module.
+_ENTRY_DICT_PINS: list = []
+
+
+def bundled_model(machine: str, name: str, resources: str | None = None) -> dict:
+    """Model data packed into the FMU: ``<resources>/<bundle>/models/<machine>/<name>.toml``.
+
+    ``resources`` is the FMU instance's resources folder. It is preferred over this module's
+    own location: a host may have imported this module from an FMU it has since unloaded and
+    deleted, and reuse it (same name, same code) for a later FMU.
+    """
+    root = Path(resources) / PACKAGE if resources and (Path(resources) / PACKAGE).is_dir() else BUNDLE
+    f = root / "models" / machine / f"{name}.toml"
+    if not f.is_file():
+        known = sorted(p.name for p in (root / "models").iterdir() if p.is_dir())
+        raise ValueError(f"no model data {machine}/{name}.toml in this FMU (machines: {known})")
+    with open(f, "rb") as fh:
+        return tomllib.load(fh)
+
+
+class AmbSlave(Fmi2Slave):
+    """Base slave. Subclasses set UNITS via :meth:`real` and implement the hooks."""
+
+    author = "amb-cosim"
+    license = "MIT"
+
+    #: output name -> names of inputs it depends on directly (feedthrough); absent = none
+    DEPENDS: dict[str, tuple[str, ...]] = {}
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        entry = sys.modules.get(type(self).__module__)
+        if entry is not None:
+            _ENTRY_DICT_PINS.append(entry.__dict__)
+        self.units: dict[str, str] = {}
+        self.values: list = []
+        self._dirty = True
+        self._ready = False
+
+    # ---- declaration ----------------------------------------------------------------
+    def real(self, name: str, causality: str, unit: str, start: float = 0.0, description: str = "",
+             tunable: bool = False) -> int:
+        """Register a Real with SI ``unit`` ('' = dimensionless); returns its value reference."""
+        vr = len(self.vars)
+        while len(self.values) <= vr:
+            self.values.append(0.0)
+        self.values[vr] = float(start)
+        caus = {"input": Fmi2Causality.input, "output": Fmi2Causality.output,
+                "parameter": Fmi2Causality.parameter}[causality]
+        kw = {}
+        if causality == "parameter":
+            kw["variability"] = Fmi2Variability.tunable if tunable else Fmi2Variability.fixed
+        values = self.values
+
+        def getter(vr=vr):
+            if self._dirty and self._ready:
+                self.refresh_outputs()
+            return values[vr]
+
+        def setter(v, vr=vr):
+            values[vr] = v
+            self._on_set(vr)
+
+        self.register_variable(Real(name, causality=caus, description=description or None,
+                                    getter=getter, setter=setter, **kw))
+        self.units[name] = unit
+        return vr
+
+    # ---- hooks ----------------------------------------------------------------------
+    def _on_set(self, vr: int) -> None:
+        self._dirty = True
+
+    def refresh_outputs(self) -> None:
+        """Write the outputs for the present state and inputs into ``self.values``."""
+        self._dirty = False
+
+    def build(self) -> None:
+        """Create the component from the parameter values (called once at initialization)."""
+
+    def exit_initialization_mode(self):
+        self.build()
+        self._ready = True
+        self.refresh_outputs()
+        return True
+
+    # ---- fast FMI access -------------------------------------------------------------
+    def get_real(self, vrs):
+        if self._dirty and self._ready:
+            self.refresh_outputs()
+        v = self.values
+        return [v[i] for i in vrs]
+
+    def set_real(self, vrs, values):
+        v = self.values
+        for i, x in zip(vrs, values):
+            v[i] = x
+        self._dirty = True
+        self._after_set(vrs)
+
+    def _after_set(self, vrs) -> None:
+        """Called after a batch set (e.g. to apply a tunable parameter)."""

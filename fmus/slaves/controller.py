@@ -1,0 +1,76 @@
+"""Position-controller FMU slave: components.controllers.position behind FMI ports.
+
+Inputs y_* sensor displacements [m]; outputs i_ref_* = -gain * C y [A] (direct feedthrough
+from y through the discrete D matrix). The controller samples every ``Ts`` [s]; each doStep
+must span a whole number of samples (the input is held over them).
+"""
+from __future__ import annotations
+
+import numpy as np
+from pythonfmu import Fmi2Causality, Fmi2Variability, String
+from pythonfmu.enums import Fmi2Status
+
+from ..components import CHANNELS
+from ..components.controllers.position import ControllerDesign, PositionController
+from .base import AmbSlave, bundled_model
+
+
+class ControllerSlave(AmbSlave):
+    description = "Discrete AMB position controller (Lantto 1999 Eq 18/20 decentralized, Eq 34 rotation-matrix MIMO)"
+    DEPENDS = {f"i_ref_{c}": tuple(f"y_{k}" for k in CHANNELS) for c in CHANNELS}
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.in_y = [self.real(f"y_{c}", "input", "m", 0.0, f"measured displacement {c}") for c in CHANNELS]
+        self.out_i = [self.real(f"i_ref_{c}", "output", "A", 0.0, f"control-current reference {c}") for c in CHANNELS]
+        self.par_gain = self.real("gain", "parameter", "", 1.0, "loop-gain factor multiplying the output", tunable=True)
+        self.par_Ts = self.real("Ts", "parameter", "s", 1e-5, "sample period")
+        self.par_u0 = [self.real(f"u0_{c}", "parameter", "A", 0.0, f"output the controller starts at rest with, {c}") for c in CHANNELS]
+        self.machine = "lantto"
+        self.design = "eq34"
+        self.method = "tustin"
+        for name, desc in (("machine", "machine whose controllers.toml is used (bundled)"),
+                           ("design", "controller design name in controllers.toml (eq18, eq20A-D, eq34)"),
+                           ("method", "discretization: tustin or zoh")):
+            self.register_variable(String(name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+                                          description=desc))
+            self.units[name] = ""
+        self._y = np.zeros(4)
+
+    def build(self):
+        designs = bundled_model(self.machine, "controllers", self.resources)
+        if self.design not in designs:
+            raise ValueError(f"unknown controller design {self.design!r}; known: {sorted(designs)}")
+        d = ControllerDesign.from_dict(self.design, designs[self.design])
+        v = self.values
+        self.ctrl = PositionController(d, v[self.par_Ts], self.method, gain=v[self.par_gain])
+        self.ctrl.set_steady(np.array([v[vr] for vr in self.par_u0]))
+
+    def _after_set(self, vrs):
+        if self._ready:
+            self.ctrl.gain = self.values[self.par_gain]
+
+    def _read_y(self):
+        v = self.values
+        y = self._y
+        for i in range(4):
+            y[i] = v[self.in_y[i]]
+        return y
+
+    def refresh_outputs(self):
+        u = self.ctrl.output(self._read_y())
+        v = self.values
+        for i in range(4):
+            v[self.out_i[i]] = float(u[i])
+        self._dirty = False
+
+    def do_step(self, current_time, step_size):
+        n = round(step_size / self.ctrl.Ts)
+        if n < 1 or abs(n * self.ctrl.Ts - step_size) > 1e-9 * max(step_size, 1e-12) + 1e-15:
+            self.log(f"step {step_size} s is not a multiple of the sample period Ts = {self.ctrl.Ts} s", Fmi2Status.error)
+            return False
+        y = self._read_y()
+        for _ in range(n):
+            self.ctrl.update(y)
+        self._dirty = True
+        return True

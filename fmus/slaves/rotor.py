@@ -1,0 +1,78 @@
+"""Rotor FMU slave: the modal rotor of components.rotor behind FMI ports (SI units).
+
+Inputs F_1x..F_2y bearing forces [N], Fd_1x..Fd_2y disturbance forces at the bearings [N],
+Omega speed [rad/s]. Outputs y_* sensor displacements [m], p_* magnet displacements [m],
+v_* magnet velocities [m/s], beta rotation angle [rad]. No direct feedthrough.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, String
+
+from ..components import CHANNELS
+from ..components.rotor import Rotor, RotorModel
+from .base import AmbSlave, bundled_model
+
+
+class RotorSlave(AmbSlave):
+    description = "Modal AMB rotor (Lantto 1999 Eq 8, no bearing stiffness), exact ZOH stepping"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.in_F = [self.real(f"F_{c}", "input", "N", 0.0, f"bearing force at end {c[0]}, +{c[1]}") for c in CHANNELS]
+        self.in_Fd = [self.real(f"Fd_{c}", "input", "N", 0.0, f"external disturbance force at bearing {c[0]}, +{c[1]}") for c in CHANNELS]
+        self.in_Omega = self.real("Omega", "input", "rad/s", 0.0, "rotational speed")
+        self.out_y = [self.real(f"y_{c}", "output", "m", 0.0, f"sensor displacement {c}") for c in CHANNELS]
+        self.out_p = [self.real(f"p_{c}", "output", "m", 0.0, f"displacement at magnet {c}") for c in CHANNELS]
+        self.out_v = [self.real(f"v_{c}", "output", "m/s", 0.0, f"velocity at magnet {c}") for c in CHANNELS]
+        self.out_beta = self.real("beta", "output", "rad", 0.0, "rotation angle")
+        self.par_g = self.real("g", "parameter", "m/s2", 9.81, "gravitational acceleration (0 = no gravity)")
+        self.par_gdir = self.real("gravity_angle", "parameter", "deg", -90.0,
+                                  "direction of gravity in the x-y plane from +x (-90 = along -y)")
+        self.par_u = []
+        for k in (1, 2, 3):
+            self.par_u.append((self.real(f"unbalance_{k}", "parameter", "kg.m", 0.0, f"unbalance magnitude in balancing plane {k}"),
+                               self.real(f"unbalance_{k}_phase", "parameter", "deg", 0.0, f"unbalance angle in plane {k} at beta = 0, from +x")))
+        self.rotor_data = "lantto"
+        self.register_variable(String("rotor_data", causality=Fmi2Causality.parameter,
+                                      variability=Fmi2Variability.fixed,
+                                      description="machine whose rotor.toml is used (bundled)"))
+        self.start_levitated = False
+        self.register_variable(Boolean("start_levitated", causality=Fmi2Causality.parameter,
+                                       variability=Fmi2Variability.fixed,
+                                       description="start at rest in the levitated static equilibrium (sensors at zero) under gravity"))
+        self.units.update({"rotor_data": "", "start_levitated": ""})
+        self._out_idx = self.out_y + self.out_p + self.out_v
+        self._F = np.zeros(4)
+        self._Fd = np.zeros(4)
+
+    def build(self):
+        v = self.values
+        model = RotorModel.from_dict(bundled_model(self.rotor_data, "rotor", self.resources))
+        a = math.radians(v[self.par_gdir])
+        grav = (v[self.par_g] * math.cos(a), v[self.par_g] * math.sin(a))
+        unb = np.array([v[m] * np.exp(1j * math.radians(v[ph])) for m, ph in self.par_u])
+        self.rotor = Rotor(model, gravity=grav, unbalance=unb, omega=v[self.in_Omega])
+        if self.start_levitated:
+            self.rotor.set_levitated()
+
+    def refresh_outputs(self):
+        out = self.rotor.outputs()
+        v = self.values
+        for i, vr in enumerate(self._out_idx):
+            v[vr] = float(out[i])
+        v[self.out_beta] = self.rotor.beta
+        self._dirty = False
+
+    def do_step(self, current_time, step_size):
+        v = self.values
+        F, Fd = self._F, self._Fd
+        for i in range(4):
+            F[i] = v[self.in_F[i]]
+            Fd[i] = v[self.in_Fd[i]]
+        self.rotor.omega = v[self.in_Omega]
+        self.rotor.step(step_size, F, Fd)
+        self.refresh_outputs()
+        return True
