@@ -120,13 +120,19 @@ class PositionController:
     def set_steady(self, i_ref: np.ndarray) -> None:
         """Put the state where the output is ``i_ref`` [A] at rest with y = 0.
 
-        Needs integral action (an eigenvalue 1 of Ad) for a nonzero i_ref.
+        Needs integral action for a nonzero i_ref. The rest state is solved on the continuous
+        realization (A x = 0, C x = -i_ref/gain, rows scaled): both the ZOH and the Tustin
+        discretization keep the continuous state and output at rest, and the discrete
+        equations (I - Ad) x = 0 are too ill-conditioned at small Ts to solve directly.
         """
         n = self.Ad.shape[0]
         target = -np.asarray(i_ref, float) / (self.gain if self.gain != 0 else 1.0)
-        A = np.vstack([np.eye(n) - self.Ad, self.Cd])
+        A, _, C, _ = self.design.continuous()
+        M = np.vstack([A, C])
         b = np.concatenate([np.zeros(n), target])
-        x, *_ = np.linalg.lstsq(A, b, rcond=None)
-        if np.max(np.abs(A @ x - b)) > 1e-6 * max(1.0, np.max(np.abs(target))):
+        scale = 1.0 / np.maximum(np.linalg.norm(M, axis=1), 1e-300)
+        x, *_ = np.linalg.lstsq(M * scale[:, None], b * scale, rcond=None)
+        if np.max(np.abs(self.Cd @ x - target)) > 1e-9 * max(1.0, np.max(np.abs(target))) or \
+                np.max(np.abs(self.Ad @ x - x)) > 1e-9 * max(1.0, np.max(np.abs(x))):
             raise ValueError("the controller cannot hold a nonzero output at rest (no integral action)")
         self.x = x

@@ -1,0 +1,108 @@
+"""``amb-cosim``: build FMUs, run a run file, inspect and plot its MCAP.
+
+Every command is a thin front of a plain function; bad input gives one line on stderr and
+exit code 2, never a traceback.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from .errors import UserError
+
+
+def _build(a) -> int:
+    from fmus.build import build
+    out = build(a.dest)
+    for ident, path in out.items():
+        print(f"built {path}")
+    return 0
+
+
+def _run(a) -> int:
+    from .run import ensure_fmus, run_file
+    from .summary import Progress, format_summary
+    swap = {}
+    for s in a.swap or []:
+        if "=" not in s:
+            raise UserError(f"--swap takes INSTANCE=path/to/file.fmu, got {s!r}")
+        k, v = s.split("=", 1)
+        swap[k] = Path(v)
+    fmus = ensure_fmus(quiet=False)
+    obs = [Progress()] if sys.stderr.isatty() and not a.quiet else []
+    summary, out = run_file(a.run, a.output, observers=obs, swap=swap, fmus=fmus)
+    print(format_summary(summary))
+    print(f"recording        {out}")
+    return 0 if summary["status"] == "ok" else 1
+
+
+def _info(a) -> int:
+    from .readback import info
+    from .summary import format_summary
+    d = info(a.mcap)
+    if a.json:
+        print(json.dumps(d, indent=2, default=str))
+        return 0
+    print(f"file             {d['file']}")
+    print(f"duration         {d['duration']:.6g} s  ({d['start']:.6g} .. {d['end']:.6g} s)")
+    print("channels")
+    for topic, c in d["channels"].items():
+        sig = ", ".join(k for k in c["signals"] if k != "t")
+        print(f"  {topic:<14} {c['messages']:>8} msgs  {c['schema']:<22} {sig}")
+    print(f"attachments      {', '.join(d['attachments'])}")
+    run = d["metadata"].get("run", {})
+    if run:
+        print(f"tool             {run.get('tool', '')}   started {run.get('wall_clock_start', '')}")
+    print(format_summary(d))
+    if d["events"]:
+        print("events")
+        for e in d["events"]:
+            print(f"  {e}")
+    return 0
+
+
+def _plot(a) -> int:
+    from .plot import plot_run
+    print(f"wrote {plot_run(a.mcap, a.output)}")
+    return 0
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="amb-cosim", description="Co-simulation of active-magnetic-bearing rotor systems (FMI, SSP, MCAP)")
+    sub = p.add_subparsers(dest="cmd", required=True)
+    b = sub.add_parser("build", help="build the rotor, actuator and controller FMUs")
+    b.add_argument("--dest", default="build/fmus", help="output folder (default: build/fmus)")
+    b.set_defaults(func=_build)
+    r = sub.add_parser("run", help="run a run file (TOML) and record it to MCAP")
+    r.add_argument("run", help="run file, e.g. models/lantto/hammer.toml")
+    r.add_argument("-o", "--output", help="MCAP file to write (default: from the run file)")
+    r.add_argument("--swap", action="append", metavar="INSTANCE=FMU", help="replace one component's FMU for this run")
+    r.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    r.set_defaults(func=_run)
+    i = sub.add_parser("info", help="channels, signals and summary of a recorded run")
+    i.add_argument("mcap")
+    i.add_argument("--json", action="store_true", help="machine-readable output")
+    i.set_defaults(func=_info)
+    pl = sub.add_parser("plot", help="plot a recorded run (displacements, currents, voltages, orbit)")
+    pl.add_argument("mcap")
+    pl.add_argument("-o", "--output", help="PNG file (default: next to the MCAP)")
+    pl.set_defaults(func=_plot)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except UserError as e:
+        print(f"amb-cosim: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("amb-cosim: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,282 @@
+"""Fixed-step co-simulation master with per-instance integer step multiples.
+
+At every communication point t_k = t0 + k h:
+
+1. *propagate*: in feedthrough order, each instance due at k (k % N == 0) gets the inputs
+   whose sources are already evaluated (plus event manipulations), then its outputs are read;
+   inputs fed from instances later in the order (no feedthrough) are set afterwards. The
+   outputs at t_k are therefore consistent, and instances not due hold their last outputs
+   (sample and hold);
+2. *observe*: observers record t_k (every N-th step for logging);
+3. *step*: every due instance does ``doStep(t_k, N h)`` with its inputs held.
+
+This is the zero-order-hold sampled interconnection: a linear loop co-simulated this way is
+exactly the discrete-time loop of the components' exact discretizations.
+"""
+from __future__ import annotations
+
+import fnmatch
+import math
+import time as _time
+from dataclasses import dataclass, field
+
+from .equilibrium import levitated_start
+from .errors import UserError
+from .events import InputManipulator, active_at
+from .fmu import RealBatch
+from .runfile import Event, RunConfig
+from .system import System
+
+
+@dataclass
+class Channel:
+    """What is logged of one instance: names and positions in its output buffer."""
+
+    instance: str
+    names: list[str]
+    index: list[int]
+    buffer: object          # the RealBatch values buffer of the instance's outputs
+    units: list[str] = field(default_factory=list)
+    descriptions: list[str] = field(default_factory=list)
+
+
+@dataclass
+class RunResult:
+    status: str             # "ok", "diverged", "error", "interrupted"
+    message: str
+    steps: int
+    sim_time: float         # simulated duration [s]
+    wall_time: float        # [s]
+
+    @property
+    def real_time_factor(self) -> float:
+        """Simulated seconds per wall-clock second (> 1: faster than real time)."""
+        return self.sim_time / self.wall_time if self.wall_time > 0 else math.inf
+
+
+class Observer:
+    """Records or reports a run. All hooks are optional."""
+
+    def start(self, sim: "Simulation") -> None: ...
+    def sample(self, t: float, k: int) -> None: ...
+    def event(self, t: float, level: str, message: str) -> None: ...
+    def finish(self, result: RunResult) -> None: ...
+
+
+class Simulation:
+    """A configured run of a loaded system."""
+
+    def __init__(self, system: System, cfg: RunConfig):
+        self.system = system
+        self.cfg = cfg
+        self.h = cfg.step
+        self.t0 = cfg.start_time
+        self.nsteps = int(round((cfg.stop_time - cfg.start_time) / cfg.step))
+        if abs(self.nsteps * cfg.step - (cfg.stop_time - cfg.start_time)) > 1e-9 * cfg.step * max(self.nsteps, 1):
+            raise UserError(f"stop_time - start_time = {cfg.stop_time - cfg.start_time:g} s is not a whole number of steps of {cfg.step:g} s")
+        inst = system.instances
+        for name in list(cfg.steps) + list(cfg.parameters):
+            if name not in inst:
+                raise UserError(f"{cfg.file}: no instance named {name!r} (instances: {', '.join(inst)})")
+        self.mult = {n: cfg.steps.get(n, 1) for n in inst}
+        for e in cfg.events:
+            if e.instance not in inst:
+                raise UserError(f"event {e.describe()}: no instance named {e.instance!r} (instances: {', '.join(inst)})")
+            v = inst[e.instance].var(e.variable)
+            if e.kind == "parameter":
+                if v.causality != "parameter" or v.variability != "tunable":
+                    raise UserError(f"event {e.describe()}: {e.instance}.{e.variable} is not a tunable parameter")
+            elif v.causality != "input" or v.type != "Real":
+                raise UserError(f"event {e.describe()}: {e.instance}.{e.variable} is not a Real input")
+        self.channels = self._log_spec()
+        self._build_buffers()
+        self.observers: list[Observer] = []
+
+    # ---- set-up -----------------------------------------------------------------------
+    def _log_spec(self) -> dict[str, list[str]]:
+        inst = self.system.instances
+        spec = self.cfg.log_variables
+        out = {}
+        for name, fmu in inst.items():
+            outputs = [n for n in fmu.names("output") if fmu.var(n).type == "Real"]
+            if spec is None:
+                out[name] = outputs
+                continue
+            pats = spec.get(name, [])
+            chosen = [n for n in outputs if any(fnmatch.fnmatchcase(n, p) for p in pats)]
+            for p in pats:
+                if not any(fnmatch.fnmatchcase(n, p) for n in outputs):
+                    raise UserError(f"log.variables.{name}: {p!r} matches no Real output of {name} (outputs: {', '.join(outputs)})")
+            if chosen:
+                out[name] = chosen
+        for name in (spec or {}):
+            if name not in inst:
+                raise UserError(f"log.variables: no instance named {name!r} (instances: {', '.join(inst)})")
+        return out
+
+    def _build_buffers(self) -> None:
+        inst = self.system.instances
+        pos = {n: i for i, n in enumerate(self.system.order)}
+        needed = {n: [] for n in inst}
+        for l in self.system.links:
+            if l.src_var not in needed[l.src]:
+                needed[l.src].append(l.src_var)
+        for n, names in self.channels.items():
+            for v in names:
+                if v not in needed[n]:
+                    needed[n].append(v)
+        self.out = {n: RealBatch(inst[n], needed[n]) for n in inst}
+        manip: dict[tuple[str, str], list[Event]] = {}
+        for e in self.cfg.events:
+            if e.kind != "parameter":
+                manip.setdefault((e.instance, e.variable), []).append(e)
+        early: dict[str, list[str]] = {n: [] for n in inst}
+        late: dict[str, list[str]] = {n: [] for n in inst}
+        src_of: dict[tuple[str, str], tuple[str, str]] = {}
+        for l in self.system.links:
+            src_of[(l.dst, l.dst_var)] = (l.src, l.src_var)
+            (early if pos[l.src] < pos[l.dst] else late)[l.dst].append(l.dst_var)
+        for (n, v) in manip:
+            if (n, v) not in src_of:
+                early[n].append(v)
+        self.early = {n: RealBatch(inst[n], early[n]) for n in inst}
+        self.late = {n: RealBatch(inst[n], late[n]) for n in inst}
+        # copy plans: (dst buffer, dst index, src buffer, src index, manipulator or None)
+        self._plans_early = {n: [] for n in inst}
+        self._plans_late = {n: [] for n in inst}
+        eps = self.h * 1e-3
+        for n in inst:
+            for batch, plans in ((self.early[n], self._plans_early[n]), (self.late[n], self._plans_late[n])):
+                for j, v in enumerate(batch.names):
+                    m = InputManipulator(manip[(n, v)], eps) if (n, v) in manip else None
+                    if (n, v) in src_of:
+                        s, sv = src_of[(n, v)]
+                        plans.append((batch.values, j, self.out[s].values, self.out[s].names.index(sv), m))
+                    else:
+                        plans.append((batch.values, j, None, None, m))
+        self._param_events = sorted((e for e in self.cfg.events if e.kind == "parameter"), key=lambda e: e.time)
+        self._announce = sorted(self.cfg.events, key=lambda e: e.time)
+        self.log_channels = []
+        for n, names in self.channels.items():
+            fmu = inst[n]
+            self.log_channels.append(Channel(n, names, [self.out[n].names.index(v) for v in names], self.out[n].values,
+                                             [fmu.var(v).unit for v in names], [fmu.var(v).description for v in names]))
+
+    # ---- initialization ----------------------------------------------------------------
+    def initialize(self) -> dict[str, dict[str, object]]:
+        """Set up, apply bindings and run parameters, solve the start, exit initialization.
+
+        Returns the start values applied by the levitated start (empty for ``rest``).
+        """
+        sysd = self.system.structure
+        inst = self.system.instances
+        for n, fmu in inst.items():
+            fmu.setup(self.t0, self.t0 + self.nsteps * self.h)
+            for p, v in sysd.components[n].parameters.items():
+                fmu.set_value(p, v)
+            for p, v in self.cfg.parameters.get(n, {}).items():
+                var = fmu.var(p)
+                if var.causality not in ("parameter", "input"):
+                    raise UserError(f"parameters.{n}.{p}: {p} is an {var.causality}, not a parameter or input")
+                fmu.set_value(p, v)
+        for fmu in inst.values():
+            fmu.enter_init()
+        applied = {}
+        if self.cfg.start == "levitated":
+            applied = levitated_start(inst)
+            for n, vals in applied.items():
+                for p, v in vals.items():
+                    inst[n].set_value(p, v)
+        # start values of manipulated unconnected inputs are their base values
+        self._base = {}
+        for n in inst:
+            for j, v in enumerate(self.early[n].names):
+                self._base[(n, v)] = float(inst[n].get_value(v))
+        for fmu in inst.values():
+            fmu.exit_init()
+        return applied
+
+    # ---- stepping -------------------------------------------------------------------
+    def run(self, observers: list[Observer] = ()) -> RunResult:
+        """Step from start to stop time; observers always see ``finish`` (also on error)."""
+        self.observers = list(observers)
+        for o in self.observers:
+            o.start(self)
+        inst = self.system.instances
+        order = self.system.order
+        h, t0, N = self.h, self.t0, self.nsteps
+        mult = [self.mult[n] for n in order]
+        fmus = [inst[n] for n in order]
+        early = [self.early[n] for n in order]
+        late = [self.late[n] for n in order]
+        outs = [self.out[n] for n in order]
+        pe = [self._plans_early[n] for n in order]
+        pl = [self._plans_late[n] for n in order]
+        base = self._base
+        bases = [[base.get((n, v), 0.0) for v in self.early[n].names] for n in order]
+        params = list(self._param_events)
+        announce = list(self._announce)
+        every = self.cfg.log_every
+        sample = [o.sample for o in self.observers]
+        eps = h * 1e-3
+        isfinite = math.isfinite
+        status, message = "ok", ""
+        wall0 = _time.perf_counter()
+        k = 0
+        try:
+            for k in range(N + 1):
+                t = t0 + k * h
+                while announce and active_at(announce[0], t, eps):
+                    e = announce.pop(0)
+                    self._event(t, "INFO", e.describe())
+                while params and active_at(params[0], t, eps):
+                    e = params.pop(0)
+                    inst[e.instance].set_value(e.variable, e.args["value"])
+                due = [k % m == 0 for m in mult]
+                for i in range(len(order)):
+                    if not due[i]:
+                        continue
+                    b = bases[i]
+                    for dst, j, src, si, m in pe[i]:
+                        x = src[si] if src is not None else b[j]
+                        dst[j] = m(t, x) if m is not None else x
+                    early[i].set()
+                    vals = outs[i].get()
+                    if not isfinite(sum(vals)):
+                        bad = [nm for nm, x in zip(outs[i].names, vals) if not isfinite(x)]
+                        raise _Diverged(f"{order[i]} output(s) {', '.join(bad)} not finite at t = {t:.9g} s")
+                for i in range(len(order)):
+                    if due[i] and pl[i]:
+                        for dst, j, src, si, m in pl[i]:
+                            x = src[si]
+                            dst[j] = m(t, x) if m is not None else x
+                        late[i].set()
+                if k % every == 0:
+                    for s in sample:
+                        s(t, k)
+                if k == N:
+                    break
+                for i in range(len(order)):
+                    if due[i]:
+                        fmus[i].do_step(t, mult[i] * h)
+        except _Diverged as e:
+            status, message = "diverged", str(e)
+        except KeyboardInterrupt:
+            status, message = "interrupted", f"interrupted at t = {t0 + k * h:.6g} s"
+        except Exception as e:  # a failing FMU: report, finish the recording, re-raise below
+            status, message = "error", f"{type(e).__name__}: {e}"
+        wall = _time.perf_counter() - wall0
+        result = RunResult(status, message, k, k * h, wall)
+        if status != "ok":
+            self._event(t0 + k * h, "ERROR" if status != "interrupted" else "WARNING", message)
+        for o in self.observers:
+            o.finish(result)
+        return result
+
+    def _event(self, t: float, level: str, message: str) -> None:
+        for o in self.observers:
+            o.event(t, level, message)
+
+
+class _Diverged(Exception):
+    pass

@@ -1,0 +1,124 @@
+"""MCAP recording of a run, readable by Foxglove and PlotJuggler without configuration.
+
+* one channel per instance, topic ``/<instance>``, JSON messages ``{"t": .., <var>: ..}``
+  with a titled jsonschema (units and descriptions from the modelDescription);
+* ``log_time = publish_time =`` simulation time in integer nanoseconds, non-decreasing;
+* events on ``/events`` with the ``foxglove.Log`` schema;
+* metadata record ``run`` (tool version, system hash, wall-clock start) at the start and
+  ``summary`` (status, steps, wall time, real-time factor) at the end;
+* the .ssd and the run file as attachments;
+* the file is always finished (summary section written), also when the run fails.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import platform
+import time as _time
+from datetime import datetime, timezone
+from pathlib import Path
+
+from mcap.writer import Writer
+
+from . import __version__
+from .master import Observer, RunResult, Simulation
+
+LEVELS = {"DEBUG": 1, "INFO": 2, "WARNING": 3, "ERROR": 4, "FATAL": 5}
+
+FOXGLOVE_LOG_SCHEMA = {
+    "title": "foxglove.Log",
+    "description": "A log message",
+    "type": "object",
+    "properties": {
+        "timestamp": {"type": "object", "title": "time", "properties": {
+            "sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999}}},
+        "level": {"title": "foxglove.LogLevel", "description": "Log level",
+                  "oneOf": [{"title": k, "const": v} for k, v in [("UNKNOWN", 0)] + list(LEVELS.items())]},
+        "message": {"type": "string"},
+        "name": {"type": "string", "description": "Process or node name"},
+        "file": {"type": "string"},
+        "line": {"type": "integer", "minimum": 0},
+    },
+}
+
+
+def ns(t: float) -> int:
+    """Simulation time [s] -> integer nanoseconds (MCAP log/publish time)."""
+    return int(round(t * 1e9))
+
+
+class McapRecorder(Observer):
+    """Writes the logged channels of a :class:`Simulation` to ``path``."""
+
+    def __init__(self, path: Path | str, attachments: dict[str, Path] | None = None):
+        self.path = Path(path)
+        self.attachments = attachments or {}
+        self._f = None
+        self._w = None
+
+    def start(self, sim: Simulation) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._f = open(self.path, "wb")
+        w = self._w = Writer(self._f)
+        w.start(profile="", library=f"amb-cosim {__version__}")
+        self._chans = []
+        for ch in sim.log_channels:
+            props = {"t": {"type": "number", "description": "simulation time [s]"}}
+            for n, u, d in zip(ch.names, ch.units, ch.descriptions):
+                props[n] = {"type": "number", "description": f"{d} [{u or '1'}]".strip()}
+            schema = {"title": f"amb_cosim.{ch.instance}", "type": "object", "properties": props}
+            sid = w.register_schema(f"amb_cosim.{ch.instance}", "jsonschema", json.dumps(schema).encode())
+            cid = w.register_channel(f"/{ch.instance}", "json", sid,
+                                     metadata={"units": json.dumps(dict(zip(ch.names, ch.units)))})
+            # '%r' of a float is its shortest round-trip repr, valid JSON for finite values
+            fmt = "{" + ",".join([f'"t":%r'] + [f'"{n}":%r' for n in ch.names]) + "}"
+            self._chans.append((cid, fmt, ch.buffer, ch.index))
+        sid = w.register_schema("foxglove.Log", "jsonschema", json.dumps(FOXGLOVE_LOG_SCHEMA).encode())
+        self._log = w.register_channel("/events", "json", sid)
+        sysfile = sim.system.structure.file
+        w.add_metadata("run", {
+            "tool": f"amb-cosim {__version__}",
+            "python": platform.python_version(),
+            "system": str(sysfile),
+            "system_sha256": hashlib.sha256(sysfile.read_bytes()).hexdigest(),
+            "run_file": str(sim.cfg.file),
+            "wall_clock_start": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+            "start_time": repr(sim.t0), "stop_time": repr(sim.t0 + sim.nsteps * sim.h),
+            "step": repr(sim.h), "log_every": str(sim.cfg.log_every),
+            "steps_per_instance": json.dumps(sim.mult),
+        })
+        now = _time.time_ns()
+        for name, file in {sysfile.name: sysfile, Path(sim.cfg.file).name: Path(sim.cfg.file), **self.attachments}.items():
+            media = "application/xml" if str(file).endswith(".ssd") else "application/toml"
+            w.add_attachment(create_time=now, log_time=0, name=name, media_type=media, data=Path(file).read_bytes())
+        self._seq = 0
+
+    def sample(self, t: float, k: int) -> None:
+        lt = ns(t)
+        add = self._w.add_message
+        for cid, fmt, buf, idx in self._chans:
+            data = (fmt % (t, *[buf[i] for i in idx])).encode()
+            add(cid, lt, data, lt, self._seq)
+        self._seq += 1
+
+    def event(self, t: float, level: str, message: str) -> None:
+        lt = ns(t)
+        sec, nsec = divmod(lt, 1_000_000_000)
+        msg = {"timestamp": {"sec": sec, "nsec": nsec}, "level": LEVELS[level], "message": message,
+               "name": "amb-cosim", "file": "", "line": 0}
+        self._w.add_message(self._log, lt, json.dumps(msg).encode(), lt, 0)
+
+    def finish(self, result: RunResult) -> None:
+        if self._w is None:
+            return
+        try:
+            self._w.add_metadata("summary", {
+                "status": result.status, "message": result.message, "steps": str(result.steps),
+                "sim_time": repr(result.sim_time), "wall_time": repr(result.wall_time),
+                "real_time_factor": repr(result.real_time_factor) if math.isfinite(result.real_time_factor) else "inf",
+            })
+            self._w.finish()
+        finally:
+            self._f.close()
+            self._w = None

@@ -1,0 +1,145 @@
+"""Read and check a run file (TOML): system, times, steps, start, events, logging, output.
+
+Example (see ``models/lantto/hammer.toml``)::
+
+    system = "system.ssd"          # relative to this file
+    start_time = 0.0               # [s]
+    stop_time = 0.3                # [s]
+    step = 1e-5                    # macro step [s]
+    start = "levitated"            # or "rest": initialize at the levitated static equilibrium
+    [steps]                        # optional: integer multiples of the macro step per instance
+    controller = 1
+    [parameters.actuator]          # optional: parameter/start values over the .ssd bindings
+    linear = false
+    [[events]]
+    kind = "impulse"               # impulse | step | ramp | sine | parameter
+    target = "rotor.Fd_1x"
+    time = 0.01
+    amplitude = 2000.0             # [unit of the target]
+    duration = 1e-3
+    [log]
+    every = 1                      # log every N-th macro step
+    variables = { rotor = ["y_*"] }   # glob patterns per instance; default: all outputs
+    [output]
+    file = "hammer.mcap"           # relative to the current folder; -o overrides
+"""
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .errors import UserError
+
+EVENT_FIELDS = {
+    "impulse": {"amplitude", "duration"},
+    "step": {"value"},
+    "ramp": {"value", "duration"},
+    "sine": {"amplitude", "frequency"},
+    "parameter": {"value"},
+}
+EVENT_OPTIONAL = {"sine": {"phase_deg", "until"}, "ramp": {"from"}}
+
+
+@dataclass(frozen=True)
+class Event:
+    kind: str
+    instance: str
+    variable: str
+    time: float
+    args: dict
+
+    def describe(self) -> str:
+        a = ", ".join(f"{k}={v}" for k, v in self.args.items())
+        return f"{self.kind} on {self.instance}.{self.variable} at t = {self.time:g} s ({a})"
+
+
+@dataclass
+class RunConfig:
+    file: Path
+    system: Path
+    start_time: float
+    stop_time: float
+    step: float
+    start: str = "rest"
+    steps: dict[str, int] = field(default_factory=dict)
+    parameters: dict[str, dict] = field(default_factory=dict)
+    events: list[Event] = field(default_factory=list)
+    log_every: int = 1
+    log_variables: dict[str, list[str]] | None = None
+    output: Path | None = None
+    text: str = ""
+
+
+def _num(d: dict, key: str, where: str, default=None) -> float:
+    if key not in d:
+        if default is None:
+            raise UserError(f"{where}: missing '{key}'")
+        return default
+    v = d[key]
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise UserError(f"{where}: '{key}' must be a number, got {v!r}")
+    return float(v)
+
+
+def read_run(file: Path | str) -> RunConfig:
+    """Parse and check ``file``; every problem is a :class:`UserError` naming the file."""
+    file = Path(file)
+    if not file.is_file():
+        raise UserError(f"run file not found: {file}")
+    text = file.read_text()
+    try:
+        d = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise UserError(f"{file}: malformed TOML ({e})") from None
+    where = str(file)
+    known = {"system", "start_time", "stop_time", "step", "start", "steps", "parameters", "events", "log", "output", "description"}
+    unknown = set(d) - known
+    if unknown:
+        raise UserError(f"{where}: unknown key(s) {', '.join(sorted(unknown))} (known: {', '.join(sorted(known))})")
+    if "system" not in d:
+        raise UserError(f"{where}: missing 'system' (the .ssd file)")
+    cfg = RunConfig(file=file, system=(file.parent / d["system"]).resolve(), text=text,
+                    start_time=_num(d, "start_time", where, 0.0), stop_time=_num(d, "stop_time", where),
+                    step=_num(d, "step", where))
+    if cfg.step <= 0:
+        raise UserError(f"{where}: step must be positive, got {cfg.step}")
+    if cfg.stop_time <= cfg.start_time:
+        raise UserError(f"{where}: stop_time {cfg.stop_time} must be after start_time {cfg.start_time}")
+    cfg.start = d.get("start", "rest")
+    if cfg.start not in ("rest", "levitated"):
+        raise UserError(f"{where}: start must be 'rest' or 'levitated', got {cfg.start!r}")
+    for inst, n in d.get("steps", {}).items():
+        if not isinstance(n, int) or isinstance(n, bool) or n < 1:
+            raise UserError(f"{where}: steps.{inst} must be a positive integer multiple of the macro step, got {n!r}")
+        cfg.steps[inst] = n
+    cfg.parameters = {k: dict(v) for k, v in d.get("parameters", {}).items()}
+    for i, e in enumerate(d.get("events", [])):
+        w = f"{where}: events[{i}]"
+        kind = e.get("kind")
+        if kind not in EVENT_FIELDS:
+            raise UserError(f"{w}: unknown event kind {kind!r} (known: {', '.join(EVENT_FIELDS)})")
+        target = e.get("target", "")
+        if "." not in target:
+            raise UserError(f"{w}: target must be 'instance.variable', got {target!r}")
+        inst, var = target.split(".", 1)
+        allowed = EVENT_FIELDS[kind] | EVENT_OPTIONAL.get(kind, set()) | {"kind", "target", "time"}
+        extra = set(e) - allowed
+        if extra:
+            raise UserError(f"{w}: unknown field(s) {', '.join(sorted(extra))} for a {kind} event")
+        args = {k: _num(e, k, w) for k in EVENT_FIELDS[kind]}
+        for k in EVENT_OPTIONAL.get(kind, ()):
+            if k in e:
+                args[k] = _num(e, k, w)
+        if kind in ("impulse", "ramp") and args["duration"] <= 0:
+            raise UserError(f"{w}: duration must be positive")
+        cfg.events.append(Event(kind, inst, var, _num(e, "time", w), args))
+    log = d.get("log", {})
+    cfg.log_every = int(log.get("every", 1))
+    if cfg.log_every < 1:
+        raise UserError(f"{where}: log.every must be >= 1")
+    if "variables" in log:
+        cfg.log_variables = {k: list(v) for k, v in log["variables"].items()}
+    out = d.get("output", {}).get("file")
+    cfg.output = Path(out) if out else None
+    return cfg

@@ -1,0 +1,93 @@
+"""Read an SSP 1.0 system structure description (``.ssd``) into plain dataclasses.
+
+Supported: one ``ssd:System`` with ``ssd:Component`` elements (``source`` relative to the
+.ssd), their ``ssd:Connectors`` (kind input/output/parameter, optional ``ssc:Real unit``),
+inline ``ssd:ParameterBindings`` with ``ssv:Real/Integer/Boolean/String`` values, and
+``ssd:Connections`` between component connectors.
+"""
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .errors import UserError
+
+NS = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+}
+
+
+@dataclass
+class Component:
+    name: str
+    source: str                               # as written in the .ssd
+    path: Path                                # resolved against the .ssd folder
+    connectors: dict[str, tuple[str, str]] = field(default_factory=dict)   # name -> (kind, unit)
+    parameters: dict[str, object] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Connection:
+    start_element: str
+    start_connector: str
+    end_element: str
+    end_connector: str
+
+    def __str__(self) -> str:
+        return f"{self.start_element}.{self.start_connector} -> {self.end_element}.{self.end_connector}"
+
+
+@dataclass
+class SystemStructure:
+    name: str
+    file: Path
+    components: dict[str, Component]
+    connections: list[Connection]
+
+
+def _value(el: ET.Element) -> object:
+    for tag, conv in (("Real", float), ("Integer", int), ("Boolean", lambda s: s.strip().lower() in ("true", "1")),
+                      ("String", str)):
+        v = el.find(f"ssv:{tag}", NS)
+        if v is not None:
+            return conv(v.get("value"))
+    raise UserError(f"parameter {el.get('name')!r}: no ssv:Real/Integer/Boolean/String value")
+
+
+def read_ssd(file: Path | str) -> SystemStructure:
+    """Parse ``file``; raises :class:`UserError` with the file name on malformed input."""
+    file = Path(file)
+    if not file.is_file():
+        raise UserError(f"system file not found: {file}")
+    try:
+        root = ET.parse(file).getroot()
+    except ET.ParseError as e:
+        raise UserError(f"{file}: not well-formed XML ({e})") from None
+    system = root.find("ssd:System", NS)
+    if system is None:
+        raise UserError(f"{file}: no ssd:System element (is this an SSP 1.0 .ssd?)")
+    comps: dict[str, Component] = {}
+    for c in system.iterfind("ssd:Elements/ssd:Component", NS):
+        name, source = c.get("name"), c.get("source")
+        if not name or not source:
+            raise UserError(f"{file}: a component needs both name and source")
+        comp = Component(name=name, source=source, path=(file.parent / source).resolve())
+        for k in c.iterfind("ssd:Connectors/ssd:Connector", NS):
+            real = k.find("ssc:Real", NS)
+            comp.connectors[k.get("name")] = (k.get("kind"), (real.get("unit") if real is not None else None) or "")
+        for p in c.iterfind("ssd:ParameterBindings/ssd:ParameterBinding/ssd:ParameterValues/ssv:ParameterSet/ssv:Parameters/ssv:Parameter", NS):
+            comp.parameters[p.get("name")] = _value(p)
+        if name in comps:
+            raise UserError(f"{file}: two components named {name!r}")
+        comps[name] = comp
+    conns = []
+    for k in system.iterfind("ssd:Connections/ssd:Connection", NS):
+        conn = Connection(k.get("startElement"), k.get("startConnector"), k.get("endElement"), k.get("endConnector"))
+        for el in (conn.start_element, conn.end_element):
+            if el not in comps:
+                raise UserError(f"{file}: connection {conn}: no component named {el!r} (components: {', '.join(comps)})")
+        conns.append(conn)
+    return SystemStructure(name=system.get("name") or file.stem, file=file, components=comps, connections=conns)

@@ -1,0 +1,106 @@
+"""Run statistics shared by the live run and the read-back of an MCAP file.
+
+Peak displacement: the largest |value| of every logged ``y_*`` signal (sensor displacements,
+by the port convention). Time in saturation: the logged time during which ``sat_*`` = 1,
+counted as (number of logged samples with the flag set) x (logging interval).
+"""
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass, field
+
+from .master import Observer, RunResult, Simulation
+
+
+@dataclass
+class Stats:
+    dt_log: float                                   # logging interval [s]
+    peak: dict[str, float] = field(default_factory=dict)       # "inst.y_1x" -> max |y| [m]
+    sat_time: dict[str, float] = field(default_factory=dict)   # "inst.sat_1x" -> [s]
+    samples: int = 0
+
+    def track(self, instance: str, names: list[str]) -> list[tuple[int, str, str]]:
+        """Which of ``names`` are tracked: [(index, kind, key)]."""
+        out = []
+        for i, n in enumerate(names):
+            if n.startswith("y_"):
+                out.append((i, "peak", f"{instance}.{n}"))
+                self.peak.setdefault(f"{instance}.{n}", 0.0)
+            elif n.startswith("sat_"):
+                out.append((i, "sat", f"{instance}.{n}"))
+                self.sat_time.setdefault(f"{instance}.{n}", 0.0)
+        return out
+
+    def update(self, tracked: list[tuple[int, str, str]], values) -> None:
+        for i, kind, key in tracked:
+            v = values[i]
+            if kind == "peak":
+                if abs(v) > self.peak[key]:
+                    self.peak[key] = abs(v)
+            elif v >= 0.5:
+                self.sat_time[key] += self.dt_log
+
+
+class StatsObserver(Observer):
+    """Keeps :class:`Stats` of the logged samples during a run."""
+
+    def start(self, sim: Simulation) -> None:
+        self.stats = Stats(dt_log=sim.h * sim.cfg.log_every)
+        self._tracked = []
+        for ch in sim.log_channels:
+            tr = self.stats.track(ch.instance, ch.names)
+            if tr:
+                self._tracked.append((ch.buffer, [(ch.index[i], kind, key) for i, kind, key in tr]))
+
+    def sample(self, t: float, k: int) -> None:
+        for buf, tr in self._tracked:
+            self.stats.update(tr, buf)
+        self.stats.samples += 1
+
+
+class Progress(Observer):
+    """A one-line progress bar on a terminal (stderr), refreshed at most 10 times a second."""
+
+    def __init__(self, stream=sys.stderr):
+        self.stream = stream
+        self._last = 0.0
+
+    def start(self, sim: Simulation) -> None:
+        import time
+        self._clock = time.perf_counter
+        self._t0 = self._clock()
+        self._n = max(sim.nsteps, 1)
+
+    def sample(self, t: float, k: int) -> None:
+        now = self._clock()
+        if now - self._last < 0.1:
+            return
+        self._last = now
+        frac = k / self._n
+        bar = "#" * int(30 * frac)
+        self.stream.write(f"\r[{bar:<30}] {100 * frac:5.1f}%  t = {t:.4f} s  wall {now - self._t0:6.1f} s")
+        self.stream.flush()
+
+    def finish(self, result: RunResult) -> None:
+        self.stream.write("\r" + " " * 78 + "\r")
+        self.stream.flush()
+
+
+def format_summary(info: dict) -> str:
+    """One screen of text from a summary dict (see :func:`orchestrator.run.summary_dict`)."""
+    lines = [
+        f"status           {info['status']}" + (f"  ({info['message']})" if info.get("message") else ""),
+        f"simulated        {info['sim_time']:.6g} s in {info['steps']} steps of {info['step']:.3g} s",
+    ]
+    if info.get("wall_time") is not None:
+        lines.append(f"wall time        {info['wall_time']:.3f} s   real-time factor {info['real_time_factor']:.3g} "
+                     f"({'faster' if info['real_time_factor'] >= 1 else 'slower'} than real time)")
+    if info["peak"]:
+        lines.append("peak displacement")
+        for k, v in info["peak"].items():
+            lines.append(f"  {k:<22} {v * 1e6:10.2f} um")
+    if info["sat_time"]:
+        lines.append("time in saturation")
+        for k, v in info["sat_time"].items():
+            lines.append(f"  {k:<22} {v * 1e3:10.3f} ms")
+    return "\n".join(lines)

@@ -1,0 +1,113 @@
+"""A loaded system: FMU instances, checked connections, and the evaluation order.
+
+The order comes from direct feedthrough (modelDescription ModelStructure/Outputs
+dependencies; an output without declared dependencies is assumed to depend on every input):
+an instance whose outputs depend on an input is evaluated after the instance feeding that
+input. A cycle of such dependencies is an algebraic loop and is reported with its members.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from .errors import UserError
+from .fmu import FmuInstance
+from .ssp import Connection, SystemStructure
+
+
+@dataclass(frozen=True)
+class Link:
+    """A checked connection: source output -> destination input."""
+
+    src: str
+    src_var: str
+    dst: str
+    dst_var: str
+
+
+def resolve_source(path: Path, fmu_dir: Path | None) -> Path:
+    """Where the FMU of a component is: as written, or (for our own FMUs) in the build folder."""
+    if path.is_file():
+        return path
+    if fmu_dir is not None:
+        from fmus.build import FMUS
+        if path.stem in FMUS:
+            return fmu_dir / path.name
+    return path
+
+
+class System:
+    """Instantiated FMUs of an SSP system, with parameters applied and links checked."""
+
+    def __init__(self, structure: SystemStructure, fmu_dir: Path | None = None,
+                 swap: dict[str, Path] | None = None):
+        self.structure = structure
+        self.instances: dict[str, FmuInstance] = {}
+        try:
+            for name, comp in structure.components.items():
+                path = Path(swap[name]) if swap and name in swap else resolve_source(comp.path, fmu_dir)
+                self.instances[name] = FmuInstance(name, path)
+            self.links = [self._check(c) for c in structure.connections]
+            self._check_parameters()
+            self.order = self._order()
+        except BaseException:
+            self.close()
+            raise
+
+    def _check(self, c: Connection) -> Link:
+        src, dst = self.instances[c.start_element], self.instances[c.end_element]
+        sv, dv = src.var(c.start_connector), dst.var(c.end_connector)
+        if sv.causality != "output":
+            raise UserError(f"connection {c}: {c.start_element}.{sv.name} is an {sv.causality}, not an output")
+        if dv.causality != "input":
+            raise UserError(f"connection {c}: {c.end_element}.{dv.name} is an {dv.causality}, not an input")
+        if sv.type != dv.type:
+            raise UserError(f"connection {c}: type {sv.type} does not match {dv.type}")
+        if sv.type != "Real":
+            raise UserError(f"connection {c}: only Real connections are supported, not {sv.type}")
+        if sv.unit and dv.unit and sv.unit != dv.unit:
+            raise UserError(f"connection {c}: unit {sv.unit!r} of {c.start_element}.{sv.name} differs from "
+                            f"{dv.unit!r} of {c.end_element}.{dv.name}")
+        return Link(c.start_element, sv.name, c.end_element, dv.name)
+
+    def _check_parameters(self) -> None:
+        for name, comp in self.structure.components.items():
+            inst = self.instances[name]
+            for p in comp.parameters:
+                v = inst.var(p)
+                if v.causality not in ("parameter", "input"):
+                    raise UserError(f"component {name!r}: {p} is an {v.causality}; only parameters and inputs can be bound")
+
+    def _order(self) -> list[str]:
+        """Instances sorted so that feedthrough sources come first."""
+        deps: dict[str, set[str]] = {n: set() for n in self.instances}
+        for l in self.links:
+            ft = self.instances[l.dst].feedthrough
+            if any(d is None or l.dst_var in d for d in ft.values()):
+                if l.src != l.dst:
+                    deps[l.dst].add(l.src)
+        order: list[str] = []
+        done: set[str] = set()
+        visiting: list[str] = []
+
+        def visit(n: str):
+            if n in done:
+                return
+            if n in visiting:
+                cycle = visiting[visiting.index(n):] + [n]
+                raise UserError("algebraic loop (direct feedthrough around a cycle): " + " -> ".join(cycle))
+            visiting.append(n)
+            for d in sorted(deps[n]):
+                visit(d)
+            visiting.pop()
+            done.add(n)
+            order.append(n)
+
+        for n in self.instances:
+            visit(n)
+        return order
+
+    def close(self) -> None:
+        for inst in self.instances.values():
+            inst.close()
+        self.instances = {}
