@@ -32,6 +32,7 @@ motion voltage (evaluated at the start of the step).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -83,114 +84,121 @@ def nonlinear_constants(p: ActuatorParams) -> tuple[float, float, float]:
 
 
 class Actuator:
-    """Stepping 4-axis actuator. ``linear`` selects Eq 2-3; otherwise the saturating model."""
+    """Stepping 4-axis actuator. ``linear`` selects Eq 2-3; otherwise the saturating model.
+
+    Coil arrays have 8 entries: UP 1x, 2x, 1y, 2y, then DOWN 1x, 2x, 1y, 2y. The per-coil
+    arithmetic is scalar Python: for 8 coils it is faster than numpy's per-call overhead.
+    """
 
     def __init__(self, params: ActuatorParams = ActuatorParams(), linear: bool = False):
         self.p = params
         self.linear = linear
         self.s0, self.k_m, self.x_s = nonlinear_constants(params)
         self.i_c = np.zeros(4)                       # linear model state [A]
-        self.i_coil = np.full(8, params.i_bias)      # nonlinear state [A]: UP 1x..2y, DOWN 1x..2y
-        self.V_coil = np.zeros(8)                    # last coil voltages [V]
-        self.sat = np.zeros(4)                       # 1 where an axis hit a voltage/current limit in the last step
+        self.i_coil = [params.i_bias] * 8            # nonlinear state [A]
+        self.V_coil = [0.0] * 8                      # last coil voltages [V]
+        self.sat = [0.0] * 4                         # 1 where an axis hit a voltage/current limit in the last step
 
     # ---- force law ------------------------------------------------------------------
-    def _coil_force(self, i: np.ndarray, gap: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Force magnitude of each coil [N] and its derivative dF/di [N/A]."""
+    def coil_force(self, i: float, gap: float) -> tuple[float, float]:
+        """Force of one magnet [N] at coil current ``i`` [A] and air gap ``gap`` [m], and dF/di [N/A]."""
+        if gap <= 0.0:
+            raise ValueError(f"the rotor closes the magnet air gap (effective gap {self.s0:.3g} m)")
         n = self.p.saturation_order
         x = i / gap
         rx = (x / self.x_s) ** n
         den = (1.0 + rx) ** (1.0 / n)
         xe = x / den
-        dxe_dx = 1.0 / (den * (1.0 + rx))
-        return self.k_m * xe * xe, 2.0 * self.k_m * xe * dxe_dx / gap
+        return self.k_m * xe * xe, 2.0 * self.k_m * xe / (den * (1.0 + rx) * gap)
 
-    def _gaps(self, pos: np.ndarray) -> np.ndarray:
-        g = np.concatenate([self.s0 - pos, self.s0 + pos])
-        if np.any(g <= 0.0):
-            raise ValueError(f"rotor displacement {np.max(np.abs(pos)):.3g} m closes the magnet air gap {self.s0:.3g} m")
-        return g
+    def _forces(self, currents, pos) -> list[float]:
+        s0, cf = self.s0, self.coil_force
+        return [cf(currents[k], s0 - pos[k])[0] - cf(currents[4 + k], s0 + pos[k])[0] for k in range(4)]
 
-    def force(self, pos: np.ndarray) -> np.ndarray:
+    def force(self, pos) -> np.ndarray:
         """Total force per axis [N] at the present currents and displacements ``pos`` [m]."""
         if self.linear:
-            return self.p.c0 * pos + self.p.h_f0 * self.i_c
-        f, _ = self._coil_force(self.i_coil, self._gaps(pos))
-        return f[:4] - f[4:]
+            return self.p.c0 * np.asarray(pos) + self.p.h_f0 * self.i_c
+        return np.array(self._forces(self.i_coil, pos))
 
     def coil_currents(self) -> np.ndarray:
         """[i_up(4), i_dn(4)] [A]."""
         if self.linear:
             return np.concatenate([self.p.i_bias + self.i_c, self.p.i_bias - self.i_c])
-        return self.i_coil.copy()
+        return np.array(self.i_coil)
 
     # ---- static and initial state ---------------------------------------------------
-    def coil_reference(self, i_ref: np.ndarray) -> np.ndarray:
+    def coil_reference(self, i_ref) -> list[float]:
         """Per-coil current reference clip(i_bias +/- i_ref, 0, i_max) [A], UP then DOWN."""
-        ref = np.concatenate([self.p.i_bias + i_ref, self.p.i_bias - i_ref])
-        return np.clip(ref, 0.0, self.p.i_max)
+        b, m = self.p.i_bias, self.p.i_max
+        return [min(max(b + i_ref[k], 0.0), m) for k in range(4)] + [min(max(b - i_ref[k], 0.0), m) for k in range(4)]
 
-    def steady_currents(self, i_ref: np.ndarray) -> np.ndarray:
+    def steady_currents(self, i_ref) -> list[float]:
         """Coil currents the P-loop settles to for a constant reference and a still rotor."""
-        ref = self.coil_reference(np.asarray(i_ref, float))
-        return np.clip(self.p.k_cf * ref / (self.p.k_cf + self.p.r), 0.0, self.p.i_max)
+        p = self.p
+        return [min(max(p.k_cf * r / (p.k_cf + p.r), 0.0), p.i_max) for r in self.coil_reference(i_ref)]
 
-    def set_steady(self, i_ref: np.ndarray) -> None:
+    def set_steady(self, i_ref) -> None:
         """Initialize the current states at their steady state for the reference ``i_ref``."""
         i_ref = np.asarray(i_ref, float)
         self.i_c = i_ref.copy()
         self.i_coil = self.steady_currents(i_ref)
         ref = self.coil_reference(i_ref)
-        self.V_coil = self.p.k_cf * (ref - self.i_coil)
-        self.sat[:] = 0.0
+        self.V_coil = [self.p.k_cf * (r - i) for r, i in zip(ref, self.i_coil)]
+        self.sat = [0.0] * 4
 
-    def static_force(self, i_ref: np.ndarray, pos: np.ndarray) -> np.ndarray:
-        """Steady-state force [N] for a held reference and a still rotor at ``pos``."""
+    def static_force(self, i_ref, pos) -> np.ndarray:
+        """Steady-state force [N] for a held reference and a still rotor at ``pos`` [m]."""
         if self.linear:
-            return self.p.c0 * pos + self.p.h_f0 * np.asarray(i_ref, float)
-        i = self.steady_currents(i_ref)
-        f, _ = self._coil_force(i, self._gaps(pos))
-        return f[:4] - f[4:]
+            return self.p.c0 * np.asarray(pos, float) + self.p.h_f0 * np.asarray(i_ref, float)
+        return np.array(self._forces(self.steady_currents(i_ref), pos))
 
     # ---- stepping -------------------------------------------------------------------
-    def step(self, h: float, i_ref: np.ndarray, pos: np.ndarray, vel: np.ndarray) -> None:
+    def step(self, h: float, i_ref, pos, vel) -> None:
         """Advance the coil currents by ``h`` [s] with i_ref [A], p [m], v [m/s] held."""
         p = self.p
         if self.linear:
-            a = np.exp(-h * p.k_cf / p.L)
+            a = math.exp(-h * p.k_cf / p.L)
+            i_ref = np.asarray(i_ref, float)
             self.i_c = i_ref + (self.i_c - i_ref) * a
-            self.V_coil = np.concatenate([p.k_cf * (i_ref - self.i_c), -p.k_cf * (i_ref - self.i_c)])
+            dv = p.k_cf * (i_ref - self.i_c)
+            self.V_coil = list(dv) + list(-dv)
             return
         ref = self.coil_reference(i_ref)
-        _, dfdi = self._coil_force(self.i_coil, self._gaps(pos))
-        e = dfdi * np.concatenate([vel, -vel])          # motion voltage [V]
-        i0 = self.i_coil
-        V0 = p.k_cf * (ref - i0)
-        sat0 = np.abs(V0) > p.V_max
-        # unsaturated regime: L di/dt = k_cf ref - e - (k_cf + r) i  -> exact exponential
-        t_left = np.full(8, 0.0)
-        i_mid = i0.copy()
-        if np.any(sat0):
-            Vs = np.where(V0 > 0.0, p.V_max, -p.V_max)
-            # saturated: L di/dt = Vs - e - r i, i -> i_inf with rate r/L
-            i_inf = (Vs - e) / p.r
-            i_exit = ref - Vs / p.k_cf                  # where k_cf (ref - i) = +/- V_max
-            ratio = (i_exit - i_inf) / (i0 - i_inf)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                t_exit = np.where(ratio > 0.0, -(p.L / p.r) * np.log(ratio), np.inf)
-            t_sat = np.where(sat0, np.minimum(np.maximum(t_exit, 0.0), h), 0.0)
-            i_sat_end = i_inf + (i0 - i_inf) * np.exp(-t_sat * p.r / p.L)
-            i_mid = np.where(sat0, i_sat_end, i0)
-            t_left = t_sat
-        tau_inv = (p.k_cf + p.r) / p.L
-        i_ss = (p.k_cf * ref - e) / (p.k_cf + p.r)
-        i1 = i_ss + (i_mid - i_ss) * np.exp(-(h - t_left) * tau_inv)
-        i1 = np.clip(i1, 0.0, p.i_max)
-        self.i_coil = i1
-        V1 = np.clip(p.k_cf * (ref - i1), -p.V_max, p.V_max)
-        self.V_coil = V1
-        hit = sat0 | (i1 <= 0.0) | (i1 >= p.i_max) | (np.abs(V1) >= p.V_max)
-        self.sat = (hit[:4] | hit[4:]).astype(float)
+        k_cf, r, L, Vm, imax, s0 = p.k_cf, p.r, p.L, p.V_max, p.i_max, self.s0
+        decay = math.exp(-h * (k_cf + r) / L)
+        cf = self.coil_force
+        i_new, V_new, hit = [0.0] * 8, [0.0] * 8, [False] * 8
+        for c in range(8):
+            k = c & 3
+            up = c < 4
+            i0 = self.i_coil[c]
+            _, dfdi = cf(i0, s0 - pos[k] if up else s0 + pos[k])
+            e = dfdi * (vel[k] if up else -vel[k])        # motion voltage [V]
+            rc = ref[c]
+            V0 = k_cf * (rc - i0)
+            i_mid, t_sat, sat = i0, 0.0, abs(V0) > Vm
+            if sat:
+                # saturated: L di/dt = Vs - e - r i  ->  i_inf + (i0 - i_inf) exp(-r t/L)
+                Vs = Vm if V0 > 0.0 else -Vm
+                i_inf = (Vs - e) / r
+                ratio = (rc - Vs / k_cf - i_inf) / (i0 - i_inf)   # where |k_cf (ref - i)| = V_max
+                t_sat = min(-(L / r) * math.log(ratio), h) if 0.0 < ratio < 1.0 else h
+                i_mid = i_inf + (i0 - i_inf) * math.exp(-t_sat * r / L)
+            # linear regime: L di/dt = k_cf ref - e - (k_cf + r) i  ->  exact exponential
+            i_ss = (k_cf * rc - e) / (k_cf + r)
+            dec = decay if t_sat == 0.0 else math.exp(-(h - t_sat) * (k_cf + r) / L)
+            i1 = i_ss + (i_mid - i_ss) * dec
+            if i1 <= 0.0:
+                i1, sat = 0.0, True
+            elif i1 >= imax:
+                i1, sat = imax, True
+            V1 = k_cf * (rc - i1)
+            if V1 >= Vm or V1 <= -Vm:
+                V1, sat = (Vm if V1 > 0.0 else -Vm), True
+            i_new[c], V_new[c], hit[c] = i1, V1, sat
+        self.i_coil, self.V_coil = i_new, V_new
+        self.sat = [1.0 if (hit[k] or hit[k + 4]) else 0.0 for k in range(4)]
 
     def linearization(self, i_ref: float = 0.0, pos: float = 0.0, di: float = 1e-4, dp: float = 1e-8) -> tuple[float, float]:
         """(h_f [N/A], c [N/m]) of one axis at a static reference and position, by differences."""

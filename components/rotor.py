@@ -41,9 +41,16 @@ class RotorModel:
     @classmethod
     def from_dict(cls, d: dict) -> "RotorModel":
         """Build from the dict of a ``models/<machine>/rotor.toml`` file, checking shapes."""
-        M = np.asarray(d["M"], float)
+        arr = {}
+        for k in ("M", "K", "D", "G", "B_b", "B_bal", "C_S", "gravity_modal_mass"):
+            if k not in d:
+                raise ValueError(f"rotor data: missing {k}")
+            try:
+                arr[k] = np.asarray(d[k], float)
+            except ValueError:
+                raise ValueError(f"rotor data: {k} is not a rectangular array of numbers") from None
+        M = arr.pop("M")
         n = M.size
-        arr = {k: np.asarray(d[k], float) for k in ("K", "D", "G", "B_b", "B_bal", "C_S", "gravity_modal_mass")}
         shapes = {"K": (n,), "D": (n,), "G": (n, n), "B_b": (n, 2), "C_S": (2, n), "gravity_modal_mass": (n,)}
         for k, s in shapes.items():
             if arr[k].shape != s:

@@ -16,6 +16,7 @@ from __future__ import annotations
 from math import pi
 
 import numpy as np
+from scipy.linalg import matrix_balance
 
 StateSpace = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
@@ -75,13 +76,19 @@ def series(a: StateSpace, b: StateSpace) -> StateSpace:
 
 
 def siso_state_space(factors: list[dict]) -> StateSpace:
-    """Continuous state space of the product of ``factors``."""
+    """Continuous state space of the product of ``factors``, diagonally balanced.
+
+    Balancing (a diagonal similarity transform) evens out the row and column norms, which
+    span many decades here (w^2 ~ 1e7); discretization at large sample periods needs it.
+    """
     if not factors:
         raise ValueError("a controller needs at least one factor")
-    ss = _tf_ss(*factor_tf(factors[0]))
+    A, B, C, D = _tf_ss(*factor_tf(factors[0]))
     for f in factors[1:]:
-        ss = series(ss, _tf_ss(*factor_tf(f)))
-    return ss
+        A, B, C, D = series((A, B, C, D), _tf_ss(*factor_tf(f)))
+    Ab, T = matrix_balance(A, permute=False)        # Ab = T^-1 A T, T diagonal
+    d = np.diag(T)
+    return Ab, B / d[:, None], C * d[None, :], D
 
 
 def frequency_response(factors: list[dict], w: np.ndarray) -> np.ndarray:

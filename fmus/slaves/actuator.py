@@ -53,9 +53,9 @@ class ActuatorSlave(AmbSlave):
                                        description="true: linearized Eq 2-3 (h_f0, c0, no saturation); false: saturating magnets"))
         self.units["linear"] = ""
         self._tunable = {self.par["i_max"], self.par["V_max"], self.par["k_cf"]}
-        self._iref = np.zeros(4)
-        self._pos = np.zeros(4)
-        self._vel = np.zeros(4)
+        self._iref = [0.0] * 4
+        self._pos = [0.0] * 4
+        self._vel = [0.0] * 4
 
     def _params(self) -> ActuatorParams:
         v = self.values
@@ -80,7 +80,7 @@ class ActuatorSlave(AmbSlave):
         v = self.values
         a = self.act
         F = a.force(self._read(self.in_p, self._pos))
-        cur = a.coil_currents()
+        cur = a.coil_currents() if a.linear else a.i_coil
         V = a.V_coil
         for i in range(4):
             v[self.out_F[i]] = float(F[i])
@@ -88,7 +88,7 @@ class ActuatorSlave(AmbSlave):
             v[self.out_id[i]] = float(cur[4 + i])
             v[self.out_Vu[i]] = float(V[i])
             v[self.out_Vd[i]] = float(V[4 + i])
-            v[self.out_sat[i]] = float(a.sat[i])
+            v[self.out_sat[i]] = a.sat[i]
         self._dirty = False
 
     def do_step(self, current_time, step_size):

@@ -88,7 +88,8 @@ class AmbSlave(Fmi2Slave):
 
     # ---- hooks ----------------------------------------------------------------------
     def _on_set(self, vr: int) -> None:
-        self._dirty = True
+        if self.DEPENDS:
+            self._dirty = True
 
     def refresh_outputs(self) -> None:
         """Write the outputs for the present state and inputs into ``self.values``."""
@@ -114,7 +115,8 @@ class AmbSlave(Fmi2Slave):
         v = self.values
         for i, x in zip(vrs, values):
             v[i] = x
-        self._dirty = True
+        if self.DEPENDS:            # outputs depend directly on inputs (feedthrough)
+            self._dirty = True
         self._after_set(vrs)
 
     def _after_set(self, vrs) -> None:

@@ -1,0 +1,32 @@
+"""In-memory recording of a run (numpy arrays), for analysis scripts, tests and benchmarks."""
+from __future__ import annotations
+
+import numpy as np
+
+from .master import Observer, RunResult, Simulation
+
+
+class MemoryRecorder(Observer):
+    """Keeps every logged sample: ``rec[instance][variable]`` -> array, ``rec.t`` -> times [s]."""
+
+    def start(self, sim: Simulation) -> None:
+        self._chans = [(ch.instance, ch.names, ch.buffer, ch.index) for ch in sim.log_channels]
+        self._t: list[float] = []
+        self._rows = {inst: [] for inst, *_ in self._chans}
+        self.result: RunResult | None = None
+
+    def sample(self, t: float, k: int) -> None:
+        self._t.append(t)
+        for inst, names, buf, idx in self._chans:
+            self._rows[inst].append([buf[i] for i in idx])
+
+    def finish(self, result: RunResult) -> None:
+        self.result = result
+        self.t = np.asarray(self._t)
+        self.data = {}
+        for inst, names, _, _ in self._chans:
+            arr = np.asarray(self._rows[inst], float).reshape(len(self._t), len(names))
+            self.data[inst] = {n: arr[:, j] for j, n in enumerate(names)}
+
+    def __getitem__(self, instance: str) -> dict[str, np.ndarray]:
+        return self.data[instance]

@@ -1,0 +1,40 @@
+"""Shared fixtures: our FMUs are built once per test session into a temporary folder."""
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+LANTTO = ROOT / "models" / "lantto"
+
+
+@pytest.fixture(scope="session")
+def fmu_dir(tmp_path_factory) -> Path:
+    from fmus.build import build
+    d = tmp_path_factory.mktemp("fmus")
+    build(d)
+    os.environ["AMB_COSIM_FMU_DIR"] = str(d)
+    return d
+
+
+@pytest.fixture
+def run_file(tmp_path):
+    """Write a run TOML next to a copy-free reference of the Lantto system; returns its path."""
+    def make(body: str, name: str = "run.toml") -> Path:
+        p = tmp_path / name
+        p.write_text(f'system = "{(LANTTO / "system.ssd").as_posix()}"\n' + body)
+        return p
+    return make
+
+
+def cli(*args: str, env_fmus: Path | None = None, cwd: Path | None = None):
+    """Run the amb-cosim CLI in a subprocess (the way a user does)."""
+    import subprocess
+    env = dict(os.environ)
+    if env_fmus is not None:
+        env["AMB_COSIM_FMU_DIR"] = str(env_fmus)
+    return subprocess.run([sys.executable, "-m", "orchestrator.cli", *args], capture_output=True, text=True,
+                          env=env, cwd=cwd or ROOT, timeout=900)
