@@ -75,7 +75,7 @@ def nonlinear_constants(p: ActuatorParams) -> tuple[float, float, float]:
     s0 = p.h_f00 * p.i_bias / p.c00
     k_m = p.h_f00 * s0 ** 2 / (4.0 * p.i_bias)
     x = p.i_max / s0
-    xe = np.sqrt(p.F_static / k_m)
+    xe = math.sqrt(p.F_static / k_m)
     if xe >= x:
         raise ValueError(f"F_static {p.F_static} N needs no saturation (unsaturated force {k_m * x * x:.0f} N)")
     n = p.saturation_order
@@ -98,6 +98,7 @@ class Actuator:
         self.i_coil = [params.i_bias] * 8            # nonlinear state [A]
         self.V_coil = [0.0] * 8                      # last coil voltages [V]
         self.sat = [0.0] * 4                         # 1 where an axis hit a voltage/current limit in the last step
+        self._dfdi_at = None                         # (pos, dF/di per coil) of the last force() call
 
     # ---- force law ------------------------------------------------------------------
     def coil_force(self, i: float, gap: float) -> tuple[float, float]:
@@ -111,15 +112,21 @@ class Actuator:
         xe = x / den
         return self.k_m * xe * xe, 2.0 * self.k_m * xe / (den * (1.0 + rx) * gap)
 
-    def _forces(self, currents, pos) -> list[float]:
+    def _forces(self, currents, pos) -> tuple[list[float], list[float]]:
+        """(force per axis [N], dF/di per coil [N/A]) for coil currents and displacements."""
         s0, cf = self.s0, self.coil_force
-        return [cf(currents[k], s0 - pos[k])[0] - cf(currents[4 + k], s0 + pos[k])[0] for k in range(4)]
+        up = [cf(currents[k], s0 - pos[k]) for k in range(4)]
+        dn = [cf(currents[4 + k], s0 + pos[k]) for k in range(4)]
+        return [up[k][0] - dn[k][0] for k in range(4)], [u[1] for u in up] + [d[1] for d in dn]
 
     def force(self, pos) -> np.ndarray:
         """Total force per axis [N] at the present currents and displacements ``pos`` [m]."""
         if self.linear:
             return self.p.c0 * np.asarray(pos) + self.p.h_f0 * self.i_c
-        return np.array(self._forces(self.i_coil, pos))
+        pos = [float(x) for x in pos]
+        F, dfdi = self._forces(self.i_coil, pos)
+        self._dfdi_at = (pos, dfdi)            # reused by step() for the same state and position
+        return np.array(F)
 
     def coil_currents(self) -> np.ndarray:
         """[i_up(4), i_dn(4)] [A]."""
@@ -131,7 +138,8 @@ class Actuator:
     def coil_reference(self, i_ref) -> list[float]:
         """Per-coil current reference clip(i_bias +/- i_ref, 0, i_max) [A], UP then DOWN."""
         b, m = self.p.i_bias, self.p.i_max
-        return [min(max(b + i_ref[k], 0.0), m) for k in range(4)] + [min(max(b - i_ref[k], 0.0), m) for k in range(4)]
+        r = [float(x) for x in i_ref]
+        return [min(max(b + x, 0.0), m) for x in r] + [min(max(b - x, 0.0), m) for x in r]
 
     def steady_currents(self, i_ref) -> list[float]:
         """Coil currents the P-loop settles to for a constant reference and a still rotor."""
@@ -151,7 +159,7 @@ class Actuator:
         """Steady-state force [N] for a held reference and a still rotor at ``pos`` [m]."""
         if self.linear:
             return self.p.c0 * np.asarray(pos, float) + self.p.h_f0 * np.asarray(i_ref, float)
-        return np.array(self._forces(self.steady_currents(i_ref), pos))
+        return np.array(self._forces(self.steady_currents(i_ref), pos)[0])
 
     # ---- stepping -------------------------------------------------------------------
     def step(self, h: float, i_ref, pos, vel) -> None:
@@ -162,19 +170,21 @@ class Actuator:
             i_ref = np.asarray(i_ref, float)
             self.i_c = i_ref + (self.i_c - i_ref) * a
             dv = p.k_cf * (i_ref - self.i_c)
-            self.V_coil = list(dv) + list(-dv)
+            self.V_coil = dv.tolist() + (-dv).tolist()
             return
         ref = self.coil_reference(i_ref)
-        k_cf, r, L, Vm, imax, s0 = p.k_cf, p.r, p.L, p.V_max, p.i_max, self.s0
+        k_cf, r, L, Vm, imax = p.k_cf, p.r, p.L, p.V_max, p.i_max
         decay = math.exp(-h * (k_cf + r) / L)
-        cf = self.coil_force
+        cached = self._dfdi_at
+        pos = [float(x) for x in pos]
+        vel = [float(x) for x in vel]
+        dfdi = cached[1] if cached is not None and cached[0] == pos else self._forces(self.i_coil, pos)[1]
+        self._dfdi_at = None
         i_new, V_new, hit = [0.0] * 8, [0.0] * 8, [False] * 8
         for c in range(8):
             k = c & 3
-            up = c < 4
             i0 = self.i_coil[c]
-            _, dfdi = cf(i0, s0 - pos[k] if up else s0 + pos[k])
-            e = dfdi * (vel[k] if up else -vel[k])        # motion voltage [V]
+            e = dfdi[c] * (vel[k] if c < 4 else -vel[k])   # motion voltage [V]
             rc = ref[c]
             V0 = k_cf * (rc - i0)
             i_mid, t_sat, sat = i0, 0.0, abs(V0) > Vm

@@ -11,12 +11,10 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-from scipy.optimize import brentq
-
 import models
 from components import CHANNELS
 from components.actuator import Actuator, ActuatorParams
+from components.equilibrium import levitated_references
 from components.rotor import RotorModel
 
 from .errors import UserError
@@ -43,20 +41,12 @@ def levitated_start(instances: dict[str, FmuInstance]) -> dict[str, dict[str, ob
                         "with other FMUs set start values in [parameters] and use start = 'rest'")
     model = RotorModel.from_dict(models.load(rotor.get_value("rotor_data"), "rotor"))
     g, ang = rotor.get_value("g"), math.radians(rotor.get_value("gravity_angle"))
-    q, F = model.static_deflection((g * math.cos(ang), g * math.sin(ang)), rotor.get_value("Omega"))
-    p = model.output_matrices()["p"][:, :2 * model.n] @ q
     params = ActuatorParams(**{k: act.get_value(v) for k, v in ACTUATOR_PARAMS.items()})
-    a = Actuator(params, linear=act.get_value("linear"))
-    i_ref = np.zeros(4)
-    for k in range(4):
-        def residual(i, k=k):
-            ii = np.zeros(4)
-            ii[k] = i
-            return a.static_force(ii, p)[k] - F[k]
-        lo, hi = -params.i_max, params.i_max
-        if residual(lo) * residual(hi) > 0:
-            raise UserError(f"levitated start: the actuator cannot hold {F[k]:.0f} N at {CHANNELS[k]}")
-        i_ref[k] = brentq(residual, lo, hi, xtol=1e-12)
+    try:
+        _, _, i_ref = levitated_references(model, (g * math.cos(ang), g * math.sin(ang)), rotor.get_value("Omega"),
+                                           Actuator(params, linear=act.get_value("linear")))
+    except ValueError as e:
+        raise UserError(f"levitated start: {e}") from None
     out: dict[str, dict[str, object]] = {rotor.name: {"start_levitated": True},
                                          act.name: {f"i_ref0_{c}": float(i_ref[k]) for k, c in enumerate(CHANNELS)}}
     if ctrl is not None:

@@ -205,20 +205,33 @@ class Simulation:
         inst = self.system.instances
         order = self.system.order
         h, t0, N = self.h, self.t0, self.nsteps
+        n_inst = len(order)
         mult = [self.mult[n] for n in order]
         fmus = [inst[n] for n in order]
-        early = [self.early[n] for n in order]
-        late = [self.late[n] for n in order]
-        outs = [self.out[n] for n in order]
-        pe = [self._plans_early[n] for n in order]
-        pl = [self._plans_late[n] for n in order]
-        base = self._base
-        bases = [[base.get((n, v), 0.0) for v in self.early[n].names] for n in order]
+        names = [self.out[n].names for n in order]
+        # per instance: plain copies (dst index, src buffer, src index) and manipulated inputs
+        # (dst index, src buffer or None, src index, base value, manipulator), early and late
+        plans = []
+        for n in order:
+            bases = [self._base.get((n, v), 0.0) for v in self.early[n].names]
+            entry = []
+            for batch, plan in ((self.early[n], self._plans_early[n]), (self.late[n], self._plans_late[n])):
+                copy = [(j, src, si) for _, j, src, si, m in plan if m is None and src is not None]
+                manip = [(j, src, si, bases[j] if batch is self.early[n] else 0.0, m)
+                         for _, j, src, si, m in plan if m is not None or src is None]
+                entry.append((batch.values, copy, manip, batch.set if batch.n else None))
+            plans.append(entry)
+        gets = [self.out[n].get for n in order]
+        steps = [f.do_step for f in fmus]
+        all_due = list(range(n_inst))
+        multirate = any(m != 1 for m in mult)
         params = list(self._param_events)
         announce = list(self._announce)
+        eps = h * 1e-3
+        next_param = params[0].time - eps if params else math.inf
+        next_announce = announce[0].time - eps if announce else math.inf
         every = self.cfg.log_every
         sample = [o.sample for o in self.observers]
-        eps = h * 1e-3
         isfinite = math.isfinite
         status, message = "ok", ""
         wall0 = _time.perf_counter()
@@ -226,44 +239,48 @@ class Simulation:
         try:
             for k in range(N + 1):
                 t = t0 + k * h
-                while announce and active_at(announce[0], t, eps):
-                    e = announce.pop(0)
-                    self._event(t, "INFO", e.describe())
-                while params and active_at(params[0], t, eps):
-                    e = params.pop(0)
-                    inst[e.instance].set_value(e.variable, e.args["value"])
-                due = [k % m == 0 for m in mult]
-                for i in range(len(order)):
-                    if not due[i]:
-                        continue
-                    b = bases[i]
-                    for dst, j, src, si, m in pe[i]:
-                        x = src[si] if src is not None else b[j]
-                        dst[j] = m(t, x) if m is not None else x
-                    early[i].set()
-                    vals = outs[i].get()
+                if t >= next_announce:
+                    while announce and active_at(announce[0], t, eps):
+                        self._event(t, "INFO", announce.pop(0).describe())
+                    next_announce = announce[0].time - eps if announce else math.inf
+                if t >= next_param:
+                    while params and active_at(params[0], t, eps):
+                        e = params.pop(0)
+                        inst[e.instance].set_value(e.variable, e.args["value"])
+                    next_param = params[0].time - eps if params else math.inf
+                due = [i for i in all_due if k % mult[i] == 0] if multirate else all_due
+                for i in due:
+                    dst, copy, manip, setter = plans[i][0]
+                    for j, src, si in copy:
+                        dst[j] = src[si]
+                    for j, src, si, b, m in manip:
+                        dst[j] = m(t, src[si] if src is not None else b)
+                    if setter is not None:
+                        setter()
+                    vals = gets[i]()
                     if not isfinite(sum(vals)):
-                        bad = [nm for nm, x in zip(outs[i].names, vals) if not isfinite(x)]
+                        bad = [nm for nm, x in zip(names[i], vals) if not isfinite(x)]
                         raise _Diverged(f"{order[i]} output(s) {', '.join(bad)} not finite at t = {t:.9g} s")
-                for i in range(len(order)):
-                    if due[i] and pl[i]:
-                        for dst, j, src, si, m in pl[i]:
-                            x = src[si]
-                            dst[j] = m(t, x) if m is not None else x
-                        late[i].set()
+                for i in due:
+                    dst, copy, manip, setter = plans[i][1]
+                    if setter is not None:
+                        for j, src, si in copy:
+                            dst[j] = src[si]
+                        for j, src, si, b, m in manip:
+                            dst[j] = m(t, src[si])
+                        setter()
                 if k % every == 0:
                     for s in sample:
                         s(t, k)
                 if k == N:
                     break
-                for i in range(len(order)):
-                    if due[i]:
-                        fmus[i].do_step(t, mult[i] * h)
+                for i in due:
+                    steps[i](t, mult[i] * h)
         except _Diverged as e:
             status, message = "diverged", str(e)
         except KeyboardInterrupt:
             status, message = "interrupted", f"interrupted at t = {t0 + k * h:.6g} s"
-        except Exception as e:  # a failing FMU: report, finish the recording, re-raise below
+        except Exception as e:  # a failing FMU: report, finish the recording
             status, message = "error", f"{type(e).__name__}: {e}"
         wall = _time.perf_counter() - wall0
         result = RunResult(status, message, k, k * h, wall)

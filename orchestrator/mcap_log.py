@@ -71,9 +71,12 @@ class McapRecorder(Observer):
             sid = w.register_schema(f"amb_cosim.{ch.instance}", "jsonschema", json.dumps(schema).encode())
             cid = w.register_channel(f"/{ch.instance}", "json", sid,
                                      metadata={"units": json.dumps(dict(zip(ch.names, ch.units)))})
-            # '%r' of a float is its shortest round-trip repr, valid JSON for finite values
-            fmt = "{" + ",".join([f'"t":%r'] + [f'"{n}":%r' for n in ch.names]) + "}"
-            self._chans.append((cid, fmt, ch.buffer, ch.index))
+            # 17 significant digits round-trip every double exactly, and '%.17g' is faster than
+            # repr's shortest form; valid JSON for finite values (the master stops on non-finite)
+            fmt = "{" + ",".join(['"t":%.17g'] + [f'"{n}":%.17g' for n in ch.names]) + "}"
+            # a channel logging a whole output buffer in order is converted in one C-level slice
+            whole = ch.index == list(range(len(ch.buffer)))
+            self._chans.append((cid, fmt, ch.buffer, None if whole else ch.index))
         sid = w.register_schema("foxglove.Log", "jsonschema", json.dumps(FOXGLOVE_LOG_SCHEMA).encode())
         self._log = w.register_channel("/events", "json", sid)
         sysfile = sim.system.structure.file
@@ -98,8 +101,8 @@ class McapRecorder(Observer):
         lt = ns(t)
         add = self._w.add_message
         for cid, fmt, buf, idx in self._chans:
-            data = (fmt % (t, *[buf[i] for i in idx])).encode()
-            add(cid, lt, data, lt, self._seq)
+            vals = buf[:] if idx is None else [buf[i] for i in idx]
+            add(cid, lt, (fmt % (t, *vals)).encode(), lt, self._seq)
         self._seq += 1
 
     def event(self, t: float, level: str, message: str) -> None:

@@ -47,8 +47,10 @@ def test_currents_and_voltages_stay_within_limits():
     a = Actuator(P, linear=False)
     a.set_steady(np.zeros(4))
     rng = np.random.default_rng(1)
+    i_ref = np.zeros(4)
     for k in range(3000):
-        i_ref = rng.uniform(-12, 12, 4) if k % 50 == 0 else i_ref
+        if k % 50 == 0:
+            i_ref = rng.uniform(-12, 12, 4)
         a.step(1e-4 if k % 3 else 1e-5, i_ref, rng.uniform(-2e-4, 2e-4, 4), rng.uniform(-0.05, 0.05, 4))
         assert all(0.0 <= i <= P.i_max for i in a.i_coil)
         assert all(abs(v) <= P.V_max for v in a.V_coil)
