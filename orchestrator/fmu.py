@@ -12,8 +12,11 @@ import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
+from collections import deque
+
 from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2ValueReference
+from fmpy.fmi2 import (FMU2Slave, calloc, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2ValueReference, free)
 
 from .errors import UserError
 
@@ -46,13 +49,13 @@ class RealBatch:
     def get(self):
         """Read the FMU's values into ``self.values`` (and return the buffer)."""
         if self.n and self._get(self._c, self.vrs, self.n, self.values) > 1:
-            raise RuntimeError(f"{self._fmu.name}: fmi2GetReal failed for {self.names}")
+            raise RuntimeError(f"component {self._fmu.name!r}: fmi2GetReal failed{self._fmu.last_message()}")
         return self.values
 
     def set(self) -> None:
         """Write ``self.values`` into the FMU."""
         if self.n and self._set(self._c, self.vrs, self.n, self.values) > 1:
-            raise RuntimeError(f"{self._fmu.name}: fmi2SetReal failed for {self.names}")
+            raise RuntimeError(f"component {self._fmu.name!r}: fmi2SetReal failed{self._fmu.last_message()}")
 
 
 class FmuInstance:
@@ -80,8 +83,25 @@ class FmuInstance:
         self._unzipdir = extract(str(self.path))
         self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self._unzipdir,
                                modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
-        self.slave.instantiate()
+        self.messages: deque[str] = deque(maxlen=20)     # the FMU's warnings and errors
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
+        except Exception:
+            raise UserError(f"component {name!r}: {self.path.name} failed to instantiate{self.last_message()}") from None
         self._do_step = self.slave._functions["fmi2DoStep"]
+
+    def _log(self, env, instance, status, category, message) -> None:
+        if status >= 1:                       # warning and worse
+            text = message.decode(errors="replace") if message else ""
+            self.messages.append(" ".join(text.split()))
+
+    def last_message(self) -> str:
+        """': <the FMU's last warning or error>' or '' (for error messages)."""
+        return f": {self.messages[-1]}" if self.messages else ""
 
     def _read_dependencies(self) -> dict[str, set[str] | None]:
         """output name -> names of inputs it depends on directly (None = undeclared: all)."""
@@ -152,7 +172,7 @@ class FmuInstance:
     def do_step(self, t: float, h: float) -> None:
         status = self._do_step(self.slave.component, ctypes.c_double(t), ctypes.c_double(h), 1)
         if status > 1:
-            raise RuntimeError(f"component {self.name!r}: fmi2DoStep failed at t = {t:.9g} s (status {status})")
+            raise RuntimeError(f"component {self.name!r}: fmi2DoStep failed at t = {t:.9g} s{self.last_message()}")
 
     def close(self) -> None:
         try:

@@ -49,8 +49,10 @@ def test_state_space_realization_matches_transfer_functions():
     for f in FREQS:
         np.testing.assert_allclose(control.evalfr(sys, 1j * W * f), d.frequency_response([W * f])[0], rtol=1e-8)
     d18 = design("eq18")
+    assert d18.amplifier_lag_tau == 0.00021          # the current loop's lag is the actuator's
     for f in FREQS:
-        np.testing.assert_allclose(d18.frequency_response([W * f])[0][0, 0], C18(1j * W * f), rtol=1e-9)
+        lag = 1 / (0.00021 * 1j * W * f + 1)
+        np.testing.assert_allclose(d18.frequency_response([W * f])[0][0, 0] * lag, C18(1j * W * f), rtol=1e-9)
 
 
 @pytest.mark.parametrize("method", ["tustin", "zoh"])

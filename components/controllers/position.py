@@ -38,20 +38,33 @@ class ControllerDesign:
     blocks: tuple[list[dict], ...]  # (C,) or (C1, C2)
     alpha1_deg: float = 0.0
     alpha2_deg: float = 0.0
-    includes_amplifier_lag: bool = False
+    amplifier_lag_tau: float = 0.0  # [s] lag the seed's formula included (Eq 18/20), removed from blocks
 
     @classmethod
     def from_dict(cls, name: str, d: dict) -> "ControllerDesign":
+        """From one table of ``controllers.toml``.
+
+        A design with ``includes_amplifier_lag = true`` (Eq 18, Eq 20) ends with the current
+        loop's lag factor, which belongs to the actuator: it is removed here, so the
+        controller that runs next to an actuator model does not count it twice, and kept as
+        :attr:`amplifier_lag_tau` for comparison with the seed's transfer functions.
+        """
         st = d.get("structure", "decentralized")
         if st == "decentralized":
-            blocks = (d["C"],)
+            blocks = (list(d["C"]),)
         elif st == "rotation":
-            blocks = (d["C1"], d["C2"])
+            blocks = (list(d["C1"]), list(d["C2"]))
         else:
             raise ValueError(f"controller {name}: unknown structure {st!r} (decentralized, rotation)")
+        lag = bool(d.get("includes_amplifier_lag", False))
+        tau = 0.0
+        if lag:
+            if any(not b or b[-1]["kind"] != "lag" for b in blocks):
+                raise ValueError(f"controller {name}: includes_amplifier_lag needs a final 'lag' factor")
+            tau = blocks[0][-1]["tau"]
+            blocks = tuple(b[:-1] for b in blocks)
         return cls(name=name, structure=st, blocks=blocks, alpha1_deg=float(d.get("alpha1_deg", 0.0)),
-                   alpha2_deg=float(d.get("alpha2_deg", 0.0)),
-                   includes_amplifier_lag=bool(d.get("includes_amplifier_lag", False)))
+                   alpha2_deg=float(d.get("alpha2_deg", 0.0)), amplifier_lag_tau=tau)
 
     def plane_io(self) -> tuple[np.ndarray, np.ndarray]:
         """(R_in, R_out): per-plane input and output mixing of the SISO blocks."""
