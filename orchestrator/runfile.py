@@ -68,7 +68,6 @@ class RunConfig:
     log_every: int = 1
     log_variables: dict[str, list[str]] | None = None
     output: Path | None = None
-    text: str = ""
 
 
 def _num(d: dict, key: str, where: str, default=None) -> float:
@@ -99,7 +98,7 @@ def read_run(file: Path | str) -> RunConfig:
         raise UserError(f"{where}: unknown key(s) {', '.join(sorted(unknown))} (known: {', '.join(sorted(known))})")
     if "system" not in d:
         raise UserError(f"{where}: missing 'system' (the .ssd file)")
-    cfg = RunConfig(file=file, system=(file.parent / d["system"]).resolve(), text=text,
+    cfg = RunConfig(file=file, system=(file.parent / d["system"]).resolve(),
                     start_time=_num(d, "start_time", where, 0.0), stop_time=_num(d, "stop_time", where),
                     step=_num(d, "step", where))
     if cfg.step <= 0:

@@ -30,6 +30,20 @@ def run_file(tmp_path):
     return make
 
 
+def simulate(run_path: Path, fmu_dir: Path):
+    """Run a run file through the real FMUs, recording every logged signal in memory."""
+    from orchestrator.recorder import MemoryRecorder
+    from orchestrator.run import load
+    from orchestrator.runfile import read_run
+    sim = load(read_run(run_path), fmus=fmu_dir)
+    rec = MemoryRecorder()
+    try:
+        res = sim.run([rec])
+    finally:
+        sim.system.close()
+    return res, rec
+
+
 def cli(*args: str, env_fmus: Path | None = None, cwd: Path | None = None):
     """Run the amb-cosim CLI in a subprocess (the way a user does)."""
     import subprocess

@@ -6,18 +6,7 @@ import control
 
 import models
 from components.controllers.position import ControllerDesign, PositionController, rotation
-
-s = control.tf("s")
-W = 2 * np.pi
-
-
-def lp2(f, z):
-    return (W * f) ** 2 / (s ** 2 + 2 * z * W * f * s + (W * f) ** 2)
-
-
-def biq(fn, zn, fd, zd):
-    return (s ** 2 + 2 * zn * W * fn * s + (W * fn) ** 2) / (s ** 2 + 2 * zd * W * fd * s + (W * fd) ** 2) * (fd / fn) ** 2
-
+from loop_reference import W, biq, lp2, s
 
 # Eq 34 as printed in Lantto (1999)
 C1 = lp2(350, 0.2) * (25000 * (1 + 1 / (0.15 * s)) + 55 * s / (0.00035 * s + 1)) * biq(700, 0.15, 600, 0.15)

@@ -5,23 +5,14 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
-from conftest import cli
+from conftest import cli, simulate
 from orchestrator.readback import info
-from orchestrator.recorder import MemoryRecorder
-from orchestrator.run import load
-from orchestrator.runfile import read_run
 
 HZ = 2 * np.pi
 
 
 def run(run_file, fmu_dir, body):
-    sim = load(read_run(run_file(body)), fmus=fmu_dir)
-    rec = MemoryRecorder()
-    try:
-        res = sim.run([rec])
-    finally:
-        sim.system.close()
-    return res, rec
+    return simulate(run_file(body), fmu_dir)
 
 
 def test_speed_ramp_and_step(run_file, fmu_dir):

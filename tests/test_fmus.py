@@ -8,9 +8,7 @@ from fmpy.validation import validate_fmu
 
 import models
 from components.actuator import Actuator, ActuatorParams
-from orchestrator.recorder import MemoryRecorder
-from orchestrator.run import load
-from orchestrator.runfile import read_run
+from conftest import simulate
 
 HZ = 2 * np.pi
 IDENTS = ["AmbRotor", "AmbActuator", "AmbController"]
@@ -65,13 +63,7 @@ duration = 2e-5
 [log]
 variables = {{ rotor = ["y_1x", "y_1y"] }}
 """)
-    sim = load(read_run(run), fmus=fmu_dir)
-    rec = MemoryRecorder()
-    try:
-        sim.run([rec])
-    finally:
-        sim.system.close()
-    return rec
+    return simulate(run, fmu_dir)[1]
 
 
 def _peaks(t, y, n):
@@ -130,12 +122,7 @@ time = 0.0
 value = 1e-4
 duration = 0.02
 """)
-    sim = load(read_run(run), fmus=fmu_dir)
-    rec = MemoryRecorder()
-    try:
-        sim.run([rec])
-    finally:
-        sim.system.close()
+    rec = simulate(run, fmu_dir)[1]
     a = Actuator(ActuatorParams.from_dict(models.load("lantto", "actuator")))
     a.set_steady(np.zeros(4))
     F, iu, V = [], [], []

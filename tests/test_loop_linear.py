@@ -2,10 +2,8 @@
 import numpy as np
 import pytest
 
+from conftest import simulate
 from loop_reference import pulse_response
-from orchestrator.recorder import MemoryRecorder
-from orchestrator.run import load
-from orchestrator.runfile import read_run
 
 HZ = 2 * np.pi
 
@@ -34,13 +32,7 @@ duration = 1e-3
 every = {every}
 variables = {{ rotor = ["y_*"] }}
 """)
-    sim = load(read_run(p), fmus=fmu_dir)
-    rec = MemoryRecorder()
-    try:
-        res = sim.run([rec])
-    finally:
-        sim.system.close()
-    return res, rec
+    return simulate(p, fmu_dir)
 
 
 @pytest.mark.parametrize("speed_hz", [0.0, 540.0])

@@ -53,9 +53,9 @@ class ActuatorSlave(AmbSlave):
                                        description="true: linearized Eq 2-3 (h_f0, c0, no saturation); false: saturating magnets"))
         self.units["linear"] = ""
         self._tunable = {self.par["i_max"], self.par["V_max"], self.par["k_cf"]}
-        self._iref = [0.0] * 4
-        self._pos = [0.0] * 4
-        self._vel = [0.0] * 4
+        self._in = self.block(self.in_i, self.in_p, self.in_v)
+        self._p = self.block(self.in_p)
+        self._out = self.block(self.out_F, self.out_iu, self.out_id, self.out_Vu, self.out_Vd, self.out_sat)
 
     def _params(self) -> ActuatorParams:
         v = self.values
@@ -70,29 +70,14 @@ class ActuatorSlave(AmbSlave):
         if self._ready and not self._tunable.isdisjoint(vrs):
             self.act.p = self._params()
 
-    def _read(self, idx, arr):
-        v = self.values
-        for i in range(4):
-            arr[i] = v[idx[i]]
-        return arr
-
     def refresh_outputs(self):
-        v = self.values
         a = self.act
-        F = a.force(self._read(self.in_p, self._pos))
-        cur = a.coil_currents() if a.linear else a.i_coil
-        V = a.V_coil
-        for i in range(4):
-            v[self.out_F[i]] = float(F[i])
-            v[self.out_iu[i]] = float(cur[i])
-            v[self.out_id[i]] = float(cur[4 + i])
-            v[self.out_Vu[i]] = float(V[i])
-            v[self.out_Vd[i]] = float(V[4 + i])
-            v[self.out_sat[i]] = a.sat[i]
+        self.values[self._out] = (a.force(self.values[self._p]).tolist() + a.coil_currents().tolist()
+                                  + list(a.V_coil) + list(a.sat))
         self._dirty = False
 
     def do_step(self, current_time, step_size):
-        self.act.step(step_size, self._read(self.in_i, self._iref), self._read(self.in_p, self._pos),
-                      self._read(self.in_v, self._vel))
+        u = self.values[self._in]
+        self.act.step(step_size, u[0:4], u[4:8], u[8:12])
         self._dirty = True
         return True

@@ -86,6 +86,14 @@ class AmbSlave(Fmi2Slave):
         self.units[name] = unit
         return vr
 
+    @staticmethod
+    def block(*groups: list[int]) -> slice:
+        """The slice of ``values`` covering value references registered one after another."""
+        vrs = [vr for g in groups for vr in g]
+        if vrs != list(range(vrs[0], vrs[0] + len(vrs))):
+            raise RuntimeError("variables of a block must be registered consecutively")
+        return slice(vrs[0], vrs[-1] + 1)
+
     # ---- hooks ----------------------------------------------------------------------
     def _on_set(self, vr: int) -> None:
         if self.DEPENDS:

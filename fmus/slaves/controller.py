@@ -35,7 +35,8 @@ class ControllerSlave(AmbSlave):
             self.register_variable(String(name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
                                           description=desc))
             self.units[name] = ""
-        self._y = np.zeros(4)
+        self._in = self.block(self.in_y)
+        self._out = self.block(self.out_i)
 
     def build(self):
         designs = bundled_model(self.machine, "controllers", self.resources)
@@ -50,18 +51,8 @@ class ControllerSlave(AmbSlave):
         if self._ready:
             self.ctrl.gain = self.values[self.par_gain]
 
-    def _read_y(self):
-        v = self.values
-        y = self._y
-        for i in range(4):
-            y[i] = v[self.in_y[i]]
-        return y
-
     def refresh_outputs(self):
-        u = self.ctrl.output(self._read_y())
-        v = self.values
-        for i in range(4):
-            v[self.out_i[i]] = float(u[i])
+        self.values[self._out] = self.ctrl.output(np.array(self.values[self._in])).tolist()
         self._dirty = False
 
     def do_step(self, current_time, step_size):
@@ -69,7 +60,7 @@ class ControllerSlave(AmbSlave):
         if n < 1 or abs(n * self.ctrl.Ts - step_size) > 1e-9 * max(step_size, 1e-12) + 1e-15:
             self.log(f"step {step_size} s is not a multiple of the sample period Ts = {self.ctrl.Ts} s", Fmi2Status.error)
             return False
-        y = self._read_y()
+        y = np.array(self.values[self._in])
         for _ in range(n):
             self.ctrl.update(y)
         self._dirty = True

@@ -44,9 +44,8 @@ class RotorSlave(AmbSlave):
                                        variability=Fmi2Variability.fixed,
                                        description="start at rest in the levitated static equilibrium (sensors at zero) under gravity"))
         self.units.update({"rotor_data": "", "start_levitated": ""})
-        self._out_idx = self.out_y + self.out_p + self.out_v
-        self._F = np.zeros(4)
-        self._Fd = np.zeros(4)
+        self._in = self.block(self.in_F, self.in_Fd)
+        self._out = self.block(self.out_y, self.out_p, self.out_v, [self.out_beta])
 
     def build(self):
         v = self.values
@@ -59,20 +58,15 @@ class RotorSlave(AmbSlave):
             self.rotor.set_levitated()
 
     def refresh_outputs(self):
-        out = self.rotor.outputs()
-        v = self.values
-        for i, vr in enumerate(self._out_idx):
-            v[vr] = float(out[i])
-        v[self.out_beta] = self.rotor.beta
+        out = self.rotor.outputs().tolist()
+        out.append(self.rotor.beta)
+        self.values[self._out] = out
         self._dirty = False
 
     def do_step(self, current_time, step_size):
         v = self.values
-        F, Fd = self._F, self._Fd
-        for i in range(4):
-            F[i] = v[self.in_F[i]]
-            Fd[i] = v[self.in_Fd[i]]
+        u = v[self._in]
         self.rotor.omega = v[self.in_Omega]
-        self.rotor.step(step_size, F, Fd)
+        self.rotor.step(step_size, u[:4], u[4:])
         self.refresh_outputs()
         return True
