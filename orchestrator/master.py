@@ -117,14 +117,12 @@ class Simulation:
     def _build_buffers(self) -> None:
         inst = self.system.instances
         pos = {n: i for i, n in enumerate(self.system.order)}
-        needed = {n: [] for n in inst}
+        # logged outputs first, in channel order (a recorder then takes one slice), then the
+        # outputs only links need
+        needed = {n: list(self.channels.get(n, [])) for n in inst}
         for l in self.system.links:
             if l.src_var not in needed[l.src]:
                 needed[l.src].append(l.src_var)
-        for n, names in self.channels.items():
-            for v in names:
-                if v not in needed[n]:
-                    needed[n].append(v)
         self.out = {n: RealBatch(inst[n], needed[n]) for n in inst}
         manip: dict[tuple[str, str], list[Event]] = {}
         for e in self.cfg.events:

@@ -74,9 +74,10 @@ class McapRecorder(Observer):
             # 17 significant digits round-trip every double exactly, and '%.17g' is faster than
             # repr's shortest form; valid JSON for finite values (the master stops on non-finite)
             fmt = "{" + ",".join(['"t":%.17g'] + [f'"{n}":%.17g' for n in ch.names]) + "}"
-            # a channel logging a whole output buffer in order is converted in one C-level slice
-            whole = ch.index == list(range(len(ch.buffer)))
-            self._chans.append((cid, fmt, ch.buffer, None if whole else ch.index))
+            # logged outputs lead their instance's buffer (Simulation puts them first), so one
+            # C-level slice converts them; fall back to indexing otherwise
+            prefix = ch.index == list(range(len(ch.index)))
+            self._chans.append((cid, fmt, ch.buffer, len(ch.index) if prefix else ch.index))
         sid = w.register_schema("foxglove.Log", "jsonschema", json.dumps(FOXGLOVE_LOG_SCHEMA).encode())
         self._log = w.register_channel("/events", "json", sid)
         sysfile = sim.system.structure.file
@@ -101,7 +102,7 @@ class McapRecorder(Observer):
         lt = ns(t)
         add = self._w.add_message
         for cid, fmt, buf, idx in self._chans:
-            vals = buf[:] if idx is None else [buf[i] for i in idx]
+            vals = buf[:idx] if idx.__class__ is int else [buf[i] for i in idx]
             add(cid, lt, (fmt % (t, *vals)).encode(), lt, self._seq)
         self._seq += 1
 

@@ -1,7 +1,8 @@
 """Pictures of a run from its MCAP file: the Fig 31 view of a hammer run.
 
-Panels: sensor displacements [um] vs time; coil currents [A]; coil voltages [V]; and the
-1-end orbit (y_1y vs y_1x) [um].
+Panels: sensor displacements [um] vs time; control-current references and coil currents [A]
+(Fig 31 shows position and reference current at the 1-end); coil voltages [V]; and the 1-end
+orbit (y_1y vs y_1x) [um].
 """
 from __future__ import annotations
 
@@ -31,6 +32,7 @@ def plot_run(mcap: Path | str, out: Path | str | None = None) -> Path:
     out = Path(out) if out else mcap.with_suffix(".png")
     rot = _find(signals, "y_")
     act = _find(signals, "i_up_")
+    ref = _find(signals, "i_ref_")
     if rot is None:
         raise UserError(f"{mcap}: no sensor displacement signals (y_*) logged; nothing to plot")
     fig, ax = plt.subplots(2, 2, figsize=(12, 8), constrained_layout=True)
@@ -52,7 +54,11 @@ def plot_run(mcap: Path | str, out: Path | str | None = None) -> Path:
             if f"V_up_{k}" in a:
                 ax[1, 0].plot(ta * 1e3, a[f"V_up_{k}"], label=f"V_up_{k}")
                 ax[1, 0].plot(ta * 1e3, a[f"V_dn_{k}"], "--", label=f"V_dn_{k}")
-        ax[0, 1].set(title=f"coil currents ({atopic})", xlabel="t [ms]", ylabel="current [A]")
+        if ref is not None:
+            for k in ("1x", "2x"):
+                if f"i_ref_{k}" in ref[1]:
+                    ax[0, 1].plot(ref[1]["t"] * 1e3, ref[1][f"i_ref_{k}"], ":", lw=1.5, label=f"i_ref_{k}")
+        ax[0, 1].set(title="control-current references and coil currents", xlabel="t [ms]", ylabel="current [A]")
         ax[1, 0].set(title=f"coil voltages ({atopic})", xlabel="t [ms]", ylabel="voltage [V]")
         for a_ in (ax[0, 1], ax[1, 0]):
             a_.legend(loc="upper right", fontsize=7, ncol=2)
