@@ -92,3 +92,34 @@ Ts = 3e-5
     with open(out, "rb") as f:
         logs = [json.loads(m.data) for _, c, m in make_reader(f).iter_messages(topics=["/events"])]
     assert any(e["level"] == 4 and "fmi2DoStep" in e["message"] for e in logs)
+
+
+def test_multirate_controller_holds_its_output(run_file, fmu_dir):
+    """Controller at 10x the macro step (Ts = 100 us): output held between its samples."""
+    res, rec = run(run_file, fmu_dir, """
+stop_time = 0.05
+step = 1e-5
+[steps]
+controller = 10
+[parameters.rotor]
+g = 0.0
+[parameters.actuator]
+linear = true
+[parameters.controller]
+Ts = 1e-4
+[[events]]
+kind = "impulse"
+target = "rotor.Fd_1x"
+time = 0.001
+amplitude = 500.0
+duration = 1e-3
+[log]
+variables = { controller = ["i_ref_1x"], rotor = ["y_1x"] }
+""")
+    assert res.status == "ok"
+    u = rec["controller"]["i_ref_1x"]
+    blocks = u[: (u.size // 10) * 10].reshape(-1, 10)
+    assert np.all(blocks == blocks[:, :1])                    # constant within each sample period
+    assert np.count_nonzero(np.diff(blocks[:, 0])) > 100      # and it does change between samples
+    y = rec["rotor"]["y_1x"]
+    assert np.max(np.abs(y[rec.t > 0.04])) < 0.1 * np.max(np.abs(y))   # still a stable loop
