@@ -1,0 +1,100 @@
+"""The linear AMB loop (Lantto 1999 Fig 20 / Eq 22) assembled from the components.
+
+Blocks, channel order 1x, 2x, 1y, 2y everywhere:
+
+* plant R(s): controlled bearing forces F_cur [N] -> sensor displacements y [m]; the rotor of
+  :class:`RotorModel` with the position stiffness ``-c0 B_b B_b^T`` of the linear actuator inside
+  (Eq 22);
+* actuator G_b(s) = h_f0 k_cf / (L_dyn0 s + k_cf) per channel (Eq 3), control-current reference
+  [A] -> controlled force [N];
+* controller C(s) of :class:`ControllerDesign` (y [m] -> i_ref [A], used with a minus sign).
+
+Uncertain gains (Fig 20): ``K_in`` (4x4) multiplies the force at the plant input, ``K_out``
+(4x4) the measured displacement. The open loop cut at the plant input is
+``L_in = K_in G_b C K_out R``; cut at the plant output (sensor) ``L_out = K_out R K_in G_b C``.
+Closed loop: y = R (F_d + K_in F_cur), F_cur = -G_b C K_out y.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..actuator import ActuatorParams
+from ..controllers.position import ControllerDesign
+from ..rotor import RotorModel
+
+
+@dataclass(frozen=True)
+class LinearLoop:
+    rotor: RotorModel
+    actuator: ActuatorParams
+    controller: ControllerDesign
+
+    # ---- state-space blocks -------------------------------------------------------------
+    def plant(self, omega: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(A, B, C) of R(s) at speed ``omega`` [rad/s], position stiffness included."""
+        A, B = self.rotor.state_space(omega)
+        out = self.rotor.output_matrices()
+        A = A + B @ (self.actuator.c0 * out["p"])
+        return A, B, out["y"]
+
+    def closed_loop_matrix(self, omega: float, gain: float = 1.0, K_in: np.ndarray | None = None,
+                           K_out: np.ndarray | None = None) -> np.ndarray:
+        """State matrix of the closed loop (rotor, 4 current loops, controller)."""
+        Ap, Bp, Cp = self.plant(omega)
+        Ac, Bc, Cc, Dc = self.controller.continuous()
+        a = self.actuator
+        Kin = gain * (np.eye(4) if K_in is None else np.asarray(K_in))
+        Kout = np.eye(4) if K_out is None else np.asarray(K_out)
+        k = a.k_cf / a.L
+        nr, nc = Ap.shape[0], Ac.shape[0]
+        # states: rotor x (nr), control currents i_c (4), controller x_c (nc)
+        # x' = Ap x + Bp Kin h_f0 i_c ; i_c' = k (i_ref - i_c) ; i_ref = -(Cc x_c + Dc Kout Cp x)
+        # x_c' = Ac x_c + Bc Kout Cp x
+        A = np.zeros((nr + 4 + nc, nr + 4 + nc))
+        A[:nr, :nr] = Ap
+        A[:nr, nr:nr + 4] = Bp @ Kin * a.h_f0
+        A[nr:nr + 4, :nr] = -k * Dc @ Kout @ Cp
+        A[nr:nr + 4, nr:nr + 4] = -k * np.eye(4)
+        A[nr:nr + 4, nr + 4:] = -k * Cc
+        A[nr + 4:, :nr] = Bc @ Kout @ Cp
+        A[nr + 4:, nr + 4:] = Ac
+        return A
+
+    def poles(self, omega: float, gain: float = 1.0, **kw) -> np.ndarray:
+        """Closed-loop poles [rad/s], sorted by real part (least stable last)."""
+        p = np.linalg.eigvals(self.closed_loop_matrix(omega, gain, **kw))
+        return p[np.argsort(p.real)]
+
+    def is_stable(self, omega: float, gain: float = 1.0, **kw) -> bool:
+        return bool(np.max(self.poles(omega, gain, **kw).real) < 0.0)
+
+    # ---- frequency responses ------------------------------------------------------------
+    def plant_response(self, omega: float, w: np.ndarray) -> np.ndarray:
+        """R(jw): (len(w), 4, 4) [m/N]."""
+        A, B, C = self.plant(omega)
+        n = A.shape[0]
+        out = np.empty((len(w), 4, 4), complex)
+        for i, wi in enumerate(np.asarray(w, float)):
+            out[i] = C @ np.linalg.solve(1j * wi * np.eye(n) - A, B)
+        return out
+
+    def actuator_response(self, w: np.ndarray) -> np.ndarray:
+        """G_b(jw) per channel [N/A] (scalar, the same in all four channels)."""
+        a = self.actuator
+        return a.h_f0 * a.k_cf / (a.L * 1j * np.asarray(w, float) + a.k_cf)
+
+    def open_loop(self, omega: float, w: np.ndarray, cut: str = "input", K_in: np.ndarray | None = None,
+                  K_out: np.ndarray | None = None) -> np.ndarray:
+        """L(jw) (len(w), 4, 4) cut at the plant ``input`` (force) or ``output`` (sensor)."""
+        R = self.plant_response(omega, w)
+        C = self.controller.frequency_response(w)
+        G = self.actuator_response(w)[:, None, None]
+        Kin = np.eye(4) if K_in is None else np.asarray(K_in)
+        Kout = np.eye(4) if K_out is None else np.asarray(K_out)
+        if cut == "input":
+            return Kin @ (G * (C @ Kout @ R))
+        if cut == "output":
+            return Kout @ R @ Kin @ (G * C)
+        raise ValueError(f"cut must be 'input' or 'output', got {cut!r}")

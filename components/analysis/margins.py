@@ -1,0 +1,88 @@
+"""Stability margins of the linear loop: common gain range, sensor-error vertices, sensitivity.
+
+``gain_range`` finds the interval of a common loop-gain factor g (K_in = g I) around 1 for which
+all closed-loop poles are in the left half plane, by a logarithmic scan and bisection of the
+boundaries. With sensor-sensitivity errors the range is the intersection over the vertices of
+K_out = diag(s1, s2, s1, s2), s_k in {1 - e, 1 + e} (Sec 3.3: the one-end x and y sensors share
+their error).
+
+Sensitivity zones: the peak of the largest singular value of S = (I + L)^-1, graded with the
+boundaries commonly cited from ISO 14839-3 (2006) for AMB rotors: zone A below 3 (9.5 dB), B
+below 4 (12 dB), C below 5 (14 dB), D above.
+"""
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from .loop import LinearLoop
+
+ISO_14839_3 = (("A", 3.0), ("B", 4.0), ("C", 5.0))
+
+
+def sensor_vertices(error: float) -> list[np.ndarray]:
+    """K_out vertices diag(s1, s2, s1, s2) for a relative sensor-sensitivity error."""
+    if error == 0:
+        return [np.eye(4)]
+    out = []
+    for s1, s2 in itertools.product((1 - error, 1 + error), repeat=2):
+        out.append(np.diag([s1, s2, s1, s2]))
+    return out
+
+
+def gain_range(loop: LinearLoop, omega: float, sensor_error: float = 0.0, g_min: float = 0.02,
+               g_max: float = 50.0, tol: float = 1e-3) -> tuple[float, float]:
+    """(g_low, g_high): the stable interval of the common gain factor containing 1.
+
+    Returns (nan, nan) if the loop is unstable at g = 1 for some vertex.
+    """
+    verts = sensor_vertices(sensor_error)
+
+    def stable(g: float) -> bool:
+        return all(loop.is_stable(omega, g, K_out=K) for K in verts)
+
+    if not stable(1.0):
+        return (np.nan, np.nan)
+
+    def edge(inside: float, outside: float) -> float:
+        while abs(np.log(outside / inside)) > tol:
+            mid = np.sqrt(inside * outside)
+            if stable(mid):
+                inside = mid
+            else:
+                outside = mid
+        return inside
+
+    grid_lo = np.geomspace(1.0, g_min, 25)[1:]
+    grid_hi = np.geomspace(1.0, g_max, 25)[1:]
+    lo, prev = g_min, 1.0
+    for g in grid_lo:
+        if not stable(g):
+            lo = edge(prev, g)
+            break
+        prev = g
+    hi, prev = g_max, 1.0
+    for g in grid_hi:
+        if not stable(g):
+            hi = edge(prev, g)
+            break
+        prev = g
+    return (float(lo), float(hi))
+
+
+def sensitivity_peak(L: np.ndarray) -> tuple[float, int]:
+    """(max over frequency of the largest singular value of (I + L)^-1, index of that frequency)."""
+    n = L.shape[-1]
+    S = np.linalg.inv(np.eye(n) + L)
+    sv = np.linalg.svd(S, compute_uv=False)[..., 0]
+    k = int(np.argmax(sv))
+    return float(sv[k]), k
+
+
+def iso_zone(peak: float) -> str:
+    """ISO 14839-3 zone of a peak sensitivity (see the module docstring for the boundaries)."""
+    for zone, limit in ISO_14839_3:
+        if peak < limit:
+            return zone
+    return "D"

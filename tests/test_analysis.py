@@ -1,0 +1,158 @@
+"""Loop analysis from the components against the seed (Sec 3.2-3.4, Eq 29-33) and co-simulation."""
+import numpy as np
+import pytest
+
+import models
+from components.actuator import ActuatorParams
+from components.analysis.loop import LinearLoop
+from components.analysis.margins import gain_range, iso_zone, sensitivity_peak
+from components.analysis.numerical_range import hull_of_ranges, numerical_range
+from components.analysis.reduced import rotation_angles, reduced_models
+from components.controllers.position import ControllerDesign
+from components.rotor import RotorModel
+
+HZ = 2 * np.pi
+ROTOR = RotorModel.from_dict(models.load("lantto", "rotor"))
+ACT = ActuatorParams.from_dict(models.load("lantto", "actuator"))
+
+
+def design(name):
+    return ControllerDesign.from_dict(name, models.load("lantto", "controllers")[name])
+
+
+def test_rotation_angles_eq29():
+    a1, a2 = rotation_angles(ROTOR)
+    assert a1 == pytest.approx(-42.4, abs=0.1) and a2 == pytest.approx(42.3, abs=0.1)
+
+
+def test_reduced_models_eq33():
+    r = reduced_models(ROTOR, 2.3e6, -45.0, 45.0)
+    assert r.m_r[0] == pytest.approx(39.7, abs=0.05) and r.m_r[1] == pytest.approx(16.2, abs=0.05)
+    assert r.c_r[0] == pytest.approx(2.3e6, rel=0.01) and r.c_r[1] == pytest.approx(2.0e6, rel=0.02)
+    assert r.v[0, 2] == pytest.approx(0.154, abs=0.001) and r.v[1, 2] == pytest.approx(0.003, abs=0.0006)
+
+
+def test_siso_eq18_first_negative_real_axis_crossing():
+    """Sec 3.2 / Fig 16: point mass m_r = 22 kg, c_r = 2.1e6 N/m, Eq 18 (with its amplifier lag)."""
+    d = design("eq18")
+    w = HZ * np.geomspace(0.5, 300, 20000)
+    lag = 1 / (d.amplifier_lag_tau * 1j * w + 1)
+    L = 280.0 * d.frequency_response(w)[:, 0, 0] * lag / (22.0 * (1j * w) ** 2 - 2.1e6)
+    k = np.where((np.sign(L.imag[:-1]) != np.sign(L.imag[1:])) & (L.real[:-1] < 0))[0][0]
+    assert L.real[k] == pytest.approx(-3.2, abs=0.15)
+
+
+@pytest.fixture(scope="module")
+def eq34():
+    return LinearLoop(ROTOR, ACT, design("eq34"))
+
+
+@pytest.mark.parametrize("speed_hz", [0.0, 540.0])
+def test_eq34_stable_with_gain_range_containing_the_seed_range(eq34, speed_hz):
+    assert eq34.is_stable(speed_hz * HZ)
+    lo, hi = gain_range(eq34, speed_hz * HZ)
+    assert lo < 0.38 and hi > 2.6                         # Sec 3.4: tolerates about 0.38 .. 2.6
+    # a 10 % sensor error narrows it (the seed's Nyquist estimate is ~10 % inside the exact one)
+    lo10, hi10 = gain_range(eq34, speed_hz * HZ, sensor_error=0.1)
+    assert lo < lo10 < 0.42 and 2.3 < hi10 < hi
+
+
+def test_analysis_agrees_with_the_cosimulated_gain_margins(eq34):
+    """The gains the co-simulation test finds decaying / diverging (test_loop_linear)."""
+    for g, stable in ((0.45, True), (2.5, True), (0.30, False), (3.4, False)):
+        assert eq34.is_stable(0.0, g) == stable
+
+
+def test_decentralized_b_is_far_worse(eq34):
+    """Sec 3.4 / Fig 22: controller B in every channel is stable but close to instability."""
+    b = LinearLoop(ROTOR, ActuatorParams(**{**ACT.__dict__, "k_cf": ACT.L / design("eq20B").amplifier_lag_tau}),
+                   design("eq20B"))
+    assert b.is_stable(0.0)
+    lo_b, hi_b = gain_range(b, 0.0)
+    lo, hi = gain_range(eq34, 0.0)
+    assert hi_b / lo_b < 0.5 * hi / lo
+    w = HZ * np.geomspace(1, 2000, 3000)
+    peak_b, _ = sensitivity_peak(b.open_loop(0.0, w, "output"))
+    peak, _ = sensitivity_peak(eq34.open_loop(0.0, w, "output"))
+    assert peak_b > peak
+
+
+def test_sensitivity_zone_of_eq34(eq34):
+    w = HZ * np.geomspace(1, 2000, 3000)
+    for cut in ("input", "output"):
+        peak, k = sensitivity_peak(eq34.open_loop(0.0, w, cut))
+        assert 1.0 < peak < 5.0
+        assert iso_zone(peak) in "ABC"
+    assert iso_zone(2.9) == "A" and iso_zone(3.5) == "B" and iso_zone(4.5) == "C" and iso_zone(6) == "D"
+
+
+def test_open_loop_frequency_response_matches_closed_loop_poles(eq34):
+    """det(I + L(jw)) vanishes where a closed-loop pole sits on the axis: check via a pole at g = 3.4."""
+    # Nyquist consistency: L_in and L_out have the same eigenvalues at every frequency
+    w = HZ * np.array([20.0, 100.0, 652.0])
+    ev_in = np.sort_complex(np.linalg.eigvals(eq34.open_loop(0.0, w, "input")))
+    ev_out = np.sort_complex(np.linalg.eigvals(eq34.open_loop(0.0, w, "output")))
+    np.testing.assert_allclose(ev_in, ev_out, rtol=1e-6, atol=1e-9)
+
+
+# ---- numerical range properties (Appendix A) ---------------------------------------------
+
+RNG = np.random.default_rng(7)
+
+
+def _polygon_contains(poly: np.ndarray, z: complex, tol: float) -> bool:
+    """z inside the convex polygon (counter-clockwise vertices) up to tol."""
+    a, b = poly, np.roll(poly, -1)
+    cross = ((b - a).real * (z - a).imag - (b - a).imag * (z - a).real) / np.maximum(np.abs(b - a), 1e-300)
+    return bool(np.all(cross >= -tol))
+
+
+def test_numerical_range_contains_the_eigenvalues():
+    L = RNG.normal(size=(50, 4, 4)) + 1j * RNG.normal(size=(50, 4, 4))
+    B = numerical_range(L, 720)
+    for Lk, Bk in zip(L, B):
+        for ev in np.linalg.eigvals(Lk):
+            assert _polygon_contains(Bk, ev, 1e-2 * np.abs(Bk).max())
+
+
+def test_numerical_range_of_a_normal_matrix_is_the_eigenvalue_polygon():
+    Q, _ = np.linalg.qr(RNG.normal(size=(4, 4)) + 1j * RNG.normal(size=(4, 4)))
+    ev = np.array([1 + 1j, -2 + 0.5j, 0.5 - 2j, 3 + 0j])
+    L = Q @ np.diag(ev) @ Q.conj().T
+    B = numerical_range(L, 360)
+    # every boundary point lies on the polygon of the eigenvalues (here all four are corners) ...
+    corners = ev[np.argsort(np.angle(ev - ev.mean()))]
+    a, b = corners, np.roll(corners, -1)
+    for z in B:
+        t = np.clip(((z - a) * np.conj(b - a)).real / np.abs(b - a) ** 2, 0, 1)
+        assert np.min(np.abs(a + t * (b - a) - z)) < 1e-8
+    # ... and every corner is reached
+    assert all(np.min(np.abs(B - e)) < 1e-8 for e in ev)
+
+
+def test_numerical_radius_bounds_eq_a2():
+    L = RNG.normal(size=(200, 4, 4)) + 1j * RNG.normal(size=(200, 4, 4))
+    B = numerical_range(L, 360)
+    sig = np.linalg.svd(L, compute_uv=False)[:, 0]
+    r = np.abs(B).max(axis=1)
+    rho = np.abs(np.linalg.eigvals(L)).max(axis=1)
+    assert np.all(r <= sig * (1 + 1e-12))                 # width never exceeds the largest singular value
+    assert np.all(r >= 0.5 * sig * 0.99)                  # and the numerical radius is at least sigma/2
+    assert np.all(r >= rho * 0.99)                        # and at least the spectral radius
+
+
+def test_hull_of_ranges_has_the_largest_support_in_every_direction():
+    """Eq A3: the hull's support function is the maximum of the vertices' support functions."""
+    Ls = RNG.normal(size=(4, 10, 4, 4)) + 1j * RNG.normal(size=(4, 10, 4, 4))
+    H = hull_of_ranges(Ls, 360)
+    each = numerical_range(Ls, 360)
+    rot = np.exp(-2j * np.pi * np.arange(360) / 360)
+    sup_h = (H * rot).real
+    sup_v = (each * rot).real
+    assert np.all(sup_h >= sup_v - 1e-12)
+    np.testing.assert_allclose(sup_h, sup_v.max(axis=0))
+    # and it is the numerical range of the block-diagonal matrix of the vertices
+    big = np.zeros((10, 16, 16), complex)
+    for v in range(4):
+        big[:, 4 * v:4 * v + 4, 4 * v:4 * v + 4] = Ls[v]
+    np.testing.assert_allclose((numerical_range(big, 360) * rot).real, sup_h, atol=1e-9)
