@@ -69,6 +69,31 @@ def _plot(a) -> int:
     return 0
 
 
+def _analyze(a) -> int:
+    from . import analysis_plots as ap
+    from .analyze import analyze, format_table, loop_from_run, public
+    loop, gain, desc = loop_from_run(a.run)
+    if a.speeds:
+        try:
+            speeds = [float(x) for x in a.speeds.split(",")]
+        except ValueError:
+            raise UserError(f"--speeds takes comma-separated speeds in Hz, got {a.speeds!r}") from None
+    else:
+        speeds = sorted({0.0, desc["max_speed"]})
+    res = analyze(loop, speeds, gain=gain)
+    print(format_table(res, desc))
+    out = Path(a.output)
+    out.mkdir(parents=True, exist_ok=True)
+    figs = [ap.nyquist(res, k, out / f"nyquist_{k}Hz.png") for k in res["speeds"]]
+    figs += [ap.campbell_plot(res, out / "campbell.png"), ap.sensitivity_plot(res, loop, out / "sensitivity.png"),
+             ap.bode_plot(res, loop, out / "bode.png")]
+    print("figures          " + ", ".join(str(f) for f in figs))
+    if a.json:
+        Path(a.json).write_text(json.dumps({"description": desc, **public(res)}, indent=1))
+        print(f"results          {a.json}")
+    return 0 if all(s["stable"] for s in res["speeds"].values()) else 1
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="amb-cosim", description="Co-simulation of active-magnetic-bearing rotor systems (FMI, SSP, MCAP)")
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -89,6 +114,12 @@ def parser() -> argparse.ArgumentParser:
     pl.add_argument("mcap")
     pl.add_argument("-o", "--output", help="PNG file (default: next to the MCAP)")
     pl.set_defaults(func=_plot)
+    an = sub.add_parser("analyze", help="linear analysis of a run's system: poles, margins, sensitivity, Nyquist, Campbell")
+    an.add_argument("run", help="run file whose system (.ssd) and parameters are analysed")
+    an.add_argument("--speeds", help="speeds in Hz, comma-separated (default: 0 and the machine's maximum)")
+    an.add_argument("-o", "--output", default="analysis", help="folder for the PNG figures (default: analysis)")
+    an.add_argument("--json", help="write every result to this JSON file")
+    an.set_defaults(func=_analyze)
     return p
 
 

@@ -156,3 +156,44 @@ def test_hull_of_ranges_has_the_largest_support_in_every_direction():
     for v in range(4):
         big[:, 4 * v:4 * v + 4, 4 * v:4 * v + 4] = Ls[v]
     np.testing.assert_allclose((numerical_range(big, 360) * rot).real, sup_h, atol=1e-9)
+
+
+# ---- the generalized Nyquist diagram and the CLI front ------------------------------------
+
+def test_forbidden_region_shape_fig_a4():
+    from components.analysis.nyquist import forbidden_region
+    r = forbidden_region()                       # gains 0.5-1.5, phase 5 deg, 10 % cross-coupling
+    assert r.real.min() == pytest.approx(-2.0 * 1.1, rel=1e-3)
+    assert r.real.max() == pytest.approx(-(1 / 1.5) * np.cos(np.radians(5)) * 0.9, rel=0.02)
+    half_angle = np.degrees(np.max(np.abs(np.angle(-r))))
+    assert half_angle == pytest.approx(5 + np.degrees(np.arctan(0.1)), abs=0.3)   # alpha1 + arctan(p)
+
+
+def test_disjoint_is_a_correct_separation_test():
+    from components.analysis.numerical_range import support
+    from components.analysis.nyquist import disjoint, forbidden_region
+    r = forbidden_region()
+    near = np.diag([-1.0 + 0j, -0.2, -0.3, 0.1])          # an eigenvalue at -1: inside the region
+    far = np.diag([-0.3 + 0.0j, -0.2, 0.5j, 0.1])
+    h = support(np.stack([near, far]), 72)
+    assert list(disjoint(h, r)) == [False, True]
+
+
+def test_analyze_cli_writes_figures_and_json(tmp_path):
+    import json as js
+    from conftest import LANTTO, cli
+    out = tmp_path / "an"
+    r = cli("analyze", str(LANTTO / "hammer.toml"), "-o", str(out), "--json", str(out / "res.json"))
+    assert r.returncode == 0, r.stderr
+    d = js.loads((out / "res.json").read_text())
+    s0, s540 = d["speeds"]["0"], d["speeds"]["540"]
+    assert s0["stable"] and s540["stable"]
+    assert s0["gain_range"][0] < 0.38 and s0["gain_range"][1] > 2.6
+    assert s0["robustly_stable"] and s0["sensitivity"]["output"]["zone"] in "AB"
+    # the 1st bending mode, closed loop, at rest and split at full speed
+    c = d["campbell"]
+    assert c["speeds"][0] == 0.0 and c["speeds"][-1] == 600.0
+    assert d["reduced"]["m_r"][0] == pytest.approx(39.7, abs=0.05)
+    for name in ("nyquist_0Hz.png", "nyquist_540Hz.png", "campbell.png", "sensitivity.png", "bode.png"):
+        assert (out / name).read_bytes()[:4] == b"\x89PNG"
+    assert "gain range" in r.stdout

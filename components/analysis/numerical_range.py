@@ -26,6 +26,19 @@ def numerical_range(L: np.ndarray, directions: int = 180) -> np.ndarray:
     return np.einsum("...i,...i->...", np.conj(x), Lx)
 
 
+def support(L: np.ndarray, directions: int = 180) -> np.ndarray:
+    """Support function of phi(L), max Re(z e^{-j alpha}) over z in phi(L): (..., directions).
+
+    The largest eigenvalue of the Hermitian part of e^{-j alpha} L (eigenvalues only, about twice
+    as fast as :func:`numerical_range`). Exact at each sampled direction.
+    """
+    L = np.asarray(L, complex)
+    alpha = 2 * np.pi * np.arange(directions) / directions
+    La = np.exp(-1j * alpha)[:, None, None] * L[..., None, :, :]
+    H = 0.5 * (La + np.conj(np.swapaxes(La, -1, -2)))
+    return np.linalg.eigvalsh(H)[..., -1]
+
+
 def hull_of_ranges(Ls: np.ndarray, directions: int = 180) -> np.ndarray:
     """Boundary of the convex hull of the numerical ranges of several matrices (Eq A3).
 

@@ -1,0 +1,76 @@
+"""Generalized Nyquist diagram pieces (Lantto 1999 Sec 3.3, Appendix A).
+
+* :func:`uncertainty_region` -- phi(K_in) of Eq A6-A7 / Fig A4 for an almost diagonal input
+  gain: diagonal gains |k| in [k_min, k_max] with phase within +/- phase, cross-couplings
+  (1,3), (3,1), (2,4), (4,2) up to ``cross`` times the smaller diagonal element. The region of
+  1/k (a sector of an annulus, convexified) is widened by a circle of radius cross*|z| at every
+  boundary point z (Fig A4). The forbidden region of the diagram is its negative.
+* :func:`disjoint` -- separating-axis test between the numerical ranges and the forbidden region
+  (both convex): robust stability when they never intersect and the nominal loop is stable.
+  The unstructured diagram is conservative near a skew bending mode; the seed switches to the
+  structured version there (Eq 26, A16-A22), which is not implemented yet.
+* :func:`s_circle`, :func:`t_circle` -- constant |S(l)| = |1/(1+l)| and |T(l)| = |l/(1+l)|
+  curves of Eq A9 for drawing on the diagram.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import ConvexHull
+
+
+def _hull(points: np.ndarray) -> np.ndarray:
+    pts = np.column_stack([points.real, points.imag])
+    h = ConvexHull(pts)
+    v = pts[h.vertices]                       # counter-clockwise for 2-D hulls
+    return v[:, 0] + 1j * v[:, 1]
+
+
+def uncertainty_region(k_min: float = 0.5, k_max: float = 1.5, phase_deg: float = 5.0, cross: float = 0.1,
+                       n: int = 64) -> np.ndarray:
+    """Boundary of phi(K_in) (counter-clockwise complex polygon)."""
+    if not 0 < k_min <= k_max:
+        raise ValueError("need 0 < k_min <= k_max")
+    ph = np.radians(np.linspace(-phase_deg, phase_deg, n))
+    mags = np.array([1.0 / k_max, 1.0 / k_min])
+    base = _hull((mags[:, None] * np.exp(1j * ph)[None, :]).ravel())
+    if cross <= 0:
+        return base
+    # densify the base boundary, then add a circle of radius cross*|z| around each point
+    a, b = base, np.roll(base, -1)
+    t = np.linspace(0.0, 1.0, 16, endpoint=False)
+    edge = (a[:, None] + (b - a)[:, None] * t[None, :]).ravel()
+    circ = np.exp(2j * np.pi * np.arange(n) / n)
+    return _hull((edge[:, None] + cross * np.abs(edge)[:, None] * circ[None, :]).ravel())
+
+
+def forbidden_region(**kw) -> np.ndarray:
+    """-phi(K_in): the region the numerical ranges must avoid (same arguments)."""
+    return -uncertainty_region(**kw)
+
+
+def disjoint(support_values: np.ndarray, region: np.ndarray) -> np.ndarray:
+    """True where a numerical range misses the convex ``region`` (separating-axis test).
+
+    ``support_values`` (..., D) is the range's support function at the D directions
+    alpha_k = 2 pi k / D (see :func:`numerical_range.support`), D even. Disjoint when for some
+    alpha the range's support plus the region's support in the opposite direction is negative.
+    Exact supports make a found separation certain; missing one can only give a false alarm.
+    """
+    D = support_values.shape[-1]
+    alpha = 2 * np.pi * np.arange(D) / D
+    h_region_opposite = (region[None, :] * np.exp(-1j * (alpha[:, None] + np.pi))).real.max(axis=1)
+    return np.any(support_values + h_region_opposite < 0.0, axis=-1)
+
+
+def s_circle(s: float, n: int = 200) -> np.ndarray:
+    """Points l with |1/(1+l)| = s: the circle |l + 1| = 1/s."""
+    return -1.0 + np.exp(2j * np.pi * np.arange(n + 1) / n) / s
+
+
+def t_circle(t: float, n: int = 200) -> np.ndarray:
+    """Points l with |l/(1+l)| = t (an Apollonius circle; t = 1 is the line Re l = -1/2)."""
+    if abs(t - 1.0) < 1e-12:
+        return -0.5 + 1j * np.linspace(-10, 10, n + 1)
+    c = -t * t / (t * t - 1.0)
+    r = t / abs(t * t - 1.0)
+    return c + r * np.exp(2j * np.pi * np.arange(n + 1) / n)

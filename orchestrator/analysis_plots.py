@@ -1,0 +1,128 @@
+"""Figures of ``amb-cosim analyze``: generalized Nyquist diagram, Campbell, Bode, sensitivity."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from components.analysis.margins import ISO_14839_3
+from components.analysis.nyquist import forbidden_region, s_circle, t_circle
+
+
+
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def nyquist(res: dict, speed_key: str, out: Path) -> Path:
+    """Numerical ranges (hull over the sensor-error vertices) at the GND frequencies."""
+    plt = _plt()
+    s = res["speeds"][speed_key]
+    fig, ax = plt.subplots(figsize=(8, 7), constrained_layout=True)
+    forb = forbidden_region()
+    ax.fill(forb.real, forb.imag, color="0.3", alpha=0.6, label="forbidden region -phi(K_in)")
+    for val, style in ((2.0, "--"), (1.5, ":")):
+        c = s_circle(val)
+        ax.plot(c.real, c.imag, "b" + style, lw=0.8, label=f"|S| = {val:g}")
+        c = t_circle(val)
+        ax.plot(c.real, c.imag, "r" + style, lw=0.8, label=f"|T| = {val:g}")
+    cmap = plt.get_cmap("viridis")
+    n = len(s["_ranges"])
+    for i, (fq, r) in enumerate(s["_ranges"].items()):
+        filled = fq % 100 == 0
+        ax.fill(r.real, r.imag, color="k" if filled else cmap(i / n), alpha=0.8 if filled else 0.35,
+                lw=0.5, ec="k")
+        ax.annotate(f"{fq}", (r.real.mean(), r.imag.mean()), fontsize=7, ha="center")
+    ax.plot([-1], [0], "r+", ms=12)
+    ax.set(xlim=(-4, 1.5), ylim=(-3, 3), aspect="equal", xlabel="Re", ylabel="Im",
+           title=f"generalized Nyquist diagram, {s['speed_hz']:g} Hz speed, 10 % sensor error\n"
+                 f"{'robustly stable' if s['robustly_stable'] else 'NOT robustly stable'} up to "
+                 f"{s['robust_band_hz'][1]:g} Hz (filled black: even hundreds of Hz)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="lower right")
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def campbell_plot(res: dict, out: Path) -> Path:
+    plt = _plt()
+    c = res["campbell"]
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 8), sharex=True, constrained_layout=True)
+    colors = {"forward": "tab:red", "backward": "tab:blue", "planar": "0.4"}
+    for sp, cl, ff in zip(c["speeds"], c["closed_loop"], c["free_free"]):
+        for m in cl:
+            a1.plot(sp, m["frequency"], "o", ms=3, color=colors[m["whirl"]])
+            a2.plot(sp, m["damping"], "o", ms=3, color=colors[m["whirl"]])
+        for m in ff:
+            a1.plot(sp, m["frequency"], "x", ms=3, color=colors[m["whirl"]], alpha=0.5)
+    sp = np.array(c["speeds"])
+    a1.plot(sp, sp, "k--", lw=0.8, label="1x speed")
+    for lab, col in colors.items():
+        a1.plot([], [], "o", color=col, label=f"closed loop, {lab}")
+    a1.plot([], [], "kx", label="free-free rotor")
+    a1.set(ylabel="whirl frequency [Hz]", ylim=(0, 1400), title="Campbell diagram")
+    a1.legend(fontsize=7)
+    a2.set(xlabel="speed [Hz]", ylabel="damping ratio", yscale="log", ylim=(1e-3, 1.2))
+    for a in (a1, a2):
+        a.grid(alpha=0.3)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def sensitivity_plot(res: dict, loop, out: Path) -> Path:
+    plt = _plt()
+    f = res["frequencies"]
+    fig, ax = plt.subplots(figsize=(9, 5), constrained_layout=True)
+    for key, s in res["speeds"].items():
+        for cut, ls in (("input", "-"), ("output", "--")):
+            L = res["gain"] * loop.open_loop(2 * np.pi * s["speed_hz"], 2 * np.pi * f, cut)
+            S = np.linalg.inv(np.eye(4) + L)
+            sv = np.linalg.svd(S, compute_uv=False)[:, 0]
+            ax.semilogx(f, 20 * np.log10(sv), ls, label=f"{s['speed_hz']:g} Hz, plant {cut}")
+    for zone, lim in ISO_14839_3:
+        ax.axhline(20 * np.log10(lim), color="0.5", lw=0.8)
+        ax.text(f[0], 20 * np.log10(lim) + 0.3, f"zone {zone} / next", fontsize=7)
+    ax.set(xlabel="frequency [Hz]", ylabel="max singular value of S [dB]", title="sensitivity (ISO 14839-3 zones)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def bode_plot(res: dict, loop, out: Path) -> Path:
+    """Fig 27: controller x actuator and open loop in the rotated (translation / conical) channels."""
+    from components.controllers.position import rotation
+    plt = _plt()
+    f = res["frequencies"]
+    w = 2 * np.pi * f
+    d = loop.controller
+    R1 = rotation(d.alpha1_deg if d.structure == "rotation" else -45.0)
+    R2 = rotation(d.alpha2_deg if d.structure == "rotation" else 45.0)
+    C = d.frequency_response(w)[:, :2, :2]
+    G = loop.actuator_response(w)
+    R = loop.plant_response(0.0, w)[:, :2, :2]
+    CG = np.einsum("ij,fjk,kl->fil", R2.T, C, R1.T) * G[:, None, None]     # diagonal in rotated coordinates
+    Lr = np.einsum("ij,fjk,kl->fil", R1, R, R2) @ CG
+    fig, ax = plt.subplots(2, 2, figsize=(12, 7), sharex=True, constrained_layout=True)
+    for k, ls in ((0, "-"), (1, "--")):
+        ax[0, 0].loglog(f, np.abs(CG[:, k, k]), ls, label=f"channel {k + 1}")
+        ax[1, 0].semilogx(f, np.degrees(np.unwrap(np.angle(CG[:, k, k]))), ls)
+        ax[0, 1].loglog(f, np.abs(Lr[:, k, k]), ls, label=f"channel {k + 1}")
+        ax[1, 1].semilogx(f, np.degrees(np.unwrap(np.angle(Lr[:, k, k]))), ls)
+    ax[0, 0].set(title="controller x actuator [N/m]")
+    ax[0, 1].set(title="open loop (rotated channels, 0 Hz speed)")
+    ax[1, 0].set(xlabel="frequency [Hz]", ylabel="phase [deg]")
+    ax[1, 1].set(xlabel="frequency [Hz]")
+    for a in ax.ravel():
+        a.grid(alpha=0.3, which="both")
+        a.axvline(652.0, color="0.6", lw=0.6)
+    ax[0, 0].legend(fontsize=8)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out

@@ -1,0 +1,160 @@
+"""``amb-cosim analyze``: linear analysis of a run's system from the same model data.
+
+The loop is assembled by :class:`components.analysis.loop.LinearLoop` from the parameters the
+``.ssd`` (and the run file's ``[parameters]``) give our FMUs: the rotor data, the linear
+actuator constants (Eq 3: h_f0, c0, k_cf, L_dyn) and the controller design and gain. Results per
+speed: stability and least-damped closed-loop poles, stable range of a common gain factor (with
+and without 10 % sensor-sensitivity error), sensitivity peaks at plant input and output with
+their ISO 14839-3 zone, the robust-stability verdict of the generalized Nyquist diagram, and the
+closest approach of the numerical ranges to -1; plus the Campbell diagram and the reduced
+models of Eq 29-31.
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+import models
+from components.actuator import ActuatorParams
+from components.analysis.campbell import campbell
+from components.analysis.loop import LinearLoop
+from components.analysis.margins import gain_range, iso_zone, sensitivity_peak, sensor_vertices
+from components.analysis.numerical_range import hull_of_ranges, support
+from components.analysis.nyquist import disjoint, forbidden_region
+from components.analysis.reduced import reduced_models, rotation_angles
+from components.controllers.position import ControllerDesign
+from components.rotor import RotorModel
+
+from .errors import UserError
+from .runfile import read_run
+from .ssp import read_ssd
+
+HZ = 2 * np.pi
+GND_FREQS = [5, 10, 20, 40, 60, 80, 100, 150, 200, 250, 300, 350, 400, 450, 500]   # Fig 22 / Fig 29 [Hz]
+CHECK_DIRECTIONS = 72          # directions of the separating-axis check (exact supports, 5 deg apart)
+UNSTRUCTURED_BAND_HZ = 500.0   # the unstructured diagram's band in Fig 29; above it the seed uses the
+                               # structured version near the bending mode (not implemented yet)
+ACT_KEYS = {"i_bias": "i_bias", "i_max": "i_max", "V_max": "V_max", "k_cf": "k_cf", "L_dyn": "L", "r": "r",
+            "h_f0": "h_f0", "c0": "c0", "h_f00": "h_f00", "c00": "c00", "F_static": "F_static"}
+
+
+def loop_from_run(run: Path | str) -> tuple[LinearLoop, float, dict]:
+    """(loop, controller gain, description) for the system of a run file."""
+    cfg = read_run(run)
+    structure = read_ssd(cfg.system)
+    found = {}
+    for name, comp in structure.components.items():
+        ident = Path(comp.source).stem
+        if ident in ("AmbRotor", "AmbActuator", "AmbController"):
+            found[ident] = {**comp.parameters, **cfg.parameters.get(name, {})}
+    missing = {"AmbRotor", "AmbActuator", "AmbController"} - set(found)
+    if missing:
+        raise UserError(f"analyze needs our rotor, actuator and controller FMUs in {cfg.system.name}; "
+                        f"missing: {', '.join(sorted(missing))}")
+    r, a, c = found["AmbRotor"], found["AmbActuator"], found["AmbController"]
+    machine = r.get("rotor_data", "lantto")
+    rotor_data = models.load(machine, "rotor")
+    act = ActuatorParams.from_dict(models.load("lantto", "actuator"))
+    act = replace(act, **{ACT_KEYS[k]: float(v) for k, v in a.items() if k in ACT_KEYS})
+    designs = models.load(c.get("machine", "lantto"), "controllers")
+    dname = c.get("design", "eq34")
+    if dname not in designs:
+        raise UserError(f"unknown controller design {dname!r}; known: {', '.join(sorted(designs))}")
+    loop = LinearLoop(RotorModel.from_dict(rotor_data), act, ControllerDesign.from_dict(dname, designs[dname]))
+    desc = {"system": str(cfg.system), "machine": machine, "controller": dname,
+            "max_speed": float(rotor_data.get("max_speed", 0.0))}
+    return loop, float(c.get("gain", 1.0)), desc
+
+
+def analyze(loop: LinearLoop, speeds_hz: list[float], gain: float = 1.0, sensor_error: float = 0.1,
+            f_min: float = 1.0, f_max: float = 2000.0, n_freq: int = 2000) -> dict:
+    """All results as plain data (see the module docstring)."""
+    w = HZ * np.geomspace(f_min, f_max, n_freq)
+    forb = forbidden_region()
+    res: dict = {"gain": gain, "sensor_error": sensor_error, "speeds": {}}
+    for f in speeds_hz:
+        om = HZ * f
+        poles = loop.poles(om, gain)
+        osc = poles[(poles.imag > 0)]
+        least = sorted(osc, key=lambda s: -s.real / abs(s))[:6]
+        lo, hi = gain_range(loop, om)
+        lo_e, hi_e = gain_range(loop, om, sensor_error=sensor_error)
+        sens = {}
+        for cut in ("input", "output"):
+            L = gain * loop.open_loop(om, w, cut)
+            pk, k = sensitivity_peak(L)
+            sens[cut] = {"peak": pk, "peak_db": 20 * np.log10(pk), "frequency": w[k] / HZ, "zone": iso_zone(pk)}
+        verts = np.stack([loop.open_loop(om, w, "input", K_out=K) * gain for K in sensor_vertices(sensor_error)])
+        h = support(verts, CHECK_DIRECTIONS).max(axis=0)       # hull over the sensor-error vertices
+        clear = disjoint(h, forb)
+        low = w / HZ <= UNSTRUCTURED_BAND_HZ
+        k_plot = np.array([int(np.argmin(np.abs(w / HZ - fq))) for fq in GND_FREQS])
+        ranges = hull_of_ranges(verts[:, k_plot], 180)
+        # distance of -1 to the numerical ranges: -1 outside a convex range at distance
+        # max over alpha of (Re(-e^{-j alpha}) - h(alpha)) (0 if inside)
+        alpha = 2 * np.pi * np.arange(CHECK_DIRECTIONS) / CHECK_DIRECTIONS
+        dist = np.maximum((-np.cos(alpha))[None, :] - h, 0.0).max(axis=1)
+        k = int(np.argmin(dist))
+        res["speeds"][f"{f:g}"] = {
+            "speed_hz": f,
+            "stable": bool(np.max(poles.real) < 0),
+            "max_real_part": float(np.max(poles.real)),
+            "least_damped": [{"frequency": float(s.imag / HZ), "damping": float(-s.real / abs(s))} for s in least],
+            "gain_range": [lo, hi],
+            "gain_range_sensor_error": [lo_e, hi_e],
+            "sensitivity": sens,
+            "robustly_stable": bool(np.all(clear[low]) and np.max(poles.real) < 0),
+            "robust_band_hz": [f_min, UNSTRUCTURED_BAND_HZ],
+            "forbidden_region_hit_hz": [float(x) for x in (w[~clear] / HZ)],
+            "closest_to_minus_one": {"distance": float(dist[k]), "frequency": float(w[k] / HZ)},
+            "_ranges": dict(zip(GND_FREQS, ranges)),
+        }
+    res["frequencies"] = w / HZ
+    top = max(speeds_hz) if speeds_hz else 0.0
+    res["campbell"] = campbell(loop, np.linspace(0.0, max(top, 600.0), 31))
+    a1, a2 = rotation_angles(loop.rotor)
+    red = reduced_models(loop.rotor, loop.actuator.c0, loop.controller.alpha1_deg or -45.0,
+                         loop.controller.alpha2_deg or 45.0)
+    res["reduced"] = {"alpha1_deg": a1, "alpha2_deg": a2, "m_r": list(red.m_r), "c_r": list(red.c_r),
+                      "v_bending1": [float(red.v[0, 2]), float(red.v[1, 2])]}
+    return res
+
+
+def public(res: dict) -> dict:
+    """The JSON-serializable part of :func:`analyze` results."""
+    def clean(x):
+        if isinstance(x, dict):
+            return {k: clean(v) for k, v in x.items() if not k.startswith("_")}
+        if isinstance(x, (list, tuple)):
+            return [clean(v) for v in x]
+        if isinstance(x, np.ndarray):
+            return x.tolist()
+        if isinstance(x, (np.floating, np.integer)):
+            return x.item()
+        if isinstance(x, float) and not np.isfinite(x):
+            return None
+        return x
+    return clean({k: v for k, v in res.items() if k != "frequencies"})
+
+
+def format_table(res: dict, desc: dict) -> str:
+    lines = [f"system {desc['system']}  controller {desc['controller']}  gain {res['gain']:g}",
+             f"{'speed':>7} {'stable':>6} {'gain range':>15} {'w/ sensor err':>15} {'|S|max in':>10} {'|S|max out':>11} {'zone':>5} {'GND robust':>10}"]
+    for s in res["speeds"].values():
+        g, ge = s["gain_range"], s["gain_range_sensor_error"]
+        si, so = s["sensitivity"]["input"], s["sensitivity"]["output"]
+        zone = max(si["zone"], so["zone"])
+        lines.append(f"{s['speed_hz']:>5g}Hz {'yes' if s['stable'] else 'NO':>6} {g[0]:>6.3f}..{g[1]:<7.3f}"
+                     f"{ge[0]:>6.3f}..{ge[1]:<7.3f} {si['peak']:>10.2f} {so['peak']:>11.2f} {zone:>5} "
+                     f"{'yes' if s['robustly_stable'] else 'no':>10}")
+    lines.append("least damped closed-loop modes:")
+    for s in res["speeds"].values():
+        m = ", ".join(f"{x['frequency']:.1f} Hz ({x['damping']:.4f})" for x in s["least_damped"][:3])
+        lines.append(f"  {s['speed_hz']:>5g} Hz: {m}")
+    r = res["reduced"]
+    lines.append(f"rotation angles (Eq 29) {r['alpha1_deg']:.1f} / {r['alpha2_deg']:.1f} deg; reduced masses "
+                 f"{r['m_r'][0]:.1f} / {r['m_r'][1]:.1f} kg; stiffnesses {r['c_r'][0]:.3g} / {r['c_r'][1]:.3g} N/m")
+    lines.append("sensitivity zones: ISO 14839-3 boundaries as commonly cited (A < 3, B < 4, C < 5, D above)")
+    return "\n".join(lines)
