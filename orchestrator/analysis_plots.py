@@ -39,8 +39,8 @@ def nyquist(res: dict, speed_key: str, out: Path) -> Path:
     ax.plot([-1], [0], "r+", ms=12)
     ax.set(xlim=(-4, 1.5), ylim=(-3, 3), aspect="equal", xlabel="Re", ylabel="Im",
            title=f"generalized Nyquist diagram, {s['speed_hz']:g} Hz speed, 10 % sensor error\n"
-                 f"{'robustly stable' if s['robustly_stable'] else 'NOT robustly stable'} up to "
-                 f"{s['robust_band_hz'][1]:g} Hz (filled black: even hundreds of Hz)")
+                 f"{'robustly stable' if s['robustly_stable'] else 'NOT robustly stable'} "
+                 f"{s['robust_band_hz'][0]:g}-{s['robust_band_hz'][1]:g} Hz (black: even hundreds of Hz)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="lower right")
     fig.savefig(out, dpi=110)

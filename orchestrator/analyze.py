@@ -23,6 +23,7 @@ from components.analysis.loop import LinearLoop
 from components.analysis.margins import gain_range, iso_zone, sensitivity_peak, sensor_vertices
 from components.analysis.numerical_range import hull_of_ranges, support
 from components.analysis.nyquist import disjoint, forbidden_region
+from components.analysis.structured import structured_support
 from components.analysis.reduced import reduced_models, rotation_angles
 from components.controllers.position import ControllerDesign
 from components.rotor import RotorModel
@@ -34,8 +35,6 @@ from .ssp import read_ssd
 HZ = 2 * np.pi
 GND_FREQS = [5, 10, 20, 40, 60, 80, 100, 150, 200, 250, 300, 350, 400, 450, 500]   # Fig 22 / Fig 29 [Hz]
 CHECK_DIRECTIONS = 72          # directions of the separating-axis check (exact supports, 5 deg apart)
-UNSTRUCTURED_BAND_HZ = 500.0   # the unstructured diagram's band in Fig 29; above it the seed uses the
-                               # structured version near the bending mode (not implemented yet)
 ACT_KEYS = {"i_bias": "i_bias", "i_max": "i_max", "V_max": "V_max", "k_cf": "k_cf", "L_dyn": "L", "r": "r",
             "h_f0": "h_f0", "c0": "c0", "h_f00": "h_f00", "c00": "c00", "F_static": "F_static"}
 
@@ -89,7 +88,11 @@ def analyze(loop: LinearLoop, speeds_hz: list[float], gain: float = 1.0, sensor_
         verts = np.stack([loop.open_loop(om, w, "input", K_out=K) * gain for K in sensor_vertices(sensor_error)])
         h = support(verts, CHECK_DIRECTIONS).max(axis=0)       # hull over the sensor-error vertices
         clear = disjoint(h, forb)
-        low = w / HZ <= UNSTRUCTURED_BAND_HZ
+        # where the unstructured ranges touch the forbidden region, use the structured ones
+        touch = np.where(~clear)[0]
+        clear_s = clear.copy()
+        if touch.size:
+            clear_s[touch] = disjoint(structured_support(verts[:, touch], CHECK_DIRECTIONS), forb)
         k_plot = np.array([int(np.argmin(np.abs(w / HZ - fq))) for fq in GND_FREQS])
         ranges = hull_of_ranges(verts[:, k_plot], 180)
         # distance of -1 to the numerical ranges: -1 outside a convex range at distance
@@ -105,9 +108,10 @@ def analyze(loop: LinearLoop, speeds_hz: list[float], gain: float = 1.0, sensor_
             "gain_range": [lo, hi],
             "gain_range_sensor_error": [lo_e, hi_e],
             "sensitivity": sens,
-            "robustly_stable": bool(np.all(clear[low]) and np.max(poles.real) < 0),
-            "robust_band_hz": [f_min, UNSTRUCTURED_BAND_HZ],
-            "forbidden_region_hit_hz": [float(x) for x in (w[~clear] / HZ)],
+            "robustly_stable": bool(np.all(clear_s) and np.max(poles.real) < 0),
+            "robust_band_hz": [f_min, f_max],
+            "unstructured_hits_hz": [float(x) for x in (w[~clear] / HZ)],
+            "structured_hits_hz": [float(x) for x in (w[~clear_s] / HZ)],
             "closest_to_minus_one": {"distance": float(dist[k]), "frequency": float(w[k] / HZ)},
             "_ranges": dict(zip(GND_FREQS, ranges)),
         }
@@ -149,6 +153,11 @@ def format_table(res: dict, desc: dict) -> str:
         lines.append(f"{s['speed_hz']:>5g}Hz {'yes' if s['stable'] else 'NO':>6} {g[0]:>6.3f}..{g[1]:<7.3f}"
                      f"{ge[0]:>6.3f}..{ge[1]:<7.3f} {si['peak']:>10.2f} {so['peak']:>11.2f} {zone:>5} "
                      f"{'yes' if s['robustly_stable'] else 'no':>10}")
+    for s in res["speeds"].values():
+        hits = s["structured_hits_hz"]
+        if hits:
+            lines.append(f"  {s['speed_hz']:g} Hz: the structured numerical ranges touch the forbidden region at "
+                         f"{', '.join(f'{x:.1f}' for x in hits[:8])} Hz")
     lines.append("least damped closed-loop modes:")
     for s in res["speeds"].values():
         m = ", ".join(f"{x['frequency']:.1f} Hz ({x['damping']:.4f})" for x in s["least_damped"][:3])

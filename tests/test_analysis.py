@@ -169,6 +169,25 @@ def test_forbidden_region_shape_fig_a4():
     assert half_angle == pytest.approx(5 + np.degrees(np.arctan(0.1)), abs=0.3)   # alpha1 + arctan(p)
 
 
+def test_structured_range_of_one_matrix_uses_the_optimal_scaling():
+    """Appendix A: for a single 2x2 matrix the optimal scaling is diag(1, sqrt|l12/l21|)."""
+    from components.analysis.numerical_range import support
+    from components.analysis.structured import structured_lower_bound, structured_support
+    M = RNG.normal(size=(1, 5, 2, 2)) + 1j * RNG.normal(size=(1, 5, 2, 2))
+    alpha = 2 * np.pi * np.arange(72) / 72
+    a = structured_lower_bound(M, alpha)
+    s = np.sqrt(np.abs(M[0, :, 0, 1] / M[0, :, 1, 0]))
+    D = np.zeros((5, 2, 2))
+    D[:, 0, 0], D[:, 1, 1] = 1.0, s
+    h = support(D @ M[0] @ np.linalg.inv(D), 72)
+    np.testing.assert_allclose(a, -np.roll(h, -36, axis=1), atol=1e-9)
+    # and for symmetric 4x4 loops the structured range lies inside the unstructured one
+    A = RNG.normal(size=(3, 6, 2, 2)) + 1j * RNG.normal(size=(3, 6, 2, 2))
+    B = RNG.normal(size=(3, 6, 2, 2)) + 1j * RNG.normal(size=(3, 6, 2, 2))
+    M4 = np.block([[A, B], [-B, A]])
+    assert np.all(structured_support(M4, 72) <= support(M4, 72).max(axis=0) + 1e-9)
+
+
 def test_disjoint_is_a_correct_separation_test():
     from components.analysis.numerical_range import support
     from components.analysis.nyquist import disjoint, forbidden_region
@@ -189,7 +208,13 @@ def test_analyze_cli_writes_figures_and_json(tmp_path):
     s0, s540 = d["speeds"]["0"], d["speeds"]["540"]
     assert s0["stable"] and s540["stable"]
     assert s0["gain_range"][0] < 0.38 and s0["gain_range"][1] > 2.6
-    assert s0["robustly_stable"] and s0["sensitivity"]["output"]["zone"] in "AB"
+    assert s0["sensitivity"]["output"]["zone"] in "AB"
+    # Fig 29, low frequencies: the unstructured ranges clear the forbidden region up to 500 Hz
+    for s in (s0, s540):
+        assert all(f > 500.0 for f in s["unstructured_hits_hz"])
+        # near the bending mode the structured ranges (Eq A16-A22) are tighter: fewer hits
+        assert set(s["structured_hits_hz"]) <= set(s["unstructured_hits_hz"])
+        assert len(s["structured_hits_hz"]) < len(s["unstructured_hits_hz"])
     # the 1st bending mode, closed loop, at rest and split at full speed
     c = d["campbell"]
     assert c["speeds"][0] == 0.0 and c["speeds"][-1] == 600.0

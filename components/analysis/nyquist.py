@@ -8,7 +8,7 @@
 * :func:`disjoint` -- separating-axis test between the numerical ranges and the forbidden region
   (both convex): robust stability when they never intersect and the nominal loop is stable.
   The unstructured diagram is conservative near a skew bending mode; the seed switches to the
-  structured version there (Eq 26, A16-A22), which is not implemented yet.
+  structured version there (Eq 26, A16-A22; :mod:`structured`).
 * :func:`s_circle`, :func:`t_circle` -- constant |S(l)| = |1/(1+l)| and |T(l)| = |l/(1+l)|
   curves of Eq A9 for drawing on the diagram.
 """
