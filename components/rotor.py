@@ -107,6 +107,18 @@ class RotorModel:
         f = np.abs(lam.imag[lam.imag > 1e-6]) / (2 * np.pi)
         return np.sort(f)
 
+    def unsupported_critical_speeds(self) -> np.ndarray:
+        """Positive solutions of Eq 11, K v = W^2 (M - G) v, as speeds [Hz] (bending modes only).
+
+        The rigid-body modes give the two zero solutions; negative ones (forward whirl that the
+        speed never reaches) are dropped.
+        """
+        A = np.diag(self.M) - self.G
+        flex = self.K > 0
+        w2 = np.linalg.eigvals(np.linalg.solve(A[np.ix_(flex, flex)], np.diag(self.K[flex])))
+        w2 = w2.real[(w2.real > 0) & (np.abs(w2.imag) < 1e-9 * np.abs(w2.real))]
+        return np.sort(np.sqrt(w2)) / (2 * np.pi)
+
     def static_deflection(self, gravity: tuple[float, float], omega: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """Levitated static state with zero sensor readings.
 

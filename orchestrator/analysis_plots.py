@@ -126,3 +126,25 @@ def bode_plot(res: dict, loop, out: Path) -> Path:
     fig.savefig(out, dpi=110)
     plt.close(fig)
     return out
+
+
+def per_end_plot(res: dict, out: Path) -> Path:
+    """Fig 30: stable region of the per-end gain factors (1-end k1, 2-end k2)."""
+    plt = _plt()
+    d = res["per_end_gains"]
+    k = np.array(d["k"])
+    st = np.array(d["stable"], float)
+    fig, ax = plt.subplots(figsize=(6, 5.5), constrained_layout=True)
+    ax.contourf(k, k, st.T, levels=[-0.5, 0.5, 1.5], colors=["#f4c2c2", "#c2e0c2"])
+    ax.contour(k, k, st.T, levels=[0.5], colors="k")
+    ax.plot([1], [1], "k+", ms=12)
+    ax.set(xscale="log", yscale="log", xlabel="1-end gain factor k1", ylabel="2-end gain factor k2",
+           title=f"stable per-end gains (green), {d['speed_hz']:g} Hz speed")
+    ticks = [0.2, 0.3, 0.5, 1, 2, 3, 5]
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_ticks(ticks, [f"{t:g}" for t in ticks])
+        axis.set_minor_formatter(plt.NullFormatter())
+    ax.grid(alpha=0.3, which="both")
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out

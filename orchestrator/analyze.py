@@ -20,8 +20,8 @@ import models
 from components.actuator import ActuatorParams
 from components.analysis.campbell import campbell
 from components.analysis.loop import LinearLoop
-from components.analysis.margins import gain_range, iso_zone, sensitivity_peak, sensor_vertices
-from components.analysis.numerical_range import hull_of_ranges, support
+from components.analysis.margins import gain_range, iso_zone, per_end_map, sensitivity_peak, sensor_vertices
+from components.analysis.numerical_range import hull_of_ranges, is_symmetric_loop, support, symmetric_hull
 from components.analysis.nyquist import disjoint, forbidden_region
 from components.analysis.structured import structured_support
 from components.analysis.reduced import reduced_models, rotation_angles
@@ -34,7 +34,7 @@ from .ssp import read_ssd
 
 HZ = 2 * np.pi
 GND_FREQS = [5, 10, 20, 40, 60, 80, 100, 150, 200, 250, 300, 350, 400, 450, 500]   # Fig 22 / Fig 29 [Hz]
-CHECK_DIRECTIONS = 72          # directions of the separating-axis check (exact supports, 5 deg apart)
+CHECK_DIRECTIONS = 180         # directions of the separating-axis check (exact supports, 2 deg apart)
 ACT_KEYS = {"i_bias": "i_bias", "i_max": "i_max", "V_max": "V_max", "k_cf": "k_cf", "L_dyn": "L", "r": "r",
             "h_f0": "h_f0", "c0": "c0", "h_f00": "h_f00", "c00": "c00", "F_static": "F_static"}
 
@@ -86,7 +86,9 @@ def analyze(loop: LinearLoop, speeds_hz: list[float], gain: float = 1.0, sensor_
             pk, k = sensitivity_peak(L)
             sens[cut] = {"peak": pk, "peak_db": 20 * np.log10(pk), "frequency": w[k] / HZ, "zone": iso_zone(pk)}
         verts = np.stack([loop.open_loop(om, w, "input", K_out=K) * gain for K in sensor_vertices(sensor_error)])
-        h = support(verts, CHECK_DIRECTIONS).max(axis=0)       # hull over the sensor-error vertices
+        # hull over the sensor-error vertices (closed form for the rotationally symmetric loop)
+        symmetric = is_symmetric_loop(verts)
+        h = symmetric_hull(verts, CHECK_DIRECTIONS)[0] if symmetric else support(verts, CHECK_DIRECTIONS).max(axis=0)
         clear = disjoint(h, forb)
         # where the unstructured ranges touch the forbidden region, use the structured ones
         touch = np.where(~clear)[0]
@@ -94,7 +96,7 @@ def analyze(loop: LinearLoop, speeds_hz: list[float], gain: float = 1.0, sensor_
         if touch.size:
             clear_s[touch] = disjoint(structured_support(verts[:, touch], CHECK_DIRECTIONS), forb)
         k_plot = np.array([int(np.argmin(np.abs(w / HZ - fq))) for fq in GND_FREQS])
-        ranges = hull_of_ranges(verts[:, k_plot], 180)
+        ranges = symmetric_hull(verts[:, k_plot], 180)[1] if symmetric else hull_of_ranges(verts[:, k_plot], 180)
         # distance of -1 to the numerical ranges: -1 outside a convex range at distance
         # max over alpha of (Re(-e^{-j alpha}) - h(alpha)) (0 if inside)
         alpha = 2 * np.pi * np.arange(CHECK_DIRECTIONS) / CHECK_DIRECTIONS
@@ -105,6 +107,8 @@ def analyze(loop: LinearLoop, speeds_hz: list[float], gain: float = 1.0, sensor_
             "stable": bool(np.max(poles.real) < 0),
             "max_real_part": float(np.max(poles.real)),
             "least_damped": [{"frequency": float(s.imag / HZ), "damping": float(-s.real / abs(s))} for s in least],
+            "poles": [{"real": float(p.real), "imag": float(p.imag), "frequency": float(abs(p.imag) / HZ),
+                       "damping": float(-p.real / abs(p)) if abs(p) > 0 else 1.0} for p in poles if p.imag >= 0],
             "gain_range": [lo, hi],
             "gain_range_sensor_error": [lo_e, hi_e],
             "sensitivity": sens,
@@ -116,6 +120,10 @@ def analyze(loop: LinearLoop, speeds_hz: list[float], gain: float = 1.0, sensor_
             "_ranges": dict(zip(GND_FREQS, ranges)),
         }
     res["frequencies"] = w / HZ
+    k = np.round(np.geomspace(0.2, 5.0, 25), 4)
+    res["per_end_gains"] = {"k": k.tolist(), "speed_hz": speeds_hz[0] if speeds_hz else 0.0,
+                            "stable": per_end_map(loop, HZ * (speeds_hz[0] if speeds_hz else 0.0), k, k).tolist()}
+    res["unsupported_critical_speeds_hz"] = loop.rotor.unsupported_critical_speeds().tolist()
     top = max(speeds_hz) if speeds_hz else 0.0
     res["campbell"] = campbell(loop, np.linspace(0.0, max(top, 600.0), 31))
     a1, a2 = rotation_angles(loop.rotor)
@@ -163,6 +171,7 @@ def format_table(res: dict, desc: dict) -> str:
         m = ", ".join(f"{x['frequency']:.1f} Hz ({x['damping']:.4f})" for x in s["least_damped"][:3])
         lines.append(f"  {s['speed_hz']:>5g} Hz: {m}")
     r = res["reduced"]
+    lines.append("unsupported critical speeds (Eq 11): " + ", ".join(f"{x:.0f} Hz" for x in res["unsupported_critical_speeds_hz"]))
     lines.append(f"rotation angles (Eq 29) {r['alpha1_deg']:.1f} / {r['alpha2_deg']:.1f} deg; reduced masses "
                  f"{r['m_r'][0]:.1f} / {r['m_r'][1]:.1f} kg; stiffnesses {r['c_r'][0]:.3g} / {r['c_r'][1]:.3g} N/m")
     lines.append("sensitivity zones: ISO 14839-3 boundaries as commonly cited (A < 3, B < 4, C < 5, D above)")

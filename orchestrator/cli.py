@@ -86,7 +86,7 @@ def _analyze(a) -> int:
     out.mkdir(parents=True, exist_ok=True)
     figs = [ap.nyquist(res, k, out / f"nyquist_{k}Hz.png") for k in res["speeds"]]
     figs += [ap.campbell_plot(res, out / "campbell.png"), ap.sensitivity_plot(res, loop, out / "sensitivity.png"),
-             ap.bode_plot(res, loop, out / "bode.png")]
+             ap.bode_plot(res, loop, out / "bode.png"), ap.per_end_plot(res, out / "per_end_gains.png")]
     print("figures          " + ", ".join(str(f) for f in figs))
     if a.json:
         Path(a.json).write_text(json.dumps({"description": desc, **public(res)}, indent=1))
@@ -133,6 +133,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("amb-cosim: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:          # output piped into e.g. `head`: stop quietly
+        sys.stderr.close()
+        return 0
 
 
 if __name__ == "__main__":

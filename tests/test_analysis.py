@@ -188,6 +188,24 @@ def test_structured_range_of_one_matrix_uses_the_optimal_scaling():
     assert np.all(structured_support(M4, 72) <= support(M4, 72).max(axis=0) + 1e-9)
 
 
+def test_closed_form_hull_of_symmetric_loops_equals_the_general_one():
+    from components.analysis.numerical_range import ellipse_range, is_symmetric_loop, support, symmetric_hull
+    M = RNG.normal(size=(30, 2, 2)) + 1j * RNG.normal(size=(30, 2, 2))
+    sup, pts = ellipse_range(M, 180)
+    np.testing.assert_allclose(sup, support(M, 180), atol=1e-12)
+    rot = np.exp(-2j * np.pi * np.arange(180) / 180)
+    np.testing.assert_allclose((pts * rot).real, sup, atol=1e-12)          # the points attain the support
+    A = RNG.normal(size=(4, 20, 2, 2)) + 1j * RNG.normal(size=(4, 20, 2, 2))
+    B = RNG.normal(size=(4, 20, 2, 2)) + 1j * RNG.normal(size=(4, 20, 2, 2))
+    M4 = np.block([[A, B], [-B, A]])
+    assert is_symmetric_loop(M4) and not is_symmetric_loop(RNG.normal(size=(3, 4, 4)))
+    np.testing.assert_allclose(symmetric_hull(M4, 180)[0], support(M4, 180).max(axis=0), atol=1e-12)
+    # the AMB loop has that structure, at rest and spinning
+    loop = LinearLoop(ROTOR, ACT, design("eq34"))
+    for sp in (0.0, 540.0):
+        assert is_symmetric_loop(loop.open_loop(sp * HZ, HZ * np.array([10.0, 300.0, 660.0])))
+
+
 def test_disjoint_is_a_correct_separation_test():
     from components.analysis.numerical_range import support
     from components.analysis.nyquist import disjoint, forbidden_region
@@ -219,6 +237,12 @@ def test_analyze_cli_writes_figures_and_json(tmp_path):
     c = d["campbell"]
     assert c["speeds"][0] == 0.0 and c["speeds"][-1] == 600.0
     assert d["reduced"]["m_r"][0] == pytest.approx(39.7, abs=0.05)
-    for name in ("nyquist_0Hz.png", "nyquist_540Hz.png", "campbell.png", "sensitivity.png", "bode.png"):
+    assert d["unsupported_critical_speeds_hz"][0] == pytest.approx(685.0, rel=0.03)
+    k = np.array(d["per_end_gains"]["k"])
+    st = np.array(d["per_end_gains"]["stable"])
+    i1 = int(np.argmin(np.abs(k - 1.0)))
+    assert st[i1, i1] and not st[0, 0] and not st[-1, -1]       # stable at nominal, not at 0.2 or 5
+    for name in ("nyquist_0Hz.png", "nyquist_540Hz.png", "campbell.png", "sensitivity.png", "bode.png",
+                 "per_end_gains.png"):
         assert (out / name).read_bytes()[:4] == b"\x89PNG"
     assert "gain range" in r.stdout

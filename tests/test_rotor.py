@@ -32,9 +32,7 @@ def test_forward_backward_split_at_540_hz(model):
 
 def test_unsupported_critical_speed_eq11(model):
     # Eq 11 with the modal matrices: K v = W^2 (M - G) v, first positive solution ~ 685 Hz (FEM value)
-    A = np.diag(model.M) - model.G
-    w2 = np.linalg.eigvals(np.linalg.solve(A[2:, 2:], np.diag(model.K[2:])))
-    f = np.sort(np.sqrt(w2[w2.real > 0].real)) / HZ
+    f = model.unsupported_critical_speeds()
     assert f[0] == pytest.approx(685.0, rel=0.03)
 
 

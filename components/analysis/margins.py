@@ -71,6 +71,15 @@ def gain_range(loop: LinearLoop, omega: float, sensor_error: float = 0.0, g_min:
     return (float(lo), float(hi))
 
 
+def per_end_map(loop: LinearLoop, omega: float, k1: np.ndarray, k2: np.ndarray) -> np.ndarray:
+    """Stability over per-end gains (Fig 30): K_in = diag(k1, k2, k1, k2); bool (len(k1), len(k2))."""
+    out = np.zeros((len(k1), len(k2)), bool)
+    for i, a in enumerate(k1):
+        for j, b in enumerate(k2):
+            out[i, j] = loop.is_stable(omega, 1.0, K_in=np.diag([a, b, a, b]))
+    return out
+
+
 def sensitivity_peak(L: np.ndarray) -> tuple[float, int]:
     """(max over frequency of the largest singular value of (I + L)^-1, index of that frequency)."""
     n = L.shape[-1]

@@ -16,11 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-
-def symmetric_blocks(M: np.ndarray) -> np.ndarray:
-    """(A - jB, A + jB) of M = [[A, B], [-B, A]] (..., 4, 4) -> (2, ..., 2, 2)."""
-    A, B = M[..., :2, :2], M[..., :2, 2:]
-    return np.stack([A - 1j * B, A + 1j * B])
+from .numerical_range import symmetric_blocks
 
 
 def _feasible(l11, l12, l21, l22, a):
