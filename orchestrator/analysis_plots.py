@@ -48,6 +48,31 @@ def nyquist(res: dict, speed_key: str, out: Path) -> Path:
     return out
 
 
+def bending_nyquist(res: dict, speed_key: str, out: Path) -> Path:
+    """Structured numerical ranges around the first bending mode (right-hand plots of Fig 29)."""
+    plt = _plt()
+    s = res["speeds"][speed_key]
+    freqs, polys = s["_bending"]
+    fig, ax = plt.subplots(figsize=(8, 7), constrained_layout=True)
+    forb = forbidden_region()
+    ax.fill(forb.real, forb.imag, color="0.3", alpha=0.6, label="forbidden region -phi(K_in)")
+    cmap = plt.get_cmap("plasma")
+    order = np.argsort(-np.array([np.ptp(p.real) for p in polys]))     # large ranges first (Fig 29 note)
+    for i in order:
+        ax.fill(polys[i].real, polys[i].imag, color=cmap((freqs[i] - freqs[0]) / (freqs[-1] - freqs[0] + 1e-9)),
+                alpha=0.35, lw=0.3, ec="k")
+    ax.plot([-1], [0], "r+", ms=12)
+    sm = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(freqs[0], freqs[-1]))
+    fig.colorbar(sm, ax=ax, label="frequency [Hz]")
+    ax.set(xlim=(-4, 2), ylim=(-3, 3), aspect="equal", xlabel="Re", ylabel="Im",
+           title=f"structured Nyquist diagram near the bending mode, {s['speed_hz']:g} Hz speed")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="lower right")
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
 def campbell_plot(res: dict, out: Path) -> Path:
     plt = _plt()
     c = res["campbell"]
@@ -61,10 +86,15 @@ def campbell_plot(res: dict, out: Path) -> Path:
             a1.plot(sp, m["frequency"], "x", ms=3, color=colors[m["whirl"]], alpha=0.5)
     sp = np.array(c["speeds"])
     a1.plot(sp, sp, "k--", lw=0.8, label="1x speed")
+    for fc in res.get("unsupported_critical_speeds_hz", []):
+        if fc <= sp[-1] * 1.2:
+            a1.plot(fc, fc, "k*", ms=10)
+            a1.annotate(f"unsupported critical {fc:.0f} Hz (Eq 11)", (fc, fc), fontsize=7, xytext=(-150, 15),
+                        textcoords="offset points")
     for lab, col in colors.items():
         a1.plot([], [], "o", color=col, label=f"closed loop, {lab}")
     a1.plot([], [], "kx", label="free-free rotor")
-    a1.set(ylabel="whirl frequency [Hz]", ylim=(0, 1400), title="Campbell diagram")
+    a1.set(ylabel="whirl frequency [Hz]", ylim=(0, 1400), xlim=(-10, max(sp[-1], 700) + 10), title="Campbell diagram")
     a1.legend(fontsize=7)
     a2.set(xlabel="speed [Hz]", ylabel="damping ratio", yscale="log", ylim=(1e-3, 1.2))
     for a in (a1, a2):
@@ -137,6 +167,11 @@ def per_end_plot(res: dict, out: Path) -> Path:
     fig, ax = plt.subplots(figsize=(6, 5.5), constrained_layout=True)
     ax.contourf(k, k, st.T, levels=[-0.5, 0.5, 1.5], colors=["#f4c2c2", "#c2e0c2"])
     ax.contour(k, k, st.T, levels=[0.5], colors="k")
+    se = np.array(d["stable_with_sensor_error"], float)
+    ax.contour(k, k, se.T, levels=[0.5], colors="k", linestyles="--")
+    ax.plot([], [], "k-", label="nominal sensors")
+    ax.plot([], [], "k--", label=f"{100 * res['sensor_error']:g} % sensor error")
+    ax.legend(fontsize=8, loc="lower left")
     ax.plot([1], [1], "k+", ms=12)
     ax.set(xscale="log", yscale="log", xlabel="1-end gain factor k1", ylabel="2-end gain factor k2",
            title=f"stable per-end gains (green), {d['speed_hz']:g} Hz speed")

@@ -22,7 +22,7 @@ from components.analysis.campbell import campbell
 from components.analysis.loop import LinearLoop
 from components.analysis.margins import gain_range, iso_zone, per_end_map, sensitivity_peak, sensor_vertices
 from components.analysis.numerical_range import hull_of_ranges, is_symmetric_loop, support, symmetric_hull
-from components.analysis.nyquist import disjoint, forbidden_region
+from components.analysis.nyquist import disjoint, forbidden_region, polygon_from_support
 from components.analysis.structured import structured_support
 from components.analysis.reduced import reduced_models, rotation_angles
 from components.controllers.position import ControllerDesign
@@ -35,6 +35,7 @@ from .ssp import read_ssd
 HZ = 2 * np.pi
 GND_FREQS = [5, 10, 20, 40, 60, 80, 100, 150, 200, 250, 300, 350, 400, 450, 500]   # Fig 22 / Fig 29 [Hz]
 CHECK_DIRECTIONS = 180         # directions of the separating-axis check (exact supports, 2 deg apart)
+BEND_BAND_HZ = (560.0, 760.0)  # band of the structured bending-mode diagram
 ACT_KEYS = {"i_bias": "i_bias", "i_max": "i_max", "V_max": "V_max", "k_cf": "k_cf", "L_dyn": "L", "r": "r",
             "h_f0": "h_f0", "c0": "c0", "h_f00": "h_f00", "c00": "c00", "F_static": "F_static"}
 
@@ -97,6 +98,9 @@ def analyze(loop: LinearLoop, speeds_hz: list[float], gain: float = 1.0, sensor_
             clear_s[touch] = disjoint(structured_support(verts[:, touch], CHECK_DIRECTIONS), forb)
         k_plot = np.array([int(np.argmin(np.abs(w / HZ - fq))) for fq in GND_FREQS])
         ranges = symmetric_hull(verts[:, k_plot], 180)[1] if symmetric else hull_of_ranges(verts[:, k_plot], 180)
+        # the bending-mode view of Fig 29: structured ranges around the first bending mode
+        k_bend = np.where((w / HZ >= BEND_BAND_HZ[0]) & (w / HZ <= BEND_BAND_HZ[1]))[0][::2]
+        bend = polygon_from_support(structured_support(verts[:, k_bend], 180)) if symmetric else None
         # distance of -1 to the numerical ranges: -1 outside a convex range at distance
         # max over alpha of (Re(-e^{-j alpha}) - h(alpha)) (0 if inside)
         alpha = 2 * np.pi * np.arange(CHECK_DIRECTIONS) / CHECK_DIRECTIONS
@@ -118,11 +122,14 @@ def analyze(loop: LinearLoop, speeds_hz: list[float], gain: float = 1.0, sensor_
             "structured_hits_hz": [float(x) for x in (w[~clear_s] / HZ)],
             "closest_to_minus_one": {"distance": float(dist[k]), "frequency": float(w[k] / HZ)},
             "_ranges": dict(zip(GND_FREQS, ranges)),
+            "_bending": (w[k_bend] / HZ, bend),
         }
     res["frequencies"] = w / HZ
     k = np.round(np.geomspace(0.2, 5.0, 25), 4)
+    sp0 = HZ * (speeds_hz[0] if speeds_hz else 0.0)
     res["per_end_gains"] = {"k": k.tolist(), "speed_hz": speeds_hz[0] if speeds_hz else 0.0,
-                            "stable": per_end_map(loop, HZ * (speeds_hz[0] if speeds_hz else 0.0), k, k).tolist()}
+                            "stable": per_end_map(loop, sp0, k, k).tolist(),
+                            "stable_with_sensor_error": per_end_map(loop, sp0, k, k, sensor_vertices(sensor_error)).tolist()}
     res["unsupported_critical_speeds_hz"] = loop.rotor.unsupported_critical_speeds().tolist()
     top = max(speeds_hz) if speeds_hz else 0.0
     res["campbell"] = campbell(loop, np.linspace(0.0, max(top, 600.0), 31))

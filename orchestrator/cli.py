@@ -85,6 +85,7 @@ def _analyze(a) -> int:
     out = Path(a.output)
     out.mkdir(parents=True, exist_ok=True)
     figs = [ap.nyquist(res, k, out / f"nyquist_{k}Hz.png") for k in res["speeds"]]
+    figs += [ap.bending_nyquist(res, k, out / f"nyquist_bending_{k}Hz.png") for k in res["speeds"]]
     figs += [ap.campbell_plot(res, out / "campbell.png"), ap.sensitivity_plot(res, loop, out / "sensitivity.png"),
              ap.bode_plot(res, loop, out / "bode.png"), ap.per_end_plot(res, out / "per_end_gains.png")]
     print("figures          " + ", ".join(str(f) for f in figs))

@@ -95,6 +95,20 @@ def test_open_loop_frequency_response_matches_closed_loop_poles(eq34):
     np.testing.assert_allclose(ev_in, ev_out, rtol=1e-6, atol=1e-9)
 
 
+def test_closed_loop_bending_split_at_540_hz(eq34):
+    """Sec 3.2: at full speed the bending mode splits a few percent forward and backward."""
+    from components.analysis.campbell import campbell
+    c = campbell(eq34, np.array([0.0, 540.0]))
+    rest = [m for m in c["closed_loop"][0] if 600 < m["frequency"] < 700]
+    full = [m for m in c["closed_loop"][1] if 600 < m["frequency"] < 700]
+    f0 = rest[0]["frequency"]
+    fwd = [m["frequency"] for m in full if m["whirl"] == "forward"]
+    bwd = [m["frequency"] for m in full if m["whirl"] == "backward"]
+    assert len(fwd) == 1 and len(bwd) == 1
+    assert 0.02 < fwd[0] / f0 - 1 < 0.07 and 0.02 < 1 - bwd[0] / f0 < 0.07
+    assert all(m["damping"] > 0 for m in full)                    # and both stay damped
+
+
 # ---- numerical range properties (Appendix A) ---------------------------------------------
 
 RNG = np.random.default_rng(7)
@@ -242,7 +256,9 @@ def test_analyze_cli_writes_figures_and_json(tmp_path):
     st = np.array(d["per_end_gains"]["stable"])
     i1 = int(np.argmin(np.abs(k - 1.0)))
     assert st[i1, i1] and not st[0, 0] and not st[-1, -1]       # stable at nominal, not at 0.2 or 5
-    for name in ("nyquist_0Hz.png", "nyquist_540Hz.png", "campbell.png", "sensitivity.png", "bode.png",
-                 "per_end_gains.png"):
+    se = np.array(d["per_end_gains"]["stable_with_sensor_error"])
+    assert np.all(st[se])                                        # sensor error only shrinks the region
+    for name in ("nyquist_0Hz.png", "nyquist_540Hz.png", "nyquist_bending_0Hz.png", "nyquist_bending_540Hz.png",
+                 "campbell.png", "sensitivity.png", "bode.png", "per_end_gains.png"):
         assert (out / name).read_bytes()[:4] == b"\x89PNG"
     assert "gain range" in r.stdout

@@ -69,3 +69,23 @@ def test_gain_margins_in_cosimulation(run_file, fmu_dir, gain, stable):
     else:
         grew = res.status == "diverged" or envelope(rec, 0.5, 0.6) > 10 * envelope(rec, 0.0, 0.1)
         assert grew, f"gain {gain}: expected divergence"
+
+
+@pytest.mark.slow
+def test_analysis_gain_limit_holds_in_cosimulation(run_file, fmu_dir):
+    """Two worlds, one model: just inside the analysed upper gain limit the co-simulation decays,
+    just outside it diverges."""
+    import models
+    from components.actuator import ActuatorParams
+    from components.analysis.loop import LinearLoop
+    from components.analysis.margins import gain_range
+    from components.controllers.position import ControllerDesign
+    from components.rotor import RotorModel
+    loop = LinearLoop(RotorModel.from_dict(models.load("lantto", "rotor")),
+                      ActuatorParams.from_dict(models.load("lantto", "actuator")),
+                      ControllerDesign.from_dict("eq34", models.load("lantto", "controllers")["eq34"]))
+    _, hi = gain_range(loop, 0.0)
+    res_in, rec_in = cosim(run_file, fmu_dir, gain=0.9 * hi, stop=0.6, every=10, amplitude=500.0)
+    res_out, rec_out = cosim(run_file, fmu_dir, gain=1.1 * hi, stop=0.6, every=10, amplitude=500.0)
+    assert res_in.status == "ok" and envelope(rec_in, 0.5, 0.6) < envelope(rec_in, 0.0, 0.1)
+    assert res_out.status == "diverged" or envelope(rec_out, 0.5, 0.6) > 10 * envelope(rec_out, 0.0, 0.1)

@@ -71,12 +71,17 @@ def gain_range(loop: LinearLoop, omega: float, sensor_error: float = 0.0, g_min:
     return (float(lo), float(hi))
 
 
-def per_end_map(loop: LinearLoop, omega: float, k1: np.ndarray, k2: np.ndarray) -> np.ndarray:
-    """Stability over per-end gains (Fig 30): K_in = diag(k1, k2, k1, k2); bool (len(k1), len(k2))."""
+def per_end_map(loop: LinearLoop, omega: float, k1: np.ndarray, k2: np.ndarray,
+                K_outs: list[np.ndarray] | None = None) -> np.ndarray:
+    """Stability over per-end gains (Fig 30): K_in = diag(k1, k2, k1, k2); bool (len(k1), len(k2)).
+
+    With ``K_outs`` (e.g. :func:`sensor_vertices`) a point is stable only if it is for every K_out.
+    """
+    Ks = K_outs or [np.eye(4)]
     out = np.zeros((len(k1), len(k2)), bool)
     for i, a in enumerate(k1):
         for j, b in enumerate(k2):
-            out[i, j] = loop.is_stable(omega, 1.0, K_in=np.diag([a, b, a, b]))
+            out[i, j] = all(loop.is_stable(omega, 1.0, K_in=np.diag([a, b, a, b]), K_out=K) for K in Ks)
     return out
 
 

@@ -74,3 +74,19 @@ def t_circle(t: float, n: int = 200) -> np.ndarray:
     c = -t * t / (t * t - 1.0)
     r = t / abs(t * t - 1.0)
     return c + r * np.exp(2j * np.pi * np.arange(n + 1) / n)
+
+
+def polygon_from_support(h: np.ndarray) -> np.ndarray:
+    """Boundary polygon (..., D) of a convex set from its support function at D directions.
+
+    Vertex k is the intersection of the support lines of directions k and k+1 (an outer
+    approximation that converges to the set as D grows).
+    """
+    D = h.shape[-1]
+    a = 2 * np.pi * np.arange(D) / D
+    a1, a2 = a, np.roll(a, -1)
+    h1, h2 = h, np.roll(h, -1, axis=-1)
+    det = np.sin(a2 - a1)
+    x = (h1 * np.sin(a2) - h2 * np.sin(a1)) / det
+    y = (h2 * np.cos(a1) - h1 * np.cos(a2)) / det
+    return x + 1j * y
