@@ -70,17 +70,20 @@ def ellipse_range(M: np.ndarray, directions: int = 180) -> tuple[np.ndarray, np.
     b = 0.5 * np.sqrt(np.maximum(fro2 - np.abs(l1) ** 2 - np.abs(l2) ** 2, 0.0))   # semi-minor
     f = np.abs(l1 - l2) / 2
     a = np.sqrt(f * f + b * b)                                                         # semi-major
-    phi = np.angle(l1 - l2)
+    e = l1 - l2                                               # major-axis direction
+    ae = np.abs(e)
+    cphi = np.where(ae > 0, e.real / np.where(ae > 0, ae, 1.0), 1.0)[..., None]
+    sphi = np.where(ae > 0, e.imag / np.where(ae > 0, ae, 1.0), 0.0)[..., None]
     alpha = 2 * np.pi * np.arange(directions) / directions
-    th = alpha - phi[..., None]                              # direction in the ellipse's frame
-    ux, uy = np.cos(th), np.sin(th)
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    ux = ca * cphi + sa * sphi                                # cos(alpha - phi)
+    uy = sa * cphi - ca * sphi                                # sin(alpha - phi)
     A2, B2 = (a * a)[..., None], (b * b)[..., None]
     n = np.sqrt(A2 * ux * ux + B2 * uy * uy)
-    sup = (c[..., None] * np.exp(-1j * alpha)).real + n
-    with np.errstate(invalid="ignore", divide="ignore"):
-        px = np.where(n > 0, A2 * ux / n, 0.0)
-        py = np.where(n > 0, B2 * uy / n, 0.0)
-    pts = c[..., None] + np.exp(1j * phi)[..., None] * (px + 1j * py)
+    sup = c.real[..., None] * ca + c.imag[..., None] * sa + n
+    safe = np.where(n > 0, n, 1.0)
+    px, py = A2 * ux / safe, B2 * uy / safe
+    pts = (c.real[..., None] + cphi * px - sphi * py) + 1j * (c.imag[..., None] + sphi * px + cphi * py)
     return sup, pts
 
 
