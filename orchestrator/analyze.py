@@ -41,17 +41,21 @@ ACT_KEYS = {"i_bias": "i_bias", "i_max": "i_max", "V_max": "V_max", "k_cf": "k_c
 
 
 def loop_from_run(run: Path | str) -> tuple[LinearLoop, float, dict]:
-    """(loop, controller gain, description) for the system of a run file."""
-    cfg = read_run(run)
-    structure = read_ssd(cfg.system)
+    """(loop, controller gain, description) for the system of a run file (or an ``.ssd``)."""
+    run = Path(run)
+    if run.suffix == ".ssd":                      # a system file: its bindings only
+        structure, overrides = read_ssd(run), {}
+    else:
+        cfg = read_run(run)
+        structure, overrides = read_ssd(cfg.system), cfg.parameters
     found = {}
     for name, comp in structure.components.items():
         ident = Path(comp.source).stem
         if ident in ("AmbRotor", "AmbActuator", "AmbController"):
-            found[ident] = {**comp.parameters, **cfg.parameters.get(name, {})}
+            found[ident] = {**comp.parameters, **overrides.get(name, {})}
     missing = {"AmbRotor", "AmbActuator", "AmbController"} - set(found)
     if missing:
-        raise UserError(f"analyze needs our rotor, actuator and controller FMUs in {cfg.system.name}; "
+        raise UserError(f"analyze needs our rotor, actuator and controller FMUs in {structure.file.name}; "
                         f"missing: {', '.join(sorted(missing))}")
     r, a, c = found["AmbRotor"], found["AmbActuator"], found["AmbController"]
     machine = r.get("rotor_data", "lantto")
@@ -63,7 +67,7 @@ def loop_from_run(run: Path | str) -> tuple[LinearLoop, float, dict]:
     if dname not in designs:
         raise UserError(f"unknown controller design {dname!r}; known: {', '.join(sorted(designs))}")
     loop = LinearLoop(RotorModel.from_dict(rotor_data), act, ControllerDesign.from_dict(dname, designs[dname]))
-    desc = {"system": str(cfg.system), "machine": machine, "controller": dname,
+    desc = {"system": str(structure.file), "machine": machine, "controller": dname,
             "max_speed": float(rotor_data.get("max_speed", 0.0))}
     return loop, float(c.get("gain", 1.0)), desc
 

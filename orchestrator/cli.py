@@ -116,7 +116,7 @@ def parser() -> argparse.ArgumentParser:
     pl.add_argument("-o", "--output", help="PNG file (default: next to the MCAP)")
     pl.set_defaults(func=_plot)
     an = sub.add_parser("analyze", help="linear analysis of a run's system: poles, margins, sensitivity, Nyquist, Campbell")
-    an.add_argument("run", help="run file whose system (.ssd) and parameters are analysed")
+    an.add_argument("run", help="run file whose system and parameters are analysed, or a system file (.ssd)")
     an.add_argument("--speeds", help="speeds in Hz, comma-separated (default: 0 and the machine's maximum)")
     an.add_argument("-o", "--output", default="analysis", help="folder for the PNG figures (default: analysis)")
     an.add_argument("--json", help="write every result to this JSON file")

@@ -86,6 +86,21 @@ def test_sensitivity_zone_of_eq34(eq34):
     assert iso_zone(2.9) == "A" and iso_zone(3.5) == "B" and iso_zone(4.5) == "C" and iso_zone(6) == "D"
 
 
+def test_python_control_objects_match(eq34):
+    """The loop as python-control objects: same frequency response and closed-loop poles."""
+    import control
+    w = HZ * np.array([5.0, 80.0, 400.0, 652.0])
+    for cut in ("input", "output"):
+        sys = eq34.open_loop_ss(540 * HZ, cut, K_out=np.diag([1.1, 0.9, 1.1, 0.9]))
+        ref = eq34.open_loop(540 * HZ, w, cut, K_out=np.diag([1.1, 0.9, 1.1, 0.9]))
+        for k, wk in enumerate(w):
+            np.testing.assert_allclose(control.evalfr(sys, 1j * wk), ref[k], rtol=1e-6, atol=1e-9)
+    cl = eq34.closed_loop_ss(0.0, 2.0)
+    p1 = np.sort_complex(np.linalg.eigvals(cl.A))
+    p2 = np.sort_complex(eq34.poles(0.0, 2.0))
+    assert p1.size == p2.size and np.max(p1.real) == pytest.approx(np.max(p2.real), rel=1e-6)
+
+
 def test_open_loop_frequency_response_matches_closed_loop_poles(eq34):
     """det(I + L(jw)) vanishes where a closed-loop pole sits on the axis: check via a pole at g = 3.4."""
     # Nyquist consistency: L_in and L_out have the same eigenvalues at every frequency
@@ -262,3 +277,7 @@ def test_analyze_cli_writes_figures_and_json(tmp_path):
                  "campbell.png", "sensitivity.png", "bode.png", "per_end_gains.png"):
         assert (out / name).read_bytes()[:4] == b"\x89PNG"
     assert "gain range" in r.stdout
+    # a system file works as well
+    r = cli("analyze", str(LANTTO / "system.ssd"), "--speeds", "0", "-o", str(tmp_path / "an2"))
+    assert r.returncode == 0, r.stderr
+    assert "0Hz    yes" in r.stdout

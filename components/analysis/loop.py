@@ -70,6 +70,38 @@ class LinearLoop:
     def is_stable(self, omega: float, gain: float = 1.0, **kw) -> bool:
         return bool(np.max(self.poles(omega, gain, **kw).real) < 0.0)
 
+    # ---- python-control objects --------------------------------------------------------
+    def plant_ss(self, omega: float):
+        """R(s) as a python-control ``StateSpace`` (F_cur [N] -> y [m], 4x4)."""
+        import control
+        A, B, C = self.plant(omega)
+        return control.ss(A, B, C, np.zeros((4, 4)))
+
+    def actuator_ss(self):
+        """G_b(s) I_4 as a ``StateSpace`` (i_ref [A] -> F_cur [N])."""
+        import control
+        a = self.actuator
+        k = a.k_cf / a.L
+        return control.ss(-k * np.eye(4), k * np.eye(4), a.h_f0 * np.eye(4), np.zeros((4, 4)))
+
+    def open_loop_ss(self, omega: float, cut: str = "input", K_in: np.ndarray | None = None,
+                     K_out: np.ndarray | None = None):
+        """The open loop of :meth:`open_loop` as a ``StateSpace`` (series connection)."""
+        import control
+        Kin = control.ss([], [], [], np.eye(4) if K_in is None else np.asarray(K_in))
+        Kout = control.ss([], [], [], np.eye(4) if K_out is None else np.asarray(K_out))
+        G, C, R = self.actuator_ss(), self.controller.to_control(), self.plant_ss(omega)
+        if cut == "input":
+            return Kin * G * C * Kout * R
+        if cut == "output":
+            return Kout * R * Kin * G * C
+        raise ValueError(f"cut must be 'input' or 'output', got {cut!r}")
+
+    def closed_loop_ss(self, omega: float, gain: float = 1.0):
+        """Disturbance forces at the bearings F_d [N] -> sensor displacements y [m], negative feedback."""
+        import control
+        return control.feedback(self.plant_ss(omega), gain * self.actuator_ss() * self.controller.to_control(), sign=-1)
+
     # ---- frequency responses ------------------------------------------------------------
     def plant_response(self, omega: float, w: np.ndarray) -> np.ndarray:
         """R(jw): (len(w), 4, 4) [m/N]."""
