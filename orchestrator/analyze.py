@@ -22,7 +22,8 @@ from components.analysis.campbell import campbell
 from components.analysis.loop import LinearLoop
 from components.analysis.margins import gain_range, iso_zone, per_end_map, sensitivity_peak, sensor_vertices
 from components.analysis.numerical_range import hull_of_ranges, is_symmetric_loop, support, symmetric_hull
-from components.analysis.nyquist import disjoint, forbidden_region, polygon_from_support
+from components.analysis.nyquist import (disjoint, eigenloci, forbidden_region, negative_real_crossings,
+                                         polygon_from_support)
 from components.analysis.structured import structured_support
 from components.analysis.reduced import reduced_models, rotation_angles
 from components.controllers.position import ControllerDesign
@@ -86,6 +87,7 @@ def analyze(loop: LinearLoop, speeds_hz: list[float], gain: float = 1.0, sensor_
         lo, hi = gain_range(loop, om)
         lo_e, hi_e = gain_range(loop, om, sensor_error=sensor_error)
         sens = {}
+        crossings = negative_real_crossings(w / HZ, eigenloci(gain * loop.open_loop(om, w, "input")))
         for cut in ("input", "output"):
             L = gain * loop.open_loop(om, w, cut)
             pk, k = sensitivity_peak(L)
@@ -125,6 +127,7 @@ def analyze(loop: LinearLoop, speeds_hz: list[float], gain: float = 1.0, sensor_
             "unstructured_hits_hz": [float(x) for x in (w[~clear] / HZ)],
             "structured_hits_hz": [float(x) for x in (w[~clear_s] / HZ)],
             "closest_to_minus_one": {"distance": float(dist[k]), "frequency": float(w[k] / HZ)},
+            "negative_real_crossings": crossings,
             "_ranges": dict(zip(GND_FREQS, ranges)),
             "_bending": (w[k_bend] / HZ, bend),
         }
@@ -177,6 +180,11 @@ def format_table(res: dict, desc: dict) -> str:
         if hits:
             lines.append(f"  {s['speed_hz']:g} Hz: the structured numerical ranges touch the forbidden region at "
                          f"{', '.join(f'{x:.1f}' for x in hits[:8])} Hz")
+    for s in res["speeds"].values():
+        c = [x for x in s["negative_real_crossings"] if x["frequency"] < 500][:4]
+        if c:
+            lines.append(f"  {s['speed_hz']:g} Hz: eigenloci cross the negative real axis at "
+                         + ", ".join(f"{x['value']:.2f} ({x['frequency']:.1f} Hz)" for x in c))
     lines.append("least damped closed-loop modes:")
     for s in res["speeds"].values():
         m = ", ".join(f"{x['frequency']:.1f} Hz ({x['damping']:.4f})" for x in s["least_damped"][:3])

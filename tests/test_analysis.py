@@ -267,6 +267,11 @@ def test_analyze_cli_writes_figures_and_json(tmp_path):
     assert c["speeds"][0] == 0.0 and c["speeds"][-1] == 600.0
     assert d["reduced"]["m_r"][0] == pytest.approx(39.7, abs=0.05)
     assert d["unsupported_critical_speeds_hz"][0] == pytest.approx(685.0, rel=0.03)
+    # the gain limits follow from the eigenloci crossings: a crossing at x is reached at gain -1/x;
+    # lowering the gain from 1 the first one hit is the largest -1/x below 1, raising it the smallest above
+    xs = [c["value"] for c in s0["negative_real_crossings"]]
+    assert max(-1 / x for x in xs if x < -1) == pytest.approx(s0["gain_range"][0], rel=0.01)
+    assert min(-1 / x for x in xs if -1 < x < 0) == pytest.approx(s0["gain_range"][1], rel=0.01)
     k = np.array(d["per_end_gains"]["k"])
     st = np.array(d["per_end_gains"]["stable"])
     i1 = int(np.argmin(np.abs(k - 1.0)))

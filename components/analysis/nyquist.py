@@ -90,3 +90,39 @@ def polygon_from_support(h: np.ndarray) -> np.ndarray:
     x = (h1 * np.sin(a2) - h2 * np.sin(a1)) / det
     y = (h2 * np.cos(a1) - h1 * np.cos(a2)) / det
     return x + 1j * y
+
+
+def eigenloci(L: np.ndarray) -> np.ndarray:
+    """Characteristic loci: eigenvalues of L (F, N, N) ordered continuously over frequency -> (F, N).
+
+    Each frequency's eigenvalues are matched to the previous ones by the assignment with the
+    smallest total distance (N! permutations; N = 4 here).
+    """
+    from itertools import permutations
+    ev = np.linalg.eigvals(L)
+    n = ev.shape[1]
+    perms = np.array(list(permutations(range(n))))
+    out = np.empty_like(ev)
+    out[0] = ev[0]
+    for k in range(1, ev.shape[0]):
+        cost = np.abs(ev[k][perms] - out[k - 1][None, :]).sum(axis=1)
+        out[k] = ev[k][perms[np.argmin(cost)]]
+    return out
+
+
+def negative_real_crossings(f: np.ndarray, loci: np.ndarray) -> list[dict]:
+    """Points where a characteristic locus crosses the negative real axis (linear interpolation).
+
+    Returns [{"frequency": Hz, "value": Re < 0, "locus": index}] sorted by frequency. A crossing
+    at x means a common gain factor of -1/x puts that locus through -1.
+    """
+    out = []
+    for j in range(loci.shape[1]):
+        z = loci[:, j]
+        k = np.where((np.sign(z.imag[:-1]) != np.sign(z.imag[1:])) & (z.imag[:-1] != 0))[0]
+        for i in k:
+            t = z.imag[i] / (z.imag[i] - z.imag[i + 1])
+            x = z.real[i] + t * (z.real[i + 1] - z.real[i])
+            if x < 0:
+                out.append({"frequency": float(f[i] + t * (f[i + 1] - f[i])), "value": float(x), "locus": int(j)})
+    return sorted(out, key=lambda c: c["frequency"])
