@@ -17,6 +17,15 @@ def _plt():
     return plt
 
 
+def _save(fig, axes, out: Path) -> Path:
+    """Grid on every axis, write the PNG, free the figure."""
+    for a in np.ravel(axes):
+        a.grid(alpha=0.3, which="both")
+    fig.savefig(out, dpi=110)
+    _plt().close(fig)
+    return out
+
+
 def nyquist(res: dict, speed_key: str, out: Path) -> Path:
     """Numerical ranges (hull over the sensor-error vertices) at the GND frequencies."""
     plt = _plt()
@@ -41,11 +50,8 @@ def nyquist(res: dict, speed_key: str, out: Path) -> Path:
            title=f"generalized Nyquist diagram, {s['speed_hz']:g} Hz speed, 10 % sensor error\n"
                  f"{'robustly stable' if s['robustly_stable'] else 'NOT robustly stable'} "
                  f"{s['robust_band_hz'][0]:g}-{s['robust_band_hz'][1]:g} Hz (black: even hundreds of Hz)")
-    ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="lower right")
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, ax, out)
 
 
 def bending_nyquist(res: dict, speed_key: str, out: Path) -> Path:
@@ -66,11 +72,8 @@ def bending_nyquist(res: dict, speed_key: str, out: Path) -> Path:
     fig.colorbar(sm, ax=ax, label="frequency [Hz]")
     ax.set(xlim=(-4, 2), ylim=(-3, 3), aspect="equal", xlabel="Re", ylabel="Im",
            title=f"structured Nyquist diagram near the bending mode, {s['speed_hz']:g} Hz speed")
-    ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="lower right")
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, ax, out)
 
 
 def campbell_plot(res: dict, out: Path) -> Path:
@@ -97,11 +100,7 @@ def campbell_plot(res: dict, out: Path) -> Path:
     a1.set(ylabel="whirl frequency [Hz]", ylim=(0, 1400), xlim=(-10, max(sp[-1], 700) + 10), title="Campbell diagram")
     a1.legend(fontsize=7)
     a2.set(xlabel="speed [Hz]", ylabel="damping ratio", yscale="log", ylim=(1e-3, 1.2))
-    for a in (a1, a2):
-        a.grid(alpha=0.3)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, (a1, a2), out)
 
 
 def sensitivity_plot(res: dict, loop, out: Path) -> Path:
@@ -118,11 +117,8 @@ def sensitivity_plot(res: dict, loop, out: Path) -> Path:
         ax.axhline(20 * np.log10(lim), color="0.5", lw=0.8)
         ax.text(f[0], 20 * np.log10(lim) + 0.3, f"zone {zone} / next", fontsize=7)
     ax.set(xlabel="frequency [Hz]", ylabel="max singular value of S [dB]", title="sensitivity (ISO 14839-3 zones)")
-    ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, ax, out)
 
 
 def bode_plot(res: dict, loop, out: Path) -> Path:
@@ -150,12 +146,9 @@ def bode_plot(res: dict, loop, out: Path) -> Path:
     ax[1, 0].set(xlabel="frequency [Hz]", ylabel="phase [deg]")
     ax[1, 1].set(xlabel="frequency [Hz]")
     for a in ax.ravel():
-        a.grid(alpha=0.3, which="both")
         a.axvline(652.0, color="0.6", lw=0.6)
     ax[0, 0].legend(fontsize=8)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, ax, out)
 
 
 def per_end_plot(res: dict, out: Path) -> Path:
@@ -179,7 +172,4 @@ def per_end_plot(res: dict, out: Path) -> Path:
     for axis in (ax.xaxis, ax.yaxis):
         axis.set_ticks(ticks, [f"{t:g}" for t in ticks])
         axis.set_minor_formatter(plt.NullFormatter())
-    ax.grid(alpha=0.3, which="both")
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, ax, out)

@@ -54,21 +54,16 @@ def gain_range(loop: LinearLoop, omega: float, sensor_error: float = 0.0, g_min:
                 outside = mid
         return inside
 
-    grid_lo = np.geomspace(1.0, g_min, 25)[1:]
-    grid_hi = np.geomspace(1.0, g_max, 25)[1:]
-    lo, prev = g_min, 1.0
-    for g in grid_lo:
-        if not stable(g):
-            lo = edge(prev, g)
-            break
-        prev = g
-    hi, prev = g_max, 1.0
-    for g in grid_hi:
-        if not stable(g):
-            hi = edge(prev, g)
-            break
-        prev = g
-    return (float(lo), float(hi))
+    def scan(g_end: float) -> float:
+        """Walk a log grid from 1 towards g_end; refine the first stability change."""
+        prev = 1.0
+        for g in np.geomspace(1.0, g_end, 25)[1:]:
+            if not stable(g):
+                return edge(prev, g)
+            prev = g
+        return g_end
+
+    return (float(scan(g_min)), float(scan(g_max)))
 
 
 def per_end_map(loop: LinearLoop, omega: float, k1: np.ndarray, k2: np.ndarray,
