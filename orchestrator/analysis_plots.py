@@ -48,8 +48,9 @@ def nyquist(res: dict, speed_key: str, out: Path) -> Path:
     ax.plot([-1], [0], "r+", ms=12)
     ax.set(xlim=(-4, 1.5), ylim=(-3, 3), aspect="equal", xlabel="Re", ylabel="Im",
            title=f"generalized Nyquist diagram, {s['speed_hz']:g} Hz speed, 10 % sensor error\n"
-                 f"{'robustly stable' if s['robustly_stable'] else 'NOT robustly stable'} "
-                 f"{s['robust_band_hz'][0]:g}-{s['robust_band_hz'][1]:g} Hz (black: even hundreds of Hz)")
+                 f"{'clear of' if not any(x <= 500 for x in s['unstructured_hits_hz']) else 'touching'} the "
+                 f"forbidden region up to 500 Hz; "
+                 f"{'robustly stable' if s['robustly_stable'] else 'structured hits at ' + ', '.join(f'{x:.0f}' for x in s['structured_hits_hz'][:4]) + ' Hz'}")
     ax.legend(fontsize=7, loc="lower right")
     return _save(fig, ax, out)
 
