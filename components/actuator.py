@@ -24,6 +24,13 @@ Constants (see :func:`nonlinear_constants`): s0 = h_f00 i_bias / c00 and k_m = h
 (4 i_bias) from the zero-load linearization of Sec 4.2 (h_f00 = 340 N/A, c00 = 1.8e6 N/m);
 x_s such that one magnet at i_max and nominal gap gives the static load capacity F_static.
 
+The flux saturates with the force, so the dynamic inductance of a coil falls with its current:
+L_dyn(i) = L_dyn0 dx_e/dx at x = i/s0 (``variable_inductance``, on by default; 42 mH at low
+load, about 22 mH at 6.9 A, as in Fig 6). With the knee order n = 8 the force bandwidth of
+Eq 4, 2 V_max / int_0^i_fmax L_dyn(i) di, is 177 Hz (Table C2); with a constant 42 mH it would
+be 165 Hz. Within a step the coil inductance is taken at the step's mid-current (one predictor
+pass at the start current, one corrector pass).
+
 Within a step the inputs are held (zero-order hold). Each coil is integrated exactly: in the
 linear and the voltage-saturated regime the coil equation is a first-order linear ODE with a
 closed-form solution, and the instant of leaving voltage saturation is solved for in closed
@@ -53,7 +60,9 @@ class ActuatorParams:
     h_f00: float = 340.0     # [N/A] zero-load current stiffness of the real magnets
     c00: float = 1.8e6       # [N/m] zero-load position stiffness of the real magnets
     F_static: float = 1550.0 # [N]   one magnet at i_max, nominal gap
-    saturation_order: float = 4.0
+    saturation_order: float = 8.0
+    variable_inductance: bool = True
+    i_fmax: float = 6.9      # [A]   loaded-magnet current at F_max (Eq 4)
 
     @classmethod
     def from_dict(cls, d: dict) -> "ActuatorParams":
@@ -62,7 +71,8 @@ class ActuatorParams:
         return cls(i_bias=s["i_bias"], i_max=s["i_max"], V_max=s["V_max"], k_cf=s["k_cf"],
                    L=s["L_dyn0"], r=s["r"], h_f0=lin["h_f0"], c0=lin["c0"],
                    h_f00=nl["h_f00"], c00=nl["c00"], F_static=nl["F_static"],
-                   saturation_order=nl["saturation_order"])
+                   saturation_order=nl["saturation_order"], variable_inductance=nl["variable_inductance"],
+                   i_fmax=nl["i_fmax"])
 
 
 def nonlinear_constants(p: ActuatorParams) -> tuple[float, float, float]:
@@ -111,6 +121,24 @@ class Actuator:
         den = (1.0 + rx) ** (1.0 / n)
         xe = x / den
         return self.k_m * xe * xe, 2.0 * self.k_m * xe / (den * (1.0 + rx) * gap)
+
+    def inductance(self, i: float) -> float:
+        """Dynamic inductance of a coil at current ``i`` [A] (nominal gap) [H]."""
+        if not self.p.variable_inductance:
+            return self.p.L
+        n = self.p.saturation_order
+        r = (max(i, 0.0) / self.s0 / self.x_s) ** n
+        return self.p.L / ((1.0 + r) ** (1.0 / n) * (1.0 + r))
+
+    def force_bandwidth(self) -> float:
+        """Eq 4: w_fmax = 2 / t0, t0 = (1/V_max) int_0^i_fmax L_dyn(i) di, returned in Hz."""
+        p = self.p
+        if p.variable_inductance:                  # int L0 dx_e/dx di = L0 s0 x_e(i_fmax/s0)
+            x = p.i_fmax / self.s0
+            flux = p.L * self.s0 * x / (1.0 + (x / self.x_s) ** p.saturation_order) ** (1.0 / p.saturation_order)
+        else:
+            flux = p.L * p.i_fmax
+        return 2.0 * p.V_max / flux / (2.0 * math.pi)
 
     def _forces(self, currents, pos) -> tuple[list[float], list[float]]:
         """(force per axis [N], dF/di per coil [N/A]) for coil currents and displacements."""
@@ -173,19 +201,15 @@ class Actuator:
             self.V_coil = dv.tolist() + (-dv).tolist()
             return
         ref = self.coil_reference(i_ref)
-        k_cf, r, L, Vm, imax = p.k_cf, p.r, p.L, p.V_max, p.i_max
-        decay = math.exp(-h * (k_cf + r) / L)
+        k_cf, r, Vm, imax = p.k_cf, p.r, p.V_max, p.i_max
         cached = self._dfdi_at
         pos = [float(x) for x in pos]
         vel = [float(x) for x in vel]
         dfdi = cached[1] if cached is not None and cached[0] == pos else self._forces(self.i_coil, pos)[1]
         self._dfdi_at = None
-        i_new, V_new, hit = [0.0] * 8, [0.0] * 8, [False] * 8
-        for c in range(8):
-            k = c & 3
-            i0 = self.i_coil[c]
-            e = dfdi[c] * (vel[k] if c < 4 else -vel[k])   # motion voltage [V]
-            rc = ref[c]
+
+        def advance(i0: float, rc: float, e: float, L: float) -> tuple[float, float, bool]:
+            """Closed-form coil update over h with inductance L: (current, voltage, limited)."""
             V0 = k_cf * (rc - i0)
             i_mid, t_sat, sat = i0, 0.0, abs(V0) > Vm
             if sat:
@@ -197,8 +221,7 @@ class Actuator:
                 i_mid = i_inf + (i0 - i_inf) * math.exp(-t_sat * r / L)
             # linear regime: L di/dt = k_cf ref - e - (k_cf + r) i  ->  exact exponential
             i_ss = (k_cf * rc - e) / (k_cf + r)
-            dec = decay if t_sat == 0.0 else math.exp(-(h - t_sat) * (k_cf + r) / L)
-            i1 = i_ss + (i_mid - i_ss) * dec
+            i1 = i_ss + (i_mid - i_ss) * math.exp(-(h - t_sat) * (k_cf + r) / L)
             if i1 <= 0.0:
                 i1, sat = 0.0, True
             elif i1 >= imax:
@@ -206,7 +229,21 @@ class Actuator:
             V1 = k_cf * (rc - i1)
             if V1 >= Vm or V1 <= -Vm:
                 V1, sat = (Vm if V1 > 0.0 else -Vm), True
-            i_new[c], V_new[c], hit[c] = i1, V1, sat
+            return i1, V1, sat
+
+        variable = p.variable_inductance
+        ind = self.inductance
+        i_new, V_new, hit = [0.0] * 8, [0.0] * 8, [False] * 8
+        for c in range(8):
+            k = c & 3
+            i0 = self.i_coil[c]
+            e = dfdi[c] * (vel[k] if c < 4 else -vel[k])   # motion voltage [V]
+            rc = ref[c]
+            if variable:
+                i1, _, _ = advance(i0, rc, e, ind(i0))        # predictor at the start current
+                i_new[c], V_new[c], hit[c] = advance(i0, rc, e, ind(0.5 * (i0 + i1)))
+            else:
+                i_new[c], V_new[c], hit[c] = advance(i0, rc, e, p.L)
         self.i_coil, self.V_coil = i_new, V_new
         self.sat = [1.0 if (hit[k] or hit[k + 4]) else 0.0 for k in range(4)]
 

@@ -1,4 +1,5 @@
 """Actuator component: Eq 2-3 in linear mode; limits, linearization and capacity when nonlinear."""
+import dataclasses
 import math
 
 import numpy as np
@@ -57,8 +58,9 @@ def test_currents_and_voltages_stay_within_limits():
 
 
 def test_voltage_saturated_slew_is_exact():
-    """From bias to a large reference the UP coil rises at the voltage limit, L di/dt = V_max - r i."""
-    a = Actuator(P, linear=False)
+    """From bias to a large reference the UP coil rises at the voltage limit, L di/dt = V_max - r i
+    (constant inductance: the closed-form integration is exact)."""
+    a = Actuator(dataclasses.replace(P, variable_inductance=False), linear=False)
     a.set_steady(np.zeros(4))
     i0 = a.i_coil[0]
     h = 5e-4                                   # one long step, mostly saturated
@@ -75,7 +77,8 @@ def test_voltage_saturated_slew_is_exact():
 
 def test_step_size_independence_of_saturating_coils():
     """The closed-form exit from voltage saturation makes one 1 ms step match 100 steps of 10 us."""
-    a, b = Actuator(P), Actuator(P)
+    Pc = dataclasses.replace(P, variable_inductance=False)
+    a, b = Actuator(Pc), Actuator(Pc)
     a.set_steady(np.zeros(4))
     b.set_steady(np.zeros(4))
     ref = np.array([6.0, -3.0, 0.5, 0.0])
@@ -83,3 +86,43 @@ def test_step_size_independence_of_saturating_coils():
     for _ in range(100):
         b.step(1e-5, ref, np.zeros(4), np.zeros(4))
     np.testing.assert_allclose(a.i_coil, b.i_coil, rtol=1e-9)
+
+
+def test_force_bandwidth_eq4():
+    """Table C2: 177 Hz with the current-dependent inductance; about 165 Hz with a constant 42 mH."""
+    assert Actuator(P).force_bandwidth() == pytest.approx(177.0, rel=0.05)
+    assert Actuator(dataclasses.replace(P, variable_inductance=False)).force_bandwidth() == pytest.approx(165.0, rel=0.01)
+
+
+def test_dynamic_inductance_falls_with_current_fig6():
+    a = Actuator(P)
+    assert a.inductance(0.0) == P.L and a.inductance(P.i_bias) == pytest.approx(P.L, rel=0.01)
+    L69 = a.inductance(6.9)
+    assert 0.015 < L69 < 0.045 and L69 < a.inductance(5.0) < a.inductance(2.75)     # Fig 6 range
+
+
+def test_variable_inductance_converges_with_the_step():
+    """Mid-current inductance per step: 100 us steps agree with 1 us steps to well under 1 %."""
+    ref = np.array([6.0, -3.0, 0.5, 0.0])
+    out = []
+    for h, n in ((1e-4, 10), (1e-6, 1000)):
+        a = Actuator(P)
+        a.set_steady(np.zeros(4))
+        for _ in range(n):
+            a.step(h, ref, np.zeros(4), np.zeros(4))
+        out.append(np.array(a.i_coil))
+    np.testing.assert_allclose(out[0], out[1], rtol=5e-3)
+    # the slew at the voltage limit is faster at high current, where the inductance is lower
+    a = Actuator(P)
+    a.set_steady(np.zeros(4))
+    i = [a.i_coil[0]]
+    for _ in range(200):
+        a.step(1e-5, np.array([7.25, 0, 0, 0]), np.zeros(4), np.zeros(4))
+        i.append(a.i_coil[0])
+    i = np.array(i)
+    slope = np.diff(i) / 1e-5
+    k3, k8 = np.searchsorted(i, 3.0), np.searchsorted(i, 8.0)
+    for k in (k3, k8):                      # over one step: L di/dt = V_max - r i at the mid-current
+        im = 0.5 * (i[k] + i[k + 1])
+        assert slope[k] == pytest.approx((P.V_max - P.r * im) / a.inductance(im), rel=0.02)
+    assert slope[k8] > 2 * slope[k3]

@@ -51,7 +51,11 @@ class ActuatorSlave(AmbSlave):
         self.linear = False
         self.register_variable(Boolean("linear", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
                                        description="true: linearized Eq 2-3 (h_f0, c0, no saturation); false: saturating magnets"))
-        self.units["linear"] = ""
+        self.variable_inductance = d.variable_inductance
+        self.register_variable(Boolean("variable_inductance", causality=Fmi2Causality.parameter,
+                                       variability=Fmi2Variability.fixed,
+                                       description="nonlinear model: dynamic inductance falls with the coil current (Fig 6)"))
+        self.units.update({"linear": "", "variable_inductance": ""})
         self._tunable = {self.par["i_max"], self.par["V_max"], self.par["k_cf"]}
         self._in = self.block(self.in_i, self.in_p, self.in_v)
         self._p = self.block(self.in_p)
@@ -60,7 +64,8 @@ class ActuatorSlave(AmbSlave):
     def _params(self) -> ActuatorParams:
         v = self.values
         kw = {k: v[vr] for k, vr in self.par.items()}
-        return ActuatorParams(saturation_order=_DEFAULTS.saturation_order, **kw)
+        return ActuatorParams(saturation_order=_DEFAULTS.saturation_order, i_fmax=_DEFAULTS.i_fmax,
+                              variable_inductance=bool(self.variable_inductance), **kw)
 
     def build(self):
         self.act = Actuator(self._params(), linear=bool(self.linear))
