@@ -28,8 +28,8 @@ The flux saturates with the force, so the dynamic inductance of a coil falls wit
 L_dyn(i) = L_dyn0 dx_e/dx at x = i/s0 (``variable_inductance``, on by default; 42 mH at low
 load, about 22 mH at 6.9 A, as in Fig 6). With the knee order n = 8 the force bandwidth of
 Eq 4, 2 V_max / int_0^i_fmax L_dyn(i) di, is 177 Hz (Table C2); with a constant 42 mH it would
-be 165 Hz. Within a step the coil inductance is taken at the step's mid-current (one predictor
-pass at the start current, one corrector pass).
+be 165 Hz. Within a step the coil inductance is taken at an estimate of the step's mid-current
+(half an explicit Euler step, limited by the current the coil is heading for).
 
 Within a step the inputs are held (zero-order hold). Each coil is integrated exactly: in the
 linear and the voltage-saturated regime the coil equation is a first-order linear ODE with a
@@ -240,8 +240,14 @@ class Actuator:
             e = dfdi[c] * (vel[k] if c < 4 else -vel[k])   # motion voltage [V]
             rc = ref[c]
             if variable:
-                i1, _, _ = advance(i0, rc, e, ind(i0))        # predictor at the start current
-                i_new[c], V_new[c], hit[c] = advance(i0, rc, e, ind(0.5 * (i0 + i1)))
+                # inductance at an estimate of the step's mid-current: half an explicit step,
+                # not beyond the current the coil is heading for
+                L0 = ind(i0)
+                V0 = min(max(k_cf * (rc - i0), -Vm), Vm)
+                i_half = i0 + 0.5 * h * (V0 - r * i0 - e) / L0
+                i_ss = (k_cf * rc - e) / (k_cf + r)
+                i_half = min(i_half, max(i0, i_ss)) if i_half > i0 else max(i_half, min(i0, i_ss))
+                i_new[c], V_new[c], hit[c] = advance(i0, rc, e, ind(i_half))
             else:
                 i_new[c], V_new[c], hit[c] = advance(i0, rc, e, p.L)
         self.i_coil, self.V_coil = i_new, V_new
