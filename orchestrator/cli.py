@@ -8,6 +8,8 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+
+import numpy as np
 from pathlib import Path
 
 from .errors import UserError
@@ -95,6 +97,28 @@ def _analyze(a) -> int:
     return 0 if all(s["stable"] for s in res["speeds"].values()) else 1
 
 
+def _describe(a) -> int:
+    from .describe import default_params, describe, write
+    try:
+        vmax = [float(x) for x in a.vmax.split(",")]
+    except ValueError:
+        raise UserError(f"--vmax takes comma-separated voltages, got {a.vmax!r}") from None
+    if any(v <= 0 for v in vmax):
+        raise UserError("--vmax voltages must be positive")
+    res = describe(default_params(), vmax)
+    print(f"force bandwidth (Eq 4)   {res['force_bandwidth_hz']:.1f} Hz")
+    print(f"static load capacity     {res['static_load_capacity_n']:.0f} N (one magnet at i_max, nominal gap)")
+    print(f"zero-load linearization  h_f = {res['linearization']['h_f']:.1f} N/A, c = {res['linearization']['c']:.3g} N/m")
+    from .describe import FIG9_AMPS
+    k3 = FIG9_AMPS.index(3.0)
+    for V, tab in res["fig9"].items():
+        g = np.array(tab["300"])[k3]
+        print(f"V_max {V:>5} V: g_rel at 300 Hz, 3 A: |g| {abs(g):.2f}, phase {np.degrees(np.angle(g)):.1f} deg")
+    files = write(res, Path(a.output), a.csv, a.json)
+    print("wrote            " + ", ".join(map(str, files)))
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="amb-cosim", description="Co-simulation of active-magnetic-bearing rotor systems (FMI, SSP, MCAP)")
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -121,6 +145,12 @@ def parser() -> argparse.ArgumentParser:
     an.add_argument("-o", "--output", default="analysis", help="folder for the PNG figures (default: analysis)")
     an.add_argument("--json", help="write every result to this JSON file")
     an.set_defaults(func=_analyze)
+    de = sub.add_parser("describe", help="describing functions of the saturating actuator (Fig 9, Fig 10)")
+    de.add_argument("--vmax", default="150,75", help="amplifier voltage limits [V], comma-separated (default 150,75)")
+    de.add_argument("-o", "--output", default="describe", help="folder for the figures (default: describe)")
+    de.add_argument("--csv", help="write the g_rel table to this CSV file")
+    de.add_argument("--json", help="write force bandwidth, load capacity and the g_rel table to this JSON file")
+    de.set_defaults(func=_describe)
     return p
 
 

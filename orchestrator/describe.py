@@ -1,0 +1,105 @@
+"""``amb-cosim describe``: describing functions of the saturating actuator (Fig 9, Fig 10).
+
+Fig 9: g_rel(a, w) for 50 ... 300 Hz as the reference amplitude grows, for each V_max, in the
+complex plane with sector lines every 10 deg. Fig 10: g_relA for a small signal (0.2 A) versus
+frequency at saturation levels a_rel of the 500 Hz disturbance, and at 75 Hz versus amplitude.
+Also the force bandwidth (Eq 4) and the static load capacity (one magnet at i_max, nominal gap).
+"""
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+
+import models
+from components.actuator import Actuator, ActuatorParams
+from components.analysis.describing import relative_response, with_vmax
+
+FIG9_FREQS = [50, 75, 100, 150, 200, 250, 300]                 # [Hz]
+FIG9_AMPS = [0.05, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 15.0, 20.0, 30.0, 50.0]
+FIG10_LEVELS = [0.0, 1.0, 1.25, 1.5, 2.0, 3.0]
+FIG10_FREQS = [20, 40, 75, 100, 150, 200, 300]
+
+
+def describe(params: ActuatorParams, vmax: list[float]) -> dict:
+    act = Actuator(params)
+    out = {"force_bandwidth_hz": act.force_bandwidth(),
+           "static_load_capacity_n": act.coil_force(params.i_max, act.s0)[0],
+           "linearization": dict(zip(("h_f", "c"), map(float, act.linearization()))),
+           "fig9": {}, "fig10_small": {}, "fig10_75hz": {}}
+    for V in vmax:
+        p = with_vmax(params, V)
+        out["fig9"][f"{V:g}"] = {f"{f}": relative_response(p, FIG9_AMPS, f)[0].tolist() for f in FIG9_FREQS}
+    p = params
+    for lvl in FIG10_LEVELS:
+        out["fig10_small"][f"{lvl:g}"] = [complex(relative_response(p, [0.2], f, a_rel=lvl)[1][0]) for f in FIG10_FREQS]
+        out["fig10_75hz"][f"{lvl:g}"] = relative_response(p, FIG9_AMPS[:12], 75.0, a_rel=lvl)[1].tolist()
+    return out
+
+
+def _cplx(z) -> dict:
+    return {"re": float(np.real(z)), "im": float(np.imag(z)), "abs": float(abs(z)), "deg": float(np.degrees(np.angle(z)))}
+
+
+def write(res: dict, out: Path, csv_path: Path | None, json_path: Path | None) -> list[Path]:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    out.mkdir(parents=True, exist_ok=True)
+    files = []
+    vm = list(res["fig9"])
+    fig, axes = plt.subplots(1, len(vm), figsize=(6 * len(vm), 5.5), constrained_layout=True, squeeze=False)
+    for ax, V in zip(axes[0], vm):
+        for f, g in res["fig9"][V].items():
+            g = np.array(g)
+            ax.plot(g.real, g.imag, "o-", ms=3, label=f"{f} Hz")
+        for deg in range(-90, 1, 10):
+            ax.plot([0, 1.2 * np.cos(np.radians(deg))], [0, 1.2 * np.sin(np.radians(deg))], color="0.8", lw=0.6)
+        ax.set(aspect="equal", xlim=(-0.1, 1.15), ylim=(-1.0, 0.15), xlabel="Re g_rel", ylabel="Im g_rel",
+               title=f"g_rel(a, w), V_max = {V} V (sector lines every 10 deg)")
+        ax.legend(fontsize=7)
+    files.append(out / "describing_fig9.png")
+    fig.savefig(files[-1], dpi=110)
+    plt.close(fig)
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 5.5), constrained_layout=True)
+    for lvl, g in res["fig10_small"].items():
+        g = np.array(g)
+        a1.plot(g.real, g.imag, "o-", ms=3, label=f"a_rel = {lvl}")
+    for lvl, g in res["fig10_75hz"].items():
+        g = np.array(g)
+        a2.plot(g.real, g.imag, "o-", ms=3, label=f"a_rel = {lvl}")
+    th = np.linspace(-np.pi, 0, 100)
+    for a in (a1, a2):
+        a.plot(0.5 + 0.5 * np.cos(th), 0.5 * np.sin(th), "k:", lw=0.8, label="first-order low-pass locus")
+        a.set(aspect="equal", xlabel="Re g_relA", ylabel="Im g_relA")
+        a.legend(fontsize=7)
+        a.grid(alpha=0.3)
+    a1.set_title(f"small signal (0.2 A), {', '.join(map(str, FIG10_FREQS))} Hz")
+    a2.set_title("75 Hz, amplitude increasing")
+    files.append(out / "describing_fig10.png")
+    fig.savefig(files[-1], dpi=110)
+    plt.close(fig)
+    if csv_path:
+        with open(csv_path, "w", newline="") as fh:
+            wr = csv.writer(fh)
+            wr.writerow(["V_max", "frequency_hz", "amplitude_a", "g_rel_re", "g_rel_im", "g_rel_abs", "g_rel_deg"])
+            for V, tab in res["fig9"].items():
+                for f, g in tab.items():
+                    for a, z in zip(FIG9_AMPS, g):
+                        c = _cplx(z)
+                        wr.writerow([V, f, a, c["re"], c["im"], c["abs"], c["deg"]])
+        files.append(Path(csv_path))
+    if json_path:
+        js = {k: res[k] for k in ("force_bandwidth_hz", "static_load_capacity_n", "linearization")}
+        js["amplitudes_a"] = FIG9_AMPS
+        js["g_rel"] = {V: {f: [_cplx(z) for z in g] for f, g in tab.items()} for V, tab in res["fig9"].items()}
+        js["g_relA_small_signal"] = {lvl: {str(f): _cplx(z) for f, z in zip(FIG10_FREQS, g)} for lvl, g in res["fig10_small"].items()}
+        Path(json_path).write_text(json.dumps(js, indent=1))
+        files.append(Path(json_path))
+    return files
+
+
+def default_params() -> ActuatorParams:
+    return ActuatorParams.from_dict(models.load("lantto", "actuator"))
