@@ -109,6 +109,7 @@ class Actuator:
         self.V_coil = [0.0] * 8                      # last coil voltages [V]
         self.sat = [0.0] * 4                         # 1 where an axis hit a voltage/current limit in the last step
         self._dfdi_at = None                         # (pos, dF/di per coil) of the last force() call
+        self._L_step = [params.L] * 8                # inductance each coil used in the last step [H]
 
     # ---- force law ------------------------------------------------------------------
     def coil_force(self, i: float, gap: float) -> tuple[float, float]:
@@ -179,6 +180,7 @@ class Actuator:
         i_ref = np.asarray(i_ref, float)
         self.i_c = i_ref.copy()
         self.i_coil = self.steady_currents(i_ref)
+        self._L_step = [self.inductance(i) for i in self.i_coil]
         ref = self.coil_reference(i_ref)
         self.V_coil = [self.p.k_cf * (r - i) for r, i in zip(ref, self.i_coil)]
         self.sat = [0.0] * 4
@@ -233,6 +235,7 @@ class Actuator:
 
         variable = p.variable_inductance
         ind = self.inductance
+        L_prev = self._L_step
         i_new, V_new, hit = [0.0] * 8, [0.0] * 8, [False] * 8
         for c in range(8):
             k = c & 3
@@ -242,12 +245,13 @@ class Actuator:
             if variable:
                 # inductance at an estimate of the step's mid-current: half an explicit step,
                 # not beyond the current the coil is heading for
-                L0 = ind(i0)
+                # (slope with the inductance of the previous step; exact enough for an estimate)
                 V0 = min(max(k_cf * (rc - i0), -Vm), Vm)
-                i_half = i0 + 0.5 * h * (V0 - r * i0 - e) / L0
+                i_half = i0 + 0.5 * h * (V0 - r * i0 - e) / L_prev[c]
                 i_ss = (k_cf * rc - e) / (k_cf + r)
                 i_half = min(i_half, max(i0, i_ss)) if i_half > i0 else max(i_half, min(i0, i_ss))
-                i_new[c], V_new[c], hit[c] = advance(i0, rc, e, ind(i_half))
+                L_prev[c] = L_mid = ind(i_half)
+                i_new[c], V_new[c], hit[c] = advance(i0, rc, e, L_mid)
             else:
                 i_new[c], V_new[c], hit[c] = advance(i0, rc, e, p.L)
         self.i_coil, self.V_coil = i_new, V_new
