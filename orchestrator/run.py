@@ -5,6 +5,7 @@ import os
 from pathlib import Path
 
 from .errors import UserError
+from .flag_events import FlagEvents
 from .master import Observer, RunResult, Simulation
 from .mcap_log import McapRecorder
 from .runfile import RunConfig, read_run
@@ -59,7 +60,7 @@ def run_file(run: Path | str, output: Path | str | None = None, observers: list[
     sim = load(cfg, swap=swap, fmus=fmus)
     stats = StatsObserver()
     try:
-        result = sim.run([McapRecorder(out), stats, *observers])
+        result = sim.run([McapRecorder(out), stats, FlagEvents(), *observers])
     finally:
         sim.system.close()
     if result.status == "error":

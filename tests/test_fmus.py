@@ -28,7 +28,7 @@ def test_every_port_has_an_si_unit(fmu_dir, ident):
         real = sv.find("Real")
         if real is None or sv.get("causality") not in ("input", "output"):
             continue
-        if sv.get("name").startswith("sat_"):
+        if sv.get("name").startswith(("sat_", "contact_")):
             assert real.get("unit") is None          # a flag: dimensionless
         else:
             assert real.get("unit") in units, sv.get("name")

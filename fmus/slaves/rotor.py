@@ -2,7 +2,9 @@
 
 Inputs F_1x..F_2y bearing forces [N], Fd_1x..Fd_2y disturbance forces at the bearings [N],
 Omega speed [rad/s]. Outputs y_* sensor displacements [m], p_* magnet displacements [m],
-v_* magnet velocities [m/s], beta rotation angle [rad]. No direct feedthrough.
+v_* magnet velocities [m/s], beta rotation angle [rad], contact_1/2 retainer contact flags.
+No direct feedthrough. The retainer bearings (components.retainer) sit at the magnet locations;
+their contact force is simulated when ``retainer_stiffness`` > 0 (off by default).
 """
 from __future__ import annotations
 
@@ -12,6 +14,7 @@ import numpy as np
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, String
 
 from ..components import CHANNELS
+from ..components.retainer import RetainerBearings
 from ..components.rotor import Rotor, RotorModel
 from .base import AmbSlave, bundled_model
 
@@ -28,6 +31,8 @@ class RotorSlave(AmbSlave):
         self.out_p = [self.real(f"p_{c}", "output", "m", 0.0, f"displacement at magnet {c}") for c in CHANNELS]
         self.out_v = [self.real(f"v_{c}", "output", "m/s", 0.0, f"velocity at magnet {c}") for c in CHANNELS]
         self.out_beta = self.real("beta", "output", "rad", 0.0, "rotation angle")
+        self.out_contact = [self.real(f"contact_{k}", "output", "", 0.0,
+                                      f"1 while end {k} is at or beyond the retainer clearance") for k in (1, 2)]
         self.par_g = self.real("g", "parameter", "m/s2", 9.81, "gravitational acceleration (0 = no gravity)")
         self.par_gdir = self.real("gravity_angle", "parameter", "deg", -90.0,
                                   "direction of gravity in the x-y plane from +x (-90 = along -y)")
@@ -35,6 +40,14 @@ class RotorSlave(AmbSlave):
         for k in (1, 2, 3):
             self.par_u.append((self.real(f"unbalance_{k}", "parameter", "kg.m", 0.0, f"unbalance magnitude in balancing plane {k}"),
                                self.real(f"unbalance_{k}_phase", "parameter", "deg", 0.0, f"unbalance angle in plane {k} at beta = 0, from +x")))
+        self.par_ret = {
+            "clearance": self.real("retainer_clearance", "parameter", "m", 250e-6, "retainer bearing radial clearance"),
+            "stiffness": self.real("retainer_stiffness", "parameter", "N/m", 0.0,
+                                   "retainer contact stiffness (0 = contact reported, not simulated)"),
+            "damping": self.real("retainer_damping", "parameter", "N.s/m", 0.0, "retainer contact damping"),
+            "friction": self.real("retainer_friction", "parameter", "", 0.1, "retainer friction coefficient"),
+            "radius": self.real("retainer_radius", "parameter", "m", 0.03, "rotor radius at the retainer"),
+        }
         self.rotor_data = "lantto"
         self.register_variable(String("rotor_data", causality=Fmi2Causality.parameter,
                                       variability=Fmi2Variability.fixed,
@@ -45,7 +58,7 @@ class RotorSlave(AmbSlave):
                                        description="start at rest in the levitated static equilibrium (sensors at zero) under gravity"))
         self.units.update({"rotor_data": "", "start_levitated": ""})
         self._in = self.block(self.in_F, self.in_Fd)
-        self._out = self.block(self.out_y, self.out_p, self.out_v, [self.out_beta])
+        self._out = self.block(self.out_y, self.out_p, self.out_v, [self.out_beta], self.out_contact)
 
     def build(self):
         v = self.values
@@ -56,17 +69,23 @@ class RotorSlave(AmbSlave):
         self.rotor = Rotor(model, gravity=grav, unbalance=unb, omega=v[self.in_Omega])
         if self.start_levitated:
             self.rotor.set_levitated()
+        self.retainer = RetainerBearings(**{k: v[vr] for k, vr in self.par_ret.items()})
+        self._contact_F = [0.0] * 4
 
     def refresh_outputs(self):
         out = self.rotor.outputs().tolist()
+        self._contact_F, flags = self.retainer.contact(out[4:8], out[8:12], self.rotor.omega)
         out.append(self.rotor.beta)
-        self.values[self._out] = out
+        self.values[self._out] = out + flags
         self._dirty = False
 
     def do_step(self, current_time, step_size):
         v = self.values
         u = v[self._in]
+        Fd = u[4:]
+        if self.retainer.stiffness > 0.0:          # contact force held over the step, like the inputs
+            Fd = [a + b for a, b in zip(Fd, self._contact_F)]
         self.rotor.omega = v[self.in_Omega]
-        self.rotor.step(step_size, u[:4], u[4:])
+        self.rotor.step(step_size, u[:4], Fd)
         self.refresh_outputs()
         return True
