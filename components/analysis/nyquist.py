@@ -126,3 +126,17 @@ def negative_real_crossings(f: np.ndarray, loci: np.ndarray) -> list[dict]:
             if x < 0:
                 out.append({"frequency": float(f[i] + t * (f[i + 1] - f[i])), "value": float(x), "locus": int(j)})
     return sorted(out, key=lambda c: c["frequency"])
+
+
+def ray_exit(h: np.ndarray, u: complex) -> float:
+    """Largest t with t u in a convex set given by its support h (D directions): inf-safe.
+
+    Returns nan when the ray {t u, t > 0} misses the set.
+    """
+    D = h.shape[-1]
+    c = (u * np.exp(-2j * np.pi * np.arange(D) / D)).real
+    pos, neg = c > 1e-12, c < -1e-12
+    t_max = np.min(h[..., pos] / c[pos], axis=-1)
+    t_min = np.max(h[..., neg] / c[neg], axis=-1) if neg.any() else 0.0
+    t_min = np.maximum(t_min, 0.0)
+    return np.where(t_max >= t_min, t_max, np.nan)
