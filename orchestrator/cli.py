@@ -105,7 +105,9 @@ def _describe(a) -> int:
         raise UserError(f"--vmax takes comma-separated voltages, got {a.vmax!r}") from None
     if any(v <= 0 for v in vmax):
         raise UserError("--vmax voltages must be positive")
-    res = describe(default_params(), vmax)
+    from .analyze import loop_from_run
+    loop, _, _ = loop_from_run(a.system)
+    res = describe(default_params(), vmax, loop)
     print(f"force bandwidth (Eq 4)   {res['force_bandwidth_hz']:.1f} Hz")
     print(f"static load capacity     {res['static_load_capacity_n']:.0f} N (one magnet at i_max, nominal gap)")
     print(f"zero-load linearization  h_f = {res['linearization']['h_f']:.1f} N/A, c = {res['linearization']['c']:.3g} N/m")
@@ -114,6 +116,12 @@ def _describe(a) -> int:
     for V, tab in res["fig9"].items():
         g = np.array(tab["300"])[k3]
         print(f"V_max {V:>5} V: g_rel at 300 Hz, 3 A: |g| {abs(g):.2f}, phase {np.degrees(np.angle(g)):.1f} deg")
+    ls = res["large_signal"]
+    print(f"large signal (Fig 32): small-signal gain limit {ls['small_signal_gain_limit']:.2f} x the Eq 3 loop")
+    for V, d in ls["vmax"].items():
+        verdict = "limit cycle possible first" if d["limit_cycle_before_small_signal_instability"] else "small-signal limit comes first"
+        print(f"  V_max {V:>5} V: limit-cycle gain {d['limit_cycle_gain']:.2f} ({d['at_frequency_hz']} Hz, "
+              f"{d['at_amplitude_a']:g} A) -> {verdict}")
     files = write(res, Path(a.output), a.csv, a.json)
     print("wrote            " + ", ".join(map(str, files)))
     return 0
@@ -150,6 +158,8 @@ def parser() -> argparse.ArgumentParser:
     de.add_argument("-o", "--output", default="describe", help="folder for the figures (default: describe)")
     de.add_argument("--csv", help="write the g_rel table to this CSV file")
     de.add_argument("--json", help="write force bandwidth, load capacity and the g_rel table to this JSON file")
+    de.add_argument("--system", default=str(Path(__file__).resolve().parents[1] / "models" / "lantto" / "system.ssd"),
+                    help="system (.ssd) or run file whose loop the large-signal verdict uses (default: the Lantto system)")
     de.set_defaults(func=_describe)
     return p
 

@@ -3,7 +3,10 @@
 Fig 9: g_rel(a, w) for 50 ... 300 Hz as the reference amplitude grows, for each V_max, in the
 complex plane with sector lines every 10 deg. Fig 10: g_relA for a small signal (0.2 A) versus
 frequency at saturation levels a_rel of the 500 Hz disturbance, and at 75 Hz versus amplitude.
-Also the force bandwidth (Eq 4) and the static load capacity (one magnet at i_max, nominal gap).
+Also the force bandwidth (Eq 4) and the static load capacity (one magnet at i_max, nominal gap),
+and, for a loop, the large-signal verdict of Sec 3.5 / Fig 32 (components.analysis.large_signal):
+the common gain factor (relative to the nominal Eq 3 loop) at which the numerical ranges scaled
+by g_rel(a, w) reach -1, against the small-signal limit.
 """
 from __future__ import annotations
 
@@ -23,7 +26,8 @@ FIG10_LEVELS = [0.0, 1.0, 1.25, 1.5, 2.0, 3.0]
 FIG10_FREQS = [20, 40, 75, 100, 150, 200, 300]
 
 
-def describe(params: ActuatorParams, vmax: list[float]) -> dict:
+def describe(params: ActuatorParams, vmax: list[float], loop=None) -> dict:
+    """Describing-function tables; with a :class:`LinearLoop`, also the large-signal verdict (Fig 32)."""
     act = Actuator(params)
     out = {"force_bandwidth_hz": act.force_bandwidth(),
            "static_load_capacity_n": act.coil_force(params.i_max, act.s0)[0],
@@ -32,6 +36,19 @@ def describe(params: ActuatorParams, vmax: list[float]) -> dict:
     for V in vmax:
         p = with_vmax(params, V)
         out["fig9"][f"{V:g}"] = {f"{f}": relative_response(p, FIG9_AMPS, f)[0].tolist() for f in FIG9_FREQS}
+    if loop is not None:
+        from components.analysis.large_signal import limit_cycle_gains, small_signal_limit
+        k_ss = small_signal_limit(loop, 0.0, list(np.linspace(50, 300, 51)))
+        out["large_signal"] = {"small_signal_gain_limit": k_ss, "vmax": {}}
+        for V, tab in out["fig9"].items():
+            g = np.array([tab[f"{f}"] for f in FIG9_FREQS])
+            k = limit_cycle_gains(loop, 0.0, FIG9_FREQS, g)
+            kmin = float(np.min(k[np.isfinite(k)])) if np.isfinite(k).any() else float("inf")
+            i, j = np.unravel_index(np.argmin(np.where(np.isfinite(k), k, np.inf)), k.shape)
+            out["large_signal"]["vmax"][V] = {
+                "limit_cycle_gain": kmin, "at_frequency_hz": FIG9_FREQS[i], "at_amplitude_a": FIG9_AMPS[j],
+                "limit_cycle_before_small_signal_instability": bool(kmin < k_ss)}
+        out["_loop"] = loop
     p = params
     for lvl in FIG10_LEVELS:
         out["fig10_small"][f"{lvl:g}"] = [complex(relative_response(p, [0.2], f, a_rel=lvl)[1][0]) for f in FIG10_FREQS]
@@ -81,6 +98,29 @@ def write(res: dict, out: Path, csv_path: Path | None, json_path: Path | None) -
     files.append(out / "describing_fig10.png")
     fig.savefig(files[-1], dpi=110)
     plt.close(fig)
+    if "_loop" in res:
+        from components.analysis.numerical_range import symmetric_hull
+        loop = res["_loop"]
+        w = 2 * np.pi * np.array(FIG9_FREQS, float)
+        _, pts = symmetric_hull(loop.open_loop(0.0, w, "input")[None], 180)
+        fig, axes = plt.subplots(1, len(vm), figsize=(6 * len(vm), 5.5), constrained_layout=True, squeeze=False)
+        cmap = plt.get_cmap("viridis")
+        for ax, V in zip(axes[0], vm):
+            for i, f in enumerate(FIG9_FREQS):
+                for g in res["fig9"][V][f"{f}"]:
+                    z = pts[i] * g
+                    ax.fill(z.real, z.imag, color=cmap(i / len(FIG9_FREQS)), alpha=0.15, lw=0)
+                ax.plot([], [], "s", color=cmap(i / len(FIG9_FREQS)), label=f"{f} Hz")
+            ax.plot([-1], [0], "r+", ms=14)
+            ls = res["large_signal"]["vmax"][V]
+            ax.set(xlim=(-2.5, 0.5), ylim=(-1.5, 1.5), aspect="equal", xlabel="Re", ylabel="Im",
+                   title=f"V_max {V} V: ranges scaled by g_rel(a, w); limit cycle from gain {ls['limit_cycle_gain']:.2f}\n"
+                         f"(small-signal limit {res['large_signal']['small_signal_gain_limit']:.2f})")
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7, loc="lower left")
+        files.append(out / "large_signal_fig32.png")
+        fig.savefig(files[-1], dpi=110)
+        plt.close(fig)
     if csv_path:
         with open(csv_path, "w", newline="") as fh:
             wr = csv.writer(fh)
@@ -92,7 +132,8 @@ def write(res: dict, out: Path, csv_path: Path | None, json_path: Path | None) -
                         wr.writerow([V, f, a, c["re"], c["im"], c["abs"], c["deg"]])
         files.append(Path(csv_path))
     if json_path:
-        js = {k: res[k] for k in ("force_bandwidth_hz", "static_load_capacity_n", "linearization")}
+        js = {k: res[k] for k in ("force_bandwidth_hz", "static_load_capacity_n", "linearization", "large_signal")
+              if k in res}
         js["amplitudes_a"] = FIG9_AMPS
         js["g_rel"] = {V: {f: [_cplx(z) for z in g] for f, g in tab.items()} for V, tab in res["fig9"].items()}
         js["g_relA_small_signal"] = {lvl: {str(f): _cplx(z) for f, z in zip(FIG10_FREQS, g)} for lvl, g in res["fig10_small"].items()}

@@ -85,8 +85,11 @@ def test_describe_cli(tmp_path):
     assert d["force_bandwidth_hz"] == pytest.approx(177.0, rel=0.05)
     assert 1300 <= d["static_load_capacity_n"] <= 1800
     assert set(d["g_rel"]) == {"150", "75"}
+    ls = d["large_signal"]["vmax"]
+    assert not ls["150"]["limit_cycle_before_small_signal_instability"]
+    assert ls["75"]["limit_cycle_before_small_signal_instability"]
     rows = (out / "g.csv").read_text().splitlines()
     assert rows[0].startswith("V_max,frequency_hz") and len(rows) == 1 + 2 * 7 * 16
-    for name in ("describing_fig9.png", "describing_fig10.png"):
+    for name in ("describing_fig9.png", "describing_fig10.png", "large_signal_fig32.png"):
         assert (out / name).read_bytes()[:4] == b"\x89PNG"
     assert cli("describe", "--vmax", "abc").returncode == 2
