@@ -102,3 +102,20 @@ variables = {{ rotor = ["p_1x"] }}
     assert res.status == "ok"
     y = rec["rotor"]["p_1x"]
     assert np.abs(y[rec.t > 0.12]).max() < 0.05 * np.abs(y).max()
+
+
+@pytest.mark.slow
+def test_fig35_saturation_thresholds(tmp_path, fmu_dir):
+    """Sec 3.5: thresholds above 2, higher when only the 1-end is disturbed (seed: 2.9 and 3.8)."""
+    from orchestrator.threshold import staircase_threshold
+    levels = [1.5 + 0.25 * k for k in range(15)]
+    found = {}
+    for name in ("fig35_both_x", "fig35_1end"):
+        out = tmp_path / f"{name}.mcap"
+        r = cli("run", str(LANTTO / f"{name}.toml"), "-o", str(out), "-q", env_fmus=fmu_dir)
+        assert r.returncode == 0, r.stderr
+        rot = read_signals(out)["/rotor"]
+        found[name] = staircase_threshold(rot["t"], {k: v for k, v in rot.items() if k.startswith("p_")},
+                                          0.01, 0.15, levels)
+    assert found["fig35_both_x"] is not None and found["fig35_both_x"] > 2.0
+    assert found["fig35_1end"] is None or found["fig35_1end"] > found["fig35_both_x"]
