@@ -31,6 +31,11 @@ Eq 4, 2 V_max / int_0^i_fmax L_dyn(i) di, is 177 Hz (Table C2); with a constant 
 be 165 Hz. Within a step the coil inductance is taken at an estimate of the step's mid-current
 (half an explicit Euler step, limited by the current the coil is heading for).
 
+Two unidealities of Sec 2.1, off by default: ``eddy_lag_deg`` delays the force-producing current
+behind the coil current by a first-order lag with that phase at ``eddy_lag_frequency`` (eddy
+currents and hysteresis, about 5 deg; the motion voltage still uses the coil current), and
+``xy_coupling`` adds that fraction of one axis's force to the other axis of the same end.
+
 Within a step the inputs are held (zero-order hold). Each coil is integrated exactly: in the
 linear and the voltage-saturated regime the coil equation is a first-order linear ODE with a
 closed-form solution, and the instant of leaving voltage saturation is solved for in closed
@@ -63,6 +68,9 @@ class ActuatorParams:
     saturation_order: float = 8.0
     variable_inductance: bool = True
     i_fmax: float = 6.9      # [A]   loaded-magnet current at F_max (Eq 4)
+    eddy_lag_deg: float = 0.0        # [deg] current-to-force phase lag at eddy_lag_frequency (0 = off)
+    eddy_lag_frequency: float = 100.0  # [Hz]
+    xy_coupling: float = 0.0         # [-]  force cross-coupling between the x and y axes of one end (0 = off)
 
     @classmethod
     def from_dict(cls, d: dict) -> "ActuatorParams":
@@ -72,7 +80,8 @@ class ActuatorParams:
                    L=s["L_dyn0"], r=s["r"], h_f0=lin["h_f0"], c0=lin["c0"],
                    h_f00=nl["h_f00"], c00=nl["c00"], F_static=nl["F_static"],
                    saturation_order=nl["saturation_order"], variable_inductance=nl["variable_inductance"],
-                   i_fmax=nl["i_fmax"])
+                   i_fmax=nl["i_fmax"], eddy_lag_deg=nl.get("eddy_lag_deg", 0.0),
+                   eddy_lag_frequency=nl.get("eddy_lag_frequency", 100.0), xy_coupling=nl.get("xy_coupling", 0.0))
 
 
 def nonlinear_constants(p: ActuatorParams) -> tuple[float, float, float]:
@@ -110,6 +119,7 @@ class Actuator:
         self.sat = [0.0] * 4                         # 1 where an axis hit a voltage/current limit in the last step
         self._dfdi_at = None                         # (pos, dF/di per coil) of the last force() call
         self._L_step = [params.L] * 8                # inductance each coil used in the last step [H]
+        self.i_force = list(self.i_coil)             # force-producing currents (eddy-current lag) [A]
 
     # ---- force law ------------------------------------------------------------------
     def coil_force(self, i: float, gap: float) -> tuple[float, float]:
@@ -148,14 +158,23 @@ class Actuator:
         dn = [cf(currents[4 + k], s0 + pos[k]) for k in range(4)]
         return [up[k][0] - dn[k][0] for k in range(4)], [u[1] for u in up] + [d[1] for d in dn]
 
+    def _couple(self, F: list[float]) -> list[float]:
+        """X-Y cross-coupling per end: F_x += k F_y, F_y += k F_x (channels 1x, 2x, 1y, 2y)."""
+        k = self.p.xy_coupling
+        if k == 0.0:
+            return F
+        return [F[0] + k * F[2], F[1] + k * F[3], F[2] + k * F[0], F[3] + k * F[1]]
+
     def force(self, pos) -> np.ndarray:
         """Total force per axis [N] at the present currents and displacements ``pos`` [m]."""
         if self.linear:
             return self.p.c0 * np.asarray(pos) + self.p.h_f0 * self.i_c
         pos = [float(x) for x in pos]
-        F, dfdi = self._forces(self.i_coil, pos)
+        F, dfdi = self._forces(self.i_force if self.p.eddy_lag_deg else self.i_coil, pos)
+        if self.p.eddy_lag_deg:
+            dfdi = self._forces(self.i_coil, pos)[1]
         self._dfdi_at = (pos, dfdi)            # reused by step() for the same state and position
-        return np.array(F)
+        return np.array(self._couple(F))
 
     def coil_currents(self) -> np.ndarray:
         """[i_up(4), i_dn(4)] [A]."""
@@ -181,6 +200,7 @@ class Actuator:
         self.i_c = i_ref.copy()
         self.i_coil = self.steady_currents(i_ref)
         self._L_step = [self.inductance(i) for i in self.i_coil]
+        self.i_force = list(self.i_coil)
         ref = self.coil_reference(i_ref)
         self.V_coil = [self.p.k_cf * (r - i) for r, i in zip(ref, self.i_coil)]
         self.sat = [0.0] * 4
@@ -189,7 +209,7 @@ class Actuator:
         """Steady-state force [N] for a held reference and a still rotor at ``pos`` [m]."""
         if self.linear:
             return self.p.c0 * np.asarray(pos, float) + self.p.h_f0 * np.asarray(i_ref, float)
-        return np.array(self._forces(self.steady_currents(i_ref), pos)[0])
+        return np.array(self._couple(self._forces(self.steady_currents(i_ref), pos)[0]))
 
     # ---- stepping -------------------------------------------------------------------
     def step(self, h: float, i_ref, pos, vel) -> None:
@@ -254,13 +274,21 @@ class Actuator:
                 i_new[c], V_new[c], hit[c] = advance(i0, rc, e, L_mid)
             else:
                 i_new[c], V_new[c], hit[c] = advance(i0, rc, e, p.L)
+        if p.eddy_lag_deg:
+            # first-order lag of the force-producing current: tau = tan(lag)/(2 pi f_lag), driven
+            # by the coil current interpolated linearly over the step (exact for that input)
+            tau = math.tan(math.radians(p.eddy_lag_deg)) / (2 * math.pi * p.eddy_lag_frequency)
+            a = math.exp(-h / tau)
+            b = tau / h * (1.0 - a)
+            self.i_force = [i1 + (f - i0) * a + (i0 - i1) * b
+                            for f, i0, i1 in zip(self.i_force, self.i_coil, i_new)]
         self.i_coil, self.V_coil = i_new, V_new
         self.sat = [1.0 if (hit[k] or hit[k + 4]) else 0.0 for k in range(4)]
 
     def linearization(self, i_ref: float = 0.0, pos: float = 0.0, di: float = 1e-4, dp: float = 1e-8) -> tuple[float, float]:
-        """(h_f [N/A], c [N/m]) of one axis at a static reference and position, by differences."""
+        """(h_f [N/A], c [N/m]) of the 1x axis at a static reference and position, by differences."""
         def F(i, x):
-            return self.static_force(np.full(4, i), np.full(4, x))[0]
+            return self.static_force(np.array([i, 0.0, 0.0, 0.0]), np.array([x, 0.0, 0.0, 0.0]))[0]
         h_f = (F(i_ref + di, pos) - F(i_ref - di, pos)) / (2 * di)
         c = (F(i_ref, pos + dp) - F(i_ref, pos - dp)) / (2 * dp)
         return h_f, c

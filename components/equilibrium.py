@@ -24,6 +24,12 @@ def levitated_references(model: RotorModel, gravity: tuple[float, float], omega:
     p = model.output_matrices()["p"][:, :2 * model.n] @ q
     i_max = actuator.p.i_max
     i_ref = np.zeros(4)
+    if actuator.p.xy_coupling:                  # the axes of an end interact: solve them together
+        from scipy.optimize import fsolve
+        i_ref, info, ok, msg = fsolve(lambda i: actuator.static_force(i, p) - F, np.zeros(4), full_output=True)
+        if ok != 1 or np.max(np.abs(actuator.static_force(i_ref, p) - F)) > 1e-6 * max(1.0, np.max(np.abs(F))):
+            raise ValueError(f"no static equilibrium with the cross-coupled actuator ({msg})")
+        return q, F, i_ref
     for k in range(4):
         def residual(i, k=k):
             ii = np.zeros(4)

@@ -37,7 +37,7 @@ UNITS = {
     "A": dict(A=1), "V": dict(kg=1, m=2, s=-3, A=-1), "V/A": dict(kg=1, m=2, s=-3, A=-2),
     "Ohm": dict(kg=1, m=2, s=-3, A=-2), "H": dict(kg=1, m=2, s=-2, A=-2),
     "rad": dict(rad=1), "rad/s": dict(rad=1, s=-1), "deg": dict(rad=1, factor=0.017453292519943295),
-    "kg.m": dict(kg=1, m=1), "N.s/m": dict(kg=1, s=-1),
+    "kg.m": dict(kg=1, m=1), "N.s/m": dict(kg=1, s=-1), "Hz": dict(s=-1),
 }
 
 

@@ -93,3 +93,20 @@ def test_describe_cli(tmp_path):
     for name in ("describing_fig9.png", "describing_fig10.png", "large_signal_fig32.png"):
         assert (out / name).read_bytes()[:4] == b"\x89PNG"
     assert cli("describe", "--vmax", "abc").returncode == 2
+
+
+def test_eddy_current_lag_option():
+    """Sec 2.1: a ~5 deg current-to-force lag (off by default) shows in the first harmonic."""
+    import dataclasses
+    lag = dataclasses.replace(P, eddy_lag_deg=5.0, eddy_lag_frequency=100.0)
+    g, _ = relative_response(lag, [0.05], 100.0)
+    assert np.degrees(np.angle(g[0])) == pytest.approx(-5.0, abs=0.2)
+    assert abs(g[0]) == pytest.approx(np.cos(np.radians(5.0)), rel=0.01)
+
+
+def test_xy_cross_coupling_option():
+    import dataclasses
+    from components.actuator import Actuator
+    a = Actuator(dataclasses.replace(P, xy_coupling=0.05))
+    F = a.static_force(np.array([2.0, 0.0, 0.0, 0.0]), np.zeros(4)) - a.static_force(np.zeros(4), np.zeros(4))
+    assert F[2] == pytest.approx(0.05 * F[0]) and F[1] == 0.0 and F[3] == 0.0

@@ -46,6 +46,9 @@ class ActuatorSlave(AmbSlave):
             "h_f00": P("h_f00", "N/A", d.h_f00, "zero-load current stiffness of the magnets (nonlinear model)"),
             "c00": P("c00", "N/m", d.c00, "zero-load position stiffness of the magnets (nonlinear model)"),
             "F_static": P("F_static", "N", d.F_static, "static force of one magnet at i_max, nominal gap (nonlinear model)"),
+            "eddy_lag_deg": P("eddy_lag_deg", "deg", d.eddy_lag_deg, "current-to-force phase lag at eddy_lag_frequency (0 = off)"),
+            "eddy_lag_frequency": P("eddy_lag_frequency", "Hz", d.eddy_lag_frequency, "frequency of the eddy-current lag"),
+            "xy_coupling": P("xy_coupling", "", d.xy_coupling, "force cross-coupling x <-> y of one end (0 = off)"),
         }
         self.in_i0 = [P(f"i_ref0_{c}", "A", 0.0, f"reference the currents start in steady state for, {c}") for c in CHANNELS]
         self.linear = False
