@@ -23,6 +23,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.linalg import expm
 
+from .retainer import RetainerBearings
+
 
 @dataclass(frozen=True)
 class RotorModel:
@@ -151,6 +153,7 @@ class Rotor:
     omega: float = 0.0                                # [rad/s]
     beta: float = 0.0                                 # [rad]
     x: np.ndarray = field(default=None)               # [q_X, q_Y, q'_X, q'_Y]
+    retainer: RetainerBearings | None = None          # touchdown bearings at the magnet locations
     _cache: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self):
@@ -212,12 +215,17 @@ class Rotor:
 
     # ---- stepping -------------------------------------------------------------------
     def step(self, h: float, F: np.ndarray, Fd: np.ndarray | None = None) -> None:
-        """Advance by ``h`` [s] with bearing forces ``F`` and disturbance forces ``Fd`` [N] held."""
+        """Advance by ``h`` [s] with bearing forces ``F`` and disturbance forces ``Fd`` [N] held.
+
+        A simulated retainer contact force (evaluated at the start of the step) is held too.
+        """
         Phi, Gam = self._matrices(h)
         u = np.empty(5)
         u[:4] = F
         if Fd is not None:
             u[:4] += Fd
+        if self.retainer is not None and self.retainer.stiffness > 0.0:
+            u[:4] += self.contact()[0]
         u[4] = 1.0
         N = self.x.size
         xa = np.empty(N + 2)
@@ -230,6 +238,13 @@ class Rotor:
     def outputs(self) -> np.ndarray:
         """[y(4), p(4), v(4)] at the current state: sensors [m], magnets [m], magnet velocities [m/s]."""
         return self._Cout @ self.x
+
+    def contact(self) -> tuple[list[float], list[float]]:
+        """(retainer contact force per channel [N], contact flag per end) at the current state."""
+        if self.retainer is None:
+            return [0.0] * 4, [0.0, 0.0]
+        out = self.outputs()
+        return self.retainer.contact(out[4:8], out[8:12], self.omega)
 
     def set_levitated(self) -> np.ndarray:
         """Put the rotor at rest at its levitated static equilibrium (sensors at zero).

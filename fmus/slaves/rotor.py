@@ -66,26 +66,23 @@ class RotorSlave(AmbSlave):
         a = math.radians(v[self.par_gdir])
         grav = (v[self.par_g] * math.cos(a), v[self.par_g] * math.sin(a))
         unb = np.array([v[m] * np.exp(1j * math.radians(v[ph])) for m, ph in self.par_u])
-        self.rotor = Rotor(model, gravity=grav, unbalance=unb, omega=v[self.in_Omega])
+        retainer = RetainerBearings(**{k: v[vr] for k, vr in self.par_ret.items()})
+        self.rotor = Rotor(model, gravity=grav, unbalance=unb, omega=v[self.in_Omega], retainer=retainer)
         if self.start_levitated:
             self.rotor.set_levitated()
-        self.retainer = RetainerBearings(**{k: v[vr] for k, vr in self.par_ret.items()})
-        self._contact_F = [0.0] * 4
 
     def refresh_outputs(self):
-        out = self.rotor.outputs().tolist()
-        self._contact_F, flags = self.retainer.contact(out[4:8], out[8:12], self.rotor.omega)
-        out.append(self.rotor.beta)
+        r = self.rotor
+        out = r.outputs().tolist()
+        flags = r.retainer.contact(out[4:8], out[8:12], r.omega)[1]
+        out.append(r.beta)
         self.values[self._out] = out + flags
         self._dirty = False
 
     def do_step(self, current_time, step_size):
         v = self.values
         u = v[self._in]
-        Fd = u[4:]
-        if self.retainer.stiffness > 0.0:          # contact force held over the step, like the inputs
-            Fd = [a + b for a, b in zip(Fd, self._contact_F)]
         self.rotor.omega = v[self.in_Omega]
-        self.rotor.step(step_size, u[:4], Fd)
+        self.rotor.step(step_size, u[:4], u[4:])
         self.refresh_outputs()
         return True
