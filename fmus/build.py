@@ -28,6 +28,7 @@ FMUS = {
     "AmbRotor": ("rotor", "RotorSlave"),
     "AmbActuator": ("actuator", "ActuatorSlave"),
     "AmbController": ("controller", "ControllerSlave"),
+    "AmbCompensator": ("compensator", "CompensatorSlave"),
 }
 
 # SI base-unit exponents (kg, m, s, A, rad) and factor of each unit we use

@@ -11,7 +11,7 @@ from components.actuator import Actuator, ActuatorParams
 from conftest import simulate
 
 HZ = 2 * np.pi
-IDENTS = ["AmbRotor", "AmbActuator", "AmbController"]
+IDENTS = ["AmbRotor", "AmbActuator", "AmbController", "AmbCompensator"]
 
 
 @pytest.mark.parametrize("ident", IDENTS)
@@ -28,8 +28,8 @@ def test_every_port_has_an_si_unit(fmu_dir, ident):
         real = sv.find("Real")
         if real is None or sv.get("causality") not in ("input", "output"):
             continue
-        if sv.get("name").startswith(("sat_", "contact_")):
-            assert real.get("unit") is None          # a flag: dimensionless
+        if sv.get("name").startswith(("sat_", "contact_")) or sv.get("name") in ("enable", "freeze", "reset", "updates"):
+            assert real.get("unit") is None          # flags and counts: dimensionless
         else:
             assert real.get("unit") in units, sv.get("name")
     # the code bundle is self-contained and uniquely named

@@ -1,0 +1,92 @@
+"""Unbalance-compensator FMU slave: components.compensator behind FMI ports (SI units).
+
+Inputs y_* measured displacements [m], beta rotation angle [rad] (the phase reference; the speed
+is measured from its rate, like the seed's pulse-timing sine-cosine generator), enable / freeze /
+reset flags (1 = on; reset acts on a rising edge). Outputs yc_* = y + Re(u_S e^{j beta}) [m] for
+the position controller (direct feedthrough from y and beta), the synchronous components y_S
+and the compensation u_S (real and imaginary parts) [m], and the number of updates so far.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pythonfmu import Fmi2Causality, Fmi2Variability, String
+
+from ..components import CHANNELS
+from ..components.compensator import CompensatorParams, UnbalanceCompensator
+from .base import AmbSlave, bundled_model
+
+
+class CompensatorSlave(AmbSlave):
+    description = "Adaptive open-loop unbalance compensator (Lantto 1999 Sec 4.2-4.3)"
+    DEPENDS = {f"yc_{c}": (f"y_{c}", "beta") for c in CHANNELS}
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.in_y = [self.real(f"y_{c}", "input", "m", 0.0, f"measured displacement {c}") for c in CHANNELS]
+        self.in_beta = self.real("beta", "input", "rad", 0.0, "rotation angle (phase reference)")
+        self.in_enable = self.real("enable", "input", "", 1.0, "1 = compensation adapts, 0 = off (u_S held)")
+        self.in_freeze = self.real("freeze", "input", "", 0.0, "1 = hold u_S")
+        self.in_reset = self.real("reset", "input", "", 0.0, "rising edge: u_S = 0")
+        self.out_yc = [self.real(f"yc_{c}", "output", "m", 0.0, f"compensated displacement {c}") for c in CHANNELS]
+        self.out_ys = [self.real(f"yS_{p}_{c}", "output", "m", 0.0, f"synchronous component of yc {c}, {p}")
+                       for p in ("re", "im") for c in CHANNELS]
+        self.out_us = [self.real(f"uS_{p}_{c}", "output", "m", 0.0, f"compensation u_S {c}, {p}")
+                       for p in ("re", "im") for c in CHANNELS]
+        self.out_speed = self.real("speed", "output", "Hz", 0.0, "speed measured from the phase rate")
+        self.out_n = self.real("updates", "output", "", 0.0, "number of u_S updates")
+        self.par_Ts = self.real("Ts", "parameter", "s", 1e-5, "sample period")
+        self.par_start = self.real("start_speed", "parameter", "Hz", 40.0, "compensation runs above this speed", True)
+        self.machine = "lantto"
+        self.register_variable(String("machine", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+                                      description="machine whose compensator.toml is used (bundled)"))
+        self.units["machine"] = ""
+        self._in = self.block(self.in_y)
+        self._out = self.block(self.out_yc, self.out_ys, self.out_us, [self.out_speed, self.out_n])
+        self._beta_prev = None
+        self._reset_prev = 0.0
+        self._speed = 0.0
+
+    def build(self):
+        v = self.values
+        d = bundled_model(self.machine, "compensator", self.resources)
+        p = CompensatorParams.from_dict(d)
+        self.comp = UnbalanceCompensator(p, v[self.par_Ts])
+
+    def _after_set(self, vrs):
+        if self._ready:
+            v = self.values
+            c = self.comp
+            c.enabled, c.frozen = v[self.in_enable] >= 0.5, v[self.in_freeze] >= 0.5
+            if v[self.in_reset] >= 0.5 and self._reset_prev < 0.5:
+                c.reset()
+            self._reset_prev = v[self.in_reset]
+            if self.par_start in vrs:
+                from dataclasses import replace
+                c.params = replace(c.params, start_speed=v[self.par_start])
+
+    def refresh_outputs(self):
+        v = self.values
+        c = self.comp
+        yc = c.output(np.array(v[self._in]), v[self.in_beta])
+        self.values[self._out] = (yc.tolist() + c.y_S.real.tolist() + c.y_S.imag.tolist() + c.u_S.real.tolist()
+                                  + c.u_S.imag.tolist() + [self._speed, float(c.updates)])
+        self._dirty = False
+
+    def do_step(self, current_time, step_size):
+        v = self.values
+        c = self.comp
+        beta = v[self.in_beta]
+        if self._beta_prev is not None:
+            self._speed = (beta - self._beta_prev) / step_size / (2 * math.pi)
+        self._beta_prev = beta
+        n = round(step_size / c.Ts)
+        if n < 1 or abs(n * c.Ts - step_size) > 1e-9 * step_size + 1e-15:
+            return False
+        y = np.array(v[self._in])
+        w = 2 * math.pi * self._speed
+        for k in range(n):
+            c.update(y, beta + w * k * c.Ts, self._speed)
+        self._dirty = True
+        return True
