@@ -154,6 +154,7 @@ class Rotor:
     beta: float = 0.0                                 # [rad]
     x: np.ndarray = field(default=None)               # [q_X, q_Y, q'_X, q'_Y]
     retainer: RetainerBearings | None = None          # touchdown bearings at the magnet locations
+    omega_resolution: float = 0.0                     # [rad/s] speed grid of the discretization (0 = exact)
     _cache: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self):
@@ -200,12 +201,21 @@ class Rotor:
         return E[:N + 2, :N + 2].copy(), E[:N + 2, N + 2:].copy()
 
     def _matrices(self, h: float):
-        key = (self.omega, h)
+        """Discretization at the current speed; on a speed grid of ``omega_resolution`` if set.
+
+        During a speed ramp every step has a new speed; a grid of e.g. 0.5 rad/s (0.08 Hz) lets one
+        matrix exponential serve many steps. The rotation angle beta always integrates the exact
+        speed, and (cos beta, sin beta) are re-set from it every step.
+        """
+        om = self.omega
+        if self.omega_resolution > 0.0:
+            om = round(om / self.omega_resolution) * self.omega_resolution
+        key = (om, h)
         mats = self._cache.get(key)
         if mats is None:
             if len(self._cache) > 64:
                 self._cache.clear()
-            mats = self._discretize(self.omega, h)
+            mats = self._discretize(om, h)
             self._cache[key] = mats
         return mats
 

@@ -127,6 +127,25 @@ def _describe(a) -> int:
     return 0
 
 
+def _sync(a) -> int:
+    from .unbalance import write_sync
+    files = write_sync([Path(m) for m in a.mcap], Path(a.output), Path(a.csv) if a.csv else None)
+    print("wrote            " + ", ".join(map(str, files)))
+    return 0
+
+
+def _balance(a) -> int:
+    from .unbalance import balance
+    d = balance(Path(a.mcap), a.from_hz, a.to_hz, a.noise, a.modes)
+    print(f"balancing from {d['speeds']} speeds ({a.from_hz:g}-{a.to_hz:g} Hz, {a.modes} modes, "
+          f"sensor noise {a.noise * 1e6:g} um, position stiffness {d['position_stiffness']:.3g} N/m)")
+    print(f"{'plane':>5} {'unbalance':>12} {'phase':>8}   {'correction':>12} {'at':>8}")
+    for p in d["planes"]:
+        print(f"{p['plane']:>5} {p['unbalance_gmm']:>9.1f} gmm {p['phase_deg']:>7.1f}d   "
+              f"{p['correction_gmm']:>9.1f} gmm {p['correction_phase_deg']:>7.1f}d")
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="amb-cosim", description="Co-simulation of active-magnetic-bearing rotor systems (FMI, SSP, MCAP)")
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -161,6 +180,18 @@ def parser() -> argparse.ArgumentParser:
     de.add_argument("--system", default=str(Path(__file__).resolve().parents[1] / "models" / "lantto" / "system.ssd"),
                     help="system (.ssd) or run file whose loop the large-signal verdict uses (default: the Lantto system)")
     de.set_defaults(func=_describe)
+    sy = sub.add_parser("sync", help="synchronous amplitudes of displacements and control currents vs speed (Fig 44)")
+    sy.add_argument("mcap", nargs="+", help="run-up recordings (rotor y_*, beta and controller i_ref_* logged)")
+    sy.add_argument("-o", "--output", default="sync.png", help="PNG file (default sync.png)")
+    sy.add_argument("--csv", help="CSV file of the amplitudes")
+    sy.set_defaults(func=_sync)
+    ba = sub.add_parser("balance", help="balancing-plane unbalances from a compensated run-up (Eq 47-50)")
+    ba.add_argument("mcap")
+    ba.add_argument("--from", dest="from_hz", type=float, default=200.0, help="lowest speed used [Hz]")
+    ba.add_argument("--to", dest="to_hz", type=float, default=540.0, help="highest speed used [Hz]")
+    ba.add_argument("--noise", type=float, default=0.0, help="sensor noise added before estimation, RMS [m]")
+    ba.add_argument("--modes", type=int, default=3, help="modes in the model matrix T (default 3)")
+    ba.set_defaults(func=_balance)
     return p
 
 

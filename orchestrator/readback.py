@@ -18,14 +18,14 @@ def _reader(f):
         raise UserError(f"not an MCAP file: {e}") from None
 
 
-def read_signals(path: Path | str) -> dict[str, dict[str, np.ndarray]]:
-    """{topic: {field: array}} of every JSON channel except /events ("t" included)."""
+def read_signals(path: Path | str, topics: list[str] | None = None) -> dict[str, dict[str, np.ndarray]]:
+    """{topic: {field: array}} of every JSON channel except /events ("t" included), or of ``topics``."""
     path = Path(path)
     if not path.is_file():
         raise UserError(f"MCAP file not found: {path}")
     data: dict[str, dict[str, list]] = {}
     with open(path, "rb") as f:
-        for schema, channel, message in _reader(f).iter_messages():
+        for schema, channel, message in _reader(f).iter_messages(topics=topics):
             if channel.topic == "/events" or channel.message_encoding != "json":
                 continue
             d = data.setdefault(channel.topic, {})

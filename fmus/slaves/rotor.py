@@ -48,6 +48,8 @@ class RotorSlave(AmbSlave):
             "friction": self.real("retainer_friction", "parameter", "", 0.1, "retainer friction coefficient"),
             "radius": self.real("retainer_radius", "parameter", "m", 0.03, "rotor radius at the retainer"),
         }
+        self.par_wres = self.real("omega_resolution", "parameter", "rad/s", 0.0,
+                                  "speed grid of the discretization during speed changes (0 = exact)")
         self.rotor_data = "lantto"
         self.register_variable(String("rotor_data", causality=Fmi2Causality.parameter,
                                       variability=Fmi2Variability.fixed,
@@ -67,7 +69,8 @@ class RotorSlave(AmbSlave):
         grav = (v[self.par_g] * math.cos(a), v[self.par_g] * math.sin(a))
         unb = np.array([v[m] * np.exp(1j * math.radians(v[ph])) for m, ph in self.par_u])
         retainer = RetainerBearings(**{k: v[vr] for k, vr in self.par_ret.items()})
-        self.rotor = Rotor(model, gravity=grav, unbalance=unb, omega=v[self.in_Omega], retainer=retainer)
+        self.rotor = Rotor(model, gravity=grav, unbalance=unb, omega=v[self.in_Omega], retainer=retainer,
+                           omega_resolution=v[self.par_wres])
         if self.start_levitated:
             self.rotor.set_levitated()
 

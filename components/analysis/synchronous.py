@@ -1,0 +1,63 @@
+"""Synchronous (once-per-revolution) components of recorded signals, and balancing (Sec 4.4).
+
+* :func:`synchronous_amplitudes`: in consecutive time windows, the phasor X = 2 mean(x e^{-j beta})
+  of each signal (its first harmonic at the rotation frequency) and the mean speed.
+* :func:`balancing_matrix`, :func:`estimate_unbalance`: Eq 48-50. With the synchronous bearing
+  force compensated away, the rotor position in the rotating frame at the sensors is
+  p'_S = C_S [K - W^2 (M - G)]^-1 W^2 B_bal U_bp (reduced to the first ``modes`` modes); stacking
+  the measurements of a run-up gives y = T U_bp, solved in the least-squares sense.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..rotor import RotorModel
+
+
+def synchronous_amplitudes(t: np.ndarray, beta: np.ndarray, signals: dict[str, np.ndarray],
+                           window: float = 0.1) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    """(window centres [s], mean speed [Hz], {name: complex phasor per window})."""
+    edges = np.arange(t[0], t[-1] + 1e-12, window)
+    idx = np.searchsorted(t, edges)
+    centres, speeds = [], []
+    out = {k: [] for k in signals}
+    rot = np.exp(-1j * beta)
+    for a, b in zip(idx[:-1], idx[1:]):
+        if b - a < 4:
+            continue
+        centres.append(0.5 * (t[a] + t[b - 1]))
+        speeds.append((beta[b - 1] - beta[a]) / (t[b - 1] - t[a]) / (2 * np.pi))
+        for k, x in signals.items():
+            out[k].append(2.0 * np.mean(x[a:b] * rot[a:b]))
+    return np.array(centres), np.array(speeds), {k: np.array(v) for k, v in out.items()}
+
+
+def balancing_matrix(model: RotorModel, speeds_hz: np.ndarray, modes: int = 3,
+                     position_stiffness: float = 0.0) -> np.ndarray:
+    """T of Eq 49 (2 N x planes): the forward sensor response to balancing-plane unbalances [1/1].
+
+    ``position_stiffness`` c [N/m] adds the bearings' negative stiffness -c B_b B_b^T, which
+    compensation strategy 3 leaves in place (0 gives Eq 48 as printed).
+    """
+    n = modes
+    M, G = np.diag(model.M[:n]), model.G[:n, :n]
+    K = np.diag(model.K[:n]) - position_stiffness * model.B_b[:n] @ model.B_b[:n].T
+    Cs, Bbal = model.C_S[:, :n], model.B_bal[:n, :]
+    rows = []
+    for f in speeds_hz:
+        W2 = (2 * np.pi * f) ** 2
+        rows.append(Cs @ np.linalg.solve(K - W2 * (M - G), W2 * Bbal))
+    return np.vstack(rows)
+
+
+def estimate_unbalance(model: RotorModel, speeds_hz: np.ndarray, p_rot: np.ndarray, modes: int = 3,
+                       position_stiffness: float = 0.0) -> np.ndarray:
+    """Least-squares balancing-plane unbalances U_bp [kg m, complex] from rotating-frame positions.
+
+    ``p_rot`` (N, 2): forward synchronous sensor positions (x + j y in the rotating frame) [m] at
+    the sensor ends 1, 2 for each speed.
+    """
+    T = balancing_matrix(model, speeds_hz, modes, position_stiffness)
+    y = np.asarray(p_rot).reshape(-1)
+    U, *_ = np.linalg.lstsq(T, y, rcond=None)
+    return U

@@ -1,0 +1,91 @@
+"""``amb-cosim sync`` and ``amb-cosim balance``: post-processing of unbalance run-ups (Sec 4.3-4.4)."""
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+import models
+from components.actuator import Actuator, ActuatorParams
+from components.analysis.synchronous import estimate_unbalance, synchronous_amplitudes
+from components.rotor import RotorModel
+
+from .errors import UserError
+from .readback import read_signals
+
+CH = ("1x", "2x", "1y", "2y")
+
+
+def _load(mcap: Path, topics=("/rotor", "/controller")):
+    s = read_signals(mcap, list(topics))
+    rot = next((v for v in s.values() if "beta" in v and "y_1x" in v), None)
+    if rot is None:
+        raise UserError(f"{mcap}: needs the rotor's beta and y_* logged")
+    return s, rot
+
+
+def sync_table(mcap: Path, window: float = 0.1) -> dict:
+    """Synchronous amplitudes of sensor displacements [m] and control currents [A] versus speed."""
+    s, rot = _load(mcap)
+    sig = {f"y_{c}": rot[f"y_{c}"] for c in CH}
+    ctl = next((v for v in s.values() if "i_ref_1x" in v), None)
+    if ctl is not None and len(ctl["t"]) == len(rot["t"]):
+        sig.update({f"i_ref_{c}": ctl[f"i_ref_{c}"] for c in CH})
+    tc, speed, ph = synchronous_amplitudes(rot["t"], rot["beta"], sig, window)
+    return {"t": tc, "speed_hz": speed, "amplitude": {k: np.abs(v) for k, v in ph.items()}}
+
+
+def write_sync(mcaps: list[Path], png: Path, csv_path: Path | None) -> list[Path]:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 8), sharex=True, constrained_layout=True)
+    rows = []
+    for m in mcaps:
+        d = sync_table(m)
+        for k, ls in (("2x", "-"), ("1x", "--")):
+            a1.plot(d["speed_hz"], d["amplitude"][f"y_{k}"] * 1e6, ls, label=f"{m.stem} y_{k}")
+            if f"i_ref_{k}" in d["amplitude"]:
+                a2.plot(d["speed_hz"], d["amplitude"][f"i_ref_{k}"], ls, label=f"{m.stem} i_ref_{k}")
+        for i in range(len(d["t"])):
+            rows.append([m.name, f"{d['t'][i]:.4f}", f"{d['speed_hz'][i]:.3f}"]
+                        + [f"{d['amplitude'].get(k, [np.nan] * len(d['t']))[i]:.6g}"
+                           for k in [f"y_{c}" for c in CH] + [f"i_ref_{c}" for c in CH]])
+    a1.set(ylabel="synchronous displacement [um]", title="synchronous amplitudes versus speed (Fig 44)")
+    a2.set(xlabel="speed [Hz]", ylabel="synchronous control current [A]", yscale="log")
+    for a in (a1, a2):
+        a.grid(alpha=0.3, which="both")
+        a.legend(fontsize=7)
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+    files = [png]
+    if csv_path:
+        with open(csv_path, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(["file", "t_s", "speed_hz"] + [f"y_{c}_m" for c in CH] + [f"i_ref_{c}_A" for c in CH])
+            w.writerows(rows)
+        files.append(csv_path)
+    return files
+
+
+def balance(mcap: Path, f_from: float = 200.0, f_to: float = 540.0, noise: float = 0.0, modes: int = 3,
+            machine: str = "lantto", seed: int = 1, position_stiffness: float | None = None) -> dict:
+    """Balancing-plane unbalances [kg m] from a compensated run-up (Eq 47-50)."""
+    _, rot = _load(mcap, ("/rotor",))
+    rng = np.random.default_rng(seed)
+    sig = {f"y_{c}": rot[f"y_{c}"] + (rng.normal(0.0, noise, rot["t"].size) if noise else 0.0) for c in CH}
+    _, speed, ph = synchronous_amplitudes(rot["t"], rot["beta"], sig, 0.1)
+    m = (speed >= f_from) & (speed <= f_to)
+    if m.sum() < 3:
+        raise UserError(f"{mcap}: fewer than 3 windows between {f_from} and {f_to} Hz")
+    # forward component in the rotating frame, per sensor end: (P_x + j P_y) / 2
+    p_rot = np.column_stack([(ph["y_1x"] + 1j * ph["y_1y"]) / 2, (ph["y_2x"] + 1j * ph["y_2y"]) / 2])[m]
+    model = RotorModel.from_dict(models.load(machine, "rotor"))
+    if position_stiffness is None:
+        position_stiffness = Actuator(ActuatorParams.from_dict(models.load(machine, "actuator"))).linearization()[1]
+    U = estimate_unbalance(model, speed[m], p_rot, modes, position_stiffness)
+    return {"planes": [{"plane": k + 1, "unbalance_gmm": abs(u) * 1e6, "phase_deg": float(np.degrees(np.angle(u))),
+                        "correction_gmm": abs(u) * 1e6, "correction_phase_deg": float(np.degrees(np.angle(-u)))}
+                       for k, u in enumerate(U)],
+            "U_bp": U, "speeds": int(m.sum()), "position_stiffness": position_stiffness}
