@@ -63,6 +63,8 @@ class UnbalanceCompensator:
         self.k = 0
         self.y_S = np.zeros(4, complex)
         self.updates = 0
+        self.speed = 0.0                                # [Hz] measured from the phase rate
+        self._beta_prev = None
 
     def output(self, y: np.ndarray, gamma: float) -> np.ndarray:
         """yc = y + Re(u_S e^{j gamma}) [m]."""
@@ -80,6 +82,22 @@ class UnbalanceCompensator:
         if self.k % self.n_update == 0 and self.enabled and not self.frozen and abs(speed_hz) >= self.params.start_speed:
             self.u_S = self.u_S - self.params.k_unb(speed_hz) * self.y_S
             self.updates += 1
+
+    def step(self, h: float, y: np.ndarray, beta: float) -> None:
+        """Advance ``h`` [s] (whole samples) with y [m] held and the phase from beta [rad].
+
+        The speed is measured from the rate of beta between calls (like the seed's pulse-timing
+        sine-cosine generator), and the phase advances at that speed within the step.
+        """
+        n = round(h / self.Ts)
+        if n < 1 or abs(n * self.Ts - h) > 1e-9 * h + 1e-15:
+            raise ValueError(f"step {h} s is not a multiple of the sample period Ts = {self.Ts} s")
+        if self._beta_prev is not None:
+            self.speed = (beta - self._beta_prev) / h / (2 * math.pi)
+        self._beta_prev = beta
+        w = 2 * math.pi * self.speed
+        for k in range(n):
+            self.update(y, beta + w * k * self.Ts, self.speed)
 
     def reset(self) -> None:
         self.u_S = np.zeros(4, complex)

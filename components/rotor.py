@@ -219,10 +219,6 @@ class Rotor:
             self._cache[key] = mats
         return mats
 
-    def invalidate(self) -> None:
-        """Forget cached discretizations (after a change of gravity, unbalance or model)."""
-        self._cache.clear()
-
     # ---- stepping -------------------------------------------------------------------
     def step(self, h: float, F: np.ndarray, Fd: np.ndarray | None = None) -> None:
         """Advance by ``h`` [s] with bearing forces ``F`` and disturbance forces ``Fd`` [N] held.

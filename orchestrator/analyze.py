@@ -29,6 +29,7 @@ from components.analysis.reduced import reduced_models, rotation_angles
 from components.controllers.position import ControllerDesign
 from components.rotor import RotorModel
 
+from .equilibrium import ACTUATOR_PARAMS
 from .errors import UserError
 from .runfile import read_run
 from .ssp import read_ssd
@@ -37,8 +38,6 @@ HZ = 2 * np.pi
 GND_FREQS = [5, 10, 20, 40, 60, 80, 100, 150, 200, 250, 300, 350, 400, 450, 500]   # Fig 22 / Fig 29 [Hz]
 CHECK_DIRECTIONS = 180         # directions of the separating-axis check (exact supports, 2 deg apart)
 BEND_BAND_HZ = (560.0, 760.0)  # band of the structured bending-mode diagram
-ACT_KEYS = {"i_bias": "i_bias", "i_max": "i_max", "V_max": "V_max", "k_cf": "k_cf", "L_dyn": "L", "r": "r",
-            "h_f0": "h_f0", "c0": "c0", "h_f00": "h_f00", "c00": "c00", "F_static": "F_static"}
 
 
 def loop_from_run(run: Path | str) -> tuple[LinearLoop, float, dict]:
@@ -62,7 +61,8 @@ def loop_from_run(run: Path | str) -> tuple[LinearLoop, float, dict]:
     machine = r.get("rotor_data", "lantto")
     rotor_data = models.load(machine, "rotor")
     act = ActuatorParams.from_dict(models.load("lantto", "actuator"))
-    act = replace(act, **{ACT_KEYS[k]: float(v) for k, v in a.items() if k in ACT_KEYS})
+    field_of = {fmu_name: f for f, fmu_name in ACTUATOR_PARAMS.items()}
+    act = replace(act, **{field_of[k]: float(v) for k, v in a.items() if k in field_of})
     designs = models.load(c.get("machine", "lantto"), "controllers")
     dname = c.get("design", "eq34")
     if dname not in designs:

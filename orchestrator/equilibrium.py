@@ -20,6 +20,7 @@ from components.rotor import RotorModel
 from .errors import UserError
 from .fmu import FmuInstance
 
+# ActuatorParams field -> AmbActuator FMU parameter name (used by the levitated start and analyze)
 ACTUATOR_PARAMS = {"i_bias": "i_bias", "i_max": "i_max", "V_max": "V_max", "k_cf": "k_cf", "L": "L_dyn", "r": "r",
                    "h_f0": "h_f0", "c0": "c0", "h_f00": "h_f00", "c00": "c00", "F_static": "F_static",
                    "xy_coupling": "xy_coupling"}

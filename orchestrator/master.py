@@ -139,19 +139,21 @@ class Simulation:
                 early[n].append(v)
         self.early = {n: RealBatch(inst[n], early[n]) for n in inst}
         self.late = {n: RealBatch(inst[n], late[n]) for n in inst}
-        # copy plans: (dst buffer, dst index, src buffer, src index, manipulator or None)
-        self._plans_early = {n: [] for n in inst}
-        self._plans_late = {n: [] for n in inst}
+        # per instance and batch (early, late): plain copies (dst index, src buffer, src index)
+        # and manipulated inputs (dst index, src buffer or None, src index, manipulator)
+        self._plans = {n: [] for n in inst}
         eps = self.h * 1e-3
         for n in inst:
-            for batch, plans in ((self.early[n], self._plans_early[n]), (self.late[n], self._plans_late[n])):
+            for batch in (self.early[n], self.late[n]):
+                copy, manips = [], []
                 for j, v in enumerate(batch.names):
-                    m = InputManipulator(manip[(n, v)], eps) if (n, v) in manip else None
-                    if (n, v) in src_of:
-                        s, sv = src_of[(n, v)]
-                        plans.append((batch.values, j, self.out[s].values, self.out[s].names.index(sv), m))
-                    else:
-                        plans.append((batch.values, j, None, None, m))
+                    s, sv = src_of.get((n, v), (None, None))
+                    src, si = (self.out[s].values, self.out[s].names.index(sv)) if s else (None, None)
+                    if (n, v) in manip:
+                        manips.append((j, src, si, InputManipulator(manip[(n, v)], eps)))
+                    elif src is not None:
+                        copy.append((j, src, si))
+                self._plans[n].append((copy, manips))
         self._param_events = sorted((e for e in self.cfg.events if e.kind == "parameter"), key=lambda e: e.time)
         self._announce = sorted(self.cfg.events, key=lambda e: e.time)
         self.log_channels = []
@@ -207,16 +209,12 @@ class Simulation:
         mult = [self.mult[n] for n in order]
         fmus = [inst[n] for n in order]
         names = [self.out[n].names for n in order]
-        # per instance: plain copies (dst index, src buffer, src index) and manipulated inputs
-        # (dst index, src buffer or None, src index, base value, manipulator), early and late
+        # manipulated unconnected inputs start from their initial values (bases)
         plans = []
         for n in order:
-            bases = [self._base.get((n, v), 0.0) for v in self.early[n].names]
             entry = []
-            for batch, plan in ((self.early[n], self._plans_early[n]), (self.late[n], self._plans_late[n])):
-                copy = [(j, src, si) for _, j, src, si, m in plan if m is None and src is not None]
-                manip = [(j, src, si, bases[j] if batch is self.early[n] else 0.0, m)
-                         for _, j, src, si, m in plan if m is not None or src is None]
+            for batch, (copy, manips) in zip((self.early[n], self.late[n]), self._plans[n]):
+                manip = [(j, src, si, self._base.get((n, batch.names[j]), 0.0), m) for j, src, si, m in manips]
                 entry.append((batch.values, copy, manip, batch.set if batch.n else None))
             plans.append(entry)
         gets = [self.out[n].get for n in order]

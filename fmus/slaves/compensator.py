@@ -8,10 +8,11 @@ and the compensation u_S (real and imaginary parts) [m], and the number of updat
 """
 from __future__ import annotations
 
-import math
+from dataclasses import replace
 
 import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Variability, String
+from pythonfmu.enums import Fmi2Status
 
 from ..components import CHANNELS
 from ..components.compensator import CompensatorParams, UnbalanceCompensator
@@ -44,9 +45,7 @@ class CompensatorSlave(AmbSlave):
         self.units["machine"] = ""
         self._in = self.block(self.in_y)
         self._out = self.block(self.out_yc, self.out_ys, self.out_us, [self.out_speed, self.out_n])
-        self._beta_prev = None
         self._reset_prev = 0.0
-        self._speed = 0.0
 
     def build(self):
         v = self.values
@@ -63,7 +62,6 @@ class CompensatorSlave(AmbSlave):
                 c.reset()
             self._reset_prev = v[self.in_reset]
             if self.par_start in vrs:
-                from dataclasses import replace
                 c.params = replace(c.params, start_speed=v[self.par_start])
 
     def refresh_outputs(self):
@@ -71,22 +69,14 @@ class CompensatorSlave(AmbSlave):
         c = self.comp
         yc = c.output(np.array(v[self._in]), v[self.in_beta])
         self.values[self._out] = (yc.tolist() + c.y_S.real.tolist() + c.y_S.imag.tolist() + c.u_S.real.tolist()
-                                  + c.u_S.imag.tolist() + [self._speed, float(c.updates)])
+                                  + c.u_S.imag.tolist() + [c.speed, float(c.updates)])
         self._dirty = False
 
     def do_step(self, current_time, step_size):
-        v = self.values
-        c = self.comp
-        beta = v[self.in_beta]
-        if self._beta_prev is not None:
-            self._speed = (beta - self._beta_prev) / step_size / (2 * math.pi)
-        self._beta_prev = beta
-        n = round(step_size / c.Ts)
-        if n < 1 or abs(n * c.Ts - step_size) > 1e-9 * step_size + 1e-15:
+        try:
+            self.comp.step(step_size, np.array(self.values[self._in]), self.values[self.in_beta])
+        except ValueError as e:
+            self.log(str(e), Fmi2Status.error)
             return False
-        y = np.array(v[self._in])
-        w = 2 * math.pi * self._speed
-        for k in range(n):
-            c.update(y, beta + w * k * c.Ts, self._speed)
         self._dirty = True
         return True
