@@ -8,9 +8,9 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 import numpy as np
-from pathlib import Path
 
 from .errors import UserError
 
@@ -23,21 +23,39 @@ def _build(a) -> int:
     return 0
 
 
-def _run(a) -> int:
-    from .run import ensure_fmus, run_file
-    from .summary import Progress, format_summary
+def _swaps(items) -> dict[str, Path]:
     swap = {}
-    for s in a.swap or []:
+    for s in items or []:
         if "=" not in s:
             raise UserError(f"--swap takes INSTANCE=path/to/file.fmu, got {s!r}")
         k, v = s.split("=", 1)
         swap[k] = Path(v)
+    return swap
+
+
+def _run(a) -> int:
+    from .run import ensure_fmus, run_file
+    from .summary import Progress, format_summary
+    swap = _swaps(a.swap)
     fmus = ensure_fmus(quiet=False)
     obs = [Progress()] if sys.stderr.isatty() and not a.quiet else []
     summary, out = run_file(a.run, a.output, observers=obs, swap=swap, fmus=fmus)
     print(format_summary(summary))
     print(f"recording        {out}")
     return 0 if summary["status"] == "ok" else 1
+
+
+def _export_ssp(a) -> int:
+    from .export_ssp import export_ssp
+    from .run import ensure_fmus
+    swap = _swaps(a.swap)
+    d = export_ssp(a.run, a.output, swap=swap, fmus=ensure_fmus(quiet=False))
+    print(f"wrote {d['file']}: {len(d['components'])} components ({', '.join(d['components'])}), "
+          f"{d['connections']} connections, {d['parameters']} parameter values (parameter set {d['parameter_set']!r}), "
+          f"step {d['step']:g} s")
+    for x in d["left_out"]:
+        print(f"not in SSP (apply it in the other tool): {x}")
+    return 0
 
 
 def _info(a) -> int:
@@ -158,6 +176,11 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--swap", action="append", metavar="INSTANCE=FMU", help="replace one component's FMU for this run")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=_run)
+    ex = sub.add_parser("export-ssp", help="write a run's system as an SSP archive (.ssd + FMUs + SSV parameter sets)")
+    ex.add_argument("run", help="run file, e.g. models/lantto/hammer.toml")
+    ex.add_argument("-o", "--output", required=True, help=".ssp file to write")
+    ex.add_argument("--swap", action="append", metavar="INSTANCE=FMU", help="replace one component's FMU")
+    ex.set_defaults(func=_export_ssp)
     i = sub.add_parser("info", help="channels, signals and summary of a recorded run")
     i.add_argument("mcap")
     i.add_argument("--json", action="store_true", help="machine-readable output")

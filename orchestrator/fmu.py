@@ -1,65 +1,171 @@
-"""One FMI 2.0 co-simulation FMU instance with fast batched access (fmpy underneath).
+"""One FMI 2.0 or FMI 3.0 co-simulation FMU instance with fast batched access (fmpy underneath).
 
-fmpy reads the modelDescription and loads the binary; the stepping loop then calls the
-fmi2 functions directly with ctypes arrays that are allocated once, so a batched get or set
-costs one foreign call and no Python-side list conversion.
+fmpy reads the modelDescription and loads the binary; the stepping loop then calls the FMI
+get/set functions directly with ctypes arrays that are allocated once, so a batched get or
+set costs one foreign call per value type and no Python-side list conversion.
+
+Value kinds: ``real`` (FMI 2 Real, FMI 3 Float64/Float32), ``integer`` (Integer, Enumeration,
+Int8..UInt64), ``boolean`` and ``string``. Binary and Clock variables are not supported.
 """
 from __future__ import annotations
 
 import ctypes
 import difflib
 import shutil
+from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 
-from collections import deque
-
 from fmpy import extract, read_model_description
-from fmpy.fmi2 import (FMU2Slave, calloc, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2ValueReference, free)
+from fmpy.fmi2 import (
+    FMU2Slave,
+    calloc,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    free,
+)
+from fmpy.fmi3 import FMU3Slave
 
 from .errors import UserError
+
+KIND = {"Real": "real", "Float64": "real", "Float32": "real",
+        "Integer": "integer", "Enumeration": "integer", "Int8": "integer", "UInt8": "integer",
+        "Int16": "integer", "UInt16": "integer", "Int32": "integer", "UInt32": "integer",
+        "Int64": "integer", "UInt64": "integer", "Boolean": "boolean", "String": "string"}
+
+# FMI type -> (function suffix, ctypes element type) per FMI version
+_FMI2_ACCESS = {"Real": ("Real", ctypes.c_double), "Integer": ("Integer", ctypes.c_int),
+                "Enumeration": ("Integer", ctypes.c_int), "Boolean": ("Boolean", ctypes.c_int),
+                "String": ("String", ctypes.c_char_p)}
+_FMI3_ACCESS = {"Float64": ("Float64", ctypes.c_double), "Float32": ("Float32", ctypes.c_float),
+                "Int8": ("Int8", ctypes.c_int8), "UInt8": ("UInt8", ctypes.c_uint8),
+                "Int16": ("Int16", ctypes.c_int16), "UInt16": ("UInt16", ctypes.c_uint16),
+                "Int32": ("Int32", ctypes.c_int32), "UInt32": ("UInt32", ctypes.c_uint32),
+                "Int64": ("Int64", ctypes.c_int64), "UInt64": ("UInt64", ctypes.c_uint64),
+                "Enumeration": ("Int64", ctypes.c_int64), "Boolean": ("Boolean", ctypes.c_bool),
+                "String": ("String", ctypes.c_char_p)}
+
+
+@dataclass(frozen=True)
+class UnitDef:
+    """A unit's SI dimension and scaling: value_SI = factor * value + offset."""
+
+    exponents: tuple[int, ...]      # kg, m, s, A, K, mol, cd, rad
+    factor: float
+    offset: float
 
 
 @dataclass(frozen=True)
 class Variable:
     name: str
     vr: int
-    type: str          # Real, Integer, Boolean, String, Enumeration
+    type: str          # the FMI type name: Real, Float64, Int32, Boolean, String, ...
     causality: str     # input, output, parameter, local, ...
     variability: str
     unit: str
     start: object
     description: str
+    unit_def: UnitDef | None = None
+
+    @property
+    def kind(self) -> str:
+        """real, integer, boolean, string, or the FMI type name when unsupported."""
+        return KIND.get(self.type, self.type)
 
 
 class RealBatch:
-    """A fixed list of Real value references with a reusable value buffer."""
+    """A fixed list of real (FMI 2 Real / FMI 3 Float64) variables with a reusable buffer."""
 
     def __init__(self, fmu: "FmuInstance", names: list[str]):
         self.names = list(names)
         self.n = len(names)
-        self.vrs = (fmi2ValueReference * self.n)(*[fmu.var(n).vr for n in names])
-        self.values = (fmi2Real * self.n)()
-        self._get = fmu.slave._functions["fmi2GetReal"]
-        self._set = fmu.slave._functions["fmi2SetReal"]
+        for n in names:
+            if fmu.var(n).type not in ("Real", "Float64"):
+                raise UserError(f"{fmu.name}.{n} is a {fmu.var(n).type}, not a Real/Float64")
+        self.vrs = (ctypes.c_uint * self.n)(*[fmu.var(n).vr for n in names])
+        self.values = (ctypes.c_double * self.n)()
+        self._get, self._set = fmu.accessors("Real" if fmu.fmi == 2 else "Float64")
         self._c = fmu.slave.component
         self._fmu = fmu
+        self._fmi3 = fmu.fmi == 3
 
     def get(self):
         """Read the FMU's values into ``self.values`` (and return the buffer)."""
-        if self.n and self._get(self._c, self.vrs, self.n, self.values) > 1:
-            raise RuntimeError(f"component {self._fmu.name!r}: fmi2GetReal failed{self._fmu.last_message()}")
+        if self.n:
+            s = (self._get(self._c, self.vrs, self.n, self.values, self.n) if self._fmi3
+                 else self._get(self._c, self.vrs, self.n, self.values))
+            if s > 1:
+                raise RuntimeError(f"component {self._fmu.name!r}: get of {', '.join(self.names)} failed{self._fmu.last_message()}")
         return self.values
 
     def set(self) -> None:
         """Write ``self.values`` into the FMU."""
-        if self.n and self._set(self._c, self.vrs, self.n, self.values) > 1:
-            raise RuntimeError(f"component {self._fmu.name!r}: fmi2SetReal failed{self._fmu.last_message()}")
+        if self.n:
+            s = (self._set(self._c, self.vrs, self.n, self.values, self.n) if self._fmi3
+                 else self._set(self._c, self.vrs, self.n, self.values))
+            if s > 1:
+                raise RuntimeError(f"component {self._fmu.name!r}: set of {', '.join(self.names)} failed{self._fmu.last_message()}")
+
+
+class TypedBatch:
+    """A fixed list of variables of any supported type; ``values`` is a Python list.
+
+    Integers and Booleans are held as Python ints (Booleans 0/1), Strings as ``bytes``; one
+    foreign call per FMI type and direction.
+    """
+
+    def __init__(self, fmu: "FmuInstance", names: list[str]):
+        self.names = list(names)
+        self.n = len(names)
+        self.values: list = [0] * self.n
+        self._fmu = fmu
+        groups: dict[str, list[int]] = {}
+        for j, n in enumerate(names):
+            groups.setdefault(fmu.var(n).type, []).append(j)
+        self._groups = []
+        for typ, idx in groups.items():
+            get, set_ = fmu.accessors(typ)
+            ctype = fmu.ctype(typ)
+            vrs = (ctypes.c_uint * len(idx))(*[fmu.var(names[j]).vr for j in idx])
+            buf = (ctype * len(idx))()
+            conv = (lambda x: x) if typ == "String" else (float if KIND[typ] == "real" else int)
+            self._groups.append((idx, vrs, buf, get, set_, conv, typ == "String"))
+        self._c = fmu.slave.component
+        self._fmi3 = fmu.fmi == 3
+
+    def get(self) -> list:
+        for idx, vrs, buf, get, _, conv, is_str in self._groups:
+            m = len(idx)
+            s = get(self._c, vrs, m, buf, m) if self._fmi3 else get(self._c, vrs, m, buf)
+            if s > 1:
+                raise RuntimeError(f"component {self._fmu.name!r}: get failed{self._fmu.last_message()}")
+            for k, j in enumerate(idx):
+                self.values[j] = bytes(buf[k] or b"") if is_str else conv(buf[k])
+        return self.values
+
+    def set(self) -> None:
+        for idx, vrs, buf, _, set_, conv, is_str in self._groups:
+            m = len(idx)
+            for k, j in enumerate(idx):
+                buf[k] = self.values[j] if is_str else conv(self.values[j])
+            s = set_(self._c, vrs, m, buf, m) if self._fmi3 else set_(self._c, vrs, m, buf)
+            if s > 1:
+                raise RuntimeError(f"component {self._fmu.name!r}: set failed{self._fmu.last_message()}")
+
+
+def _unit_defs(md) -> dict[str, UnitDef]:
+    out = {}
+    for u in md.unitDefinitions or []:
+        b = u.baseUnit
+        if u.name and b is not None:
+            out[u.name] = UnitDef((b.kg, b.m, b.s, b.A, b.K, b.mol, b.cd, b.rad), float(b.factor), float(b.offset))
+    return out
 
 
 class FmuInstance:
-    """A loaded and instantiated co-simulation FMU named ``name`` in the system."""
+    """A loaded and instantiated co-simulation FMU (FMI 2.0 or 3.0) named ``name`` in the system."""
 
     def __init__(self, name: str, path: Path):
         self.name = name
@@ -70,34 +176,55 @@ class FmuInstance:
             self.md = read_model_description(str(self.path), validate=False)
         except Exception as e:  # fmpy raises various types for broken archives
             raise UserError(f"component {name!r}: cannot read {self.path}: {e}") from None
-        if self.md.fmiVersion != "2.0" or self.md.coSimulation is None:
-            raise UserError(f"component {name!r}: {self.path.name} is not an FMI 2.0 co-simulation FMU "
-                            f"(fmiVersion {self.md.fmiVersion})")
+        if self.md.fmiVersion not in ("2.0", "3.0") or self.md.coSimulation is None:
+            raise UserError(f"component {name!r}: {self.path.name} is not an FMI 2.0 or 3.0 co-simulation FMU "
+                            f"(fmiVersion {self.md.fmiVersion}, co-simulation: {self.md.coSimulation is not None})")
+        self.fmi = 2 if self.md.fmiVersion == "2.0" else 3
+        units = _unit_defs(self.md)
         self.variables: dict[str, Variable] = {}
         for v in self.md.modelVariables:
             unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None) or ""
             self.variables[v.name] = Variable(v.name, v.valueReference, v.type, v.causality, v.variability,
-                                              unit, v.start, v.description or "")
+                                              unit, v.start, v.description or "", units.get(unit))
         self.model_name = self.md.modelName
+        self.can_save_state = bool(self.md.coSimulation.canGetAndSetFMUstate)
         self.feedthrough = self._read_dependencies()
-        self._unzipdir = extract(str(self.path))
-        self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self._unzipdir,
-                               modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
         self.messages: deque[str] = deque(maxlen=20)     # the FMU's warnings and errors
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
-        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self._unzipdir = extract(str(self.path))
+        ident = self.md.coSimulation.modelIdentifier
         try:
-            self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
-        except Exception:
-            raise UserError(f"component {name!r}: {self.path.name} failed to instantiate{self.last_message()}") from None
-        self._do_step = self.slave._functions["fmi2DoStep"]
+            if self.fmi == 2:
+                self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self._unzipdir,
+                                       modelIdentifier=ident, instanceName=name)
+                self._callbacks = fmi2CallbackFunctions()
+                self._callbacks.logger = fmi2CallbackLoggerTYPE(self._log2)
+                self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+                self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+                self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
+            else:
+                self.slave = FMU3Slave(guid=self.md.guid, unzipDirectory=self._unzipdir,
+                                       modelIdentifier=ident, instanceName=name)
+                self.slave.instantiate(loggingOn=True, logMessage=self._log3)
+        except Exception as e:
+            shutil.rmtree(self._unzipdir, ignore_errors=True)
+            raise UserError(f"component {name!r}: {self.path.name} failed to load or instantiate "
+                            f"({type(e).__name__}: {e}){self.last_message()}") from None
+        f = self.slave._functions
+        if self.fmi == 2:
+            self._do_step = f["fmi2DoStep"]
+        else:
+            self._do_step = f["fmi3DoStep"]
+            self._flags = [ctypes.c_bool() for _ in range(3)]
+            self._last_t = ctypes.c_double()
+            self._step_args = [ctypes.byref(x) for x in self._flags] + [ctypes.byref(self._last_t)]
+        self._start_stop = (0.0, None)
 
-    def _log(self, env, instance, status, category, message) -> None:
+    def _log2(self, env, instance, status, category, message) -> None:
         if status >= 1:                       # warning and worse
-            text = message.decode(errors="replace") if message else ""
-            self.messages.append(" ".join(text.split()))
+            self.messages.append(" ".join((message.decode(errors="replace") if message else "").split()))
+
+    def _log3(self, env, status, category, message) -> None:
+        self._log2(env, None, status, category, message)
 
     def last_message(self) -> str:
         """': <the FMU's last warning or error>' or '' (for error messages)."""
@@ -106,19 +233,18 @@ class FmuInstance:
     def _read_dependencies(self) -> dict[str, set[str] | None]:
         """output name -> names of inputs it depends on directly (None = undeclared: all)."""
         out: dict[str, set[str] | None] = {}
-        allv = self.md.modelVariables
         for u in self.md.outputs:
             name = u.variable.name
             if u.dependencies is None:
                 out[name] = None
             else:
                 out[name] = {d.name for d in u.dependencies if d.causality == "input"}
-        for v in allv:
+        for v in self.md.modelVariables:
             if v.causality == "output" and v.name not in out:
                 out[v.name] = None
         return out
 
-    # ---- names ----------------------------------------------------------------------
+    # ---- names and types --------------------------------------------------------------
     def var(self, name: str) -> Variable:
         v = self.variables.get(name)
         if v is None:
@@ -132,47 +258,77 @@ class FmuInstance:
     def names(self, causality: str) -> list[str]:
         return [n for n, v in self.variables.items() if v.causality == causality]
 
+    def _access(self, typ: str) -> tuple[str, object]:
+        table = _FMI2_ACCESS if self.fmi == 2 else _FMI3_ACCESS
+        if typ not in table:
+            raise UserError(f"component {self.name!r}: variables of type {typ} are not supported "
+                            f"(supported: {', '.join(table)})")
+        return table[typ]
+
+    def accessors(self, typ: str):
+        """(get, set) raw FMI functions for variables of FMI type ``typ``."""
+        suffix, _ = self._access(typ)
+        f = self.slave._functions
+        p = "fmi2" if self.fmi == 2 else "fmi3"
+        return f[f"{p}Get{suffix}"], f[f"{p}Set{suffix}"]
+
+    def ctype(self, typ: str):
+        return self._access(typ)[1]
+
+    def batch(self, names: list[str]):
+        """A :class:`RealBatch` when every name is a double, else a :class:`TypedBatch`."""
+        if all(self.var(n).type in ("Real", "Float64") for n in names):
+            return RealBatch(self, names)
+        return TypedBatch(self, names)
+
     # ---- scalar access (initialization, events) --------------------------------------
     def set_value(self, name: str, value) -> None:
         v = self.var(name)
-        if v.type == "Real":
-            self.slave.setReal([v.vr], [float(value)])
-        elif v.type in ("Integer", "Enumeration"):
-            self.slave.setInteger([v.vr], [int(value)])
-        elif v.type == "Boolean":
-            self.slave.setBoolean([v.vr], [bool(value)])
-        elif v.type == "String":
-            self.slave.setString([v.vr], [str(value)])
-        else:
-            raise UserError(f"{self.name}.{name}: cannot set a variable of type {v.type}")
+        b = TypedBatch(self, [name])
+        if v.kind == "string":
+            b.values[0] = str(value).encode()
+        elif v.kind == "real":
+            b.values[0] = float(value)
+        elif v.kind in ("integer", "boolean"):
+            b.values[0] = int(value)
+        b.set()
 
     def get_value(self, name: str):
         v = self.var(name)
-        if v.type == "Real":
-            return self.slave.getReal([v.vr])[0]
-        if v.type in ("Integer", "Enumeration"):
-            return self.slave.getInteger([v.vr])[0]
-        if v.type == "Boolean":
-            return bool(self.slave.getBoolean([v.vr])[0])
-        if v.type == "String":
-            s = self.slave.getString([v.vr])[0]
-            return s.decode() if isinstance(s, bytes) else s
-        raise UserError(f"{self.name}.{name}: cannot read a variable of type {v.type}")
+        x = TypedBatch(self, [name]).get()[0]
+        if v.kind == "boolean":
+            return bool(x)
+        if v.kind == "string":
+            return x.decode(errors="replace")
+        return x
 
     # ---- lifecycle --------------------------------------------------------------------
     def setup(self, start_time: float, stop_time: float) -> None:
-        self.slave.setupExperiment(startTime=start_time, stopTime=stop_time)
+        self._start_stop = (start_time, stop_time)
+        if self.fmi == 2:
+            self.slave.setupExperiment(startTime=start_time, stopTime=stop_time)
 
     def enter_init(self) -> None:
-        self.slave.enterInitializationMode()
+        if self.fmi == 2:
+            self.slave.enterInitializationMode()
+        else:
+            t0, t1 = self._start_stop
+            self.slave.enterInitializationMode(startTime=t0, stopTime=t1)
 
     def exit_init(self) -> None:
         self.slave.exitInitializationMode()
 
     def do_step(self, t: float, h: float) -> None:
-        status = self._do_step(self.slave.component, ctypes.c_double(t), ctypes.c_double(h), 1)
+        if self.fmi == 2:
+            status = self._do_step(self.slave.component, ctypes.c_double(t), ctypes.c_double(h), 1)
+        else:
+            status = self._do_step(self.slave.component, ctypes.c_double(t), ctypes.c_double(h), True,
+                                   *self._step_args)
+            if self._flags[1].value:
+                raise RuntimeError(f"component {self.name!r} asked to terminate the simulation at t = {t:.9g} s"
+                                   f"{self.last_message()}")
         if status > 1:
-            raise RuntimeError(f"component {self.name!r}: fmi2DoStep failed at t = {t:.9g} s{self.last_message()}")
+            raise RuntimeError(f"component {self.name!r}: fmi{self.fmi}DoStep failed at t = {t:.9g} s{self.last_message()}")
 
     def close(self) -> None:
         try:

@@ -1,6 +1,6 @@
 """Fixed-step co-simulation master with per-instance integer step multiples.
 
-At every communication point t_k = t0 + k h:
+At every communication point t_k = t0 + k h (``coupling = "gauss-seidel"``, the default):
 
 1. *propagate*: in feedthrough order, each instance due at k (k % N == 0) gets the inputs
    whose sources are already evaluated (plus event manipulations), then its outputs are read;
@@ -12,6 +12,11 @@ At every communication point t_k = t0 + k h:
 
 This is the zero-order-hold sampled interconnection: a linear loop co-simulated this way is
 exactly the discrete-time loop of the components' exact discretizations.
+
+``coupling = "jacobi"`` is the scheme of libcosim's and ecos' fixed-step algorithms: at t_k
+every due instance's outputs are read first (feedthrough outputs therefore still see the
+inputs of the previous step), then every input is set from them, then all step. Each direct
+feedthrough link then adds one macro step of delay; use it to compare with those masters.
 """
 from __future__ import annotations
 
@@ -38,6 +43,12 @@ class Channel:
     buffer: object          # the RealBatch values buffer of the instance's outputs
     units: list[str] = field(default_factory=list)
     descriptions: list[str] = field(default_factory=list)
+    # logged Integer/Boolean/Float32 outputs: names, positions in the typed output buffer
+    extra_names: list[str] = field(default_factory=list)
+    extra_index: list[int] = field(default_factory=list)
+    extra_buffer: list = field(default_factory=list)
+    extra_units: list[str] = field(default_factory=list)
+    extra_descriptions: list[str] = field(default_factory=list)
 
 
 @dataclass
@@ -86,8 +97,8 @@ class Simulation:
             if e.kind == "parameter":
                 if v.causality != "parameter" or v.variability != "tunable":
                     raise UserError(f"event {e.describe()}: {e.instance}.{e.variable} is not a tunable parameter")
-            elif v.causality != "input" or v.type != "Real":
-                raise UserError(f"event {e.describe()}: {e.instance}.{e.variable} is not a Real input")
+            elif v.causality != "input" or v.kind != "real":
+                raise UserError(f"event {e.describe()}: {e.instance}.{e.variable} is not a Real/Float input")
         self.channels = self._log_spec()
         self._build_buffers()
         self.observers: list[Observer] = []
@@ -98,7 +109,7 @@ class Simulation:
         spec = self.cfg.log_variables
         out = {}
         for name, fmu in inst.items():
-            outputs = [n for n in fmu.names("output") if fmu.var(n).type == "Real"]
+            outputs = [n for n in fmu.names("output") if fmu.var(n).kind in ("real", "integer", "boolean")]
             if spec is None:
                 out[name] = outputs
                 continue
@@ -106,7 +117,7 @@ class Simulation:
             chosen = [n for n in outputs if any(fnmatch.fnmatchcase(n, p) for p in pats)]
             for p in pats:
                 if not any(fnmatch.fnmatchcase(n, p) for n in outputs):
-                    raise UserError(f"log.variables.{name}: {p!r} matches no Real output of {name} (outputs: {', '.join(outputs)})")
+                    raise UserError(f"log.variables.{name}: {p!r} matches no numeric output of {name} (outputs: {', '.join(outputs)})")
             if chosen:
                 out[name] = chosen
         for name in (spec or {}):
@@ -117,50 +128,75 @@ class Simulation:
     def _build_buffers(self) -> None:
         inst = self.system.instances
         pos = {n: i for i, n in enumerate(self.system.order)}
+
+        def is_double(n: str, v: str) -> bool:
+            return inst[n].var(v).type in ("Real", "Float64")
+
         # logged outputs first, in channel order (a recorder then takes one slice), then the
-        # outputs only links need
+        # outputs only links need; doubles in a RealBatch, every other type in a TypedBatch
         needed = {n: list(self.channels.get(n, [])) for n in inst}
         for l in self.system.links:
             if l.src_var not in needed[l.src]:
                 needed[l.src].append(l.src_var)
-        self.out = {n: RealBatch(inst[n], needed[n]) for n in inst}
+        self.out = {n: RealBatch(inst[n], [v for v in needed[n] if is_double(n, v)]) for n in inst}
+        self.out_typed = {n: inst[n].batch([v for v in needed[n] if not is_double(n, v)]) for n in inst}
         manip: dict[tuple[str, str], list[Event]] = {}
         for e in self.cfg.events:
             if e.kind != "parameter":
                 manip.setdefault((e.instance, e.variable), []).append(e)
         early: dict[str, list[str]] = {n: [] for n in inst}
         late: dict[str, list[str]] = {n: [] for n in inst}
-        src_of: dict[tuple[str, str], tuple[str, str]] = {}
+        src_of: dict[tuple[str, str], object] = {}
         for l in self.system.links:
-            src_of[(l.dst, l.dst_var)] = (l.src, l.src_var)
+            src_of[(l.dst, l.dst_var)] = l
             (early if pos[l.src] < pos[l.dst] else late)[l.dst].append(l.dst_var)
         for (n, v) in manip:
             if (n, v) not in src_of:
                 early[n].append(v)
-        self.early = {n: RealBatch(inst[n], early[n]) for n in inst}
-        self.late = {n: RealBatch(inst[n], late[n]) for n in inst}
-        # per instance and batch (early, late): plain copies (dst index, src buffer, src index)
-        # and manipulated inputs (dst index, src buffer or None, src index, manipulator)
-        self._plans = {n: [] for n in inst}
+
+        def source(l):
+            """(buffer, index) of a link's source value."""
+            if is_double(l.src, l.src_var):
+                return self.out[l.src].values, self.out[l.src].names.index(l.src_var)
+            return self.out_typed[l.src].values, self.out_typed[l.src].names.index(l.src_var)
+
+        # per instance and phase (early, late): batches, each with plain copies (dst index, src
+        # buffer, src index), unit-converted copies (+ a, b) and manipulated inputs (dst index,
+        # src buffer or None, src index, manipulator)
+        self.early, self.late, self._plans = {}, {}, {n: [] for n in inst}
         eps = self.h * 1e-3
         for n in inst:
-            for batch in (self.early[n], self.late[n]):
-                copy, manips = [], []
-                for j, v in enumerate(batch.names):
-                    s, sv = src_of.get((n, v), (None, None))
-                    src, si = (self.out[s].values, self.out[s].names.index(sv)) if s else (None, None)
-                    if (n, v) in manip:
-                        manips.append((j, src, si, InputManipulator(manip[(n, v)], eps)))
-                    elif src is not None:
-                        copy.append((j, src, si))
-                self._plans[n].append((copy, manips))
+            for phase, names in (("early", early[n]), ("late", late[n])):
+                batches = [RealBatch(inst[n], [v for v in names if is_double(n, v)]),
+                           inst[n].batch([v for v in names if not is_double(n, v)])]
+                getattr(self, phase)[n] = batches
+                entries = []
+                for batch in batches:
+                    copy, scaled, manips = [], [], []
+                    for j, v in enumerate(batch.names):
+                        l = src_of.get((n, v))
+                        src, si = source(l) if l is not None else (None, None)
+                        if (n, v) in manip:
+                            manips.append((j, src, si, InputManipulator(manip[(n, v)], eps)))
+                        elif l is not None and l.scale is not None:
+                            scaled.append((j, src, si, *l.scale))
+                        elif l is not None:
+                            copy.append((j, src, si))
+                    if batch.n:
+                        entries.append((batch, copy, scaled, manips))
+                self._plans[n].append(entries)
         self._param_events = sorted((e for e in self.cfg.events if e.kind == "parameter"), key=lambda e: e.time)
         self._announce = sorted(self.cfg.events, key=lambda e: e.time)
         self.log_channels = []
         for n, names in self.channels.items():
             fmu = inst[n]
-            self.log_channels.append(Channel(n, names, [self.out[n].names.index(v) for v in names], self.out[n].values,
-                                             [fmu.var(v).unit for v in names], [fmu.var(v).description for v in names]))
+            real = [v for v in names if is_double(n, v)]
+            typed = [v for v in names if not is_double(n, v)]
+            self.log_channels.append(Channel(
+                n, real, [self.out[n].names.index(v) for v in real], self.out[n].values,
+                [fmu.var(v).unit for v in real], [fmu.var(v).description for v in real],
+                typed, [self.out_typed[n].names.index(v) for v in typed], self.out_typed[n].values,
+                [fmu.var(v).unit for v in typed], [fmu.var(v).description for v in typed]))
 
     # ---- initialization ----------------------------------------------------------------
     def initialize(self) -> dict[str, dict[str, object]]:
@@ -190,10 +226,13 @@ class Simulation:
         # start values of manipulated unconnected inputs are their base values
         self._base = {}
         for n in inst:
-            for j, v in enumerate(self.early[n].names):
-                self._base[(n, v)] = float(inst[n].get_value(v))
+            for batch in self.early[n]:
+                for v in batch.names:
+                    if inst[n].var(v).kind == "real":
+                        self._base[(n, v)] = float(inst[n].get_value(v))
         for fmu in inst.values():
             fmu.exit_init()
+        self.start_values = applied
         return applied
 
     # ---- stepping -------------------------------------------------------------------
@@ -213,11 +252,13 @@ class Simulation:
         plans = []
         for n in order:
             entry = []
-            for batch, (copy, manips) in zip((self.early[n], self.late[n]), self._plans[n]):
-                manip = [(j, src, si, self._base.get((n, batch.names[j]), 0.0), m) for j, src, si, m in manips]
-                entry.append((batch.values, copy, manip, batch.set if batch.n else None))
+            for phase in self._plans[n]:
+                entry.append([(batch.values, copy, scaled,
+                               [(j, src, si, self._base.get((n, batch.names[j]), 0.0), m) for j, src, si, m in manips],
+                               batch.set) for batch, copy, scaled, manips in phase])
             plans.append(entry)
         gets = [self.out[n].get for n in order]
+        tgets = [self.out_typed[n].get if self.out_typed[n].n else None for n in order]
         steps = [f.do_step for f in fmus]
         all_due = list(range(n_inst))
         multirate = any(m != 1 for m in mult)
@@ -229,6 +270,24 @@ class Simulation:
         every = self.cfg.log_every
         sample = [o.sample for o in self.observers]
         isfinite = math.isfinite
+        jacobi = self.cfg.coupling == "jacobi"
+
+        def apply(entries, t):
+            """Set one phase's inputs: copies, unit conversions, manipulations."""
+            for dst, copy, scaled, manip, setter in entries:
+                for j, src, si in copy:
+                    dst[j] = src[si]
+                for j, src, si, a, b in scaled:
+                    dst[j] = a * src[si] + b
+                for j, src, si, b, m in manip:
+                    dst[j] = m(t, src[si] if src is not None else b)
+                setter()
+
+        def check(i, vals):
+            if not isfinite(sum(vals)):
+                bad = [nm for nm, x in zip(names[i], vals) if not isfinite(x)]
+                raise _Diverged(f"{order[i]} output(s) {', '.join(bad)} not finite at t = {t:.9g} s")
+
         status, message = "ok", ""
         wall0 = _time.perf_counter()
         k = 0
@@ -245,26 +304,22 @@ class Simulation:
                         inst[e.instance].set_value(e.variable, e.args["value"])
                     next_param = params[0].time - eps if params else math.inf
                 due = [i for i in all_due if k % mult[i] == 0] if multirate else all_due
-                for i in due:
-                    dst, copy, manip, setter = plans[i][0]
-                    for j, src, si in copy:
-                        dst[j] = src[si]
-                    for j, src, si, b, m in manip:
-                        dst[j] = m(t, src[si] if src is not None else b)
-                    if setter is not None:
-                        setter()
-                    vals = gets[i]()
-                    if not isfinite(sum(vals)):
-                        bad = [nm for nm, x in zip(names[i], vals) if not isfinite(x)]
-                        raise _Diverged(f"{order[i]} output(s) {', '.join(bad)} not finite at t = {t:.9g} s")
-                for i in due:
-                    dst, copy, manip, setter = plans[i][1]
-                    if setter is not None:
-                        for j, src, si in copy:
-                            dst[j] = src[si]
-                        for j, src, si, b, m in manip:
-                            dst[j] = m(t, src[si])
-                        setter()
+                if jacobi:
+                    for i in due:
+                        check(i, gets[i]())
+                        if tgets[i] is not None:
+                            tgets[i]()
+                    for i in due:
+                        apply(plans[i][0], t)
+                        apply(plans[i][1], t)
+                else:
+                    for i in due:
+                        apply(plans[i][0], t)
+                        check(i, gets[i]())
+                        if tgets[i] is not None:
+                            tgets[i]()
+                    for i in due:
+                        apply(plans[i][1], t)
                 if k % every == 0:
                     for s in sample:
                         s(t, k)

@@ -65,19 +65,24 @@ class McapRecorder(Observer):
         self._chans = []
         for ch in sim.log_channels:
             props = {"t": {"type": "number", "description": "simulation time [s]"}}
-            for n, u, d in zip(ch.names, ch.units, ch.descriptions):
+            names = ch.names + ch.extra_names
+            units = ch.units + ch.extra_units
+            for n, u, d in zip(names, units, ch.descriptions + ch.extra_descriptions):
                 props[n] = {"type": "number", "description": f"{d} [{u or '1'}]".strip()}
             schema = {"title": f"amb_cosim.{ch.instance}", "type": "object", "properties": props}
             sid = w.register_schema(f"amb_cosim.{ch.instance}", "jsonschema", json.dumps(schema).encode())
             cid = w.register_channel(f"/{ch.instance}", "json", sid,
-                                     metadata={"units": json.dumps(dict(zip(ch.names, ch.units)))})
+                                     metadata={"units": json.dumps(dict(zip(names, units)))})
             # 17 significant digits round-trip every double exactly, and '%.17g' is faster than
-            # repr's shortest form; valid JSON for finite values (the master stops on non-finite)
-            fmt = "{" + ",".join(['"t":%.17g'] + [f'"{n}":%.17g' for n in ch.names]) + "}"
+            # repr's shortest form; valid JSON for finite values (the master stops on non-finite).
+            # Integer and Boolean outputs (0/1) are written as JSON integers.
+            fmt = "{" + ",".join(['"t":%.17g'] + [f'"{n}":%.17g' for n in ch.names]
+                                 + [f'"{n}":%.17g' for n in ch.extra_names]) + "}"
             # logged outputs lead their instance's buffer (Simulation puts them first), so one
             # C-level slice converts them; fall back to indexing otherwise
             prefix = ch.index == list(range(len(ch.index)))
-            self._chans.append((cid, fmt, ch.buffer, len(ch.index) if prefix else ch.index))
+            self._chans.append((cid, fmt, ch.buffer, len(ch.index) if prefix else ch.index,
+                                ch.extra_buffer, ch.extra_index))
         sid = w.register_schema("foxglove.Log", "jsonschema", json.dumps(FOXGLOVE_LOG_SCHEMA).encode())
         self._log = w.register_channel("/events", "json", sid)
         sysfile = sim.system.structure.file
@@ -101,8 +106,10 @@ class McapRecorder(Observer):
     def sample(self, t: float, k: int) -> None:
         lt = ns(t)
         add = self._w.add_message
-        for cid, fmt, buf, idx in self._chans:
+        for cid, fmt, buf, idx, xbuf, xidx in self._chans:
             vals = buf[:idx] if idx.__class__ is int else [buf[i] for i in idx]
+            if xidx:
+                vals = vals + [xbuf[i] for i in xidx]
             add(cid, lt, (fmt % (t, *vals)).encode(), lt, self._seq)
         self._seq += 1
 

@@ -10,21 +10,22 @@ class MemoryRecorder(Observer):
     """Keeps every logged sample: ``rec[instance][variable]`` -> array, ``rec.t`` -> times [s]."""
 
     def start(self, sim: Simulation) -> None:
-        self._chans = [(ch.instance, ch.names, ch.buffer, ch.index) for ch in sim.log_channels]
+        self._chans = [(ch.instance, ch.names + ch.extra_names, ch.buffer, ch.index, ch.extra_buffer, ch.extra_index)
+                       for ch in sim.log_channels]
         self._t: list[float] = []
         self._rows = {inst: [] for inst, *_ in self._chans}
         self.result: RunResult | None = None
 
     def sample(self, t: float, k: int) -> None:
         self._t.append(t)
-        for inst, names, buf, idx in self._chans:
-            self._rows[inst].append([buf[i] for i in idx])
+        for inst, names, buf, idx, xbuf, xidx in self._chans:
+            self._rows[inst].append([buf[i] for i in idx] + [xbuf[i] for i in xidx])
 
     def finish(self, result: RunResult) -> None:
         self.result = result
         self.t = np.asarray(self._t)
         self.data = {}
-        for inst, names, _, _ in self._chans:
+        for inst, names, *_ in self._chans:
             arr = np.asarray(self._rows[inst], float).reshape(len(self._t), len(names))
             self.data[inst] = {n: arr[:, j] for j, n in enumerate(names)}
 

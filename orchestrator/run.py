@@ -40,9 +40,12 @@ def summary_dict(cfg: RunConfig, result: RunResult, stats) -> dict:
 
 
 def load(cfg: RunConfig, swap: dict[str, Path] | None = None, fmus: Path | None = None) -> Simulation:
-    """Load the system of ``cfg`` and return an initialized :class:`Simulation`."""
+    """Load the system of ``cfg`` and return an initialized :class:`Simulation`.
+
+    ``swap`` (instance -> FMU path) replaces components over the run file's ``[swap]``.
+    """
     structure = read_ssd(cfg.system)
-    system = System(structure, fmu_dir=fmus or ensure_fmus(), swap=swap)
+    system = System(structure, fmu_dir=fmus or ensure_fmus(), swap={**cfg.swap, **(swap or {})})
     try:
         sim = Simulation(system, cfg)
         sim.initialize()

@@ -7,8 +7,11 @@ Example (see ``models/lantto/hammer.toml``)::
     stop_time = 0.3                # [s]
     step = 1e-5                    # macro step [s]
     start = "levitated"            # or "rest": initialize at the levitated static equilibrium
+    coupling = "gauss-seidel"      # or "jacobi" (libcosim/ecos ordering, see master.py)
     [steps]                        # optional: integer multiples of the macro step per instance
     controller = 1
+    [swap]                         # optional: replace an instance's FMU (path relative to this file)
+    controller = "my_controller.fmu"
     [parameters.actuator]          # optional: parameter/start values over the .ssd bindings
     linear = false
     [[events]]
@@ -62,12 +65,14 @@ class RunConfig:
     stop_time: float
     step: float
     start: str = "rest"
+    coupling: str = "gauss-seidel"
     steps: dict[str, int] = field(default_factory=dict)
     parameters: dict[str, dict] = field(default_factory=dict)
     events: list[Event] = field(default_factory=list)
     log_every: int = 1
     log_variables: dict[str, list[str]] | None = None
     output: Path | None = None
+    swap: dict[str, Path] = field(default_factory=dict)
 
 
 def _num(d: dict, key: str, where: str, default=None) -> float:
@@ -92,7 +97,8 @@ def read_run(file: Path | str) -> RunConfig:
     except tomllib.TOMLDecodeError as e:
         raise UserError(f"{file}: malformed TOML ({e})") from None
     where = str(file)
-    known = {"system", "start_time", "stop_time", "step", "start", "steps", "parameters", "events", "log", "output", "description"}
+    known = {"system", "start_time", "stop_time", "step", "start", "steps", "parameters", "events", "log", "output",
+             "description", "swap", "coupling"}
     unknown = set(d) - known
     if unknown:
         raise UserError(f"{where}: unknown key(s) {', '.join(sorted(unknown))} (known: {', '.join(sorted(known))})")
@@ -108,11 +114,18 @@ def read_run(file: Path | str) -> RunConfig:
     cfg.start = d.get("start", "rest")
     if cfg.start not in ("rest", "levitated"):
         raise UserError(f"{where}: start must be 'rest' or 'levitated', got {cfg.start!r}")
+    cfg.coupling = d.get("coupling", "gauss-seidel")
+    if cfg.coupling not in ("gauss-seidel", "jacobi"):
+        raise UserError(f"{where}: coupling must be 'gauss-seidel' or 'jacobi', got {cfg.coupling!r}")
     for inst, n in d.get("steps", {}).items():
         if not isinstance(n, int) or isinstance(n, bool) or n < 1:
             raise UserError(f"{where}: steps.{inst} must be a positive integer multiple of the macro step, got {n!r}")
         cfg.steps[inst] = n
     cfg.parameters = {k: dict(v) for k, v in d.get("parameters", {}).items()}
+    for inst, f in d.get("swap", {}).items():
+        if not isinstance(f, str):
+            raise UserError(f"{where}: swap.{inst} must be the path of an FMU, got {f!r}")
+        cfg.swap[inst] = (file.parent / f).resolve()
     for i, e in enumerate(d.get("events", [])):
         w = f"{where}: events[{i}]"
         kind = e.get("kind")

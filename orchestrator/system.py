@@ -7,12 +7,14 @@ input. A cycle of such dependencies is an algebraic loop and is reported with it
 """
 from __future__ import annotations
 
+import difflib
 from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import UserError
 from .fmu import FmuInstance
 from .ssp import Connection, SystemStructure
+from .units import conversion
 
 
 @dataclass(frozen=True)
@@ -23,6 +25,8 @@ class Link:
     src_var: str
     dst: str
     dst_var: str
+    kind: str = "real"                           # real, integer, boolean, string
+    scale: tuple[float, float] | None = None     # unit conversion: dst = a * src + b
 
 
 def resolve_source(path: Path, fmu_dir: Path | None) -> Path:
@@ -43,6 +47,11 @@ class System:
                  swap: dict[str, Path] | None = None):
         self.structure = structure
         self.instances: dict[str, FmuInstance] = {}
+        for name in swap or {}:
+            if name not in structure.components:
+                close = difflib.get_close_matches(name, structure.components, n=1, cutoff=0.5)
+                hint = f"; did you mean {close[0]}?" if close else ""
+                raise UserError(f"swap: no instance named {name!r}{hint} (instances: {', '.join(structure.components)})")
         try:
             for name, comp in structure.components.items():
                 path = Path(swap[name]) if swap and name in swap else resolve_source(comp.path, fmu_dir)
@@ -61,14 +70,16 @@ class System:
             raise UserError(f"connection {c}: {c.start_element}.{sv.name} is an {sv.causality}, not an output")
         if dv.causality != "input":
             raise UserError(f"connection {c}: {c.end_element}.{dv.name} is an {dv.causality}, not an input")
-        if sv.type != dv.type:
-            raise UserError(f"connection {c}: type {sv.type} does not match {dv.type}")
-        if sv.type != "Real":
-            raise UserError(f"connection {c}: only Real connections are supported, not {sv.type}")
-        if sv.unit and dv.unit and sv.unit != dv.unit:
-            raise UserError(f"connection {c}: unit {sv.unit!r} of {c.start_element}.{sv.name} differs from "
-                            f"{dv.unit!r} of {c.end_element}.{dv.name}")
-        return Link(c.start_element, sv.name, c.end_element, dv.name)
+        for inst, v in ((c.start_element, sv), (c.end_element, dv)):
+            if v.kind not in ("real", "integer", "boolean", "string"):
+                raise UserError(f"connection {c}: {inst}.{v.name} is a {v.type}; connections of that type are not supported")
+        if sv.kind != dv.kind:
+            raise UserError(f"connection {c}: type {sv.type} of {c.start_element}.{sv.name} does not match "
+                            f"{dv.type} of {c.end_element}.{dv.name}")
+        scale = None
+        if sv.kind == "real":
+            scale = conversion(sv, dv, f"{c} ({c.start_element}.{sv.name} [{sv.unit}] -> {c.end_element}.{dv.name} [{dv.unit}])")
+        return Link(c.start_element, sv.name, c.end_element, dv.name, sv.kind, scale)
 
     def _check_parameters(self) -> None:
         for name, comp in self.structure.components.items():

@@ -1,6 +1,5 @@
 """Bad input: one clear line on stderr, exit code 2, no traceback, nothing half-written."""
 import pytest
-
 from conftest import LANTTO, cli
 
 SSD = (LANTTO / "system.ssd").read_text()
@@ -48,7 +47,7 @@ def test_malformed_toml(tmp_path, fmu_dir):
 @pytest.mark.parametrize("body,needle", [
     ('[[events]]\nkind = "impulse"\ntarget = "rotor.Fd_9x"\ntime = 0.0\namplitude = 1.0\nduration = 1e-3\n', "Fd_9x"),
     ('[[events]]\nkind = "parameter"\ntarget = "actuator.i_bias"\ntime = 0.0\nvalue = 3.0\n', "not a tunable parameter"),
-    ('[log]\nvariables = { rotor = ["z_*"] }\n', "matches no Real output"),
+    ('[log]\nvariables = { rotor = ["z_*"] }\n', "matches no numeric output"),
 ])
 def test_bad_run_contents(tmp_path, fmu_dir, body, needle):
     (tmp_path / "r.toml").write_text(run_toml((LANTTO / "system.ssd").as_posix(), body))

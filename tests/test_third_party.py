@@ -1,10 +1,18 @@
-"""Third-party FMUs (Modelica Reference FMUs, FMI 2.0) in our orchestrator."""
+"""Third-party FMUs (Modelica Reference FMUs, FMI 2.0 and 3.0) in our orchestrator."""
+import re
+import zipfile
+from pathlib import Path
+
 import numpy as np
 import pytest
+from conftest import LANTTO, cli, simulate
 from fmpy import simulate_fmu
-
-from conftest import LANTTO, simulate
 from reference_fmus import reference_fmus
+
+from orchestrator.errors import UserError
+from orchestrator.readback import read_signals
+from orchestrator.run import load
+from orchestrator.runfile import read_run
 
 SSD_HEAD = """<?xml version="1.0" encoding="UTF-8"?>
 <ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
@@ -32,19 +40,158 @@ def test_dahlquist_matches_fmpy(tmp_path, refs, fmu_dir):
     assert rec["dahlquist"]["x"][-1] < rec["dahlquist"]["x"][0]          # it decays (x' = -k x)
 
 
-def test_feedthrough_in_the_loop_leaves_the_hammer_unchanged(tmp_path, refs, fmu_dir):
-    """Four Reference Feedthrough FMUs between controller and actuator: bit-identical response."""
-    ft = refs["Feedthrough_2.0"].as_posix()
+def small_system(tmp_path, name, components: dict, connections=(), params: dict | None = None):
+    """Write ``name``.ssd with components {name: fmu path} and connections (a.x, b.y)."""
+    body = ""
+    for c, f in components.items():
+        bind = ""
+        for p, v in (params or {}).get(c, {}).items():
+            tag = {str: "String", float: "Real", int: "Integer", bool: "Boolean"}[type(v)]
+            val = str(v).lower() if isinstance(v, bool) else v
+            bind += f'<ssv:Parameter name="{p}"><ssv:{tag} value="{val}"/></ssv:Parameter>'
+        if bind:
+            bind = (f"<ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues><ssv:ParameterSet version=\"1.0\" "
+                    f"name=\"p\"><ssv:Parameters>{bind}</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues>"
+                    f"</ssd:ParameterBinding></ssd:ParameterBindings>")
+            body += f'    <ssd:Component name="{c}" source="{Path(f).as_posix()}">{bind}</ssd:Component>\n'
+        else:
+            body += f'    <ssd:Component name="{c}" source="{Path(f).as_posix()}"/>\n'
+    conns = "".join(f'<ssd:Connection startElement="{a.split(".")[0]}" startConnector="{a.split(".", 1)[1]}" '
+                    f'endElement="{b.split(".")[0]}" endConnector="{b.split(".", 1)[1]}"/>' for a, b in connections)
+    p = tmp_path / f"{name}.ssd"
+    p.write_text(SSD_HEAD.format(name=name) + body + f"</ssd:Elements><ssd:Connections>{conns}</ssd:Connections>"
+                 "</ssd:System></ssd:SystemStructureDescription>")
+    return p
+
+
+@pytest.mark.parametrize("fmi", ["2.0", "3.0"])
+def test_vanderpol_matches_fmpy(tmp_path, refs, fmu_dir, fmi):
+    fmu = refs[f"VanDerPol_{fmi}"]
+    small_system(tmp_path, "v", {"vdp": fmu})
+    (tmp_path / "v.toml").write_text('system = "v.ssd"\nstop_time = 5.0\nstep = 0.01\n')
+    res, rec = simulate(tmp_path / "v.toml", fmu_dir)
+    assert res.status == "ok" and res.steps == 500
+    ref = simulate_fmu(str(fmu), stop_time=5.0, step_size=0.01, output_interval=0.01, output=["x0", "x1"])
+    np.testing.assert_allclose(rec.t, ref["time"], atol=1e-12)
+    for v in ("x0", "x1"):
+        np.testing.assert_allclose(rec["vdp"][v], ref[v], rtol=1e-12, atol=1e-14)
+    assert np.ptp(rec["vdp"]["x0"]) > 3.0                               # a limit cycle, not a constant
+
+
+def test_stair_integer_output_is_logged_and_connected(tmp_path, refs, fmu_dir):
+    """Stair 3.0's Int32 counter feeds Feedthrough 2.0's Integer input; both land in the MCAP."""
+    small_system(tmp_path, "s", {"stair": refs["Stair_3.0"], "ft": refs["Feedthrough_2.0"]},
+                 [("stair.counter", "ft.Int32_input")], params={"ft": {"String_parameter": "from the ssd"}})
+    (tmp_path / "s.toml").write_text('system = "s.ssd"\nstop_time = 10.0\nstep = 0.2\n'
+                                     '[log]\nvariables = { stair = ["counter"], ft = ["Int32_output", "Boolean_output"] }\n')
+    out = tmp_path / "s.mcap"
+    r = cli("run", str(tmp_path / "s.toml"), "-o", str(out), env_fmus=fmu_dir)
+    assert r.returncode == 0, r.stderr
+    ch = read_signals(out)
+    counter = np.asarray(ch["/stair"]["counter"])
+    ref = simulate_fmu(str(refs["Stair_3.0"]), stop_time=10.0, step_size=0.2, output_interval=0.2, output=["counter"])
+    np.testing.assert_array_equal(ch["/stair"]["t"], ref["time"])
+    np.testing.assert_array_equal(counter, ref["counter"])
+    assert counter[0] == 1 and counter[-1] == 11                        # counts the seconds
+    np.testing.assert_array_equal(ch["/ft"]["Int32_output"], counter)  # same communication point
+    np.testing.assert_array_equal(ch["/ft"]["Boolean_output"], 0)
+    sim = load(read_run(tmp_path / "s.toml"), fmus=fmu_dir)
+    try:
+        assert sim.system.instances["ft"].get_value("String_parameter") == "from the ssd"
+    finally:
+        sim.system.close()
+
+
+def test_bouncing_ball_3_matches_fmpy(tmp_path, refs, fmu_dir):
+    fmu = refs["BouncingBall_3.0"]
+    small_system(tmp_path, "b", {"ball": fmu})
+    (tmp_path / "b.toml").write_text('system = "b.ssd"\nstop_time = 3.0\nstep = 0.01\n')
+    res, rec = simulate(tmp_path / "b.toml", fmu_dir)
+    assert res.status == "ok"
+    ref = simulate_fmu(str(fmu), stop_time=3.0, step_size=0.01, output_interval=0.01, output=["h", "v"])
+    np.testing.assert_allclose(rec["ball"]["h"], ref["h"], rtol=1e-12, atol=1e-14)
+    assert rec["ball"]["h"].min() >= -1e-9 and (np.diff(np.sign(rec["ball"]["v"])) > 0).sum() >= 2   # it bounces
+
+
+def with_units(src, dst, unit_in: str, unit_out: str, defs: str):
+    """A copy of Feedthrough 2.0 whose Float64 input/output carry ``unit_in``/``unit_out``."""
+    with zipfile.ZipFile(src) as z, zipfile.ZipFile(dst, "w") as out:
+        for n in z.namelist():
+            data = z.read(n)
+            if n == "modelDescription.xml":
+                md = data.decode()
+                md = re.sub(r'(name="Float64_continuous_input"[^>]*>\s*<Real start="0")', rf'\1 unit="{unit_in}"', md)
+                md = re.sub(r'(name="Float64_continuous_output"[^>]*>\s*<Real)', rf'\1 unit="{unit_out}"', md)
+                md = md.replace("<TypeDefinitions>", f"<UnitDefinitions>{defs}</UnitDefinitions>\n<TypeDefinitions>")
+                data = md.encode()
+            out.writestr(n, data)
+    return dst
+
+
+def loop_with_ft(tmp_path, fmu_dir, ft_paths: dict, name: str) -> Path:
+    """The Lantto system with FMU ft_<c> between controller.i_ref_<c> and actuator.i_ref_<c>."""
     ssd = (LANTTO / "system.ssd").read_text().replace('source="resources/', f'source="{(fmu_dir).as_posix()}/')
-    comps = "".join(f'      <ssd:Component name="ft_{c}" source="{ft}"/>\n' for c in ("1x", "2x", "1y", "2y"))
+    comps = "".join(f'      <ssd:Component name="ft_{c}" source="{Path(f).as_posix()}"/>\n' for c, f in ft_paths.items())
     ssd = ssd.replace("    </ssd:Elements>", comps + "    </ssd:Elements>")
-    for c in ("1x", "2x", "1y", "2y"):
+    for c in ft_paths:
         ssd = ssd.replace(
             f'<ssd:Connection startElement="controller" startConnector="i_ref_{c}" endElement="actuator" endConnector="i_ref_{c}"/>',
             f'<ssd:Connection startElement="controller" startConnector="i_ref_{c}" endElement="ft_{c}" endConnector="Float64_continuous_input"/>'
             f'<ssd:Connection startElement="ft_{c}" startConnector="Float64_continuous_output" endElement="actuator" endConnector="i_ref_{c}"/>')
-    (tmp_path / "ft.ssd").write_text(ssd)
-    body = """stop_time = 0.05
+    p = tmp_path / f"{name}.ssd"
+    p.write_text(ssd)
+    return p
+
+
+MILLI = '<Unit name="mA"><BaseUnit A="1" factor="0.001"/></Unit>'
+
+
+def test_unit_conversion_between_same_dimension(tmp_path, refs, fmu_dir):
+    """A -> mA -> A through a Feedthrough declared in mA: the loop is unchanged to rounding."""
+    ft = with_units(refs["Feedthrough_2.0"], tmp_path / "ft_mA.fmu", "mA", "mA", MILLI)
+    loop_with_ft(tmp_path, fmu_dir, {c: ft for c in ("1x", "2x", "1y", "2y")}, "ma")
+    body = HAMMER.replace("stop_time = 0.05", "stop_time = 0.02")
+    (tmp_path / "ma.toml").write_text('system = "ma.ssd"\n' + body + '[log.variables]\nft_1x = ["Float64_continuous_output"]\n'
+                                      'controller = ["i_ref_1x"]\nrotor = ["y_*"]\n')
+    (tmp_path / "plain.toml").write_text(f'system = "{(LANTTO / "system.ssd").as_posix()}"\n' + body
+                                         + '[log.variables]\nrotor = ["y_*"]\n')
+    res_ma, rec_ma = simulate(tmp_path / "ma.toml", fmu_dir)
+    res, rec = simulate(tmp_path / "plain.toml", fmu_dir)
+    assert res_ma.status == "ok" and res.status == "ok"
+    # inside the Feedthrough the current is in mA
+    np.testing.assert_allclose(rec_ma["ft_1x"]["Float64_continuous_output"], 1000 * rec_ma["controller"]["i_ref_1x"], rtol=1e-15)
+    peak = np.max(np.abs(rec["rotor"]["y_1x"]))
+    for c in ("y_1x", "y_2x", "y_1y", "y_2y"):
+        np.testing.assert_allclose(rec_ma["rotor"][c], rec["rotor"][c], rtol=0, atol=1e-12 * peak)
+
+
+@pytest.mark.parametrize("unit, defs, needle", [
+    ("V", '<Unit name="V"><BaseUnit kg="1" m="2" s="-3" A="-1"/></Unit>', "different dimensions"),
+    ("mA", "", "no BaseUnit definition"),
+])
+def test_unit_mismatch_is_refused_naming_both_ends(tmp_path, refs, fmu_dir, unit, defs, needle):
+    ft = with_units(refs["Feedthrough_2.0"], tmp_path / "ft_bad.fmu", unit, unit, defs)
+    loop_with_ft(tmp_path, fmu_dir, {"1x": ft}, "bad")
+    (tmp_path / "bad.toml").write_text('system = "bad.ssd"\nstop_time = 0.01\nstep = 1e-5\n')
+    r = cli("run", str(tmp_path / "bad.toml"), "-o", str(tmp_path / "bad.mcap"), env_fmus=fmu_dir)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    for n in (needle, "controller.i_ref_1x [A]", f"ft_1x.Float64_continuous_input [{unit}]"):
+        assert n in r.stderr, r.stderr
+
+
+def test_type_mismatch_is_refused(tmp_path, refs, fmu_dir):
+    small_system(tmp_path, "t", {"stair": refs["Stair_2.0"], "ft": refs["Feedthrough_3.0"]},
+                 [("stair.counter", "ft.Float64_continuous_input")])
+    with pytest.raises(UserError, match="type Integer of stair.counter does not match Float64 of ft.Float64_continuous_input"):
+        load(read_run_text(tmp_path, 't.ssd'), fmus=fmu_dir)
+
+
+def read_run_text(tmp_path, ssd: str):
+    (tmp_path / "r.toml").write_text(f'system = "{ssd}"\nstop_time = 1.0\nstep = 0.1\n')
+    return read_run(tmp_path / "r.toml")
+
+
+HAMMER = """stop_time = 0.05
 step = 1e-5
 start = "levitated"
 [parameters.actuator]
@@ -55,9 +202,23 @@ target = "rotor.Fd_1x"
 time = 0.005
 amplitude = 2500.0
 duration = 1e-3
-[log]
-variables = { rotor = ["y_*"] }
 """
+
+
+@pytest.mark.parametrize("version", ["2.0", "3.0"])
+def test_feedthrough_in_the_loop_leaves_the_hammer_unchanged(tmp_path, refs, fmu_dir, version):
+    """Four Reference Feedthrough FMUs between controller and actuator: bit-identical response."""
+    ft = refs[f"Feedthrough_{version}"].as_posix()
+    ssd = (LANTTO / "system.ssd").read_text().replace('source="resources/', f'source="{(fmu_dir).as_posix()}/')
+    comps = "".join(f'      <ssd:Component name="ft_{c}" source="{ft}"/>\n' for c in ("1x", "2x", "1y", "2y"))
+    ssd = ssd.replace("    </ssd:Elements>", comps + "    </ssd:Elements>")
+    for c in ("1x", "2x", "1y", "2y"):
+        ssd = ssd.replace(
+            f'<ssd:Connection startElement="controller" startConnector="i_ref_{c}" endElement="actuator" endConnector="i_ref_{c}"/>',
+            f'<ssd:Connection startElement="controller" startConnector="i_ref_{c}" endElement="ft_{c}" endConnector="Float64_continuous_input"/>'
+            f'<ssd:Connection startElement="ft_{c}" startConnector="Float64_continuous_output" endElement="actuator" endConnector="i_ref_{c}"/>')
+    (tmp_path / "ft.ssd").write_text(ssd)
+    body = HAMMER + '[log]\nvariables = { rotor = ["y_*"] }\n'
     (tmp_path / "ft.toml").write_text('system = "ft.ssd"\n' + body)
     (tmp_path / "plain.toml").write_text(f'system = "{(LANTTO / "system.ssd").as_posix()}"\n' + body)
     res_ft, rec_ft = simulate(tmp_path / "ft.toml", fmu_dir)

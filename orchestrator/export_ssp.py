@@ -1,0 +1,142 @@
+"""Export a run's system as an SSP 1.0 archive (``.ssp``) that other SSP tools load.
+
+The archive holds ``SystemStructure.ssd``, the FMUs under ``resources/`` and, per component,
+its parameter values as an SSV file (``resources/<component>.ssv``) bound by
+``ssd:ParameterBinding source=...``, each set named ``run``: the ``.ssd`` bindings, the run file's ``[parameters]``
+and the start values of a levitated start (computed here, so that another master starts
+from the same equilibrium without knowing about it). ``DefaultExperiment`` carries the run's
+start and stop time, and an Open Simulation Platform annotation its macro step.
+
+Not expressible in SSP and therefore not exported: the run's events (hammer impulses,
+ramps, ...) and per-instance step multiples; :func:`export_ssp` reports what it left out.
+"""
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+
+from .errors import UserError
+from .run import load
+from .runfile import read_run
+from .ssp import NS
+
+OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
+# every component's ParameterSet carries this name: masters that apply parameter sets by name
+# (ecos: ``EcosSimulation.init(parameter_set="run")``) apply all of them at once
+PARAMETER_SET = "run"
+_TAG = {"real": "Real", "integer": "Integer", "boolean": "Boolean", "string": "String"}
+
+
+def _ssd(tag: str) -> str:
+    return f"{{{NS['ssd']}}}{tag}"
+
+
+def _ssv(tag: str) -> str:
+    return f"{{{NS['ssv']}}}{tag}"
+
+
+def _ssc(tag: str) -> str:
+    return f"{{{NS['ssc']}}}{tag}"
+
+
+def _typed(parent: ET.Element, var, value, ns) -> None:
+    """<ns:Real value=..> etc. for ``value`` of FMU variable ``var``."""
+    kind = var.kind
+    if kind not in _TAG:
+        raise UserError(f"{var.name}: a {var.type} value cannot be written to SSP")
+    el = ET.SubElement(parent, ns(_TAG[kind]))
+    if kind == "real":
+        el.set("value", repr(float(value)))
+    elif kind == "integer":
+        el.set("value", str(int(value)))
+    elif kind == "boolean":
+        el.set("value", "true" if value else "false")
+    else:
+        el.set("value", str(value))
+
+
+def _parameter_set(name: str, values: dict, fmu) -> bytes:
+    for prefix, uri in NS.items():
+        ET.register_namespace(prefix, uri)
+    root = ET.Element(_ssv("ParameterSet"), {"version": "1.0", "name": name})
+    params = ET.SubElement(root, _ssv("Parameters"))
+    for p, v in values.items():
+        el = ET.SubElement(params, _ssv("Parameter"), {"name": p})
+        _typed(el, fmu.var(p), v, _ssv)
+    ET.indent(root)
+    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root)
+
+
+def export_ssp(run: Path | str, output: Path | str, swap: dict[str, Path] | None = None,
+               fmus: Path | None = None) -> dict:
+    """Write ``output`` (.ssp) for run file ``run``; returns what went in and what was left out."""
+    cfg = read_run(run)
+    output = Path(output)
+    sim = load(cfg, swap=swap, fmus=fmus)
+    system = sim.system
+    try:
+        for prefix, uri in {**NS, "osp": OSP_NS}.items():
+            ET.register_namespace(prefix, uri)
+        st = system.structure
+        root = ET.Element(_ssd("SystemStructureDescription"), {"version": "1.0", "name": st.name})
+        sysel = ET.SubElement(root, _ssd("System"), {"name": st.name})
+        elements = ET.SubElement(sysel, _ssd("Elements"))
+        files: dict[str, Path] = {}             # archive path -> FMU file
+        ssv: dict[str, bytes] = {}
+        n_params = 0
+        for name, inst in system.instances.items():
+            arc = f"resources/{inst.path.name}"
+            if arc in files and files[arc].resolve() != inst.path.resolve():
+                arc = f"resources/{name}_{inst.path.name}"
+            files[arc] = inst.path
+            comp = ET.SubElement(elements, _ssd("Component"), {"name": name, "type": "application/x-fmu-sharedlibrary",
+                                                                "source": arc})
+            conns = ET.SubElement(comp, _ssd("Connectors"))
+            for v in inst.variables.values():
+                if v.causality in ("input", "output") and v.kind in _TAG:
+                    k = ET.SubElement(conns, _ssd("Connector"), {"name": v.name, "kind": v.causality})
+                    _typed_connector(k, v)
+            values = dict(st.components[name].parameters)
+            values.update(cfg.parameters.get(name, {}))
+            values.update(sim.start_values.get(name, {}))
+            if values:
+                ssv[f"resources/{name}.ssv"] = _parameter_set(PARAMETER_SET, values, inst)
+                binds = ET.SubElement(comp, _ssd("ParameterBindings"))
+                ET.SubElement(binds, _ssd("ParameterBinding"), {"source": f"resources/{name}.ssv"})
+                n_params += len(values)
+        cel = ET.SubElement(sysel, _ssd("Connections"))
+        for l in system.links:
+            ET.SubElement(cel, _ssd("Connection"), {"startElement": l.src, "startConnector": l.src_var,
+                                                     "endElement": l.dst, "endConnector": l.dst_var})
+        exp = ET.SubElement(root, _ssd("DefaultExperiment"), {"startTime": repr(cfg.start_time),
+                                                              "stopTime": repr(cfg.stop_time)})
+        ann = ET.SubElement(ET.SubElement(exp, _ssd("Annotations")), _ssc("Annotation"),
+                            {"type": "com.opensimulationplatform"})
+        ET.SubElement(ET.SubElement(ann, f"{{{OSP_NS}}}Algorithm"), f"{{{OSP_NS}}}FixedStepAlgorithm",
+                      {"baseStepSize": repr(cfg.step)})
+        ET.indent(root)
+        ssd = b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root)
+    finally:
+        system.close()
+    output.parent.mkdir(parents=True, exist_ok=True)
+    tmp = output.with_name(output.name + ".part")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("SystemStructure.ssd", ssd)
+        for arc, f in files.items():
+            z.write(f, arc)
+        for arc, data in ssv.items():
+            z.writestr(arc, data)
+    tmp.replace(output)
+    left_out = [e.describe() for e in cfg.events]
+    if any(m != 1 for m in sim.mult.values()):
+        left_out.append("step multiples " + ", ".join(f"{n}={m}" for n, m in sim.mult.items() if m != 1))
+    return {"file": output, "components": list(system.structure.components), "fmus": sorted(files),
+            "parameters": n_params, "parameter_set": PARAMETER_SET, "connections": len(system.links), "step": cfg.step, "left_out": left_out}
+
+
+def _typed_connector(el: ET.Element, var) -> None:
+    kind = var.kind
+    t = ET.SubElement(el, _ssc(_TAG[kind]))
+    if kind == "real" and var.unit:
+        t.set("unit", var.unit)
