@@ -17,7 +17,7 @@ from .errors import UserError
 
 def _build(a) -> int:
     from fmus.build import build
-    out = build(a.dest)
+    out = build(a.dest or ("build/fmus" if a.fmi == 2 else f"build/fmus{a.fmi}"), fmi=a.fmi)
     for ident, path in out.items():
         print(f"built {path}")
     return 0
@@ -167,8 +167,10 @@ def _balance(a) -> int:
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="amb-cosim", description="Co-simulation of active-magnetic-bearing rotor systems (FMI, SSP, MCAP)")
     sub = p.add_subparsers(dest="cmd", required=True)
-    b = sub.add_parser("build", help="build the rotor, actuator and controller FMUs")
-    b.add_argument("--dest", default="build/fmus", help="output folder (default: build/fmus)")
+    b = sub.add_parser("build", help="build the rotor, actuator, controller and compensator FMUs")
+    b.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                   help="FMI version: 2 (pythonfmu, default) or 3 (pythonfmu3)")
+    b.add_argument("--dest", help="output folder (default: build/fmus, with --fmi 3 build/fmus3)")
     b.set_defaults(func=_build)
     r = sub.add_parser("run", help="run a run file (TOML) and record it to MCAP")
     r.add_argument("run", help="run file, e.g. models/lantto/hammer.toml")

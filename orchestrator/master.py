@@ -288,6 +288,38 @@ class Simulation:
                 bad = [nm for nm, x in zip(names[i], vals) if not isfinite(x)]
                 raise _Diverged(f"{order[i]} output(s) {', '.join(bad)} not finite at t = {t:.9g} s")
 
+        # algebraic loops (System.loops, allowed by the run file): evaluated as blocks
+        blocks = None
+        if self.system.loops and not jacobi:
+            loop_of = {n: lp for lp in self.system.loops for n in lp}
+            blocks, seen = [], set()
+            for i, n in enumerate(order):
+                if n not in loop_of:
+                    blocks.append(([i], False))
+                elif n not in seen:
+                    blocks.append(([order.index(m) for m in loop_of[n]], True))
+                    seen |= set(loop_of[n])
+        rtol, max_it = self.cfg.loop_tolerance, self.cfg.loop_max_iterations
+
+        def iterate(members, t):
+            """Fixed-point (Gauss-Seidel) iteration of a loop's outputs at one communication point."""
+            prev = None
+            for _ in range(max_it):
+                for i in members:
+                    apply(plans[i][0], t)
+                    check(i, gets[i]())
+                    if tgets[i] is not None:
+                        tgets[i]()
+                for i in members:
+                    apply(plans[i][1], t)       # the links that close the loop
+                now = [x for i in members for x in self.out[order[i]].values]
+                if prev is not None and all(abs(a - b) <= rtol * max(abs(a), abs(b)) + 1e-300
+                                            for a, b in zip(now, prev)):
+                    return
+                prev = now
+            raise _Diverged(f"algebraic loop {' -> '.join(order[i] for i in members)} did not converge in "
+                            f"{max_it} iterations (relative tolerance {rtol:g}) at t = {t:.9g} s")
+
         status, message = "ok", ""
         wall0 = _time.perf_counter()
         k = 0
@@ -312,12 +344,26 @@ class Simulation:
                     for i in due:
                         apply(plans[i][0], t)
                         apply(plans[i][1], t)
-                else:
+                elif blocks is None:
                     for i in due:
                         apply(plans[i][0], t)
                         check(i, gets[i]())
                         if tgets[i] is not None:
                             tgets[i]()
+                    for i in due:
+                        apply(plans[i][1], t)
+                else:
+                    due_set = set(due)
+                    for blk, is_loop in blocks:
+                        members = [i for i in blk if i in due_set]
+                        if is_loop:
+                            iterate(members, t)
+                        elif members:
+                            i = members[0]
+                            apply(plans[i][0], t)
+                            check(i, gets[i]())
+                            if tgets[i] is not None:
+                                tgets[i]()
                     for i in due:
                         apply(plans[i][1], t)
                 if k % every == 0:

@@ -45,7 +45,8 @@ def load(cfg: RunConfig, swap: dict[str, Path] | None = None, fmus: Path | None 
     ``swap`` (instance -> FMU path) replaces components over the run file's ``[swap]``.
     """
     structure = read_ssd(cfg.system)
-    system = System(structure, fmu_dir=fmus or ensure_fmus(), swap={**cfg.swap, **(swap or {})})
+    system = System(structure, fmu_dir=fmus or ensure_fmus(), swap={**cfg.swap, **(swap or {})},
+                    allow_loops=cfg.coupling == "jacobi" or cfg.algebraic_loops == "iterate")
     try:
         sim = Simulation(system, cfg)
         sim.initialize()

@@ -8,6 +8,9 @@ Example (see ``models/lantto/hammer.toml``)::
     step = 1e-5                    # macro step [s]
     start = "levitated"            # or "rest": initialize at the levitated static equilibrium
     coupling = "gauss-seidel"      # or "jacobi" (libcosim/ecos ordering, see master.py)
+    algebraic_loops = "error"      # or "iterate": fixed-point iteration at each communication point
+    loop_tolerance = 1e-12         # relative change of the loop's outputs that ends the iteration
+    loop_max_iterations = 100
     [steps]                        # optional: integer multiples of the macro step per instance
     controller = 1
     [swap]                         # optional: replace an instance's FMU (path relative to this file)
@@ -66,6 +69,9 @@ class RunConfig:
     step: float
     start: str = "rest"
     coupling: str = "gauss-seidel"
+    algebraic_loops: str = "error"
+    loop_tolerance: float = 1e-12
+    loop_max_iterations: int = 100
     steps: dict[str, int] = field(default_factory=dict)
     parameters: dict[str, dict] = field(default_factory=dict)
     events: list[Event] = field(default_factory=list)
@@ -98,7 +104,7 @@ def read_run(file: Path | str) -> RunConfig:
         raise UserError(f"{file}: malformed TOML ({e})") from None
     where = str(file)
     known = {"system", "start_time", "stop_time", "step", "start", "steps", "parameters", "events", "log", "output",
-             "description", "swap", "coupling"}
+             "description", "swap", "coupling", "algebraic_loops", "loop_tolerance", "loop_max_iterations"}
     unknown = set(d) - known
     if unknown:
         raise UserError(f"{where}: unknown key(s) {', '.join(sorted(unknown))} (known: {', '.join(sorted(known))})")
@@ -117,6 +123,14 @@ def read_run(file: Path | str) -> RunConfig:
     cfg.coupling = d.get("coupling", "gauss-seidel")
     if cfg.coupling not in ("gauss-seidel", "jacobi"):
         raise UserError(f"{where}: coupling must be 'gauss-seidel' or 'jacobi', got {cfg.coupling!r}")
+    cfg.algebraic_loops = d.get("algebraic_loops", "error")
+    if cfg.algebraic_loops not in ("error", "iterate"):
+        raise UserError(f"{where}: algebraic_loops must be 'error' or 'iterate', got {cfg.algebraic_loops!r}")
+    cfg.loop_tolerance = _num(d, "loop_tolerance", where, 1e-12)
+    n_it = d.get("loop_max_iterations", 100)
+    if not isinstance(n_it, int) or isinstance(n_it, bool) or n_it < 1 or cfg.loop_tolerance <= 0:
+        raise UserError(f"{where}: loop_max_iterations must be a positive integer and loop_tolerance positive")
+    cfg.loop_max_iterations = n_it
     for inst, n in d.get("steps", {}).items():
         if not isinstance(n, int) or isinstance(n, bool) or n < 1:
             raise UserError(f"{where}: steps.{inst} must be a positive integer multiple of the macro step, got {n!r}")

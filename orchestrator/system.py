@@ -3,7 +3,8 @@
 The order comes from direct feedthrough (modelDescription ModelStructure/Outputs
 dependencies; an output without declared dependencies is assumed to depend on every input):
 an instance whose outputs depend on an input is evaluated after the instance feeding that
-input. A cycle of such dependencies is an algebraic loop and is reported with its members.
+input. A cycle of such dependencies is an algebraic loop: reported with its members and
+links, or (``allow_loops``) kept in ``System.loops`` for the master to iterate.
 """
 from __future__ import annotations
 
@@ -44,8 +45,9 @@ class System:
     """Instantiated FMUs of an SSP system, with parameters applied and links checked."""
 
     def __init__(self, structure: SystemStructure, fmu_dir: Path | None = None,
-                 swap: dict[str, Path] | None = None):
+                 swap: dict[str, Path] | None = None, allow_loops: bool = False):
         self.structure = structure
+        self.allow_loops = allow_loops
         self.instances: dict[str, FmuInstance] = {}
         for name in swap or {}:
             if name not in structure.components:
@@ -90,33 +92,59 @@ class System:
                     raise UserError(f"component {name!r}: {p} is an {v.causality}; only parameters and inputs can be bound")
 
     def _order(self) -> list[str]:
-        """Instances sorted so that feedthrough sources come first."""
+        """Instances sorted so that feedthrough sources come first; sets ``self.loops``.
+
+        The strongly connected components of the feedthrough graph (Tarjan) come out in
+        dependency order; a component of more than one instance, or an instance feeding itself
+        through feedthrough, is an algebraic loop. ``self.loops`` lists them (members in
+        evaluation order); unless ``allow_loops``, the first is reported as an error.
+        """
         deps: dict[str, set[str]] = {n: set() for n in self.instances}
+        via: dict[tuple[str, str], list[str]] = {}
         for l in self.links:
             ft = self.instances[l.dst].feedthrough
             if any(d is None or l.dst_var in d for d in ft.values()):
-                if l.src != l.dst:
-                    deps[l.dst].add(l.src)
-        order: list[str] = []
-        done: set[str] = set()
-        visiting: list[str] = []
+                deps[l.dst].add(l.src)
+                via.setdefault((l.src, l.dst), []).append(f"{l.src}.{l.src_var} -> {l.dst}.{l.dst_var}")
+        index: dict[str, int] = {}
+        low: dict[str, int] = {}
+        stack: list[str] = []
+        on_stack: set[str] = set()
+        comps: list[list[str]] = []
 
-        def visit(n: str):
-            if n in done:
-                return
-            if n in visiting:
-                cycle = visiting[visiting.index(n):] + [n]
-                raise UserError("algebraic loop (direct feedthrough around a cycle): " + " -> ".join(cycle))
-            visiting.append(n)
-            for d in sorted(deps[n]):
-                visit(d)
-            visiting.pop()
-            done.add(n)
-            order.append(n)
+        def strong(v: str) -> None:
+            index[v] = low[v] = len(index)
+            stack.append(v)
+            on_stack.add(v)
+            for w in sorted(deps[v]):
+                if w not in index:
+                    strong(w)
+                    low[v] = min(low[v], low[w])
+                elif w in on_stack:
+                    low[v] = min(low[v], index[w])
+            if low[v] == index[v]:
+                comp = []
+                while True:
+                    w = stack.pop()
+                    on_stack.discard(w)
+                    comp.append(w)
+                    if w == v:
+                        break
+                decl = list(self.instances)
+                comps.append(sorted(comp, key=decl.index))
 
         for n in self.instances:
-            visit(n)
-        return order
+            if n not in index:
+                strong(n)
+        self.loops = [c for c in comps if len(c) > 1 or c[0] in deps[c[0]]]
+        if self.loops and not self.allow_loops:
+            c = self.loops[0]
+            links = [x for a in c for b in c for x in via.get((a, b), [])]
+            raise UserError(f"algebraic loop (direct feedthrough around a cycle) through {', '.join(c)}: "
+                            f"{'; '.join(links)}. Set algebraic_loops = \"iterate\" in the run file to solve it by "
+                            f"fixed-point iteration at every communication point, use coupling = \"jacobi\" "
+                            f"(one step of delay per link), or break it with a component without direct feedthrough")
+        return [n for c in comps for n in c]
 
     def close(self) -> None:
         for inst in self.instances.values():

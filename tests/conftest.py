@@ -20,6 +20,15 @@ def fmu_dir(tmp_path_factory) -> Path:
     return d
 
 
+@pytest.fixture(scope="session")
+def fmu3_dir(tmp_path_factory) -> Path:
+    """Our FMUs built for FMI 3.0 (pythonfmu3)."""
+    from fmus.build import build
+    d = tmp_path_factory.mktemp("fmus3")
+    build(d, fmi=3)
+    return d
+
+
 @pytest.fixture
 def run_file(tmp_path):
     """Write a run TOML next to a copy-free reference of the Lantto system; returns its path."""

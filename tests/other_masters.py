@@ -20,8 +20,13 @@ def _steps(t: float, h: float) -> int:
     return int(round(t / h))
 
 
-def run_libcosim(ssp, step: float, n: int, record: list[tuple[str, str]], pulse=None) -> dict:
-    """{(instance, variable): array of n values after steps 1..n, "wall": seconds stepping}."""
+def run_libcosim(ssp, step: float, n: int, record: list[tuple[str, str]], pulse=None,
+                 final: list[tuple[str, str]] = ()) -> dict:
+    """{(instance, variable): array of n values after steps 1..n, "wall": seconds stepping,
+    "final": {(instance, variable): value after step n} for ``final``}.
+
+    Without ``record`` the steps between pulse edges go in one call (for timing).
+    """
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimManipulator import CosimManipulator
@@ -58,6 +63,7 @@ def run_libcosim(ssp, step: float, n: int, record: list[tuple[str, str]], pulse=
         for r, (i, vr) in zip(record, refs):
             out[r][k] = obs.last_real_values(i, [vr])[0]
         k = nxt
+    out["final"] = {r: obs.last_real_values(*ref(*r)[:1], [ref(*r)[1]])[0] for r in final}
     ex.stop()
     out["wall"] = wall
     return out
@@ -72,7 +78,8 @@ def load_ecospy():
     return ecospy
 
 
-def run_ecos(ssp, step: float, n: int, record: list[tuple[str, str]], pulse=None, parameter_set="run") -> dict:
+def run_ecos(ssp, step: float, n: int, record: list[tuple[str, str]], pulse=None, parameter_set="run",
+             final: list[tuple[str, str]] = ()) -> dict:
     """As :func:`run_libcosim`, in ecos; applies the exported parameter set by name."""
     ecospy = load_ecospy()
     sim = ecospy.EcosSimulation(ssp_path=str(ssp), step_size=step)
@@ -96,6 +103,7 @@ def run_ecos(ssp, step: float, n: int, record: list[tuple[str, str]], pulse=None
         for r, ident in zip(record, ids):
             out[r][k] = sim.get_real(ident)
         k = nxt
+    out["final"] = {r: sim.get_real(f"{r[0]}::{r[1]}") for r in final}
     sim.terminate()
     out["wall"] = wall
     return out

@@ -8,11 +8,11 @@ Parameter ``linear`` selects Eq 2-3 of Lantto (1999) instead of the saturating m
 from __future__ import annotations
 
 import numpy as np
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability
 
 from ..components import CHANNELS
 from ..components.actuator import Actuator, ActuatorParams
 from .base import AmbSlave, bundled_model
+from .fmi import Boolean, Causality, Variability
 
 _DEFAULTS = ActuatorParams.from_dict(bundled_model("lantto", "actuator"))
 
@@ -52,13 +52,13 @@ class ActuatorSlave(AmbSlave):
         }
         self.in_i0 = [P(f"i_ref0_{c}", "A", 0.0, f"reference the currents start in steady state for, {c}") for c in CHANNELS]
         self.linear = False
-        self.register_variable(Boolean("linear", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+        self.register_variable(Boolean("linear", causality=Causality.parameter, variability=Variability.fixed,
                                        description="true: linearized Eq 2-3 (h_f0, c0, no saturation); false: saturating magnets"))
         self.variable_inductance = d.variable_inductance
-        self.register_variable(Boolean("variable_inductance", causality=Fmi2Causality.parameter,
-                                       variability=Fmi2Variability.fixed,
+        self.register_variable(Boolean("variable_inductance", causality=Causality.parameter,
+                                       variability=Variability.fixed,
                                        description="nonlinear model: dynamic inductance falls with the coil current (Fig 6)"))
-        self.units.update({"linear": "", "variable_inductance": ""})
+        self.si_units.update({"linear": "", "variable_inductance": ""})
         self._tunable = {self.par["i_max"], self.par["V_max"], self.par["k_cf"]}
         self._in = self.block(self.in_i, self.in_p, self.in_v)
         self._p = self.block(self.in_p)
@@ -84,7 +84,7 @@ class ActuatorSlave(AmbSlave):
                                   + list(a.V_coil) + list(a.sat))
         self._dirty = False
 
-    def do_step(self, current_time, step_size):
+    def step(self, current_time, step_size):
         u = self.values[self._in]
         self.act.step(step_size, u[0:4], u[4:8], u[8:12])
         self._dirty = True

@@ -1,5 +1,7 @@
 """Common machinery of our slaves: SI units on every Real, fast vectorized get/set.
 
+Written once for FMI 2.0 and 3.0 (:mod:`.fmi` picks pythonfmu or pythonfmu3 per bundle).
+
 A slave declares its variables with :meth:`AmbSlave.real`; values live in one list indexed
 by value reference, so ``fmi2GetReal``/``fmi2SetReal`` cost one list access per value. Outputs
 are refreshed lazily by :meth:`AmbSlave.refresh_outputs` when an input changed (direct
@@ -11,7 +13,7 @@ import sys
 import tomllib
 from pathlib import Path
 
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+from .fmi import FMI, Causality, Real, SlaveBase, Variability
 
 BUNDLE = Path(__file__).resolve().parents[1]
 PACKAGE = __package__.split(".")[0]
@@ -38,7 +40,7 @@ def bundled_model(machine: str, name: str, resources: str | None = None) -> dict
         return tomllib.load(fh)
 
 
-class AmbSlave(Fmi2Slave):
+class AmbSlave(SlaveBase):
     """Base slave. Subclasses set UNITS via :meth:`real` and implement the hooks."""
 
     author = "amb-cosim"
@@ -49,13 +51,22 @@ class AmbSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        if FMI == 3:        # pythonfmu3's base sets these on the instance (to None)
+            cls = type(self)
+            self.description, self.author, self.license = cls.description, cls.author, cls.license
         entry = sys.modules.get(type(self).__module__)
         if entry is not None:
             _ENTRY_DICT_PINS.append(entry.__dict__)
-        self.units: dict[str, str] = {}
+        self.si_units: dict[str, str] = {}
         self.values: list = []
         self._dirty = True
         self._ready = False
+        self.time = 0.0                 # [s] the communication point reached
+        if FMI == 3:                    # FMI 3 requires the independent variable
+            self.register_variable(Real("time", causality=Causality.independent, variability=Variability.continuous,
+                                        description="simulation time", getter=lambda: self.time))
+            self.values.append(0.0)
+            self.si_units["time"] = "s"
 
     # ---- declaration ----------------------------------------------------------------
     def real(self, name: str, causality: str, unit: str, start: float = 0.0, description: str = "",
@@ -65,11 +76,11 @@ class AmbSlave(Fmi2Slave):
         while len(self.values) <= vr:
             self.values.append(0.0)
         self.values[vr] = float(start)
-        caus = {"input": Fmi2Causality.input, "output": Fmi2Causality.output,
-                "parameter": Fmi2Causality.parameter}[causality]
+        caus = {"input": Causality.input, "output": Causality.output,
+                "parameter": Causality.parameter}[causality]
         kw = {}
         if causality == "parameter":
-            kw["variability"] = Fmi2Variability.tunable if tunable else Fmi2Variability.fixed
+            kw["variability"] = Variability.tunable if tunable else Variability.fixed
         values = self.values
 
         def getter(vr=vr):
@@ -83,7 +94,7 @@ class AmbSlave(Fmi2Slave):
 
         self.register_variable(Real(name, causality=caus, description=description or None,
                                     getter=getter, setter=setter, **kw))
-        self.units[name] = unit
+        self.si_units[name] = unit
         return vr
 
     @staticmethod
@@ -93,6 +104,20 @@ class AmbSlave(Fmi2Slave):
         if vrs != list(range(vrs[0], vrs[0] + len(vrs))):
             raise RuntimeError("variables of a block must be registered consecutively")
         return slice(vrs[0], vrs[-1] + 1)
+
+    # ---- stepping -------------------------------------------------------------------
+    def setup_experiment(self, start_time=0.0, *args):
+        self.time = start_time if start_time is not None else 0.0
+
+    def do_step(self, current_time, step_size):
+        ok = self.step(current_time, step_size)
+        if ok:
+            self.time = current_time + step_size
+        return ok
+
+    def step(self, current_time: float, step_size: float) -> bool:
+        """Advance the component from ``current_time`` by ``step_size`` [s]; False on error."""
+        raise NotImplementedError
 
     # ---- hooks ----------------------------------------------------------------------
     def _on_set(self, vr: int) -> None:
@@ -126,6 +151,9 @@ class AmbSlave(Fmi2Slave):
         if self.DEPENDS:            # outputs depend directly on inputs (feedthrough)
             self._dirty = True
         self._after_set(vrs)
+
+    get_float64 = get_real          # the same fast paths under their FMI 3 names
+    set_float64 = set_real
 
     def _after_set(self, vrs) -> None:
         """Called after a batch set (e.g. to apply a tunable parameter)."""

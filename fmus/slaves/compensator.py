@@ -11,12 +11,11 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
-from pythonfmu import Fmi2Causality, Fmi2Variability, String
-from pythonfmu.enums import Fmi2Status
 
 from ..components import CHANNELS
 from ..components.compensator import CompensatorParams, UnbalanceCompensator
 from .base import AmbSlave, bundled_model
+from .fmi import Causality, Status, String, Variability
 
 
 class CompensatorSlave(AmbSlave):
@@ -40,9 +39,9 @@ class CompensatorSlave(AmbSlave):
         self.par_Ts = self.real("Ts", "parameter", "s", 1e-5, "sample period")
         self.par_start = self.real("start_speed", "parameter", "Hz", 40.0, "compensation runs above this speed", True)
         self.machine = "lantto"
-        self.register_variable(String("machine", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+        self.register_variable(String("machine", causality=Causality.parameter, variability=Variability.fixed,
                                       description="machine whose compensator.toml is used (bundled)"))
-        self.units["machine"] = ""
+        self.si_units["machine"] = ""
         self._in = self.block(self.in_y)
         self._out = self.block(self.out_yc, self.out_ys, self.out_us, [self.out_speed, self.out_n])
         self._reset_prev = 0.0
@@ -72,11 +71,11 @@ class CompensatorSlave(AmbSlave):
                                   + c.u_S.imag.tolist() + [c.speed, float(c.updates)])
         self._dirty = False
 
-    def do_step(self, current_time, step_size):
+    def step(self, current_time, step_size):
         try:
             self.comp.step(step_size, np.array(self.values[self._in]), self.values[self.in_beta])
         except ValueError as e:
-            self.log(str(e), Fmi2Status.error)
+            self.log(str(e), Status.error)
             return False
         self._dirty = True
         return True

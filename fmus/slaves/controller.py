@@ -7,12 +7,11 @@ must span a whole number of samples (the input is held over them).
 from __future__ import annotations
 
 import numpy as np
-from pythonfmu import Fmi2Causality, Fmi2Variability, String
-from pythonfmu.enums import Fmi2Status
 
 from ..components import CHANNELS
 from ..components.controllers.position import ControllerDesign, PositionController
 from .base import AmbSlave, bundled_model
+from .fmi import Causality, Status, String, Variability
 
 
 class ControllerSlave(AmbSlave):
@@ -32,9 +31,9 @@ class ControllerSlave(AmbSlave):
         for name, desc in (("machine", "machine whose controllers.toml is used (bundled)"),
                            ("design", "controller design name in controllers.toml (eq18, eq20A-D, eq34)"),
                            ("method", "discretization: tustin or zoh")):
-            self.register_variable(String(name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+            self.register_variable(String(name, causality=Causality.parameter, variability=Variability.fixed,
                                           description=desc))
-            self.units[name] = ""
+            self.si_units[name] = ""
         self._in = self.block(self.in_y)
         self._out = self.block(self.out_i)
 
@@ -55,10 +54,10 @@ class ControllerSlave(AmbSlave):
         self.values[self._out] = self.ctrl.output(np.array(self.values[self._in])).tolist()
         self._dirty = False
 
-    def do_step(self, current_time, step_size):
+    def step(self, current_time, step_size):
         n = round(step_size / self.ctrl.Ts)
         if n < 1 or abs(n * self.ctrl.Ts - step_size) > 1e-9 * max(step_size, 1e-12) + 1e-15:
-            self.log(f"step {step_size} s is not a multiple of the sample period Ts = {self.ctrl.Ts} s", Fmi2Status.error)
+            self.log(f"step {step_size} s is not a multiple of the sample period Ts = {self.ctrl.Ts} s", Status.error)
             return False
         y = np.array(self.values[self._in])
         for _ in range(n):

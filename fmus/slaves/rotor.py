@@ -11,12 +11,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, String
 
 from ..components import CHANNELS
 from ..components.retainer import RetainerBearings
 from ..components.rotor import Rotor, RotorModel
 from .base import AmbSlave, bundled_model
+from .fmi import Boolean, Causality, String, Variability
 
 
 class RotorSlave(AmbSlave):
@@ -51,14 +51,14 @@ class RotorSlave(AmbSlave):
         self.par_wres = self.real("omega_resolution", "parameter", "rad/s", 0.0,
                                   "speed grid of the discretization during speed changes (0 = exact)")
         self.rotor_data = "lantto"
-        self.register_variable(String("rotor_data", causality=Fmi2Causality.parameter,
-                                      variability=Fmi2Variability.fixed,
+        self.register_variable(String("rotor_data", causality=Causality.parameter,
+                                      variability=Variability.fixed,
                                       description="machine whose rotor.toml is used (bundled)"))
         self.start_levitated = False
-        self.register_variable(Boolean("start_levitated", causality=Fmi2Causality.parameter,
-                                       variability=Fmi2Variability.fixed,
+        self.register_variable(Boolean("start_levitated", causality=Causality.parameter,
+                                       variability=Variability.fixed,
                                        description="start at rest in the levitated static equilibrium (sensors at zero) under gravity"))
-        self.units.update({"rotor_data": "", "start_levitated": ""})
+        self.si_units.update({"rotor_data": "", "start_levitated": ""})
         self._in = self.block(self.in_F, self.in_Fd)
         self._out = self.block(self.out_y, self.out_p, self.out_v, [self.out_beta], self.out_contact)
 
@@ -82,7 +82,7 @@ class RotorSlave(AmbSlave):
         self.values[self._out] = out + flags
         self._dirty = False
 
-    def do_step(self, current_time, step_size):
+    def step(self, current_time, step_size):
         v = self.values
         u = v[self._in]
         self.rotor.omega = v[self.in_Omega]

@@ -1,0 +1,87 @@
+"""Algebraic loops: detected with the cycle, or solved by fixed-point iteration (run-file option).
+
+A small pythonfmu FMU built here, ``Gain`` (y = k u + b, direct feedthrough), twice in a loop:
+y1 = k1 y2 + b1, y2 = k2 y1 + b2 has the exact solution y1 = (b1 + k1 b2) / (1 - k1 k2).
+"""
+import textwrap
+
+import pytest
+from conftest import cli, simulate
+
+GAIN = textwrap.dedent('''
+    from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+
+    _PINS = []
+
+
+    class Gain(Fmi2Slave):
+        """y = k u + b."""
+
+        def __init__(self, **kwargs):
+            super().__init__(**kwargs)
+            _PINS.append(globals())        # pythonfmu 0.7 loader work-around (see fmus/build.py)
+            self.u, self.k, self.b = 0.0, 1.0, 0.0
+            self.register_variable(Real("u", causality=Fmi2Causality.input))
+            self.register_variable(Real("k", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed))
+            self.register_variable(Real("b", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed))
+            self.register_variable(Real("y", causality=Fmi2Causality.output, getter=lambda: self.k * self.u + self.b))
+
+        def do_step(self, t, h):
+            return True
+
+
+    _GLOBALS_PIN = globals()
+''')
+
+
+@pytest.fixture(scope="module")
+def gain_fmu(tmp_path_factory):
+    from pythonfmu import FmuBuilder
+    d = tmp_path_factory.mktemp("gain")
+    (d / "src").mkdir()
+    script = d / "src" / "amb_test_gain.py"
+    script.write_text(GAIN)
+    return FmuBuilder.build_FMU(script, dest=d / "Gain.fmu")
+
+
+def loop_system(tmp_path, gain_fmu, extra: str, k1=0.5, b1=1.0, k2=-0.8, b2=2.0):
+    def comp(name, k, b):
+        return (f'<ssd:Component name="{name}" source="{gain_fmu}"><ssd:ParameterBindings><ssd:ParameterBinding>'
+                f'<ssd:ParameterValues><ssv:ParameterSet version="1.0" name="p"><ssv:Parameters>'
+                f'<ssv:Parameter name="k"><ssv:Real value="{k}"/></ssv:Parameter>'
+                f'<ssv:Parameter name="b"><ssv:Real value="{b}"/></ssv:Parameter>'
+                f'</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues></ssd:ParameterBinding>'
+                f'</ssd:ParameterBindings></ssd:Component>')
+    (tmp_path / "loop.ssd").write_text(
+        '<?xml version="1.0"?><ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
+        'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="loop">'
+        f'<ssd:System name="loop"><ssd:Elements>{comp("g1", k1, b1)}{comp("g2", k2, b2)}</ssd:Elements><ssd:Connections>'
+        '<ssd:Connection startElement="g1" startConnector="y" endElement="g2" endConnector="u"/>'
+        '<ssd:Connection startElement="g2" startConnector="y" endElement="g1" endConnector="u"/>'
+        '</ssd:Connections></ssd:System></ssd:SystemStructureDescription>')
+    p = tmp_path / "loop.toml"
+    p.write_text(f'system = "loop.ssd"\nstop_time = 0.05\nstep = 0.01\n{extra}')
+    return p
+
+
+def test_algebraic_loop_is_reported_with_its_cycle(tmp_path, gain_fmu, fmu_dir):
+    r = cli("run", str(loop_system(tmp_path, gain_fmu, "")), env_fmus=fmu_dir)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    for needle in ("algebraic loop", "g1, g2", "g1.y -> g2.u", "g2.y -> g1.u", 'algebraic_loops = "iterate"'):
+        assert needle in r.stderr, r.stderr
+
+
+def test_algebraic_loop_solved_by_fixed_point_iteration(tmp_path, gain_fmu, fmu_dir):
+    k1, b1, k2, b2 = 0.5, 1.0, -0.8, 2.0
+    res, rec = simulate(loop_system(tmp_path, gain_fmu, 'algebraic_loops = "iterate"\nloop_tolerance = 1e-14\n'), fmu_dir)
+    assert res.status == "ok"
+    y1 = (b1 + k1 * b2) / (1 - k1 * k2)
+    y2 = k2 * y1 + b2
+    assert abs(rec["g1"]["y"] - y1).max() < 1e-12 and abs(rec["g2"]["y"] - y2).max() < 1e-12
+
+
+def test_divergent_algebraic_loop_stops_with_a_message(tmp_path, gain_fmu, fmu_dir):
+    # |k1 k2| > 1: the fixed-point iteration cannot converge
+    res, _ = simulate(loop_system(tmp_path, gain_fmu, 'algebraic_loops = "iterate"\nloop_max_iterations = 30\n',
+                                  k1=2.0, k2=-1.5), fmu_dir)
+    assert res.status == "diverged" and ("did not converge" in res.message or "not finite" in res.message)

@@ -1,0 +1,98 @@
+"""Our FMUs built for FMI 3.0 with pythonfmu3: valid, and the same numbers as the FMI 2.0 build."""
+import numpy as np
+import pytest
+from conftest import LANTTO, cli, simulate
+from fmpy.validation import validate_fmu
+from other_masters import run_ecos
+
+from fmus.build import FMUS
+from orchestrator.readback import read_signals
+
+CH = ("1x", "2x", "1y", "2y")
+
+
+def hammer(linear: bool, swap: dict | None = None, coupling="gauss-seidel", stop=0.03) -> str:
+    sw = "".join(f'{k} = "{v.as_posix()}"\n' for k, v in (swap or {}).items())
+    return f"""system = "{(LANTTO / 'system.ssd').as_posix()}"
+stop_time = {stop}
+step = 1e-5
+start = "levitated"
+coupling = "{coupling}"
+{'[swap]' if sw else ''}
+{sw}
+[parameters.actuator]
+linear = {str(linear).lower()}
+[[events]]
+kind = "impulse"
+target = "rotor.Fd_1x"
+time = 0.005
+amplitude = 2500.0
+duration = 1e-3
+[log]
+variables = {{ rotor = ["y_*"], actuator = ["i_up_*", "V_up_*"] }}
+"""
+
+
+@pytest.mark.parametrize("ident", sorted(FMUS))
+def test_fmi3_fmus_validate_with_the_ports_of_the_fmi2_build(fmu_dir, fmu3_dir, ident):
+    """fmpy validate passes; same names, causalities, units and feedthrough as the FMI 2.0 build."""
+    path = fmu3_dir / f"{ident}.fmu"
+    assert validate_fmu(str(path)) == []
+    from orchestrator.fmu import FmuInstance
+    f2, f3 = FmuInstance("a", fmu_dir / f"{ident}.fmu"), FmuInstance("b", path)
+    try:
+        assert f3.fmi == 3 and f3.md.coSimulation.modelIdentifier == ident
+        ports2 = {n: (v.causality, v.kind, v.unit) for n, v in f2.variables.items()}
+        ports3 = {n: (v.causality, v.kind, v.unit) for n, v in f3.variables.items() if n != "time"}
+        assert ports3 == ports2
+        assert f3.feedthrough == f2.feedthrough
+        assert sum(1 for u in ports3.values() if u[2]) > 5                  # SI units declared
+    finally:
+        f2.close()
+        f3.close()
+
+
+@pytest.mark.slow
+def test_hammer_with_fmi3_fmus_is_identical_to_fmi2(tmp_path, fmu_dir, fmu3_dir):
+    """FMI 2.0 and 3.0 builds in one process (distinct entry modules): bit-identical runs."""
+    (tmp_path / "f2.toml").write_text(hammer(False))
+    swap = {n: fmu3_dir / f"{m}.fmu" for n, m in (("rotor", "AmbRotor"), ("actuator", "AmbActuator"),
+                                                   ("controller", "AmbController"))}
+    (tmp_path / "f3.toml").write_text(hammer(False, swap))
+    res2, rec2 = simulate(tmp_path / "f2.toml", fmu_dir)
+    res3, rec3 = simulate(tmp_path / "f3.toml", fmu_dir)
+    assert res2.status == res3.status == "ok"
+    for inst, names in (("rotor", [f"y_{c}" for c in CH]), ("actuator", [f"i_up_{c}" for c in CH])):
+        for v in names:
+            np.testing.assert_array_equal(rec3[inst][v], rec2[inst][v])
+    assert np.max(np.abs(rec2["rotor"]["y_1x"])) > 100e-6
+
+
+@pytest.mark.slow
+def test_cli_swap_one_component_for_its_fmi3_build(tmp_path, fmu_dir, fmu3_dir):
+    (tmp_path / "r.toml").write_text(hammer(True, stop=0.01))
+    out2, out3 = tmp_path / "a.mcap", tmp_path / "b.mcap"
+    assert cli("run", str(tmp_path / "r.toml"), "-o", str(out2), env_fmus=fmu_dir).returncode == 0
+    r = cli("run", str(tmp_path / "r.toml"), "-o", str(out3), "--swap", f"controller={fmu3_dir / 'AmbController.fmu'}",
+            env_fmus=fmu_dir)
+    assert r.returncode == 0, r.stderr
+    a, b = read_signals(out2), read_signals(out3)
+    for c in CH:
+        np.testing.assert_array_equal(a["/rotor"][f"y_{c}"], b["/rotor"][f"y_{c}"])
+    bad = cli("run", str(tmp_path / "r.toml"), "--swap", f"controler={fmu3_dir / 'AmbController.fmu'}", env_fmus=fmu_dir)
+    assert bad.returncode == 2 and "no instance named 'controler'; did you mean controller?" in bad.stderr
+
+
+@pytest.mark.slow
+def test_fmi3_fmus_in_ecos_match_ours(tmp_path, fmu_dir, fmu3_dir):
+    swap = {n: fmu3_dir / f"{m}.fmu" for n, m in (("rotor", "AmbRotor"), ("actuator", "AmbActuator"),
+                                                   ("controller", "AmbController"))}
+    (tmp_path / "j.toml").write_text(hammer(True, swap, coupling="jacobi"))
+    r = cli("export-ssp", str(tmp_path / "j.toml"), "-o", str(tmp_path / "h3.ssp"), env_fmus=fmu_dir)
+    assert r.returncode == 0, r.stderr
+    res, ours = simulate(tmp_path / "j.toml", fmu_dir)
+    n = 3000
+    out = run_ecos(tmp_path / "h3.ssp", 1e-5, n, [("rotor", f"y_{c}") for c in CH], ("rotor", "Fd_1x", 0.005, 1e-3, 2500.0))
+    peak = max(np.max(np.abs(ours["rotor"][f"y_{c}"])) for c in CH)
+    err = max(np.max(np.abs(out[("rotor", f"y_{c}")] - ours["rotor"][f"y_{c}"][1:n + 1])) for c in CH)
+    assert peak > 50e-6 and err / peak < 1e-9
