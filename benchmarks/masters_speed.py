@@ -9,14 +9,19 @@ pulse at the 1-end in x), 0.1 s at a 10 us macro step (10 000 steps), exported o
 * ecos, libcosim      : the exported .ssp, the pulse applied between steps through their APIs.
 
 No run logs anything (our orchestrator has no observer; the others step between pulse edges
-in one call). Prints wall time per step, the ratios, and the largest difference of the final
-sensor readings against ours (jacobi). Usage:
+in one call). Each master runs in a fresh process; ecos and libcosim step their FMUs on a
+thread pool, which with Python FMUs (one GIL) costs more than it gives on this machine, so
+they are measured both on all cores and pinned to one core. Prints wall time per step, the
+ratios, and the largest difference of the final sensor readings against ours (jacobi). Usage:
 
     python benchmarks/masters_speed.py [--repeat 3] [--fmi 2|3]
 """
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import subprocess
 import sys
 import tempfile
 import time
@@ -83,11 +88,36 @@ def run_ours(path: Path, fmus: Path) -> tuple[float, dict]:
     return wall, {(i, v): rec[i][v][-1] for i, v in SENSORS}
 
 
+def measure(name: str, paths: dict, n: int, repeat: int) -> dict:
+    """Best wall time of ``repeat`` runs of one master, and its final sensor readings."""
+    fmus2 = Path(paths["fmus2"])
+    if name.startswith("ours"):
+        fn = lambda: run_ours(Path(paths["jacobi" if "jacobi" in name else "gauss-seidel"]), fmus2)  # noqa: E731
+    elif name == "ecos":
+        fn = lambda: (lambda o: (o["wall"], o["final"]))(run_ecos(paths["ssp"], STEP, n, [], PULSE, final=SENSORS))  # noqa: E731
+    else:
+        fn = lambda: (lambda o: (o["wall"], o["final"]))(run_libcosim(paths["ssp"], STEP, n, [], PULSE, final=SENSORS))  # noqa: E731
+    best, final = None, None
+    for _ in range(repeat):
+        wall, final = fn()
+        best = wall if best is None else min(best, wall)
+    return {"wall": best, "final": {f"{i}.{v}": x for (i, v), x in final.items()}}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3, help="runs per master; the best is reported")
     ap.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version of our FMUs")
+    ap.add_argument("--worker", help=argparse.SUPPRESS)       # internal: measure one master
+    ap.add_argument("--paths", help=argparse.SUPPRESS)
+    ap.add_argument("--cores", type=int, default=0, help=argparse.SUPPRESS)
     a = ap.parse_args()
+    n = int(round(STOP / STEP))
+    if a.worker:
+        if a.cores:
+            os.sched_setaffinity(0, set(range(a.cores)))
+        print(json.dumps(measure(a.worker, json.loads(a.paths), n, a.repeat)))
+        return
     fmus2 = ensure_fmus(ROOT / "build" / "fmus")
     fmus = fmus2
     if a.fmi == 3:
@@ -95,41 +125,44 @@ def main() -> None:
         fmus = ROOT / "build" / "fmus3"
         if not up_to_date(fmus, fmi=3):
             build(fmus, fmi=3)
-    n = int(round(STOP / STEP))
+    ncpu = len(os.sched_getaffinity(0))
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        jac, gs = run_file(tmp, "jacobi", fmus, a.fmi), run_file(tmp, "gauss-seidel", fmus, a.fmi)
-        ssp = tmp / "hammer.ssp"
-        export_ssp(jac, ssp, fmus=fmus2)
-        runs = {
-            "ours (jacobi)": lambda: run_ours(jac, fmus2),
-            "ours (gauss-seidel)": lambda: run_ours(gs, fmus2),
-            "ecos": lambda: (lambda o: (o["wall"], o["final"]))(run_ecos(ssp, STEP, n, [], PULSE, final=SENSORS)),
-        }
+        paths = {"jacobi": str(run_file(tmp, "jacobi", fmus, a.fmi)),
+                 "gauss-seidel": str(run_file(tmp, "gauss-seidel", fmus, a.fmi)),
+                 "ssp": str(tmp / "hammer.ssp"), "fmus2": str(fmus2)}
+        export_ssp(paths["jacobi"], paths["ssp"], fmus=fmus2)
+        # each master in a fresh process; the third-party masters step their FMUs on a thread pool,
+        # so they are measured on all cores and on one (Python FMUs serialize on the GIL)
+        variants = [("ours (jacobi)", 0), ("ours (gauss-seidel)", 0), ("ecos", 0), ("ecos", 1)]
         if a.fmi == 2:      # libcosimpy 0.0.6 loads FMI 2.0 only
-            runs["libcosim"] = lambda: (lambda o: (o["wall"], o["final"]))(run_libcosim(ssp, STEP, n, [], PULSE, final=SENSORS))
+            variants += [("libcosim", 0), ("libcosim", 1)]
         res = {}
-        for name, fn in runs.items():
-            best = None
-            for _ in range(a.repeat):
-                wall, final = fn()
-                best = wall if best is None else min(best, wall)
-            res[name] = (best, final)
-    ref = res["ours (jacobi)"][1]
+        for _ in range(a.repeat):          # interleaved: machine noise spreads over all masters
+            for name, cores in variants:
+                label = name if name.startswith("ours") else f"{name} ({cores or ncpu} core{'s' if (cores or ncpu) > 1 else ''})"
+                r = subprocess.run([sys.executable, __file__, "--worker", name, "--paths", json.dumps(paths),
+                                    "--cores", str(cores), "--repeat", "1"], capture_output=True, text=True)
+                if r.returncode != 0:
+                    raise SystemExit(f"{label} failed:\n{r.stderr[-2000:]}")
+                m = json.loads(r.stdout.strip().splitlines()[-1])
+                if label not in res or m["wall"] < res[label]["wall"]:
+                    res[label] = m
+    ref = res["ours (jacobi)"]["final"]
     scale = max(abs(v) for v in ref.values())
     print(f"hammer system (linear actuator), FMI {a.fmi}.0 FMUs: {STOP} s simulated, {n} steps of {STEP * 1e6:.0f} us, "
-          f"best of {a.repeat}, no logging")
+          f"best of {a.repeat}, no logging, each in a fresh process")
     print(f"{'master':<22}{'wall [s]':>10}{'us/step':>10}{'real-time factor':>18}{'final y vs ours (jacobi)':>27}")
-    for name, (wall, final) in res.items():
-        dev = max(abs(final[k] - ref[k]) for k in ref) / scale
-        print(f"{name:<22}{wall:>10.3f}{wall / n * 1e6:>10.1f}{STOP / wall:>18.3f}{dev:>27.1e}")
-    ours = res["ours (jacobi)"][0]
-    others = {k: v[0] for k, v in res.items() if not k.startswith("ours")}
+    for name, r in res.items():
+        dev = max(abs(r["final"][k] - ref[k]) for k in ref) / scale
+        print(f"{name:<22}{r['wall']:>10.3f}{r['wall'] / n * 1e6:>10.1f}{STOP / r['wall']:>18.3f}{dev:>27.1e}")
+    ours = res["ours (jacobi)"]["wall"]
+    others = {k: v["wall"] for k, v in res.items() if not k.startswith("ours")}
     fastest = min(others, key=others.get)
     for k, w in others.items():
         print(f"ratio ours (jacobi) / {k}: {ours / w:.2f}")
-    print(f"ours (jacobi) is {'within' if ours <= 1.5 * others[fastest] else 'NOT within'} 1.5x of the faster "
-          f"third-party master ({fastest})")
+    print(f"ours (jacobi) is {'within' if ours <= 1.5 * others[fastest] else 'NOT within'} 1.5x of the fastest "
+          f"third-party run ({fastest}: {ours / others[fastest]:.2f}x)")
 
 
 if __name__ == "__main__":
