@@ -61,7 +61,7 @@ def bundle_name(ident: str, fmi: int = 2) -> str:
     One name per FMU: each FMU's entry point imports its whole bundle at load time, so no FMU
     ever resolves a submodule through the folder of another (possibly unloaded) FMU.
     """
-    h = hashlib.sha256()
+    h = hashlib.sha256(Path(__file__).read_bytes())      # how it is built counts too
     for f, rel in _sources():
         h.update(rel.encode())
         h.update(f.read_bytes())

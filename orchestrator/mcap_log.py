@@ -99,7 +99,7 @@ class McapRecorder(Observer):
         })
         now = _time.time_ns()
         for name, file in {sysfile.name: sysfile, Path(sim.cfg.file).name: Path(sim.cfg.file), **self.attachments}.items():
-            media = "application/xml" if str(file).endswith(".ssd") else "application/toml"
+            media = {".ssd": "application/xml", ".ssp": "application/zip"}.get(Path(file).suffix, "application/toml")
             w.add_attachment(create_time=now, log_time=0, name=name, media_type=media, data=Path(file).read_bytes())
         self._seq = 0
 

@@ -2,7 +2,7 @@
 
 Example (see ``models/lantto/hammer.toml``)::
 
-    system = "system.ssd"          # relative to this file
+    system = "system.ssd"          # .ssd or .ssp, relative to this file
     start_time = 0.0               # [s]
     stop_time = 0.3                # [s]
     step = 1e-5                    # macro step [s]

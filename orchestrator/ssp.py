@@ -1,13 +1,18 @@
-"""Read an SSP 1.0 system structure description (``.ssd``) into plain dataclasses.
+"""Read an SSP 1.0 system structure description (``.ssd``, or an ``.ssp`` archive) into dataclasses.
 
 Supported: one ``ssd:System`` with ``ssd:Component`` elements (``source`` relative to the
 .ssd), their ``ssd:Connectors`` (kind input/output/parameter, optional ``ssc:Real unit``),
-inline ``ssd:ParameterBindings`` with ``ssv:Real/Integer/Boolean/String`` values, and
-``ssd:Connections`` between component connectors.
+``ssd:ParameterBindings`` with ``ssv:Real/Integer/Boolean/String`` values, inline or in an
+``.ssv`` file (``source``), and ``ssd:Connections`` between component connectors. An ``.ssp``
+is unpacked into a temporary folder (removed at exit) and its ``SystemStructure.ssd`` read.
 """
 from __future__ import annotations
 
+import atexit
+import shutil
+import tempfile
 import xml.etree.ElementTree as ET
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -57,15 +62,38 @@ def _value(el: ET.Element) -> object:
     raise UserError(f"parameter {el.get('name')!r}: no ssv:Real/Integer/Boolean/String value")
 
 
+def _unpack(ssp: Path) -> Path:
+    """The SystemStructure.ssd of ``ssp``, unpacked into a folder that is removed at exit."""
+    try:
+        with zipfile.ZipFile(ssp) as z:
+            if "SystemStructure.ssd" not in z.namelist():
+                raise UserError(f"{ssp}: no SystemStructure.ssd in the archive")
+            d = Path(tempfile.mkdtemp(prefix="amb_cosim_ssp_"))
+            atexit.register(shutil.rmtree, d, True)
+            z.extractall(d)
+    except zipfile.BadZipFile:
+        raise UserError(f"{ssp}: not an SSP (zip) archive") from None
+    return d / "SystemStructure.ssd"
+
+
+def _parse(file: Path, what: str) -> ET.Element:
+    try:
+        return ET.parse(file).getroot()
+    except ET.ParseError as e:
+        raise UserError(f"{file}: not well-formed XML ({e})") from None
+    except OSError as e:
+        raise UserError(f"{what} {file}: {e.strerror}") from None
+
+
 def read_ssd(file: Path | str) -> SystemStructure:
-    """Parse ``file``; raises :class:`UserError` with the file name on malformed input."""
+    """Parse ``file`` (.ssd or .ssp); raises :class:`UserError` with the file name on malformed input."""
     file = Path(file)
     if not file.is_file():
         raise UserError(f"system file not found: {file}")
-    try:
-        root = ET.parse(file).getroot()
-    except ET.ParseError as e:
-        raise UserError(f"{file}: not well-formed XML ({e})") from None
+    given = file
+    if file.suffix.lower() == ".ssp":
+        file = _unpack(file)
+    root = _parse(file, "system file")
     system = root.find("ssd:System", NS)
     if system is None:
         raise UserError(f"{file}: no ssd:System element (is this an SSP 1.0 .ssd?)")
@@ -78,8 +106,14 @@ def read_ssd(file: Path | str) -> SystemStructure:
         for k in c.iterfind("ssd:Connectors/ssd:Connector", NS):
             real = k.find("ssc:Real", NS)
             comp.connectors[k.get("name")] = (k.get("kind"), (real.get("unit") if real is not None else None) or "")
-        for p in c.iterfind("ssd:ParameterBindings/ssd:ParameterBinding/ssd:ParameterValues/ssv:ParameterSet/ssv:Parameters/ssv:Parameter", NS):
-            comp.parameters[p.get("name")] = _value(p)
+        for b in c.iterfind("ssd:ParameterBindings/ssd:ParameterBinding", NS):
+            if b.get("source"):
+                sets = [_parse(file.parent / b.get("source"), f"component {name!r}: parameter file")]
+            else:
+                sets = b.findall("ssd:ParameterValues/ssv:ParameterSet", NS)
+            for ps in sets:
+                for p in ps.iterfind("ssv:Parameters/ssv:Parameter", NS):
+                    comp.parameters[p.get("name")] = _value(p)
         if name in comps:
             raise UserError(f"{file}: two components named {name!r}")
         comps[name] = comp
@@ -90,4 +124,4 @@ def read_ssd(file: Path | str) -> SystemStructure:
             if el not in comps:
                 raise UserError(f"{file}: connection {conn}: no component named {el!r} (components: {', '.join(comps)})")
         conns.append(conn)
-    return SystemStructure(name=system.get("name") or file.stem, file=file, components=comps, connections=conns)
+    return SystemStructure(name=system.get("name") or given.stem, file=given, components=comps, connections=conns)

@@ -56,3 +56,9 @@ def test_bad_run_contents(tmp_path, fmu_dir, body, needle):
 
 def test_info_on_a_missing_file(tmp_path):
     check(cli("info", str(tmp_path / "none.mcap")), "not found")
+
+
+def test_system_that_is_not_an_ssp_archive(tmp_path, fmu_dir):
+    (tmp_path / "broken.ssp").write_text("not a zip")
+    (tmp_path / "r.toml").write_text(run_toml("broken.ssp"))
+    check(cli("run", str(tmp_path / "r.toml"), env_fmus=fmu_dir), "broken.ssp", "not an SSP (zip) archive")

@@ -80,3 +80,15 @@ def test_hammer_in_third_party_master_matches_ours(exported, master):
     # our default ordering is a different (delay-free) scheme: close, but not the same numbers
     gs = _compare(out, ours["gauss-seidel"]["rotor"], n)
     assert 1e-6 < gs < 0.05
+
+
+def test_exported_ssp_runs_in_our_orchestrator_from_its_own_parameter_sets(exported, tmp_path, fmu_dir):
+    """The archive carries the whole start: run at 'rest' from its SSV files, it equals the levitated run."""
+    ssp, ours = exported
+    body = RUN.format(coupling="jacobi").split("\n", 1)[1].replace('start = "levitated"', 'start = "rest"')
+    body = body.replace("[parameters.actuator]\nlinear = true\n", "")
+    (tmp_path / "from_ssp.toml").write_text(f'system = "{ssp.as_posix()}"\n' + body)
+    res, rec = simulate(tmp_path / "from_ssp.toml", fmu_dir)
+    assert res.status == "ok"
+    for c in CH:
+        np.testing.assert_array_equal(rec["rotor"][f"y_{c}"], ours["jacobi"]["rotor"][f"y_{c}"])
