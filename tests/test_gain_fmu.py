@@ -1,7 +1,8 @@
-"""Algebraic loops: detected with the cycle, or solved by fixed-point iteration (run-file option).
+"""A small pythonfmu FMU built here, ``Gain``: algebraic loops and String connections.
 
-A small pythonfmu FMU built here, ``Gain`` (y = k u + b, direct feedthrough), twice in a loop:
-y1 = k1 y2 + b1, y2 = k2 y1 + b2 has the exact solution y1 = (b1 + k1 b2) / (1 - k1 k2).
+``Gain`` has y = k u + b (direct feedthrough) and a String output tagged = tag + "!". Twice in a
+loop, y1 = k1 y2 + b1, y2 = k2 y1 + b2 has the exact solution y1 = (b1 + k1 b2) / (1 - k1 k2): the
+loop is reported with its cycle, or solved by fixed-point iteration (run-file option).
 """
 import textwrap
 
@@ -9,7 +10,7 @@ import pytest
 from conftest import cli, simulate
 
 GAIN = textwrap.dedent('''
-    from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+    from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
 
     _PINS = []
 
@@ -25,6 +26,9 @@ GAIN = textwrap.dedent('''
             self.register_variable(Real("k", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed))
             self.register_variable(Real("b", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed))
             self.register_variable(Real("y", causality=Fmi2Causality.output, getter=lambda: self.k * self.u + self.b))
+            self.tag = "a"
+            self.register_variable(String("tag", causality=Fmi2Causality.input))
+            self.register_variable(String("tagged", causality=Fmi2Causality.output, getter=lambda: self.tag + "!"))
 
         def do_step(self, t, h):
             return True
@@ -44,7 +48,7 @@ def gain_fmu(tmp_path_factory):
     return FmuBuilder.build_FMU(script, dest=d / "Gain.fmu")
 
 
-def loop_system(tmp_path, gain_fmu, extra: str, k1=0.5, b1=1.0, k2=-0.8, b2=2.0):
+def loop_system(tmp_path, gain_fmu, extra: str, k1=0.5, b1=1.0, k2=-0.8, b2=2.0, closed=True):
     def comp(name, k, b):
         return (f'<ssd:Component name="{name}" source="{gain_fmu}"><ssd:ParameterBindings><ssd:ParameterBinding>'
                 f'<ssd:ParameterValues><ssv:ParameterSet version="1.0" name="p"><ssv:Parameters>'
@@ -57,7 +61,8 @@ def loop_system(tmp_path, gain_fmu, extra: str, k1=0.5, b1=1.0, k2=-0.8, b2=2.0)
         'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="loop">'
         f'<ssd:System name="loop"><ssd:Elements>{comp("g1", k1, b1)}{comp("g2", k2, b2)}</ssd:Elements><ssd:Connections>'
         '<ssd:Connection startElement="g1" startConnector="y" endElement="g2" endConnector="u"/>'
-        '<ssd:Connection startElement="g2" startConnector="y" endElement="g1" endConnector="u"/>'
+        + ('<ssd:Connection startElement="g2" startConnector="y" endElement="g1" endConnector="u"/>' if closed else
+           '<ssd:Connection startElement="g1" startConnector="tagged" endElement="g2" endConnector="tag"/>') +
         '</ssd:Connections></ssd:System></ssd:SystemStructureDescription>')
     p = tmp_path / "loop.toml"
     p.write_text(f'system = "loop.ssd"\nstop_time = 0.05\nstep = 0.01\n{extra}')
@@ -85,3 +90,16 @@ def test_divergent_algebraic_loop_stops_with_a_message(tmp_path, gain_fmu, fmu_d
     res, _ = simulate(loop_system(tmp_path, gain_fmu, 'algebraic_loops = "iterate"\nloop_max_iterations = 30\n',
                                   k1=2.0, k2=-1.5), fmu_dir)
     assert res.status == "diverged" and ("did not converge" in res.message or "not finite" in res.message)
+
+
+def test_string_connection(tmp_path, gain_fmu, fmu_dir):
+    """g1.tagged (String output) -> g2.tag (String input), next to a Real link; no loop."""
+    from orchestrator.run import load
+    from orchestrator.runfile import read_run
+    sim = load(read_run(loop_system(tmp_path, gain_fmu, "", closed=False)), fmus=fmu_dir)
+    try:
+        assert sim.run([]).status == "ok"
+        assert sim.system.instances["g2"].get_value("tagged") == "a!!"
+        assert sim.system.instances["g2"].get_value("y") == -0.8 * (0.5 * 0.0 + 1.0) + 2.0
+    finally:
+        sim.system.close()
