@@ -84,18 +84,7 @@ def complete_model_description(xml: bytes, units: dict[str, str], depends: dict[
     root = ET.fromstring(xml)
     mv = root.find("ModelVariables")
     index = {sv.get("name"): i + 1 for i, sv in enumerate(mv.findall("ScalarVariable"))}
-    used = set()
-    for sv in mv.findall("ScalarVariable"):
-        unit = units.get(sv.get("name"), "")
-        real = sv.find("Real")
-        if real is not None and unit:
-            if unit not in UNITS:
-                raise ValueError(f"unit {unit!r} of {sv.get('name')} has no definition")
-            real.set("unit", unit)
-            used.add(unit)
-    if used:
-        # UnitDefinitions goes after CoSimulation (before LogCategories/DefaultExperiment)
-        root.insert(list(root).index(root.find("CoSimulation")) + 1, _unit_definitions(used))
+    _add_units(root, [(sv.get("name"), sv.find("Real")) for sv in mv.findall("ScalarVariable")], units)
     ms = root.find("ModelStructure")
     for child in list(ms):
         ms.remove(child)
@@ -195,12 +184,23 @@ def up_to_date(dest: Path | str = ROOT / "build" / "fmus", fmi: int = 2) -> bool
     return True
 
 
-def _unit_definitions(used: set[str]) -> ET.Element:
-    ud = ET.Element("UnitDefinitions")
-    for u in sorted(used):
-        e = ET.SubElement(ud, "Unit", name=u)
-        ET.SubElement(e, "BaseUnit", {k: repr(v) if k == "factor" else str(v) for k, v in UNITS[u].items()})
-    return ud
+def _add_units(root: ET.Element, reals: list[tuple[str, ET.Element | None]], units: dict[str, str]) -> None:
+    """Set ``unit`` on each (name, real element) and add the <UnitDefinitions> they use."""
+    used = set()
+    for name, el in reals:
+        unit = units.get(name, "")
+        if el is not None and unit:
+            if unit not in UNITS:
+                raise ValueError(f"unit {unit!r} of {name} has no definition")
+            el.set("unit", unit)
+            used.add(unit)
+    if used:
+        ud = ET.Element("UnitDefinitions")
+        for u in sorted(used):
+            e = ET.SubElement(ud, "Unit", name=u)
+            ET.SubElement(e, "BaseUnit", {k: repr(v) if k == "factor" else str(v) for k, v in UNITS[u].items()})
+        # UnitDefinitions goes after CoSimulation (before TypeDefinitions/LogCategories/DefaultExperiment)
+        root.insert(list(root).index(root.find("CoSimulation")) + 1, ud)
 
 
 def complete_model_description_3(xml: bytes, units: dict[str, str], depends: dict[str, tuple[str, ...]]) -> bytes:
@@ -211,16 +211,7 @@ def complete_model_description_3(xml: bytes, units: dict[str, str], depends: dic
     root = ET.fromstring(xml)
     mv = root.find("ModelVariables")
     vr = {v.get("name"): v.get("valueReference") for v in mv}
-    used = set()
-    for v in mv:
-        unit = units.get(v.get("name"), "")
-        if v.tag == "Float64" and unit:
-            if unit not in UNITS:
-                raise ValueError(f"unit {unit!r} of {v.get('name')} has no definition")
-            v.set("unit", unit)
-            used.add(unit)
-    if used:
-        root.insert(list(root).index(root.find("CoSimulation")) + 1, _unit_definitions(used))
+    _add_units(root, [(v.get("name"), v if v.tag == "Float64" else None) for v in mv], units)
     name_of = {r: n for n, r in vr.items()}
     for o in root.find("ModelStructure").findall("Output"):
         o.set("dependencies", " ".join(vr[d] for d in depends.get(name_of[o.get("valueReference")], ())))

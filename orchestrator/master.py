@@ -288,6 +288,12 @@ class Simulation:
                 bad = [nm for nm, x in zip(names[i], vals) if not isfinite(x)]
                 raise _Diverged(f"{order[i]} output(s) {', '.join(bad)} not finite at t = {t:.9g} s")
 
+        def outputs(i):
+            """Read instance i's outputs (Real ones checked to be finite)."""
+            check(i, gets[i]())
+            if tgets[i] is not None:
+                tgets[i]()
+
         # algebraic loops (System.loops, allowed by the run file): evaluated as blocks
         blocks = None
         if self.system.loops and not jacobi:
@@ -307,9 +313,7 @@ class Simulation:
             for _ in range(max_it):
                 for i in members:
                     apply(plans[i][0], t)
-                    check(i, gets[i]())
-                    if tgets[i] is not None:
-                        tgets[i]()
+                    outputs(i)
                 for i in members:
                     apply(plans[i][1], t)       # the links that close the loop
                 now = [x for i in members for x in self.out[order[i]].values]
@@ -338,18 +342,14 @@ class Simulation:
                 due = [i for i in all_due if k % mult[i] == 0] if multirate else all_due
                 if jacobi:
                     for i in due:
-                        check(i, gets[i]())
-                        if tgets[i] is not None:
-                            tgets[i]()
+                        outputs(i)
                     for i in due:
                         apply(plans[i][0], t)
                         apply(plans[i][1], t)
                 elif blocks is None:
                     for i in due:
                         apply(plans[i][0], t)
-                        check(i, gets[i]())
-                        if tgets[i] is not None:
-                            tgets[i]()
+                        outputs(i)
                     for i in due:
                         apply(plans[i][1], t)
                 else:
@@ -359,11 +359,8 @@ class Simulation:
                         if is_loop:
                             iterate(members, t)
                         elif members:
-                            i = members[0]
-                            apply(plans[i][0], t)
-                            check(i, gets[i]())
-                            if tgets[i] is not None:
-                                tgets[i]()
+                            apply(plans[members[0]][0], t)
+                            outputs(members[0])
                     for i in due:
                         apply(plans[i][1], t)
                 if k % every == 0:

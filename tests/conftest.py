@@ -1,6 +1,7 @@
 """Shared fixtures: our FMUs are built once per test session into a temporary folder."""
 from __future__ import annotations
 
+import json
 import os
 import sys
 from pathlib import Path
@@ -9,6 +10,27 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 LANTTO = ROOT / "models" / "lantto"
+SYSTEM = LANTTO / "system.ssd"
+#: the short hammer of the tests: instance, variable, t_on [s], duration [s], amplitude [N]
+PULSE = ("rotor", "Fd_1x", 0.005, 1e-3, 2500.0)
+
+
+def hammer_toml(system: Path | str | None = SYSTEM, stop: float = 0.05, linear: bool | None = False,
+                coupling: str = "gauss-seidel", start: str = "levitated", swap: dict | None = None,
+                log: dict | None = None) -> str:
+    """Run-file text of the short hammer test (10 us steps, PULSE), optionally without ``system``."""
+    lines = [f'system = "{Path(system).as_posix()}"'] if system is not None else []
+    lines += [f"stop_time = {stop}", "step = 1e-5", f'start = "{start}"', f'coupling = "{coupling}"']
+    if swap:
+        lines += ["[swap]"] + [f'{k} = "{Path(v).as_posix()}"' for k, v in swap.items()]
+    if linear is not None:
+        lines += ["[parameters.actuator]", f"linear = {str(linear).lower()}"]
+    inst, var, t_on, dur, amp = PULSE
+    lines += ["[[events]]", 'kind = "impulse"', f'target = "{inst}.{var}"', f"time = {t_on}",
+              f"amplitude = {amp}", f"duration = {dur}"]
+    if log:
+        lines += ["[log.variables]"] + [f"{k} = {json.dumps(v)}" for k, v in log.items()]
+    return "\n".join(lines) + "\n"
 
 
 @pytest.fixture(scope="session")

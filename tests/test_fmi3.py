@@ -1,7 +1,7 @@
 """Our FMUs built for FMI 3.0 with pythonfmu3: valid, and the same numbers as the FMI 2.0 build."""
 import numpy as np
 import pytest
-from conftest import LANTTO, cli, simulate
+from conftest import PULSE, cli, hammer_toml, simulate
 from fmpy.validation import validate_fmu
 from other_masters import run_ecos
 
@@ -12,25 +12,8 @@ CH = ("1x", "2x", "1y", "2y")
 
 
 def hammer(linear: bool, swap: dict | None = None, coupling="gauss-seidel", stop=0.03) -> str:
-    sw = "".join(f'{k} = "{v.as_posix()}"\n' for k, v in (swap or {}).items())
-    return f"""system = "{(LANTTO / 'system.ssd').as_posix()}"
-stop_time = {stop}
-step = 1e-5
-start = "levitated"
-coupling = "{coupling}"
-{'[swap]' if sw else ''}
-{sw}
-[parameters.actuator]
-linear = {str(linear).lower()}
-[[events]]
-kind = "impulse"
-target = "rotor.Fd_1x"
-time = 0.005
-amplitude = 2500.0
-duration = 1e-3
-[log]
-variables = {{ rotor = ["y_*"], actuator = ["i_up_*", "V_up_*"] }}
-"""
+    return hammer_toml(stop=stop, linear=linear, coupling=coupling, swap=swap,
+                       log={"rotor": ["y_*"], "actuator": ["i_up_*", "V_up_*"]})
 
 
 @pytest.mark.parametrize("ident", sorted(FMUS))
@@ -92,7 +75,7 @@ def test_fmi3_fmus_in_ecos_match_ours(tmp_path, fmu_dir, fmu3_dir):
     assert r.returncode == 0, r.stderr
     res, ours = simulate(tmp_path / "j.toml", fmu_dir)
     n = 3000
-    out = run_ecos(tmp_path / "h3.ssp", 1e-5, n, [("rotor", f"y_{c}") for c in CH], ("rotor", "Fd_1x", 0.005, 1e-3, 2500.0))
+    out = run_ecos(tmp_path / "h3.ssp", 1e-5, n, [("rotor", f"y_{c}") for c in CH], PULSE)
     peak = max(np.max(np.abs(ours["rotor"][f"y_{c}"])) for c in CH)
     err = max(np.max(np.abs(out[("rotor", f"y_{c}")] - ours["rotor"][f"y_{c}"][1:n + 1])) for c in CH)
     assert peak > 50e-6 and err / peak < 1e-9

@@ -10,7 +10,7 @@ import zipfile
 
 import numpy as np
 import pytest
-from conftest import LANTTO, cli, simulate
+from conftest import PULSE, cli, hammer_toml, simulate
 from other_masters import run_ecos, run_libcosim
 
 from orchestrator.ssp import NS
@@ -18,30 +18,14 @@ from orchestrator.ssp import NS
 pytestmark = pytest.mark.slow
 
 CH = ("1x", "2x", "1y", "2y")
-PULSE = ("rotor", "Fd_1x", 0.005, 1e-3, 2500.0)
-RUN = f"""system = "{(LANTTO / 'system.ssd').as_posix()}"
-stop_time = 0.03
-step = 1e-5
-start = "levitated"
-coupling = "{{coupling}}"
-[parameters.actuator]
-linear = true
-[[events]]
-kind = "impulse"
-target = "rotor.Fd_1x"
-time = 0.005
-amplitude = 2500.0
-duration = 1e-3
-[log]
-variables = {{{{ rotor = ["y_*"] }}}}
-"""
+LOG = {"rotor": ["y_*"]}
 
 
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory, fmu_dir):
     d = tmp_path_factory.mktemp("ssp")
     for c in ("jacobi", "gauss-seidel"):
-        (d / f"{c}.toml").write_text(RUN.format(coupling=c))
+        (d / f"{c}.toml").write_text(hammer_toml(stop=0.03, linear=True, coupling=c, log=LOG))
     r = cli("export-ssp", str(d / "jacobi.toml"), "-o", str(d / "hammer.ssp"), env_fmus=fmu_dir)
     assert r.returncode == 0, r.stderr
     assert "not in SSP" in r.stdout and "impulse on rotor.Fd_1x" in r.stdout     # the event is reported
@@ -85,9 +69,7 @@ def test_hammer_in_third_party_master_matches_ours(exported, master):
 def test_exported_ssp_runs_in_our_orchestrator_from_its_own_parameter_sets(exported, tmp_path, fmu_dir):
     """The archive carries the whole start: run at 'rest' from its SSV files, it equals the levitated run."""
     ssp, ours = exported
-    body = RUN.format(coupling="jacobi").split("\n", 1)[1].replace('start = "levitated"', 'start = "rest"')
-    body = body.replace("[parameters.actuator]\nlinear = true\n", "")
-    (tmp_path / "from_ssp.toml").write_text(f'system = "{ssp.as_posix()}"\n' + body)
+    (tmp_path / "from_ssp.toml").write_text(hammer_toml(ssp, stop=0.03, linear=None, coupling="jacobi", start="rest", log=LOG))
     res, rec = simulate(tmp_path / "from_ssp.toml", fmu_dir)
     assert res.status == "ok"
     for c in CH:

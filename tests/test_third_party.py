@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import LANTTO, cli, simulate
+from conftest import LANTTO, cli, hammer_toml, simulate
 from fmpy import simulate_fmu
 from reference_fmus import reference_fmus
 
@@ -150,11 +150,9 @@ def test_unit_conversion_between_same_dimension(tmp_path, refs, fmu_dir):
     """A -> mA -> A through a Feedthrough declared in mA: the loop is unchanged to rounding."""
     ft = with_units(refs["Feedthrough_2.0"], tmp_path / "ft_mA.fmu", "mA", "mA", MILLI)
     loop_with_ft(tmp_path, fmu_dir, {c: ft for c in ("1x", "2x", "1y", "2y")}, "ma")
-    body = HAMMER.replace("stop_time = 0.05", "stop_time = 0.02")
-    (tmp_path / "ma.toml").write_text('system = "ma.ssd"\n' + body + '[log.variables]\nft_1x = ["Float64_continuous_output"]\n'
-                                      'controller = ["i_ref_1x"]\nrotor = ["y_*"]\n')
-    (tmp_path / "plain.toml").write_text(f'system = "{(LANTTO / "system.ssd").as_posix()}"\n' + body
-                                         + '[log.variables]\nrotor = ["y_*"]\n')
+    (tmp_path / "ma.toml").write_text(hammer_toml("ma.ssd", stop=0.02, log={
+        "ft_1x": ["Float64_continuous_output"], "controller": ["i_ref_1x"], "rotor": ["y_*"]}))
+    (tmp_path / "plain.toml").write_text(hammer_toml(stop=0.02, log={"rotor": ["y_*"]}))
     res_ma, rec_ma = simulate(tmp_path / "ma.toml", fmu_dir)
     res, rec = simulate(tmp_path / "plain.toml", fmu_dir)
     assert res_ma.status == "ok" and res.status == "ok"
@@ -191,36 +189,12 @@ def read_run_text(tmp_path, ssd: str):
     return read_run(tmp_path / "r.toml")
 
 
-HAMMER = """stop_time = 0.05
-step = 1e-5
-start = "levitated"
-[parameters.actuator]
-linear = false
-[[events]]
-kind = "impulse"
-target = "rotor.Fd_1x"
-time = 0.005
-amplitude = 2500.0
-duration = 1e-3
-"""
-
-
 @pytest.mark.parametrize("version", ["2.0", "3.0"])
 def test_feedthrough_in_the_loop_leaves_the_hammer_unchanged(tmp_path, refs, fmu_dir, version):
     """Four Reference Feedthrough FMUs between controller and actuator: bit-identical response."""
-    ft = refs[f"Feedthrough_{version}"].as_posix()
-    ssd = (LANTTO / "system.ssd").read_text().replace('source="resources/', f'source="{(fmu_dir).as_posix()}/')
-    comps = "".join(f'      <ssd:Component name="ft_{c}" source="{ft}"/>\n' for c in ("1x", "2x", "1y", "2y"))
-    ssd = ssd.replace("    </ssd:Elements>", comps + "    </ssd:Elements>")
-    for c in ("1x", "2x", "1y", "2y"):
-        ssd = ssd.replace(
-            f'<ssd:Connection startElement="controller" startConnector="i_ref_{c}" endElement="actuator" endConnector="i_ref_{c}"/>',
-            f'<ssd:Connection startElement="controller" startConnector="i_ref_{c}" endElement="ft_{c}" endConnector="Float64_continuous_input"/>'
-            f'<ssd:Connection startElement="ft_{c}" startConnector="Float64_continuous_output" endElement="actuator" endConnector="i_ref_{c}"/>')
-    (tmp_path / "ft.ssd").write_text(ssd)
-    body = HAMMER + '[log]\nvariables = { rotor = ["y_*"] }\n'
-    (tmp_path / "ft.toml").write_text('system = "ft.ssd"\n' + body)
-    (tmp_path / "plain.toml").write_text(f'system = "{(LANTTO / "system.ssd").as_posix()}"\n' + body)
+    loop_with_ft(tmp_path, fmu_dir, {c: refs[f"Feedthrough_{version}"] for c in ("1x", "2x", "1y", "2y")}, "ft")
+    (tmp_path / "ft.toml").write_text(hammer_toml("ft.ssd", log={"rotor": ["y_*"]}))
+    (tmp_path / "plain.toml").write_text(hammer_toml(log={"rotor": ["y_*"]}))
     res_ft, rec_ft = simulate(tmp_path / "ft.toml", fmu_dir)
     res, rec = simulate(tmp_path / "plain.toml", fmu_dir)
     assert res_ft.status == "ok" and res.status == "ok"
