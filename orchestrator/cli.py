@@ -17,7 +17,8 @@ from .errors import UserError
 
 def _build(a) -> int:
     from fmus.build import build
-    out = build(a.dest or ("build/fmus" if a.fmi == 2 else f"build/fmus{a.fmi}"), fmi=a.fmi)
+    from .run import fmu_dir
+    out = build(a.dest or fmu_dir(a.fmi), fmi=a.fmi)
     for ident, path in out.items():
         print(f"built {path}")
     return 0
@@ -37,7 +38,7 @@ def _run(a) -> int:
     from .run import ensure_fmus, run_file
     from .summary import Progress, format_summary
     swap = _swaps(a.swap)
-    fmus = ensure_fmus(quiet=False)
+    fmus = ensure_fmus(quiet=False, fmi=a.fmi)
     obs = [Progress()] if sys.stderr.isatty() and not a.quiet else []
     summary, out = run_file(a.run, a.output, observers=obs, swap=swap, fmus=fmus)
     print(format_summary(summary))
@@ -49,7 +50,7 @@ def _export_ssp(a) -> int:
     from .export_ssp import export_ssp
     from .run import ensure_fmus
     swap = _swaps(a.swap)
-    d = export_ssp(a.run, a.output, swap=swap, fmus=ensure_fmus(quiet=False))
+    d = export_ssp(a.run, a.output, swap=swap, fmus=ensure_fmus(quiet=False, fmi=a.fmi))
     print(f"wrote {d['file']}: {len(d['components'])} components ({', '.join(d['components'])}), "
           f"{d['connections']} connections, {d['parameters']} parameter values (parameter set {d['parameter_set']!r}), "
           f"step {d['step']:g} s")
@@ -170,18 +171,22 @@ def parser() -> argparse.ArgumentParser:
     b = sub.add_parser("build", help="build the rotor, actuator, controller and compensator FMUs")
     b.add_argument("--fmi", type=int, choices=(2, 3), default=2,
                    help="FMI version: 2 (pythonfmu, default) or 3 (pythonfmu3)")
-    b.add_argument("--dest", help="output folder (default: build/fmus, with --fmi 3 build/fmus3)")
+    b.add_argument("--dest", help="output folder (default: $AMB_COSIM_FMU_DIR or build/fmus; "
+                                  "with --fmi 3 $AMB_COSIM_FMU3_DIR or build/fmus3)")
     b.set_defaults(func=_build)
     r = sub.add_parser("run", help="run a run file (TOML) and record it to MCAP")
     r.add_argument("run", help="run file, e.g. models/lantto/hammer.toml")
     r.add_argument("-o", "--output", help="MCAP file to write (default: from the run file)")
     r.add_argument("--swap", action="append", metavar="INSTANCE=FMU", help="replace one component's FMU for this run")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                   help="FMI version of our own FMUs (3: built with pythonfmu3 into build/fmus3)")
     r.set_defaults(func=_run)
     ex = sub.add_parser("export-ssp", help="write a run's system as an SSP archive (.ssd + FMUs + SSV parameter sets)")
     ex.add_argument("run", help="run file, e.g. models/lantto/hammer.toml")
     ex.add_argument("-o", "--output", required=True, help=".ssp file to write")
     ex.add_argument("--swap", action="append", metavar="INSTANCE=FMU", help="replace one component's FMU")
+    ex.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version of our own FMUs")
     ex.set_defaults(func=_export_ssp)
     i = sub.add_parser("info", help="channels, signals and summary of a recorded run")
     i.add_argument("mcap")

@@ -96,6 +96,8 @@ class McapRecorder(Observer):
             "start_time": repr(sim.t0), "stop_time": repr(sim.t0 + sim.nsteps * sim.h),
             "step": repr(sim.h), "log_every": str(sim.cfg.log_every),
             "steps_per_instance": json.dumps(sim.mult),
+            "fmus": json.dumps({n: {"path": str(i.path), "fmiVersion": i.md.fmiVersion, "model": i.model_name}
+                                for n, i in sim.system.instances.items()}),
         })
         now = _time.time_ns()
         for name, file in {sysfile.name: sysfile, Path(sim.cfg.file).name: Path(sim.cfg.file), **self.attachments}.items():

@@ -13,22 +13,24 @@ from .ssp import read_ssd
 from .summary import StatsObserver
 from .system import System
 
-DEFAULT_FMU_DIR = Path("build") / "fmus"
+DEFAULT_FMU_DIR = {2: Path("build") / "fmus", 3: Path("build") / "fmus3"}
+FMU_DIR_VARIABLE = {2: "AMB_COSIM_FMU_DIR", 3: "AMB_COSIM_FMU3_DIR"}
 
 
-def fmu_dir() -> Path:
-    """Where our built FMUs live: $AMB_COSIM_FMU_DIR or ./build/fmus."""
-    return Path(os.environ.get("AMB_COSIM_FMU_DIR", DEFAULT_FMU_DIR))
+def fmu_dir(fmi: int = 2) -> Path:
+    """Where our built FMUs live: $AMB_COSIM_FMU_DIR or ./build/fmus (FMI 3.0:
+    $AMB_COSIM_FMU3_DIR or ./build/fmus3)."""
+    return Path(os.environ.get(FMU_DIR_VARIABLE[fmi], DEFAULT_FMU_DIR[fmi]))
 
 
-def ensure_fmus(directory: Path | None = None, quiet: bool = True) -> Path:
-    """Build our FMUs into ``directory`` unless they are there and current."""
+def ensure_fmus(directory: Path | None = None, quiet: bool = True, fmi: int = 2) -> Path:
+    """Build our FMUs (FMI ``fmi``) into ``directory`` unless they are there and current."""
     from fmus.build import build, up_to_date
-    d = Path(directory or fmu_dir())
-    if not up_to_date(d):
+    d = Path(directory or fmu_dir(fmi))
+    if not up_to_date(d, fmi=fmi):
         if not quiet:
-            print(f"building FMUs into {d} ...", flush=True)
-        build(d)
+            print(f"building FMI {fmi}.0 FMUs into {d} ...", flush=True)
+        build(d, fmi=fmi)
     return d
 
 

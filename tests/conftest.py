@@ -75,11 +75,13 @@ def simulate(run_path: Path, fmu_dir: Path):
     return res, rec
 
 
-def cli(*args: str, env_fmus: Path | None = None, cwd: Path | None = None):
+def cli(*args: str, env_fmus: Path | None = None, env_fmus3: Path | None = None, cwd: Path | None = None):
     """Run the amb-cosim CLI in a subprocess (the way a user does)."""
     import subprocess
     env = dict(os.environ)
     if env_fmus is not None:
         env["AMB_COSIM_FMU_DIR"] = str(env_fmus)
+    if env_fmus3 is not None:
+        env["AMB_COSIM_FMU3_DIR"] = str(env_fmus3)
     return subprocess.run([sys.executable, "-m", "orchestrator.cli", *args], capture_output=True, text=True,
                           env=env, cwd=cwd or ROOT, timeout=900)

@@ -1,4 +1,7 @@
 """Our FMUs built for FMI 3.0 with pythonfmu3: valid, and the same numbers as the FMI 2.0 build."""
+import json
+from pathlib import Path
+
 import numpy as np
 import pytest
 from conftest import PULSE, cli, hammer_toml, simulate
@@ -6,7 +9,7 @@ from fmpy.validation import validate_fmu
 from other_masters import run_ecos
 
 from fmus.build import FMUS
-from orchestrator.readback import read_signals
+from orchestrator.readback import info, read_signals
 
 CH = ("1x", "2x", "1y", "2y")
 
@@ -79,3 +82,21 @@ def test_fmi3_fmus_in_ecos_match_ours(tmp_path, fmu_dir, fmu3_dir):
     peak = max(np.max(np.abs(ours["rotor"][f"y_{c}"])) for c in CH)
     err = max(np.max(np.abs(out[("rotor", f"y_{c}")] - ours["rotor"][f"y_{c}"][1:n + 1])) for c in CH)
     assert peak > 50e-6 and err / peak < 1e-9
+
+
+@pytest.mark.slow
+def test_cli_run_with_our_fmi3_fmus(tmp_path, fmu_dir, fmu3_dir):
+    """``amb-cosim run --fmi 3`` uses the FMI 3.0 build for our components: same recording."""
+    (tmp_path / "r.toml").write_text(hammer(False, stop=0.01))
+    a, b = tmp_path / "a.mcap", tmp_path / "b.mcap"
+    assert cli("run", str(tmp_path / "r.toml"), "-o", str(a), env_fmus=fmu_dir).returncode == 0
+    r = cli("run", str(tmp_path / "r.toml"), "-o", str(b), "--fmi", "3", env_fmus=fmu_dir, env_fmus3=fmu3_dir)
+    assert r.returncode == 0 and "building" not in r.stdout, r.stdout + r.stderr    # the fixture's build is current
+    sa, sb = read_signals(a), read_signals(b)
+    for c in CH:
+        np.testing.assert_array_equal(sa["/rotor"][f"y_{c}"], sb["/rotor"][f"y_{c}"])
+        np.testing.assert_array_equal(sa["/actuator"][f"i_up_{c}"], sb["/actuator"][f"i_up_{c}"])
+    used = {p: json.loads(info(p)["metadata"]["run"]["fmus"]) for p in (a, b)}
+    assert {v["fmiVersion"] for v in used[a].values()} == {"2.0"}
+    assert {v["fmiVersion"] for v in used[b].values()} == {"3.0"}
+    assert all(Path(v["path"]).parent == fmu3_dir for v in used[b].values())
