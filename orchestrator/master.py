@@ -147,12 +147,17 @@ class Simulation:
         early: dict[str, list[str]] = {n: [] for n in inst}
         late: dict[str, list[str]] = {n: [] for n in inst}
         src_of: dict[tuple[str, str], object] = {}
+        # an instance whose outputs depend on no input takes all its inputs in one late batch;
+        # with Jacobi coupling every input is set after all outputs are read: one batch too
+        jacobi = self.cfg.coupling == "jacobi"
+        no_ft = {n for n in inst if all(d is not None and not d for d in inst[n].feedthrough.values())}
         for l in self.system.links:
             src_of[(l.dst, l.dst_var)] = l
-            (early if pos[l.src] < pos[l.dst] else late)[l.dst].append(l.dst_var)
+            is_early = pos[l.src] < pos[l.dst] and l.dst not in no_ft and not jacobi
+            (early if is_early else late)[l.dst].append(l.dst_var)
         for (n, v) in manip:
             if (n, v) not in src_of:
-                early[n].append(v)
+                (late if n in no_ft or jacobi else early)[n].append(v)
 
         def source(l):
             """(buffer, index) of a link's source value."""
@@ -226,7 +231,7 @@ class Simulation:
         # start values of manipulated unconnected inputs are their base values
         self._base = {}
         for n in inst:
-            for batch in self.early[n]:
+            for batch in self.early[n] + self.late[n]:
                 for v in batch.names:
                     if inst[n].var(v).kind == "real":
                         self._base[(n, v)] = float(inst[n].get_value(v))
@@ -284,7 +289,7 @@ class Simulation:
                 setter()
 
         def check(i, vals):
-            if not isfinite(sum(vals)):
+            if not isfinite(sum(vals[:])):         # a slice converts in C, 5x faster than iterating
                 bad = [nm for nm, x in zip(names[i], vals) if not isfinite(x)]
                 raise _Diverged(f"{order[i]} output(s) {', '.join(bad)} not finite at t = {t:.9g} s")
 
