@@ -62,3 +62,9 @@ def test_system_that_is_not_an_ssp_archive(tmp_path, fmu_dir):
     (tmp_path / "broken.ssp").write_text("not a zip")
     (tmp_path / "r.toml").write_text(run_toml("broken.ssp"))
     check(cli("run", str(tmp_path / "r.toml"), env_fmus=fmu_dir), "broken.ssp", "not an SSP (zip) archive")
+
+
+def test_binding_to_unknown_parameter(tmp_path, fmu_dir):
+    (tmp_path / "s.ssd").write_text(SSD.replace('<ssv:Parameter name="gravity_angle">', '<ssv:Parameter name="gravity_angel">'))
+    (tmp_path / "r.toml").write_text(run_toml("s.ssd"))
+    check(cli("run", str(tmp_path / "r.toml"), env_fmus=fmu_dir), "'rotor'", "gravity_angel", "did you mean gravity_angle")
