@@ -26,6 +26,8 @@ OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 # (ecos: ``EcosSimulation.init(parameter_set="run")``) apply all of them at once
 PARAMETER_SET = "run"
 _TAG = {"real": "Real", "integer": "Integer", "boolean": "Boolean", "string": "String"}
+for _prefix, _uri in {**NS, "osp": OSP_NS}.items():      # the prefixes written out
+    ET.register_namespace(_prefix, _uri)
 
 
 def _ssd(tag: str) -> str:
@@ -40,12 +42,12 @@ def _ssc(tag: str) -> str:
     return f"{{{NS['ssc']}}}{tag}"
 
 
-def _typed(parent: ET.Element, var, value, ns) -> None:
-    """<ns:Real value=..> etc. for ``value`` of FMU variable ``var``."""
+def _typed(parent: ET.Element, var, value) -> None:
+    """<ssv:Real value=..> etc. for ``value`` of FMU variable ``var``."""
     kind = var.kind
     if kind not in _TAG:
         raise UserError(f"{var.name}: a {var.type} value cannot be written to SSP")
-    el = ET.SubElement(parent, ns(_TAG[kind]))
+    el = ET.SubElement(parent, _ssv(_TAG[kind]))
     if kind == "real":
         el.set("value", repr(float(value)))
     elif kind == "integer":
@@ -57,13 +59,11 @@ def _typed(parent: ET.Element, var, value, ns) -> None:
 
 
 def _parameter_set(name: str, values: dict, fmu) -> bytes:
-    for prefix, uri in NS.items():
-        ET.register_namespace(prefix, uri)
     root = ET.Element(_ssv("ParameterSet"), {"version": "1.0", "name": name})
     params = ET.SubElement(root, _ssv("Parameters"))
     for p, v in values.items():
         el = ET.SubElement(params, _ssv("Parameter"), {"name": p})
-        _typed(el, fmu.var(p), v, _ssv)
+        _typed(el, fmu.var(p), v)
     ET.indent(root)
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root)
 
@@ -76,8 +76,6 @@ def export_ssp(run: Path | str, output: Path | str, swap: dict[str, Path] | None
     sim = load(cfg, swap=swap, fmus=fmus)
     system = sim.system
     try:
-        for prefix, uri in {**NS, "osp": OSP_NS}.items():
-            ET.register_namespace(prefix, uri)
         st = system.structure
         root = ET.Element(_ssd("SystemStructureDescription"), {"version": "1.0", "name": st.name})
         sysel = ET.SubElement(root, _ssd("System"), {"name": st.name})

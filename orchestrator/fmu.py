@@ -74,6 +74,11 @@ class Variable:
         """real, integer, boolean, string, or the FMI type name when unsupported."""
         return KIND.get(self.type, self.type)
 
+    @property
+    def is_double(self) -> bool:
+        """An FMI 2 Real or FMI 3 Float64: carried by a :class:`RealBatch`."""
+        return self.type in ("Real", "Float64")
+
 
 class RealBatch:
     """A fixed list of real (FMI 2 Real / FMI 3 Float64) variables with a reusable buffer."""
@@ -82,7 +87,7 @@ class RealBatch:
         self.names = list(names)
         self.n = len(names)
         for n in names:
-            if fmu.var(n).type not in ("Real", "Float64"):
+            if not fmu.var(n).is_double:
                 raise UserError(f"{fmu.name}.{n} is a {fmu.var(n).type}, not a Real/Float64")
         self.vrs = (ctypes.c_uint * self.n)(*[fmu.var(n).vr for n in names])
         self.values = (ctypes.c_double * self.n)()
@@ -187,7 +192,6 @@ class FmuInstance:
             self.variables[v.name] = Variable(v.name, v.valueReference, v.type, v.causality, v.variability,
                                               unit, v.start, v.description or "", units.get(unit))
         self.model_name = self.md.modelName
-        self.can_save_state = bool(self.md.coSimulation.canGetAndSetFMUstate)
         self.feedthrough = self._read_dependencies()
         self.messages: deque[str] = deque(maxlen=20)     # the FMU's warnings and errors
         self._unzipdir = extract(str(self.path))
@@ -277,7 +281,7 @@ class FmuInstance:
 
     def batch(self, names: list[str]):
         """A :class:`RealBatch` when every name is a double, else a :class:`TypedBatch`."""
-        if all(self.var(n).type in ("Real", "Float64") for n in names):
+        if all(self.var(n).is_double for n in names):
             return RealBatch(self, names)
         return TypedBatch(self, names)
 

@@ -130,7 +130,11 @@ class Simulation:
         pos = {n: i for i, n in enumerate(self.system.order)}
 
         def is_double(n: str, v: str) -> bool:
-            return inst[n].var(v).type in ("Real", "Float64")
+            return inst[n].var(v).is_double
+
+        def split(n: str, names: list[str]) -> tuple[list[str], list[str]]:
+            """(doubles, every other type) of instance n's ``names``."""
+            return [v for v in names if is_double(n, v)], [v for v in names if not is_double(n, v)]
 
         # logged outputs first, in channel order (a recorder then takes one slice), then the
         # outputs only links need; doubles in a RealBatch, every other type in a TypedBatch
@@ -138,8 +142,10 @@ class Simulation:
         for l in self.system.links:
             if l.src_var not in needed[l.src]:
                 needed[l.src].append(l.src_var)
-        self.out = {n: RealBatch(inst[n], [v for v in needed[n] if is_double(n, v)]) for n in inst}
-        self.out_typed = {n: inst[n].batch([v for v in needed[n] if not is_double(n, v)]) for n in inst}
+        self.out, self.out_typed = {}, {}
+        for n in inst:
+            doubles, others = split(n, needed[n])
+            self.out[n], self.out_typed[n] = RealBatch(inst[n], doubles), inst[n].batch(others)
         manip: dict[tuple[str, str], list[Event]] = {}
         for e in self.cfg.events:
             if e.kind != "parameter":
@@ -155,9 +161,10 @@ class Simulation:
             src_of[(l.dst, l.dst_var)] = l
             is_early = pos[l.src] < pos[l.dst] and l.dst not in no_ft and not jacobi
             (early if is_early else late)[l.dst].append(l.dst_var)
-        for (n, v) in manip:
-            if (n, v) not in src_of:
-                (late if n in no_ft or jacobi else early)[n].append(v)
+        # manipulated inputs without a connection start from their initial (base) values
+        self._unconnected = [(n, v) for (n, v) in manip if (n, v) not in src_of]
+        for n, v in self._unconnected:
+            (late if n in no_ft or jacobi else early)[n].append(v)
 
         def source(l):
             """(buffer, index) of a link's source value."""
@@ -172,8 +179,8 @@ class Simulation:
         eps = self.h * 1e-3
         for n in inst:
             for phase, names in (("early", early[n]), ("late", late[n])):
-                batches = [RealBatch(inst[n], [v for v in names if is_double(n, v)]),
-                           inst[n].batch([v for v in names if not is_double(n, v)])]
+                doubles, others = split(n, names)
+                batches = [RealBatch(inst[n], doubles), inst[n].batch(others)]
                 getattr(self, phase)[n] = batches
                 entries = []
                 for batch in batches:
@@ -195,8 +202,7 @@ class Simulation:
         self.log_channels = []
         for n, names in self.channels.items():
             fmu = inst[n]
-            real = [v for v in names if is_double(n, v)]
-            typed = [v for v in names if not is_double(n, v)]
+            real, typed = split(n, names)
             self.log_channels.append(Channel(
                 n, real, [self.out[n].names.index(v) for v in real], self.out[n].values,
                 [fmu.var(v).unit for v in real], [fmu.var(v).description for v in real],
@@ -229,12 +235,7 @@ class Simulation:
                 for p, v in vals.items():
                     inst[n].set_value(p, v)
         # start values of manipulated unconnected inputs are their base values
-        self._base = {}
-        for n in inst:
-            for batch in self.early[n] + self.late[n]:
-                for v in batch.names:
-                    if inst[n].var(v).kind == "real":
-                        self._base[(n, v)] = float(inst[n].get_value(v))
+        self._base = {(n, v): float(inst[n].get_value(v)) for n, v in self._unconnected}
         for fmu in inst.values():
             fmu.exit_init()
         self.start_values = applied

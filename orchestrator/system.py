@@ -26,7 +26,6 @@ class Link:
     src_var: str
     dst: str
     dst_var: str
-    kind: str = "real"                           # real, integer, boolean, string
     scale: tuple[float, float] | None = None     # unit conversion: dst = a * src + b
 
 
@@ -81,7 +80,7 @@ class System:
         scale = None
         if sv.kind == "real":
             scale = conversion(sv, dv, f"{c} ({c.start_element}.{sv.name} [{sv.unit}] -> {c.end_element}.{dv.name} [{dv.unit}])")
-        return Link(c.start_element, sv.name, c.end_element, dv.name, sv.kind, scale)
+        return Link(c.start_element, sv.name, c.end_element, dv.name, scale)
 
     def _check_parameters(self) -> None:
         for name, comp in self.structure.components.items():

@@ -16,8 +16,29 @@ import time
 import numpy as np
 
 
-def _steps(t: float, h: float) -> int:
-    return int(round(t / h))
+def _drive(n: int, step, pulse_step: float, pulse, set_pulse, read, record, final) -> dict:
+    """The stepping loop both masters share: ``step(m)`` advances m steps, ``set_pulse(v)`` sets
+    the pulsed input, ``read((instance, variable))`` returns a value."""
+    events = {}
+    if pulse:
+        _, _, t_on, dur, amp = pulse
+        events = {int(round(t_on / pulse_step)): amp, int(round((t_on + dur) / pulse_step)): 0.0}
+    out = {r: np.empty(n) for r in record}
+    wall = 0.0
+    k = 0
+    while k < n:
+        if k in events:
+            set_pulse(events[k])
+        nxt = min([e for e in events if e > k] + [n]) if not record else k + 1
+        t0 = time.perf_counter()
+        step(nxt - k)
+        wall += time.perf_counter() - t0
+        for r in record:
+            out[r][k] = read(r)
+        k = nxt
+    out["final"] = {r: read(r) for r in final}
+    out["wall"] = wall
+    return out
 
 
 def run_libcosim(ssp, step: float, n: int, record: list[tuple[str, str]], pulse=None,
@@ -37,35 +58,24 @@ def run_libcosim(ssp, step: float, n: int, record: list[tuple[str, str]], pulse=
     ex.add_observer(obs)
     man = CosimManipulator.create_override()
     ex.add_manipulator(man)
+    refs = {}
 
-    def ref(inst, var):
-        i = ex.slave_index_from_instance_name(inst)
-        vr = {v.name.decode(): v.reference for v in ex.slave_variables(i)}[var]
-        return i, vr
+    def ref(r):
+        if r not in refs:
+            i = ex.slave_index_from_instance_name(r[0])
+            refs[r] = i, {v.name.decode(): v.reference for v in ex.slave_variables(i)}[r[1]]
+        return refs[r]
 
-    refs = [ref(*r) for r in record]
-    out = {r: np.empty(n) for r in record}
-    events = {}
-    if pulse:
-        inst, var, t_on, dur, amp = pulse
-        i, vr = ref(inst, var)
-        events = {_steps(t_on, step): (i, vr, amp), _steps(t_on + dur, step): (i, vr, 0.0)}
-    wall = 0.0
-    k = 0
-    while k < n:
-        if k in events:
-            i, vr, v = events[k]
-            man.slave_real_values(i, [vr], [v])
-        nxt = min([e for e in events if e > k] + [n]) if not record else k + 1
-        t0 = time.perf_counter()
-        ex.step(nxt - k)
-        wall += time.perf_counter() - t0
-        for r, (i, vr) in zip(record, refs):
-            out[r][k] = obs.last_real_values(i, [vr])[0]
-        k = nxt
-    out["final"] = {r: obs.last_real_values(*ref(*r)[:1], [ref(*r)[1]])[0] for r in final}
+    def set_pulse(v):
+        i, vr = ref(pulse[:2])
+        man.slave_real_values(i, [vr], [v])
+
+    def read(r):
+        i, vr = ref(r)
+        return obs.last_real_values(i, [vr])[0]
+
+    out = _drive(n, ex.step, step, pulse, set_pulse, read, record, final)
     ex.stop()
-    out["wall"] = wall
     return out
 
 
@@ -84,26 +94,7 @@ def run_ecos(ssp, step: float, n: int, record: list[tuple[str, str]], pulse=None
     ecospy = load_ecospy()
     sim = ecospy.EcosSimulation(ssp_path=str(ssp), step_size=step)
     sim.init(parameter_set=parameter_set)
-    out = {r: np.empty(n) for r in record}
-    ids = [f"{i}::{v}" for i, v in record]
-    events = {}
-    if pulse:
-        inst, var, t_on, dur, amp = pulse
-        events = {_steps(t_on, step): amp, _steps(t_on + dur, step): 0.0}
-        pid = f"{inst}::{var}"
-    wall = 0.0
-    k = 0
-    while k < n:
-        if k in events:
-            sim.set_real(pid, events[k])
-        nxt = min([e for e in events if e > k] + [n]) if not record else k + 1
-        t0 = time.perf_counter()
-        sim.step(nxt - k)
-        wall += time.perf_counter() - t0
-        for r, ident in zip(record, ids):
-            out[r][k] = sim.get_real(ident)
-        k = nxt
-    out["final"] = {r: sim.get_real(f"{r[0]}::{r[1]}") for r in final}
+    out = _drive(n, sim.step, step, pulse, lambda v: sim.set_real(f"{pulse[0]}::{pulse[1]}", v),
+                 lambda r: sim.get_real(f"{r[0]}::{r[1]}"), record, final)
     sim.terminate()
-    out["wall"] = wall
     return out

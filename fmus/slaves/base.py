@@ -61,11 +61,12 @@ class AmbSlave(SlaveBase):
         self.values: list = []
         self._dirty = True
         self._ready = False
-        self.time = 0.0                 # [s] the communication point reached
-        if FMI == 3:                    # FMI 3 requires the independent variable
-            self.register_variable(Real("time", causality=Causality.independent, variability=Variability.continuous,
-                                        description="simulation time", getter=lambda: self.time))
+        self._time_vr = None            # FMI 3 requires the independent variable: time [s]
+        if FMI == 3:
+            self._time_vr = len(self.vars)
             self.values.append(0.0)
+            self.register_variable(Real("time", causality=Causality.independent, variability=Variability.continuous,
+                                        description="simulation time", getter=lambda: self.values[self._time_vr]))
             self.si_units["time"] = "s"
 
     # ---- declaration ----------------------------------------------------------------
@@ -107,12 +108,13 @@ class AmbSlave(SlaveBase):
 
     # ---- stepping -------------------------------------------------------------------
     def setup_experiment(self, start_time=0.0, *args):
-        self.time = start_time if start_time is not None else 0.0
+        if self._time_vr is not None:
+            self.values[self._time_vr] = start_time or 0.0
 
     def do_step(self, current_time, step_size):
         ok = self.step(current_time, step_size)
-        if ok:
-            self.time = current_time + step_size
+        if ok and self._time_vr is not None:
+            self.values[self._time_vr] = current_time + step_size
         return ok
 
     def step(self, current_time: float, step_size: float) -> bool:
