@@ -24,32 +24,32 @@ from pathlib import Path
 import numpy as np
 from mcap.writer import Writer
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 
-import models  # noqa: E402
-from components.actuator import Actuator, ActuatorParams  # noqa: E402
-from components.controllers.position import ControllerDesign, PositionController  # noqa: E402
-from components.equilibrium import levitated_references  # noqa: E402
-from components.rotor import Rotor, RotorModel  # noqa: E402
-from orchestrator.mcap_log import McapRecorder  # noqa: E402
-from orchestrator.readback import read_signals  # noqa: E402
-from orchestrator.run import ensure_fmus, load  # noqa: E402
-from orchestrator.runfile import read_run  # noqa: E402
+from amb_cosim import models
+from amb_cosim.components.actuator import Actuator, ActuatorParams  # noqa: E402
+from amb_cosim.components.controllers.position import ControllerDesign, PositionController  # noqa: E402
+from amb_cosim.components.equilibrium import levitated_references  # noqa: E402
+from amb_cosim.components.rotor import Rotor, RotorModel  # noqa: E402
+from amb_cosim.orchestrator.engine.mcap_log import McapRecorder  # noqa: E402
+from amb_cosim.orchestrator.engine.readback import read_signals  # noqa: E402
+from amb_cosim.fmus.build import ensure  # noqa: E402
+from amb_cosim.orchestrator.amb.extensions import amb_extensions  # noqa: E402
+from amb_cosim.orchestrator.engine.run import load  # noqa: E402
+from amb_cosim.orchestrator.engine.runfile import read_run  # noqa: E402
 
 STOP, STEP = 0.5, 1e-4
 HAMMER = dict(time=0.01, amplitude=2500.0, duration=1e-3)
 
 
 def cosim_config():
-    cfg = read_run(ROOT / "models" / "lantto" / "hammer.toml")
+    cfg = read_run(models.SHIPPED / "hammer.toml")
     cfg.stop_time, cfg.step = STOP, STEP
     cfg.parameters.setdefault("controller", {})["Ts"] = STEP
     return cfg
 
 
-def run_cosim(fmus: Path, mcap: Path | None) -> float:
-    sim = load(cosim_config(), fmus=fmus)
+def run_cosim(mcap: Path | None) -> float:
+    sim = load(cosim_config(), extensions=amb_extensions())
     try:
         t0 = time.perf_counter()
         res = sim.run([McapRecorder(mcap)] if mcap else [])
@@ -115,13 +115,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3, help="runs per variant; the best is reported")
     a = ap.parse_args()
-    fmus = ensure_fmus(ROOT / "build" / "fmus")
+    ensure(models.machine(models.SHIPPED))        # build outside the timing
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         res = {}
-        for name, fn in (("cosim+mcap", lambda: run_cosim(fmus, tmp / "c.mcap")),
+        for name, fn in (("cosim+mcap", lambda: run_cosim(tmp / "c.mcap")),
                          ("direct+mcap", lambda: run_direct(tmp / "d.mcap")),
-                         ("cosim", lambda: run_cosim(fmus, None)),
+                         ("cosim", lambda: run_cosim(None)),
                          ("direct", lambda: run_direct(None))):
             res[name] = min(fn() for _ in range(a.repeat))
         sc, sd = read_signals(tmp / "c.mcap"), read_signals(tmp / "d.mcap")

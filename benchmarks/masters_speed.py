@@ -28,14 +28,17 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
+sys.path[:0] = [str(ROOT / "tests")]          # tests/other_masters.py: how ecos and libcosim are driven
 
 from other_masters import run_ecos, run_libcosim  # noqa: E402
 
-from orchestrator.export_ssp import export_ssp  # noqa: E402
-from orchestrator.recorder import MemoryRecorder  # noqa: E402
-from orchestrator.run import ensure_fmus, load  # noqa: E402
-from orchestrator.runfile import read_run  # noqa: E402
+from amb_cosim.orchestrator.engine.export_ssp import export_ssp  # noqa: E402
+from amb_cosim.orchestrator.engine.recorder import MemoryRecorder  # noqa: E402
+from amb_cosim.fmus.build import cache_dir, ensure  # noqa: E402
+from amb_cosim.models import SHIPPED, machine  # noqa: E402
+from amb_cosim.orchestrator.amb.extensions import amb_extensions  # noqa: E402
+from amb_cosim.orchestrator.engine.run import load  # noqa: E402
+from amb_cosim.orchestrator.engine.runfile import read_run  # noqa: E402
 
 STOP, STEP = 0.1, 1e-5
 PULSE = ("rotor", "Fd_1x", 0.005, 1e-3, 2500.0)
@@ -49,7 +52,7 @@ def run_file(tmp: Path, coupling: str, fmus: Path, fmi: int) -> Path:
                                     for n, m in (("rotor", "AmbRotor"), ("actuator", "AmbActuator"),
                                                  ("controller", "AmbController")))
     p = tmp / f"{coupling}.toml"
-    p.write_text(f"""system = "{(ROOT / 'models' / 'lantto' / 'system.ssd').as_posix()}"
+    p.write_text(f"""system = "{(SHIPPED / 'system.ssd').as_posix()}"
 stop_time = {STOP}
 step = {STEP}
 start = "levitated"
@@ -67,10 +70,10 @@ duration = {PULSE[3]}
     return p
 
 
-def run_ours(path: Path, fmus: Path) -> tuple[float, dict]:
+def run_ours(path: Path) -> tuple[float, dict]:
     cfg = read_run(path)
     cfg.log_variables = {"rotor": ["y_*"]}
-    sim = load(cfg, fmus=fmus)
+    sim = load(cfg, extensions=amb_extensions())
     rec = MemoryRecorder()
     try:
         # timed without observers; a second, recorded run gives the final values
@@ -80,7 +83,7 @@ def run_ours(path: Path, fmus: Path) -> tuple[float, dict]:
     finally:
         sim.system.close()
     assert res.status == "ok", res.message
-    sim = load(cfg, fmus=fmus)
+    sim = load(cfg, extensions=amb_extensions())
     try:
         sim.run([rec])
     finally:
@@ -90,9 +93,8 @@ def run_ours(path: Path, fmus: Path) -> tuple[float, dict]:
 
 def measure(name: str, paths: dict, n: int, repeat: int) -> dict:
     """Best wall time of ``repeat`` runs of one master, and its final sensor readings."""
-    fmus2 = Path(paths["fmus2"])
     if name.startswith("ours"):
-        fn = lambda: run_ours(Path(paths["jacobi" if "jacobi" in name else "gauss-seidel"]), fmus2)  # noqa: E731
+        fn = lambda: run_ours(Path(paths["jacobi" if "jacobi" in name else "gauss-seidel"]))  # noqa: E731
     elif name == "ecos":
         fn = lambda: (lambda o: (o["wall"], o["final"]))(run_ecos(paths["ssp"], STEP, n, [], PULSE, final=SENSORS))  # noqa: E731
     else:
@@ -118,20 +120,16 @@ def main() -> None:
             os.sched_setaffinity(0, set(range(a.cores)))
         print(json.dumps(measure(a.worker, json.loads(a.paths), n, a.repeat)))
         return
-    fmus2 = ensure_fmus(ROOT / "build" / "fmus")
-    fmus = fmus2
-    if a.fmi == 3:
-        from fmus.build import build, up_to_date
-        fmus = ROOT / "build" / "fmus3"
-        if not up_to_date(fmus, fmi=3):
-            build(fmus, fmi=3)
+    m = machine(SHIPPED)
+    ensure(m, fmi=a.fmi)                    # built outside the timing, in the FMU cache
+    fmus = cache_dir(m, a.fmi)
     ncpu = len(os.sched_getaffinity(0))
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         paths = {"jacobi": str(run_file(tmp, "jacobi", fmus, a.fmi)),
                  "gauss-seidel": str(run_file(tmp, "gauss-seidel", fmus, a.fmi)),
-                 "ssp": str(tmp / "hammer.ssp"), "fmus2": str(fmus2)}
-        export_ssp(paths["jacobi"], paths["ssp"], fmus=fmus2)
+                 "ssp": str(tmp / "hammer.ssp")}
+        export_ssp(paths["jacobi"], paths["ssp"], extensions=amb_extensions())
         # each master in a fresh process; the third-party masters step their FMUs on a thread pool,
         # so they are measured on all cores and on one (Python FMUs serialize on the GIL)
         variants = [("ours (jacobi)", 0), ("ours (gauss-seidel)", 0), ("ecos", 0), ("ecos", 1)]

@@ -22,16 +22,15 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import models  # noqa: E402
-from components.actuator import ActuatorParams  # noqa: E402
-from components.analysis.loop import LinearLoop  # noqa: E402
-from components.analysis.margins import sensor_vertices  # noqa: E402
-from components.analysis.numerical_range import hull_of_ranges, support, symmetric_hull  # noqa: E402
-from components.analysis.structured import structured_support  # noqa: E402
-from components.controllers.position import ControllerDesign  # noqa: E402
-from components.rotor import RotorModel  # noqa: E402
+from amb_cosim import models
+from amb_cosim.components.actuator import ActuatorParams  # noqa: E402
+from amb_cosim.components.analysis.loop import LinearLoop  # noqa: E402
+from amb_cosim.components.analysis.margins import sensor_vertices  # noqa: E402
+from amb_cosim.components.analysis.numerical_range import hull_of_ranges, support, symmetric_hull  # noqa: E402
+from amb_cosim.components.analysis.structured import structured_support  # noqa: E402
+from amb_cosim.components.controllers.position import ControllerDesign  # noqa: E402
+from amb_cosim.components.rotor import RotorModel  # noqa: E402
 
 
 def best(fn, repeat):

@@ -52,25 +52,26 @@ import numpy as np
 
 @dataclass(frozen=True)
 class ActuatorParams:
-    """Amplifier and magnet constants (SI)."""
+    """Amplifier and magnet constants (SI). No defaults: every number comes from a machine's
+    actuator.toml (the two unidealities are off unless given)."""
 
-    i_bias: float = 2.75     # [A]
-    i_max: float = 10.0      # [A]
-    V_max: float = 150.0     # [V]
-    k_cf: float = 200.0      # [V/A]
-    L: float = 0.042         # [H]   dynamic inductance L_dyn0
-    r: float = 1.0           # [ohm]
-    h_f0: float = 280.0      # [N/A] linear model current stiffness
-    c0: float = 2.3e6        # [N/m] linear model position stiffness
-    h_f00: float = 340.0     # [N/A] zero-load current stiffness of the real magnets
-    c00: float = 1.8e6       # [N/m] zero-load position stiffness of the real magnets
-    F_static: float = 1550.0 # [N]   one magnet at i_max, nominal gap
-    saturation_order: float = 8.0
-    variable_inductance: bool = True
-    i_fmax: float = 6.9      # [A]   loaded-magnet current at F_max (Eq 4)
-    eddy_lag_deg: float = 0.0        # [deg] current-to-force phase lag at eddy_lag_frequency (0 = off)
-    eddy_lag_frequency: float = 100.0  # [Hz]
-    xy_coupling: float = 0.0         # [-]  force cross-coupling between the x and y axes of one end (0 = off)
+    i_bias: float            # [A]
+    i_max: float             # [A]
+    V_max: float             # [V]
+    k_cf: float              # [V/A]
+    L: float                 # [H]   dynamic inductance L_dyn0
+    r: float                 # [ohm]
+    h_f0: float              # [N/A] linear model current stiffness
+    c0: float                # [N/m] linear model position stiffness
+    h_f00: float             # [N/A] zero-load current stiffness of the real magnets
+    c00: float               # [N/m] zero-load position stiffness of the real magnets
+    F_static: float          # [N]   one magnet at i_max, nominal gap
+    saturation_order: float  # [-]   sharpness n of the flux-saturation knee
+    variable_inductance: bool
+    i_fmax: float            # [A]   loaded-magnet current at F_max (Eq 4)
+    eddy_lag_deg: float = 0.0          # [deg] current-to-force phase lag at eddy_lag_frequency (0 = off)
+    eddy_lag_frequency: float = 0.0    # [Hz]  where that lag is reached (needed when the lag is on)
+    xy_coupling: float = 0.0           # [-]  force cross-coupling between the x and y axes of one end (0 = off)
 
     @classmethod
     def from_dict(cls, d: dict) -> "ActuatorParams":
@@ -81,7 +82,7 @@ class ActuatorParams:
                    h_f00=nl["h_f00"], c00=nl["c00"], F_static=nl["F_static"],
                    saturation_order=nl["saturation_order"], variable_inductance=nl["variable_inductance"],
                    i_fmax=nl["i_fmax"], eddy_lag_deg=nl.get("eddy_lag_deg", 0.0),
-                   eddy_lag_frequency=nl.get("eddy_lag_frequency", 100.0), xy_coupling=nl.get("xy_coupling", 0.0))
+                   eddy_lag_frequency=nl.get("eddy_lag_frequency", 0.0), xy_coupling=nl.get("xy_coupling", 0.0))
 
 
 def nonlinear_constants(p: ActuatorParams) -> tuple[float, float, float]:
@@ -109,7 +110,9 @@ class Actuator:
     arithmetic is scalar Python: for 8 coils it is faster than numpy's per-call overhead.
     """
 
-    def __init__(self, params: ActuatorParams = ActuatorParams(), linear: bool = False):
+    def __init__(self, params: ActuatorParams, linear: bool = False):
+        if params.eddy_lag_deg and params.eddy_lag_frequency <= 0.0:
+            raise ValueError("actuator: eddy_lag_deg is set but eddy_lag_frequency is not (a positive frequency [Hz])")
         self.p = params
         self.linear = linear
         self.s0, self.k_m, self.x_s = nonlinear_constants(params)

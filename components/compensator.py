@@ -22,11 +22,13 @@ from scipy.signal import cont2discrete
 
 @dataclass(frozen=True)
 class CompensatorParams:
-    f_filter: float = 5.0            # [Hz]
-    zeta_filter: float = 0.705
-    interval: float = 0.1            # [s]
-    start_speed: float = 40.0        # [Hz]
-    bands: tuple = ((40.0, 0.2, -90.0), (100.0, 0.2, -60.0), (225.0, 0.2, 0.0))   # (from Hz, |k|, deg)
+    """Settings of a machine's compensator.toml (no defaults here)."""
+
+    f_filter: float                  # [Hz]  low-pass of the synchronous detection (Eq 38)
+    zeta_filter: float               # [-]
+    interval: float                  # [s]   update interval
+    start_speed: float               # [Hz]  compensation runs above this speed
+    bands: tuple                     # ((from [Hz], |k_unb|, arg k_unb [deg]), ...) by speed band
 
     @classmethod
     def from_dict(cls, d: dict) -> "CompensatorParams":

@@ -1,9 +1,15 @@
-"""Build step: write our components as FMI 2.0 (pythonfmu) or FMI 3.0 (pythonfmu3) co-simulation FMUs.
+"""Build step: write our components as FMI 2.0 (pythonfmu) or FMI 3.0 (pythonfmu3) co-simulation FMUs
+for one machine, into a per-user cache shared by every working directory.
 
-Each FMU is self-contained: its resources hold a package ``ambc_<hash>`` with a copy of
-``components/``, the slave classes of ``fmus/slaves/`` and the model data (``models/*/*.toml``).
-The hash is taken over those sources, so two builds of different code never share a module
-name in one host process, and a host needs only Python with numpy and scipy.
+Each FMU is self-contained: its resources hold a package ``ambc_<hash>_<fmu>`` with a copy of
+``components/``, the slave classes of ``fmus/slaves/`` and the machine it was built for
+(``machine/``: machine.toml and one ``<role>.toml`` per data file). The hash is taken over those
+sources and this script -- never over run files -- so two builds of different code or data never
+share a module name in one host process, and a host needs only Python with numpy and scipy.
+
+The cache: ``$AMB_COSIM_FMU_DIR`` or the user cache directory (platformdirs), then
+``fmi<2|3>/<machine>-<hash>/<ModelIdentifier>.fmu``. A folder is complete for its hash, so
+finding an FMU there is the up-to-date check.
 
 pythonfmu writes a modelDescription without units and without ModelStructure dependencies or
 InitialUnknowns; :func:`complete_model_description` adds SI ``<UnitDefinitions>``, a ``unit`` on
@@ -14,6 +20,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib
+import os
 import shutil
 import sys
 import tempfile
@@ -21,14 +28,18 @@ import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from ..models import Machine
 
-#: model identifier -> (slave module, slave class)
+HERE = Path(__file__).resolve().parent
+COMPONENTS = HERE.parent / "components"
+CACHE_VARIABLE = "AMB_COSIM_FMU_DIR"
+
+#: model identifier -> (slave module, slave class, machine data role the FMU needs)
 FMUS = {
-    "AmbRotor": ("rotor", "RotorSlave"),
-    "AmbActuator": ("actuator", "ActuatorSlave"),
-    "AmbController": ("controller", "ControllerSlave"),
-    "AmbCompensator": ("compensator", "CompensatorSlave"),
+    "AmbRotor": ("rotor", "RotorSlave", "rotor"),
+    "AmbActuator": ("actuator", "ActuatorSlave", "actuator"),
+    "AmbController": ("controller", "ControllerSlave", "controllers"),
+    "AmbCompensator": ("compensator", "CompensatorSlave", "compensator"),
 }
 
 # SI base-unit exponents (kg, m, s, A, rad) and factor of each unit we use
@@ -42,35 +53,71 @@ UNITS = {
 }
 
 
-def _sources() -> list[tuple[Path, str]]:
-    """(file, path inside the bundle) of everything an FMU carries."""
+def _sources(machine: Machine) -> list[tuple[Path, str]]:
+    """(file, path inside the bundle) of everything an FMU of ``machine`` carries."""
     out = []
-    for f in sorted((ROOT / "components").rglob("*.py")):
-        out.append((f, "components/" + f.relative_to(ROOT / "components").as_posix()))
-    for f in sorted((ROOT / "fmus" / "slaves").glob("*.py")):
+    for f in sorted(COMPONENTS.rglob("*.py")):
+        out.append((f, "components/" + f.relative_to(COMPONENTS).as_posix()))
+    for f in sorted((HERE / "slaves").glob("*.py")):
         out.append((f, "slaves/" + f.name))
-    for f in sorted((ROOT / "models").glob("*/*.toml")):
-        out.append((f, "models/" + f.relative_to(ROOT / "models").as_posix()))
+    for name, f in machine.hashed_files():
+        out.append((f, "machine/" + name))
     return out
 
 
-def bundle_name(ident: str, fmi: int = 2) -> str:
-    """``ambc_<hash>_<fmu>`` (FMI 3: ``ambc3_...``): a package name unique to the current sources,
-    to one FMU and to its FMI version.
+def digest(machine: Machine) -> str:
+    """12 hex digits over this build script, the component and slave code and the machine's data."""
+    h = hashlib.sha256(Path(__file__).read_bytes())      # how it is built counts too
+    for f, rel in _sources(machine):
+        h.update(rel.encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:12]
+
+
+def bundle_name(ident: str, machine: Machine, fmi: int = 2) -> str:
+    """``ambc_<hash>_<fmu>`` (FMI 3: ``ambc3_...``): a package name unique to the sources, the
+    machine, one FMU and its FMI version.
 
     One name per FMU: each FMU's entry point imports its whole bundle at load time, so no FMU
     ever resolves a submodule through the folder of another (possibly unloaded) FMU.
     """
-    h = hashlib.sha256(Path(__file__).read_bytes())      # how it is built counts too
-    for f, rel in _sources():
-        h.update(rel.encode())
-        h.update(f.read_bytes())
-    return f"ambc{'' if fmi == 2 else fmi}_{h.hexdigest()[:12]}_{ident.lower()}"
+    return f"ambc{'' if fmi == 2 else fmi}_{digest(machine)}_{ident.lower()}"
 
 
-def _write_bundle(dest: Path, name: str, fmi: int = 2) -> Path:
+def cache_root() -> Path:
+    """$AMB_COSIM_FMU_DIR, else the per-user cache directory of amb-cosim."""
+    if os.environ.get(CACHE_VARIABLE):
+        return Path(os.environ[CACHE_VARIABLE])
+    from platformdirs import user_cache_dir
+    return Path(user_cache_dir("amb-cosim")) / "fmus"
+
+
+def cache_dir(machine: Machine, fmi: int = 2) -> Path:
+    """Where the FMUs of ``machine`` (current sources) live in the cache."""
+    return cache_root() / f"fmi{fmi}" / f"{machine.name}-{digest(machine)}"
+
+
+def available(machine: Machine) -> list[str]:
+    """Model identifiers of the FMUs ``machine`` has the data for."""
+    return [ident for ident, (_, _, role) in FMUS.items() if role in machine.files]
+
+
+def ensure(machine: Machine, only: list[str] | None = None, fmi: int = 2, quiet: bool = True) -> dict[str, Path]:
+    """The cached FMUs ``only`` (default: all the machine has data for), built if missing."""
+    d = cache_dir(machine, fmi)
+    want = available(machine) if only is None else list(only)
+    missing = [i for i in want if not (d / f"{i}.fmu").is_file()]
+    if missing:
+        if not quiet:
+            print(f"building {', '.join(missing)} (FMI {fmi}.0, machine {machine.name}) into {d} ...",
+                  file=sys.stderr, flush=True)
+        build(machine, d, only=missing, fmi=fmi)
+    return {i: d / f"{i}.fmu" for i in want}
+
+
+def _write_bundle(dest: Path, name: str, machine: Machine, fmi: int = 2) -> Path:
     pkg = dest / name
-    for f, rel in _sources():
+    for f, rel in _sources(machine):
         target = pkg / rel
         target.parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(f, target)
@@ -101,11 +148,13 @@ def complete_model_description(xml: bytes, units: dict[str, str], depends: dict[
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
-def build(dest: Path | str = ROOT / "build" / "fmus", only: list[str] | None = None, quiet: bool = True,
+def build(machine: Machine, dest: Path | str | None = None, only: list[str] | None = None, quiet: bool = True,
           fmi: int = 2) -> dict[str, Path]:
-    """Build our FMUs (FMI 2.0 with pythonfmu, or 3.0 with pythonfmu3) into ``dest``.
+    """Build the FMUs of ``machine`` (FMI 2.0 with pythonfmu, or 3.0 with pythonfmu3) into ``dest``
+    (default: the cache). ``only``: model identifiers (default: all the machine has data for).
 
-    Returns {model identifier: .fmu path}.
+    Returns {model identifier: .fmu path}. Each FMU is written to a temporary name first and
+    moved into place, so a concurrent reader never sees half an FMU.
     """
     if fmi == 2:
         from pythonfmu import FmuBuilder
@@ -114,17 +163,21 @@ def build(dest: Path | str = ROOT / "build" / "fmus", only: list[str] | None = N
     else:
         raise ValueError(f"FMI version must be 2 or 3, got {fmi!r}")
     base = f"Fmi{fmi}Slave"
-
-    dest = Path(dest)
+    idents = available(machine) if only is None else list(only)
+    for ident in idents:
+        if ident not in FMUS:
+            raise ValueError(f"unknown FMU {ident!r} (ours: {', '.join(FMUS)})")
+        if FMUS[ident][2] not in machine.files:
+            raise ValueError(f"machine {machine.name!r} has no {FMUS[ident][2]} data for {ident}")
+    dest = Path(dest) if dest is not None else cache_dir(machine, fmi)
     dest.mkdir(parents=True, exist_ok=True)
     built = {}
-    for ident, (module, cls) in FMUS.items():
-        if only and ident not in only:
-            continue
-        name = bundle_name(ident, fmi)
+    for ident in idents:
+        module, cls, _ = FMUS[ident]
+        name = bundle_name(ident, machine, fmi)
         with tempfile.TemporaryDirectory(prefix="ambc_build_") as tmp:
             tmp = Path(tmp)
-            bundle = _write_bundle(tmp / "bundle", name, fmi)
+            bundle = _write_bundle(tmp / "bundle", name, machine, fmi)
             sys.path.insert(0, str(tmp / "bundle"))
             try:
                 script_dir = tmp / ident
@@ -144,13 +197,18 @@ def build(dest: Path | str = ROOT / "build" / "fmus", only: list[str] | None = N
                     f"_GLOBALS_PIN = globals()\n")
                 slave_cls = getattr(importlib.import_module(f"{name}.slaves.{module}"), cls)
                 probe = slave_cls(instance_name="probe", resources=str(tmp / "bundle"))
+                out_dir = tmp / "out"
+                out_dir.mkdir()
                 # pythonfmu takes the .fmu path, pythonfmu3 the folder
-                out = FmuBuilder.build_FMU(script, dest=dest / f"{ident}.fmu" if fmi == 2 else dest,
-                                           project_files=[bundle])
-                _rewrite_model_description(Path(out), probe.si_units, slave_cls.DEPENDS, fmi)
-                built[ident] = Path(out)
+                out = Path(FmuBuilder.build_FMU(script, dest=out_dir / f"{ident}.fmu" if fmi == 2 else out_dir,
+                                                project_files=[bundle]))
+                _rewrite_model_description(out, probe.si_units, slave_cls.DEPENDS, fmi)
+                part = dest / f".{ident}.fmu.{os.getpid()}.part"
+                shutil.move(str(out), part)
+                os.replace(part, dest / f"{ident}.fmu")
+                built[ident] = dest / f"{ident}.fmu"
                 if not quiet:
-                    print(f"built {out}")
+                    print(f"built {built[ident]}")
             finally:
                 sys.path.remove(str(tmp / "bundle"))
                 for m in [m for m in sys.modules if m == name or m.startswith(name + ".")]:
@@ -168,20 +226,6 @@ def _rewrite_model_description(fmu: Path, units, depends, fmi: int) -> None:
                 data = (complete_model_description if fmi == 2 else complete_model_description_3)(data, units, depends)
             zout.writestr(item, data)
     tmp.replace(fmu)
-
-
-def up_to_date(dest: Path | str = ROOT / "build" / "fmus", fmi: int = 2) -> bool:
-    """True when every FMU in ``dest`` was built from the current sources (for FMI ``fmi``)."""
-    dest = Path(dest)
-    for ident in FMUS:
-        f = dest / f"{ident}.fmu"
-        if not f.is_file():
-            return False
-        name = bundle_name(ident, fmi)
-        with zipfile.ZipFile(f) as z:
-            if not any(n.startswith(f"resources/{name}/") for n in z.namelist()):
-                return False
-    return True
 
 
 def _add_units(root: ET.Element, reals: list[tuple[str, ET.Element | None]], units: dict[str, str]) -> None:
@@ -217,3 +261,13 @@ def complete_model_description_3(xml: bytes, units: dict[str, str], depends: dic
         o.set("dependencies", " ".join(vr[d] for d in depends.get(name_of[o.get("valueReference")], ())))
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def carried_data(fmu: Path | str, role: str) -> dict:
+    """The machine data ``role`` (e.g. ``rotor``, or ``machine``) an FMU of ours carries."""
+    import tomllib
+    with zipfile.ZipFile(fmu) as z:
+        names = [n for n in z.namelist() if n.startswith("resources/ambc") and n.endswith(f"/machine/{role}.toml")]
+        if not names:
+            raise ValueError(f"{fmu} carries no {role} data (not one of our FMUs, or built without it)")
+        return tomllib.loads(z.read(names[0]).decode())

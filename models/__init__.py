@@ -1,22 +1,91 @@
-"""Model data (numbers only): machines, rotors, actuators, controller designs, systems, runs.
+"""Model data (numbers only): one folder per machine, shipped here or anywhere on the user's disk.
 
-Each machine is a folder of TOML files whose comments name the source equation or table of
-every number. This module only locates and reads them.
+A machine folder holds ``machine.toml`` (its name, the data files by role, the start values of
+our FMUs and the analysis settings), the data files it names (``rotor``, ``actuator``,
+``controllers``, ``compensator``; TOML, SI units, the source of every number beside it), and
+any systems (``.ssd``) and run files. This module only locates and reads them; nothing here
+holds a machine's numbers.
 """
 from __future__ import annotations
 
 import tomllib
+from dataclasses import dataclass
 from pathlib import Path
 
 DATA = Path(__file__).resolve().parent
+#: the machine shipped with the package (Lantto 1999)
+SHIPPED = DATA / "lantto"
+#: data roles a machine may have; our FMUs need rotor and actuator, controllers, compensator
+ROLES = ("rotor", "actuator", "controllers", "compensator")
+MANIFEST = "machine.toml"
 
 
-def path(*parts: str) -> Path:
-    """Path of a file inside the model data folder, e.g. ``path("lantto", "rotor.toml")``."""
-    return DATA.joinpath(*parts)
+class MachineError(ValueError):
+    """A machine folder that cannot be used (missing or malformed file); the message names it."""
 
 
-def load(machine: str, name: str) -> dict:
-    """Read ``models/<machine>/<name>.toml`` into a plain dict."""
-    with open(path(machine, f"{name}.toml"), "rb") as f:
-        return tomllib.load(f)
+def _read(f: Path) -> dict:
+    try:
+        with open(f, "rb") as fh:
+            return tomllib.load(fh)
+    except OSError as e:
+        raise MachineError(f"{f}: cannot read ({e.strerror})") from None
+    except tomllib.TOMLDecodeError as e:
+        raise MachineError(f"{f}: malformed TOML ({e})") from None
+
+
+@dataclass(frozen=True)
+class Machine:
+    """A machine folder: ``files`` maps each data role to its file; ``settings`` is machine.toml."""
+
+    folder: Path
+    name: str
+    files: dict[str, Path]
+    settings: dict
+
+    def load(self, role: str) -> dict:
+        """The data of one role (e.g. ``"rotor"``) as a plain dict."""
+        if role not in self.files:
+            raise MachineError(f"machine {self.name!r} ({self.folder}) has no {role} data ([data] in {MANIFEST})")
+        return _read(self.files[role])
+
+    def section(self, name: str) -> dict:
+        """A table of machine.toml (``controller``, ``analysis``, ``balance``); empty if absent."""
+        return dict(self.settings.get(name, {}))
+
+    def hashed_files(self) -> list[tuple[str, Path]]:
+        """(name inside an FMU, file) of everything our FMUs carry of this machine."""
+        return [(MANIFEST, self.folder / MANIFEST)] + [(f"{r}.toml", f) for r, f in sorted(self.files.items())]
+
+
+def machine(folder: Path | str) -> Machine:
+    """Read the machine folder ``folder`` (it must hold machine.toml)."""
+    folder = Path(folder).resolve()
+    f = folder / MANIFEST
+    if not f.is_file():
+        raise MachineError(f"{folder} is not a machine folder (no {MANIFEST})")
+    d = _read(f)
+    data = d.get("data", {})
+    if not isinstance(data, dict) or not all(isinstance(v, str) for v in data.values()):
+        raise MachineError(f"{f}: [data] must map roles to file names")
+    unknown = set(data) - set(ROLES)
+    if unknown:
+        raise MachineError(f"{f}: unknown data role(s) {', '.join(sorted(unknown))} (known: {', '.join(ROLES)})")
+    files = {}
+    for role, name in data.items():
+        p = folder / name
+        if not p.is_file():
+            raise MachineError(f"{f}: [data] {role} = {name!r}, but {p} does not exist")
+        files[role] = p
+    return Machine(folder, str(d.get("name", folder.name)), files, d)
+
+
+def machine_of(file: Path | str) -> Machine | None:
+    """The machine whose folder holds ``file`` (a system or run file), or None."""
+    folder = Path(file).resolve().parent
+    return machine(folder) if (folder / MANIFEST).is_file() else None
+
+
+def load(machine_name: str, role: str) -> dict:
+    """Data of a shipped machine, e.g. ``load("lantto", "rotor")``."""
+    return machine(DATA / machine_name).load(role)

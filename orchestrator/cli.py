@@ -1,7 +1,8 @@
 """``amb-cosim``: build FMUs, run a run file, inspect and plot its MCAP.
 
 Every command is a thin front of a plain function; bad input gives one line on stderr and
-exit code 2, never a traceback.
+exit code 2, never a traceback. This is where the generic engine (``engine/``) and the AMB layer
+(``amb/``: our FMUs, the levitated start, the analyses) are put together.
 """
 from __future__ import annotations
 
@@ -12,15 +13,16 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import UserError
+from ..models import SHIPPED, MachineError, machine
+from .engine.errors import UserError
 
 
 def _build(a) -> int:
-    from fmus.build import build
-    from .run import fmu_dir
-    out = build(a.dest or fmu_dir(a.fmi), fmi=a.fmi)
+    from ..fmus.build import build, ensure
+    m = machine(a.machine)
+    out = build(m, a.dest, fmi=a.fmi) if a.dest else ensure(m, fmi=a.fmi, quiet=False)
     for ident, path in out.items():
-        print(f"built {path}")
+        print(f"{ident:<15} {path}")
     return 0
 
 
@@ -35,22 +37,23 @@ def _swaps(items) -> dict[str, Path]:
 
 
 def _run(a) -> int:
-    from .run import ensure_fmus, run_file
-    from .summary import Progress, format_summary
+    from .amb.extensions import amb_extensions
+    from .engine.run import run_file
+    from .engine.summary import Progress, format_summary
     swap = _swaps(a.swap)
-    fmus = ensure_fmus(quiet=False, fmi=a.fmi)
     obs = [Progress()] if sys.stderr.isatty() and not a.quiet else []
-    summary, out = run_file(a.run, a.output, observers=obs, swap=swap, fmus=fmus)
+    summary, out = run_file(a.run, a.output, observers=obs, swap=swap, strict=a.strict, start=a.start,
+                            extensions=amb_extensions(a.fmi, quiet=False))
     print(format_summary(summary))
     print(f"recording        {out}")
     return 0 if summary["status"] == "ok" else 1
 
 
 def _export_ssp(a) -> int:
-    from .export_ssp import export_ssp
-    from .run import ensure_fmus
+    from .amb.extensions import amb_extensions
+    from .engine.export_ssp import export_ssp
     swap = _swaps(a.swap)
-    d = export_ssp(a.run, a.output, swap=swap, fmus=ensure_fmus(quiet=False, fmi=a.fmi))
+    d = export_ssp(a.run, a.output, swap=swap, strict=a.strict, extensions=amb_extensions(a.fmi, quiet=False))
     print(f"wrote {d['file']}: {len(d['components'])} components ({', '.join(d['components'])}), "
           f"{d['connections']} connections, {d['parameters']} parameter values (parameter set {d['parameter_set']!r}), "
           f"step {d['step']:g} s")
@@ -60,8 +63,8 @@ def _export_ssp(a) -> int:
 
 
 def _info(a) -> int:
-    from .readback import info
-    from .summary import format_summary
+    from .engine.readback import info
+    from .engine.summary import format_summary
     d = info(a.mcap)
     if a.json:
         print(json.dumps(d, indent=2, default=str))
@@ -85,15 +88,15 @@ def _info(a) -> int:
 
 
 def _plot(a) -> int:
-    from .plot import plot_run
+    from .amb.plot import plot_run
     print(f"wrote {plot_run(a.mcap, a.output)}")
     return 0
 
 
 def _analyze(a) -> int:
-    from . import analysis_plots as ap
-    from .analyze import analyze, format_table, loop_from_run, public
-    loop, gain, desc = loop_from_run(a.run)
+    from .amb import analysis_plots as ap
+    from .amb.analyze import analyze, format_table, loop_from_run, public
+    loop, gain, desc = loop_from_run(a.run, fmi=a.fmi)
     if a.speeds:
         try:
             speeds = [float(x) for x in a.speeds.split(",")]
@@ -101,36 +104,38 @@ def _analyze(a) -> int:
             raise UserError(f"--speeds takes comma-separated speeds in Hz, got {a.speeds!r}") from None
     else:
         speeds = sorted({0.0, desc["max_speed"]})
-    res = analyze(loop, speeds, gain=gain)
+    res = analyze(loop, speeds, gain=gain, settings=desc["settings"])
     print(format_table(res, desc))
     out = Path(a.output)
     out.mkdir(parents=True, exist_ok=True)
     figs = [ap.nyquist(res, k, out / f"nyquist_{k}Hz.png") for k in res["speeds"]]
-    figs += [ap.bending_nyquist(res, k, out / f"nyquist_bending_{k}Hz.png") for k in res["speeds"]]
+    if desc["settings"].bending_band is not None:
+        figs += [ap.bending_nyquist(res, k, out / f"nyquist_bending_{k}Hz.png") for k in res["speeds"]]
     figs += [ap.campbell_plot(res, out / "campbell.png"), ap.sensitivity_plot(res, loop, out / "sensitivity.png"),
              ap.bode_plot(res, loop, out / "bode.png"), ap.per_end_plot(res, out / "per_end_gains.png")]
     print("figures          " + ", ".join(str(f) for f in figs))
     if a.json:
-        Path(a.json).write_text(json.dumps({"description": desc, **public(res)}, indent=1))
+        d = {k: v for k, v in desc.items() if k != "settings"}
+        Path(a.json).write_text(json.dumps({"description": d, **public(res)}, indent=1))
         print(f"results          {a.json}")
     return 0 if all(s["stable"] for s in res["speeds"].values()) else 1
 
 
 def _describe(a) -> int:
-    from .describe import default_params, describe, write
+    from .amb.describe import describe, write
     try:
         vmax = [float(x) for x in a.vmax.split(",")]
     except ValueError:
         raise UserError(f"--vmax takes comma-separated voltages, got {a.vmax!r}") from None
     if any(v <= 0 for v in vmax):
         raise UserError("--vmax voltages must be positive")
-    from .analyze import loop_from_run
+    from .amb.analyze import loop_from_run
     loop, _, _ = loop_from_run(a.system)
-    res = describe(default_params(), vmax, loop)
+    res = describe(loop.actuator, vmax, loop)
     print(f"force bandwidth (Eq 4)   {res['force_bandwidth_hz']:.1f} Hz")
     print(f"static load capacity     {res['static_load_capacity_n']:.0f} N (one magnet at i_max, nominal gap)")
     print(f"zero-load linearization  h_f = {res['linearization']['h_f']:.1f} N/A, c = {res['linearization']['c']:.3g} N/m")
-    from .describe import FIG9_AMPS
+    from .amb.describe import FIG9_AMPS
     k3 = FIG9_AMPS.index(3.0)
     for V, tab in res["fig9"].items():
         g = np.array(tab["300"])[k3]
@@ -147,16 +152,17 @@ def _describe(a) -> int:
 
 
 def _sync(a) -> int:
-    from .unbalance import write_sync
+    from .amb.unbalance import write_sync
     files = write_sync([Path(m) for m in a.mcap], Path(a.output), Path(a.csv) if a.csv else None)
     print("wrote            " + ", ".join(map(str, files)))
     return 0
 
 
 def _balance(a) -> int:
-    from .unbalance import balance
-    d = balance(Path(a.mcap), a.from_hz, a.to_hz, a.noise, a.modes)
-    print(f"balancing from {d['speeds']} speeds ({a.from_hz:g}-{a.to_hz:g} Hz, {a.modes} modes, "
+    from .amb.unbalance import balance, recorded_machine
+    m = machine(a.machine) if a.machine else recorded_machine(Path(a.mcap))
+    d = balance(Path(a.mcap), m, a.from_hz, a.to_hz, a.noise, a.modes)
+    print(f"balancing from {d['speeds']} speeds ({d['from_hz']:g}-{d['to_hz']:g} Hz, {d['modes']} modes, "
           f"sensor noise {a.noise * 1e6:g} um, position stiffness {d['position_stiffness']:.3g} N/m)")
     print(f"{'plane':>5} {'unbalance':>12} {'phase':>8}   {'correction':>12} {'at':>8}")
     for p in d["planes"]:
@@ -168,24 +174,28 @@ def _balance(a) -> int:
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="amb-cosim", description="Co-simulation of active-magnetic-bearing rotor systems (FMI, SSP, MCAP)")
     sub = p.add_subparsers(dest="cmd", required=True)
-    b = sub.add_parser("build", help="build the rotor, actuator, controller and compensator FMUs")
+    b = sub.add_parser("build", help="build the rotor, actuator, controller and compensator FMUs of a machine")
+    b.add_argument("--machine", default=str(SHIPPED), help="machine folder (with machine.toml; default: the shipped Lantto machine)")
     b.add_argument("--fmi", type=int, choices=(2, 3), default=2,
                    help="FMI version: 2 (pythonfmu, default) or 3 (pythonfmu3)")
-    b.add_argument("--dest", help="output folder (default: $AMB_COSIM_FMU_DIR or build/fmus; "
-                                  "with --fmi 3 $AMB_COSIM_FMU3_DIR or build/fmus3)")
+    b.add_argument("--dest", help="output folder (default: the per-user FMU cache, $AMB_COSIM_FMU_DIR to move it)")
     b.set_defaults(func=_build)
     r = sub.add_parser("run", help="run a run file (TOML) and record it to MCAP")
     r.add_argument("run", help="run file, e.g. models/lantto/hammer.toml")
     r.add_argument("-o", "--output", help="MCAP file to write (default: from the run file)")
     r.add_argument("--swap", action="append", metavar="INSTANCE=FMU", help="replace one component's FMU for this run")
+    r.add_argument("--strict", action="store_true",
+                   help="refuse bindings and run parameters a swapped-in FMU does not have (default: drop them with a warning)")
+    r.add_argument("--start", help="override the run file's start: rest, settle (any FMUs) or levitated (ours)")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     r.add_argument("--fmi", type=int, choices=(2, 3), default=2,
-                   help="FMI version of our own FMUs (3: built with pythonfmu3 into build/fmus3)")
+                   help="FMI version of our own FMUs (3: built with pythonfmu3)")
     r.set_defaults(func=_run)
     ex = sub.add_parser("export-ssp", help="write a run's system as an SSP archive (.ssd + FMUs + SSV parameter sets)")
     ex.add_argument("run", help="run file, e.g. models/lantto/hammer.toml")
     ex.add_argument("-o", "--output", required=True, help=".ssp file to write")
     ex.add_argument("--swap", action="append", metavar="INSTANCE=FMU", help="replace one component's FMU")
+    ex.add_argument("--strict", action="store_true", help="refuse bindings a swapped-in FMU does not have")
     ex.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version of our own FMUs")
     ex.set_defaults(func=_export_ssp)
     i = sub.add_parser("info", help="channels, signals and summary of a recorded run")
@@ -201,14 +211,15 @@ def parser() -> argparse.ArgumentParser:
     an.add_argument("--speeds", help="speeds in Hz, comma-separated (default: 0 and the machine's maximum)")
     an.add_argument("-o", "--output", default="analysis", help="folder for the PNG figures (default: analysis)")
     an.add_argument("--json", help="write every result to this JSON file")
+    an.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version of our own FMUs")
     an.set_defaults(func=_analyze)
     de = sub.add_parser("describe", help="describing functions of the saturating actuator (Fig 9, Fig 10)")
     de.add_argument("--vmax", default="150,75", help="amplifier voltage limits [V], comma-separated (default 150,75)")
     de.add_argument("-o", "--output", default="describe", help="folder for the figures (default: describe)")
     de.add_argument("--csv", help="write the g_rel table to this CSV file")
     de.add_argument("--json", help="write force bandwidth, load capacity and the g_rel table to this JSON file")
-    de.add_argument("--system", default=str(Path(__file__).resolve().parents[1] / "models" / "lantto" / "system.ssd"),
-                    help="system (.ssd) or run file whose loop the large-signal verdict uses (default: the Lantto system)")
+    de.add_argument("--system", default=str(SHIPPED / "system.ssd"),
+                    help="system (.ssd) or run file whose actuator and loop are described (default: the shipped Lantto system)")
     de.set_defaults(func=_describe)
     sy = sub.add_parser("sync", help="synchronous amplitudes of displacements and control currents vs speed (Fig 44)")
     sy.add_argument("mcap", nargs="+", help="run-up recordings (rotor y_*, beta and controller i_ref_* logged)")
@@ -217,10 +228,11 @@ def parser() -> argparse.ArgumentParser:
     sy.set_defaults(func=_sync)
     ba = sub.add_parser("balance", help="balancing-plane unbalances from a compensated run-up (Eq 47-50)")
     ba.add_argument("mcap")
-    ba.add_argument("--from", dest="from_hz", type=float, default=200.0, help="lowest speed used [Hz]")
-    ba.add_argument("--to", dest="to_hz", type=float, default=540.0, help="highest speed used [Hz]")
+    ba.add_argument("--machine", help="machine folder (default: the machine of the recorded system)")
+    ba.add_argument("--from", dest="from_hz", type=float, help="lowest speed used [Hz] (default: the machine's [balance])")
+    ba.add_argument("--to", dest="to_hz", type=float, help="highest speed used [Hz] (default: the machine's [balance])")
     ba.add_argument("--noise", type=float, default=0.0, help="sensor noise added before estimation, RMS [m]")
-    ba.add_argument("--modes", type=int, default=3, help="modes in the model matrix T (default 3)")
+    ba.add_argument("--modes", type=int, help="modes in the model matrix T (default: the machine's [balance])")
     ba.set_defaults(func=_balance)
     return p
 
@@ -229,7 +241,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         return args.func(args)
-    except UserError as e:
+    except (UserError, MachineError) as e:
         print(f"amb-cosim: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

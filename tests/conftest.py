@@ -1,4 +1,8 @@
-"""Shared fixtures: our FMUs are built once per test session into a temporary folder."""
+"""Shared fixtures: our FMUs are built once per test session into a temporary FMU cache.
+
+The tests import the installed package (``amb_cosim``), never the checkout: the checkout's
+top-level folders are not importable under that name, and ``pythonpath`` lists only tests/.
+"""
 from __future__ import annotations
 
 import json
@@ -8,8 +12,11 @@ from pathlib import Path
 
 import pytest
 
+from amb_cosim.models import SHIPPED, machine
+
 ROOT = Path(__file__).resolve().parents[1]
-LANTTO = ROOT / "models" / "lantto"
+#: the shipped machine folder, as installed (the tests run what a user gets)
+LANTTO = SHIPPED
 SYSTEM = LANTTO / "system.ssd"
 #: the short hammer of the tests: instance, variable, t_on [s], duration [s], amplitude [N]
 PULSE = ("rotor", "Fd_1x", 0.005, 1e-3, 2500.0)
@@ -34,21 +41,27 @@ def hammer_toml(system: Path | str | None = SYSTEM, stop: float = 0.05, linear: 
 
 
 @pytest.fixture(scope="session")
-def fmu_dir(tmp_path_factory) -> Path:
-    from fmus.build import build
-    d = tmp_path_factory.mktemp("fmus")
-    build(d)
+def fmu_cache(tmp_path_factory) -> Path:
+    """A fresh FMU cache for the session ($AMB_COSIM_FMU_DIR, also seen by CLI subprocesses)."""
+    d = tmp_path_factory.mktemp("fmu_cache")
     os.environ["AMB_COSIM_FMU_DIR"] = str(d)
     return d
 
 
 @pytest.fixture(scope="session")
-def fmu3_dir(tmp_path_factory) -> Path:
+def fmu_dir(fmu_cache) -> Path:
+    """The folder of the shipped machine's FMI 2.0 FMUs in the session cache."""
+    from amb_cosim.fmus.build import cache_dir, ensure
+    ensure(machine(SHIPPED))
+    return cache_dir(machine(SHIPPED))
+
+
+@pytest.fixture(scope="session")
+def fmu3_dir(fmu_cache) -> Path:
     """Our FMUs built for FMI 3.0 (pythonfmu3)."""
-    from fmus.build import build
-    d = tmp_path_factory.mktemp("fmus3")
-    build(d, fmi=3)
-    return d
+    from amb_cosim.fmus.build import cache_dir, ensure
+    ensure(machine(SHIPPED), fmi=3)
+    return cache_dir(machine(SHIPPED), fmi=3)
 
 
 @pytest.fixture
@@ -61,12 +74,14 @@ def run_file(tmp_path):
     return make
 
 
-def simulate(run_path: Path, fmu_dir: Path):
-    """Run a run file through the real FMUs, recording every logged signal in memory."""
-    from orchestrator.recorder import MemoryRecorder
-    from orchestrator.run import load
-    from orchestrator.runfile import read_run
-    sim = load(read_run(run_path), fmus=fmu_dir)
+def simulate(run_path: Path, fmu_dir: Path | None = None, fmi: int = 2, swap: dict | None = None):
+    """Run a run file through the real FMUs (ours from the session cache), recording every
+    logged signal in memory. ``fmu_dir`` only makes the caller depend on the cache fixture."""
+    from amb_cosim.orchestrator.amb.extensions import amb_extensions
+    from amb_cosim.orchestrator.engine.recorder import MemoryRecorder
+    from amb_cosim.orchestrator.engine.run import load
+    from amb_cosim.orchestrator.engine.runfile import read_run
+    sim = load(read_run(run_path), swap=swap, extensions=amb_extensions(fmi))
     rec = MemoryRecorder()
     try:
         res = sim.run([rec])
@@ -75,13 +90,18 @@ def simulate(run_path: Path, fmu_dir: Path):
     return res, rec
 
 
-def cli(*args: str, env_fmus: Path | None = None, env_fmus3: Path | None = None, cwd: Path | None = None):
-    """Run the amb-cosim CLI in a subprocess (the way a user does)."""
+def cli(*args: str, cwd: Path | None = None, env: dict | None = None):
+    """Run the installed ``amb-cosim`` command in a subprocess (the way a user does), by default
+    from a folder outside the checkout."""
     import subprocess
-    env = dict(os.environ)
-    if env_fmus is not None:
-        env["AMB_COSIM_FMU_DIR"] = str(env_fmus)
-    if env_fmus3 is not None:
-        env["AMB_COSIM_FMU3_DIR"] = str(env_fmus3)
-    return subprocess.run([sys.executable, "-m", "orchestrator.cli", *args], capture_output=True, text=True,
-                          env=env, cwd=cwd or ROOT, timeout=900)
+    import tempfile
+    exe = Path(sys.executable).with_name("amb-cosim")
+    cwd = cwd or Path(tempfile.gettempdir())
+    return subprocess.run([str(exe), *args], capture_output=True, text=True,
+                          env={**os.environ, **(env or {})}, cwd=cwd, timeout=900)
+
+
+def with_our_fmus(ssd_text: str, fmu_dir: Path) -> str:
+    """An .ssd text whose sources of our FMUs point into ``fmu_dir`` (for systems written outside
+    a machine folder, where there is no machine to build them for)."""
+    return ssd_text.replace('source="resources/Amb', f'source="{fmu_dir.as_posix()}/Amb')

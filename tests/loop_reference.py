@@ -9,7 +9,7 @@ import control
 import numpy as np
 from scipy.linalg import matrix_balance
 
-import models
+from amb_cosim import models
 
 s = control.tf("s")
 W = 2 * np.pi

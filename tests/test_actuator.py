@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-import models
-from components.actuator import Actuator, ActuatorParams
+from amb_cosim import models
+from amb_cosim.components.actuator import Actuator, ActuatorParams
 
 P = ActuatorParams.from_dict(models.load("lantto", "actuator"))
 TABLE_C2 = models.load("lantto", "actuator")["table_C2"]

@@ -2,14 +2,14 @@
 import numpy as np
 import pytest
 
-import models
-from components.actuator import ActuatorParams
-from components.analysis.loop import LinearLoop
-from components.analysis.margins import gain_range, iso_zone, sensitivity_peak
-from components.analysis.numerical_range import hull_of_ranges, numerical_range
-from components.analysis.reduced import rotation_angles, reduced_models
-from components.controllers.position import ControllerDesign
-from components.rotor import RotorModel
+from amb_cosim import models
+from amb_cosim.components.actuator import ActuatorParams
+from amb_cosim.components.analysis.loop import LinearLoop
+from amb_cosim.components.analysis.margins import gain_range, iso_zone, sensitivity_peak
+from amb_cosim.components.analysis.numerical_range import hull_of_ranges, numerical_range
+from amb_cosim.components.analysis.reduced import rotation_angles, reduced_models
+from amb_cosim.components.controllers.position import ControllerDesign
+from amb_cosim.components.rotor import RotorModel
 
 HZ = 2 * np.pi
 ROTOR = RotorModel.from_dict(models.load("lantto", "rotor"))
@@ -112,7 +112,7 @@ def test_open_loop_frequency_response_matches_closed_loop_poles(eq34):
 
 def test_closed_loop_bending_split_at_540_hz(eq34):
     """Sec 3.2: at full speed the bending mode splits a few percent forward and backward."""
-    from components.analysis.campbell import campbell
+    from amb_cosim.components.analysis.campbell import campbell
     c = campbell(eq34, np.array([0.0, 540.0]))
     rest = [m for m in c["closed_loop"][0] if 600 < m["frequency"] < 700]
     full = [m for m in c["closed_loop"][1] if 600 < m["frequency"] < 700]
@@ -190,7 +190,7 @@ def test_hull_of_ranges_has_the_largest_support_in_every_direction():
 # ---- the generalized Nyquist diagram and the CLI front ------------------------------------
 
 def test_forbidden_region_shape_fig_a4():
-    from components.analysis.nyquist import forbidden_region
+    from amb_cosim.components.analysis.nyquist import forbidden_region
     r = forbidden_region()                       # gains 0.5-1.5, phase 5 deg, 10 % cross-coupling
     assert r.real.min() == pytest.approx(-2.0 * 1.1, rel=1e-3)
     assert r.real.max() == pytest.approx(-(1 / 1.5) * np.cos(np.radians(5)) * 0.9, rel=0.02)
@@ -200,8 +200,8 @@ def test_forbidden_region_shape_fig_a4():
 
 def test_structured_range_of_one_matrix_uses_the_optimal_scaling():
     """Appendix A: for a single 2x2 matrix the optimal scaling is diag(1, sqrt|l12/l21|)."""
-    from components.analysis.numerical_range import support
-    from components.analysis.structured import structured_lower_bound, structured_support
+    from amb_cosim.components.analysis.numerical_range import support
+    from amb_cosim.components.analysis.structured import structured_lower_bound, structured_support
     M = RNG.normal(size=(1, 5, 2, 2)) + 1j * RNG.normal(size=(1, 5, 2, 2))
     alpha = 2 * np.pi * np.arange(72) / 72
     a = structured_lower_bound(M, alpha)
@@ -218,7 +218,7 @@ def test_structured_range_of_one_matrix_uses_the_optimal_scaling():
 
 
 def test_closed_form_hull_of_symmetric_loops_equals_the_general_one():
-    from components.analysis.numerical_range import ellipse_range, is_symmetric_loop, support, symmetric_hull
+    from amb_cosim.components.analysis.numerical_range import ellipse_range, is_symmetric_loop, support, symmetric_hull
     M = RNG.normal(size=(30, 2, 2)) + 1j * RNG.normal(size=(30, 2, 2))
     sup, pts = ellipse_range(M, 180)
     np.testing.assert_allclose(sup, support(M, 180), atol=1e-12)
@@ -236,8 +236,8 @@ def test_closed_form_hull_of_symmetric_loops_equals_the_general_one():
 
 
 def test_disjoint_is_a_correct_separation_test():
-    from components.analysis.numerical_range import support
-    from components.analysis.nyquist import disjoint, forbidden_region
+    from amb_cosim.components.analysis.numerical_range import support
+    from amb_cosim.components.analysis.nyquist import disjoint, forbidden_region
     r = forbidden_region()
     near = np.diag([-1.0 + 0j, -0.2, -0.3, 0.1])          # an eigenvalue at -1: inside the region
     far = np.diag([-0.3 + 0.0j, -0.2, 0.5j, 0.1])

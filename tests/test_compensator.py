@@ -4,14 +4,14 @@ import math
 import numpy as np
 import pytest
 
-import models
-from components.actuator import ActuatorParams
-from components.analysis.loop import LinearLoop
-from components.compensator import CompensatorParams, UnbalanceCompensator
-from components.controllers.position import ControllerDesign
-from components.rotor import RotorModel
+from amb_cosim import models
+from amb_cosim.components.actuator import ActuatorParams
+from amb_cosim.components.analysis.loop import LinearLoop
+from amb_cosim.components.compensator import CompensatorParams, UnbalanceCompensator
+from amb_cosim.components.controllers.position import ControllerDesign
+from amb_cosim.components.rotor import RotorModel
 from conftest import LANTTO, cli
-from orchestrator.readback import read_signals
+from amb_cosim.orchestrator.engine.readback import read_signals
 
 P = CompensatorParams.from_dict(models.load("lantto", "compensator"))
 
@@ -49,7 +49,7 @@ def test_convergence_matches_eq42_43(tmp_path, fmu_dir):
     run = tmp_path / "lin.toml"
     run.write_text(text.replace("stop_time = 1.5", "stop_time = 1.3"))
     out = tmp_path / "lin.mcap"
-    r = cli("run", str(run), "-o", str(out), "-q", env_fmus=fmu_dir)
+    r = cli("run", str(run), "-o", str(out), "-q")
     assert r.returncode == 0, r.stderr
     c = read_signals(out)["/compensator"]
     yS = _sync_norm(c)
@@ -68,7 +68,7 @@ def test_convergence_matches_eq42_43(tmp_path, fmu_dir):
 @pytest.mark.slow
 def test_fig45_compensation_removes_the_synchronous_control_current(tmp_path, fmu_dir):
     out = tmp_path / "fig45.mcap"
-    r = cli("run", str(LANTTO / "fig45.toml"), "-o", str(out), "-q", env_fmus=fmu_dir)
+    r = cli("run", str(LANTTO / "fig45.toml"), "-o", str(out), "-q")
     assert r.returncode == 0, r.stderr
     s = read_signals(out)
     ctl, t = s["/controller"], s["/controller"]["t"]

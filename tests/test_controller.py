@@ -4,8 +4,8 @@ import pytest
 
 import control
 
-import models
-from components.controllers.position import ControllerDesign, PositionController, rotation
+from amb_cosim import models
+from amb_cosim.components.controllers.position import ControllerDesign, PositionController, rotation
 from loop_reference import W, biq, lp2, s
 
 # Eq 34 as printed in Lantto (1999)

@@ -4,9 +4,9 @@ import json
 import numpy as np
 import pytest
 
-import models
-from components.actuator import ActuatorParams
-from components.analysis.describing import first_harmonic, relative_response, step_grid, with_vmax
+from amb_cosim import models
+from amb_cosim.components.actuator import ActuatorParams
+from amb_cosim.components.analysis.describing import first_harmonic, relative_response, step_grid, with_vmax
 from conftest import cli, simulate
 
 P = ActuatorParams.from_dict(models.load("lantto", "actuator"))
@@ -48,10 +48,10 @@ def test_actuator_fmu_gives_the_same_first_harmonic(tmp_path, fmu_dir):
     h, n_settle, n_per = step_grid(f)
     spp = int(round(1 / f / h))
     n = (n_settle + n_per) * spp
-    (tmp_path / "act.ssd").write_text("""<?xml version="1.0" encoding="UTF-8"?>
+    (tmp_path / "act.ssd").write_text(f"""<?xml version="1.0" encoding="UTF-8"?>
 <ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
   version="1.0" name="act"><ssd:System name="act"><ssd:Elements>
-  <ssd:Component name="actuator" source="resources/AmbActuator.fmu"/></ssd:Elements></ssd:System>
+  <ssd:Component name="actuator" source="{(fmu_dir / 'AmbActuator.fmu').as_posix()}"/></ssd:Elements></ssd:System>
 </ssd:SystemStructureDescription>""")
     run = tmp_path / "df.toml"
     run.write_text(f"""system = "act.ssd"
@@ -106,7 +106,7 @@ def test_eddy_current_lag_option():
 
 def test_xy_cross_coupling_option():
     import dataclasses
-    from components.actuator import Actuator
+    from amb_cosim.components.actuator import Actuator
     a = Actuator(dataclasses.replace(P, xy_coupling=0.05))
     F = a.static_force(np.array([2.0, 0.0, 0.0, 0.0]), np.zeros(4)) - a.static_force(np.zeros(4), np.zeros(4))
     assert F[2] == pytest.approx(0.05 * F[0]) and F[1] == 0.0 and F[3] == 0.0

@@ -6,7 +6,7 @@ import pytest
 from mcap.reader import make_reader
 
 from conftest import cli, simulate
-from orchestrator.readback import info
+from amb_cosim.orchestrator.engine.readback import info
 
 HZ = 2 * np.pi
 
@@ -84,7 +84,7 @@ step = 1e-5
 Ts = 3e-5
 """)
     out = tmp_path / "fail.mcap"
-    r = cli("run", str(p), "-o", str(out), env_fmus=fmu_dir)
+    r = cli("run", str(p), "-o", str(out))
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert "controller" in r.stderr and "fmi2DoStep failed" in r.stderr
     d = info(out)                               # summary section present: the file was finished

@@ -8,8 +8,8 @@ from conftest import PULSE, cli, hammer_toml, simulate
 from fmpy.validation import validate_fmu
 from other_masters import run_ecos
 
-from fmus.build import FMUS
-from orchestrator.readback import info, read_signals
+from amb_cosim.fmus.build import FMUS
+from amb_cosim.orchestrator.engine.readback import info, read_signals
 
 CH = ("1x", "2x", "1y", "2y")
 
@@ -24,7 +24,7 @@ def test_fmi3_fmus_validate_with_the_ports_of_the_fmi2_build(fmu_dir, fmu3_dir, 
     """fmpy validate passes; same names, causalities, units and feedthrough as the FMI 2.0 build."""
     path = fmu3_dir / f"{ident}.fmu"
     assert validate_fmu(str(path)) == []
-    from orchestrator.fmu import FmuInstance
+    from amb_cosim.orchestrator.engine.fmu import FmuInstance
     f2, f3 = FmuInstance("a", fmu_dir / f"{ident}.fmu"), FmuInstance("b", path)
     try:
         assert f3.fmi == 3 and f3.md.coSimulation.modelIdentifier == ident
@@ -58,14 +58,13 @@ def test_hammer_with_fmi3_fmus_is_identical_to_fmi2(tmp_path, fmu_dir, fmu3_dir)
 def test_cli_swap_one_component_for_its_fmi3_build(tmp_path, fmu_dir, fmu3_dir):
     (tmp_path / "r.toml").write_text(hammer(True, stop=0.01))
     out2, out3 = tmp_path / "a.mcap", tmp_path / "b.mcap"
-    assert cli("run", str(tmp_path / "r.toml"), "-o", str(out2), env_fmus=fmu_dir).returncode == 0
-    r = cli("run", str(tmp_path / "r.toml"), "-o", str(out3), "--swap", f"controller={fmu3_dir / 'AmbController.fmu'}",
-            env_fmus=fmu_dir)
+    assert cli("run", str(tmp_path / "r.toml"), "-o", str(out2)).returncode == 0
+    r = cli("run", str(tmp_path / "r.toml"), "-o", str(out3), "--swap", f"controller={fmu3_dir / 'AmbController.fmu'}")
     assert r.returncode == 0, r.stderr
     a, b = read_signals(out2), read_signals(out3)
     for c in CH:
         np.testing.assert_array_equal(a["/rotor"][f"y_{c}"], b["/rotor"][f"y_{c}"])
-    bad = cli("run", str(tmp_path / "r.toml"), "--swap", f"controler={fmu3_dir / 'AmbController.fmu'}", env_fmus=fmu_dir)
+    bad = cli("run", str(tmp_path / "r.toml"), "--swap", f"controler={fmu3_dir / 'AmbController.fmu'}")
     assert bad.returncode == 2 and "no instance named 'controler'; did you mean controller?" in bad.stderr
 
 
@@ -74,7 +73,7 @@ def test_fmi3_fmus_in_ecos_match_ours(tmp_path, fmu_dir, fmu3_dir):
     swap = {n: fmu3_dir / f"{m}.fmu" for n, m in (("rotor", "AmbRotor"), ("actuator", "AmbActuator"),
                                                    ("controller", "AmbController"))}
     (tmp_path / "j.toml").write_text(hammer(True, swap, coupling="jacobi"))
-    r = cli("export-ssp", str(tmp_path / "j.toml"), "-o", str(tmp_path / "h3.ssp"), env_fmus=fmu_dir)
+    r = cli("export-ssp", str(tmp_path / "j.toml"), "-o", str(tmp_path / "h3.ssp"))
     assert r.returncode == 0, r.stderr
     res, ours = simulate(tmp_path / "j.toml", fmu_dir)
     n = 3000
@@ -89,8 +88,8 @@ def test_cli_run_with_our_fmi3_fmus(tmp_path, fmu_dir, fmu3_dir):
     """``amb-cosim run --fmi 3`` uses the FMI 3.0 build for our components: same recording."""
     (tmp_path / "r.toml").write_text(hammer(False, stop=0.01))
     a, b = tmp_path / "a.mcap", tmp_path / "b.mcap"
-    assert cli("run", str(tmp_path / "r.toml"), "-o", str(a), env_fmus=fmu_dir).returncode == 0
-    r = cli("run", str(tmp_path / "r.toml"), "-o", str(b), "--fmi", "3", env_fmus=fmu_dir, env_fmus3=fmu3_dir)
+    assert cli("run", str(tmp_path / "r.toml"), "-o", str(a)).returncode == 0
+    r = cli("run", str(tmp_path / "r.toml"), "-o", str(b), "--fmi", "3")
     assert r.returncode == 0 and "building" not in r.stdout, r.stdout + r.stderr    # the fixture's build is current
     sa, sb = read_signals(a), read_signals(b)
     for c in CH:

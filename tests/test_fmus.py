@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
-import models
-from components.actuator import Actuator, ActuatorParams
+from amb_cosim import models
+from amb_cosim.components.actuator import Actuator, ActuatorParams
 from conftest import simulate
 
 HZ = 2 * np.pi
@@ -36,16 +36,16 @@ def test_every_port_has_an_si_unit(fmu_dir, ident):
     with zipfile.ZipFile(fmu_dir / f"{ident}.fmu") as z:
         names = z.namelist()
     assert any(n.startswith("resources/ambc_") and n.endswith("components/rotor.py") for n in names)
-    assert any(n.endswith("models/lantto/rotor.toml") for n in names)
+    assert any(n.endswith("machine/rotor.toml") for n in names) and any(n.endswith("machine/machine.toml") for n in names)
 
 
 def _rotor_alone(tmp_path, fmu_dir, omega):
     ssd = tmp_path / "rotor.ssd"
-    ssd.write_text("""<?xml version="1.0" encoding="UTF-8"?>
+    ssd.write_text(f"""<?xml version="1.0" encoding="UTF-8"?>
 <ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
   xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="free">
   <ssd:System name="free"><ssd:Elements>
-    <ssd:Component name="rotor" source="resources/AmbRotor.fmu"/>
+    <ssd:Component name="rotor" source="{(fmu_dir / 'AmbRotor.fmu').as_posix()}"/>
   </ssd:Elements></ssd:System></ssd:SystemStructureDescription>""")
     run = tmp_path / "free.toml"
     run.write_text(f"""system = "rotor.ssd"
@@ -100,10 +100,10 @@ def test_rotor_fmu_splits_bending_mode_at_540_hz(tmp_path, fmu_dir):
 def test_actuator_fmu_equals_its_component(tmp_path, fmu_dir):
     """Same inputs through FMI and directly: bit-for-bit the same currents and forces."""
     ssd = tmp_path / "act.ssd"
-    ssd.write_text("""<?xml version="1.0" encoding="UTF-8"?>
+    ssd.write_text(f"""<?xml version="1.0" encoding="UTF-8"?>
 <ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
   version="1.0" name="act"><ssd:System name="act"><ssd:Elements>
-  <ssd:Component name="actuator" source="resources/AmbActuator.fmu"/></ssd:Elements></ssd:System>
+  <ssd:Component name="actuator" source="{(fmu_dir / 'AmbActuator.fmu').as_posix()}"/></ssd:Elements></ssd:System>
 </ssd:SystemStructureDescription>""")
     run = tmp_path / "act.toml"
     run.write_text("""system = "act.ssd"

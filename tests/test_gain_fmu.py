@@ -70,7 +70,7 @@ def loop_system(tmp_path, gain_fmu, extra: str, k1=0.5, b1=1.0, k2=-0.8, b2=2.0,
 
 
 def test_algebraic_loop_is_reported_with_its_cycle(tmp_path, gain_fmu, fmu_dir):
-    r = cli("run", str(loop_system(tmp_path, gain_fmu, "")), env_fmus=fmu_dir)
+    r = cli("run", str(loop_system(tmp_path, gain_fmu, "")))
     assert r.returncode == 2 and "Traceback" not in r.stderr
     for needle in ("algebraic loop", "g1, g2", "g1.y -> g2.u", "g2.y -> g1.u", 'algebraic_loops = "iterate"'):
         assert needle in r.stderr, r.stderr
@@ -94,9 +94,10 @@ def test_divergent_algebraic_loop_stops_with_a_message(tmp_path, gain_fmu, fmu_d
 
 def test_string_connection(tmp_path, gain_fmu, fmu_dir):
     """g1.tagged (String output) -> g2.tag (String input), next to a Real link; no loop."""
-    from orchestrator.run import load
-    from orchestrator.runfile import read_run
-    sim = load(read_run(loop_system(tmp_path, gain_fmu, "", closed=False)), fmus=fmu_dir)
+    from amb_cosim.orchestrator.amb.extensions import amb_extensions
+    from amb_cosim.orchestrator.engine.run import load
+    from amb_cosim.orchestrator.engine.runfile import read_run
+    sim = load(read_run(loop_system(tmp_path, gain_fmu, "", closed=False)), extensions=amb_extensions())
     try:
         assert sim.run([]).status == "ok"
         assert sim.system.instances["g2"].get_value("tagged") == "a!!"

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
-import models
+from amb_cosim import models
 from conftest import LANTTO, cli
-from orchestrator.readback import read_signals
+from amb_cosim.orchestrator.engine.readback import read_signals
 
 ACT = models.load("lantto", "actuator")["supply"]
 CLEARANCE = models.load("lantto", "rotor")["retainer_clearance"]
@@ -17,7 +17,7 @@ CLEARANCE = models.load("lantto", "rotor")["retainer_clearance"]
 @pytest.fixture(scope="module")
 def hammer(tmp_path_factory, fmu_dir):
     out = tmp_path_factory.mktemp("hammer") / "hammer.mcap"
-    r = cli("run", str(LANTTO / "hammer.toml"), "-o", str(out), env_fmus=fmu_dir)
+    r = cli("run", str(LANTTO / "hammer.toml"), "-o", str(out))
     assert r.returncode == 0, r.stderr
     return out, r.stdout
 

@@ -2,16 +2,16 @@
 import numpy as np
 import pytest
 
-import models
-from components.actuator import ActuatorParams
-from components.analysis.describing import relative_response, with_vmax
-from components.analysis.large_signal import limit_cycle_gains, small_signal_limit
-from components.analysis.loop import LinearLoop
-from components.controllers.position import ControllerDesign
-from components.retainer import RetainerBearings
-from components.rotor import RotorModel
+from amb_cosim import models
+from amb_cosim.components.actuator import ActuatorParams
+from amb_cosim.components.analysis.describing import relative_response, with_vmax
+from amb_cosim.components.analysis.large_signal import limit_cycle_gains, small_signal_limit
+from amb_cosim.components.analysis.loop import LinearLoop
+from amb_cosim.components.controllers.position import ControllerDesign
+from amb_cosim.components.retainer import RetainerBearings
+from amb_cosim.components.rotor import RotorModel
 from conftest import LANTTO, cli
-from orchestrator.readback import read_events, read_signals
+from amb_cosim.orchestrator.engine.readback import read_events, read_signals
 
 P = ActuatorParams.from_dict(models.load("lantto", "actuator"))
 LOOP = LinearLoop(RotorModel.from_dict(models.load("lantto", "rotor")), P,
@@ -21,14 +21,14 @@ AMPS = [0.05, 1, 2, 3, 4, 5, 6, 8, 10, 15, 20]
 
 
 def test_retainer_contact_law():
-    r = RetainerBearings(stiffness=1e7, damping=0.0, friction=0.0)
+    r = RetainerBearings(clearance=250e-6, radius=0.03, stiffness=1e7, damping=0.0, friction=0.0)
     F, flags = r.contact([300e-6, 0, 0, 0], [0, 0, 0, 0], 0.0)
     assert flags == [1.0, 0.0]
     assert F[0] == pytest.approx(-1e7 * 50e-6) and F[1:] == [0.0, 0.0, 0.0]
-    F, flags = RetainerBearings().contact([300e-6, 0, 0, 0], [0, 0, 0, 0], 0.0)
+    F, flags = RetainerBearings(clearance=250e-6, radius=0.03).contact([300e-6, 0, 0, 0], [0, 0, 0, 0], 0.0)
     assert flags == [1.0, 0.0] and F == [0.0] * 4          # off by default: reported, not simulated
     # friction opposes the surface speed: spinning +Omega, contact at +x -> force along -y
-    F, _ = RetainerBearings(stiffness=1e7, friction=0.2).contact([300e-6, 0, 0, 0], [0] * 4, 1000.0)
+    F, _ = RetainerBearings(clearance=250e-6, radius=0.03, stiffness=1e7, friction=0.2).contact([300e-6, 0, 0, 0], [0] * 4, 1000.0)
     assert F[2] == pytest.approx(-0.2 * 1e7 * 50e-6, rel=1e-6)
 
 
@@ -53,7 +53,7 @@ def fig33(tmp_path_factory, fmu_dir):
     d = tmp_path_factory.mktemp("fig33")
     for size in ("medium", "large"):
         mcap = d / f"{size}.mcap"
-        r = cli("run", str(LANTTO / f"fig33_{size}.toml"), "-o", str(mcap), env_fmus=fmu_dir)
+        r = cli("run", str(LANTTO / f"fig33_{size}.toml"), "-o", str(mcap))
         assert r.returncode == 0, r.stderr
         out[size] = mcap
     return out
@@ -107,12 +107,12 @@ variables = {{ rotor = ["p_1x"] }}
 @pytest.mark.slow
 def test_fig35_saturation_thresholds(tmp_path, fmu_dir):
     """Sec 3.5: thresholds above 2, higher when only the 1-end is disturbed (seed: 2.9 and 3.8)."""
-    from orchestrator.threshold import staircase_threshold
+    from amb_cosim.orchestrator.amb.threshold import staircase_threshold
     levels = [1.5 + 0.25 * k for k in range(15)]
     found = {}
     for name in ("fig35_both_x", "fig35_1end"):
         out = tmp_path / f"{name}.mcap"
-        r = cli("run", str(LANTTO / f"{name}.toml"), "-o", str(out), "-q", env_fmus=fmu_dir)
+        r = cli("run", str(LANTTO / f"{name}.toml"), "-o", str(out), "-q")
         assert r.returncode == 0, r.stderr
         rot = read_signals(out)["/rotor"]
         found[name] = staircase_threshold(rot["t"], {k: v for k, v in rot.items() if k.startswith("p_")},

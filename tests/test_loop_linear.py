@@ -75,12 +75,12 @@ def test_gain_margins_in_cosimulation(run_file, fmu_dir, gain, stable):
 def test_analysis_gain_limit_holds_in_cosimulation(run_file, fmu_dir):
     """Two worlds, one model: just inside the analysed upper gain limit the co-simulation decays,
     just outside it diverges."""
-    import models
-    from components.actuator import ActuatorParams
-    from components.analysis.loop import LinearLoop
-    from components.analysis.margins import gain_range
-    from components.controllers.position import ControllerDesign
-    from components.rotor import RotorModel
+    from amb_cosim import models
+    from amb_cosim.components.actuator import ActuatorParams
+    from amb_cosim.components.analysis.loop import LinearLoop
+    from amb_cosim.components.analysis.margins import gain_range
+    from amb_cosim.components.controllers.position import ControllerDesign
+    from amb_cosim.components.rotor import RotorModel
     loop = LinearLoop(RotorModel.from_dict(models.load("lantto", "rotor")),
                       ActuatorParams.from_dict(models.load("lantto", "actuator")),
                       ControllerDesign.from_dict("eq34", models.load("lantto", "controllers")["eq34"]))

@@ -1,8 +1,8 @@
 """The model data of the Lantto machine: shapes and the numbers the seed states."""
 import numpy as np
 
-import models
-from components.rotor import RotorModel
+from amb_cosim import models
+from amb_cosim.components.rotor import RotorModel
 
 
 def test_rotor_data_matches_appendix_c():

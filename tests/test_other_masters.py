@@ -13,7 +13,7 @@ import pytest
 from conftest import PULSE, cli, hammer_toml, simulate
 from other_masters import run_ecos, run_libcosim
 
-from orchestrator.ssp import NS
+from amb_cosim.orchestrator.engine.ssp import NS
 
 pytestmark = pytest.mark.slow
 
@@ -26,7 +26,7 @@ def exported(tmp_path_factory, fmu_dir):
     d = tmp_path_factory.mktemp("ssp")
     for c in ("jacobi", "gauss-seidel"):
         (d / f"{c}.toml").write_text(hammer_toml(stop=0.03, linear=True, coupling=c, log=LOG))
-    r = cli("export-ssp", str(d / "jacobi.toml"), "-o", str(d / "hammer.ssp"), env_fmus=fmu_dir)
+    r = cli("export-ssp", str(d / "jacobi.toml"), "-o", str(d / "hammer.ssp"))
     assert r.returncode == 0, r.stderr
     assert "not in SSP" in r.stdout and "impulse on rotor.Fd_1x" in r.stdout     # the event is reported
     ours = {c: simulate(d / f"{c}.toml", fmu_dir)[1] for c in ("jacobi", "gauss-seidel")}

@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-import models
-from components.rotor import Rotor, RotorModel
+from amb_cosim import models
+from amb_cosim.components.rotor import Rotor, RotorModel
 
 HZ = 2 * np.pi
 

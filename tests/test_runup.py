@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from conftest import LANTTO, cli
-from orchestrator.unbalance import balance, sync_table
+from amb_cosim.orchestrator.amb.unbalance import balance, recorded_machine, sync_table
 
 pytestmark = pytest.mark.slow
 
@@ -14,7 +14,7 @@ def runups(tmp_path_factory, fmu_dir):
     out = {}
     for mode in ("comp", "nocomp"):
         m = d / f"{mode}.mcap"
-        r = cli("run", str(LANTTO / f"runup_{mode}.toml"), "-o", str(m), "-q", env_fmus=fmu_dir)
+        r = cli("run", str(LANTTO / f"runup_{mode}.toml"), "-o", str(m), "-q")
         assert r.returncode == 0, r.stderr
         out[mode] = m
     return out
@@ -37,7 +37,8 @@ def test_compensation_removes_the_synchronous_control_current(runups, tmp_path):
 
 def test_balancing_recovers_the_imposed_unbalance(runups):
     """800 g mm in planes 1 and 3, 90 deg apart, recovered from one run-up with 5 um sensor noise."""
-    d = balance(runups["comp"], noise=5e-6)
+    d = balance(runups["comp"], recorded_machine(runups["comp"]), noise=5e-6)   # the machine of the recorded system
+    assert (d["from_hz"], d["to_hz"], d["modes"]) == (200.0, 540.0, 3)          # its [balance] defaults
     U = d["U_bp"]
     imposed = np.array([8e-4, 0.0, 8e-4j])
     for k in (0, 2):

@@ -9,10 +9,10 @@ from conftest import LANTTO, cli, hammer_toml, simulate
 from fmpy import simulate_fmu
 from reference_fmus import reference_fmus
 
-from orchestrator.errors import UserError
-from orchestrator.readback import read_signals
-from orchestrator.run import load
-from orchestrator.runfile import read_run
+from amb_cosim.orchestrator.engine.errors import UserError
+from amb_cosim.orchestrator.engine.readback import read_signals
+from amb_cosim.orchestrator.engine.run import load
+from amb_cosim.orchestrator.engine.runfile import read_run
 
 SSD_HEAD = """<?xml version="1.0" encoding="UTF-8"?>
 <ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
@@ -85,7 +85,7 @@ def test_stair_integer_output_is_logged_and_connected(tmp_path, refs, fmu_dir):
     (tmp_path / "s.toml").write_text('system = "s.ssd"\nstop_time = 10.0\nstep = 0.2\n'
                                      '[log]\nvariables = { stair = ["counter"], ft = ["Int32_output", "Boolean_output"] }\n')
     out = tmp_path / "s.mcap"
-    r = cli("run", str(tmp_path / "s.toml"), "-o", str(out), env_fmus=fmu_dir)
+    r = cli("run", str(tmp_path / "s.toml"), "-o", str(out))
     assert r.returncode == 0, r.stderr
     ch = read_signals(out)
     counter = np.asarray(ch["/stair"]["counter"])
@@ -95,7 +95,7 @@ def test_stair_integer_output_is_logged_and_connected(tmp_path, refs, fmu_dir):
     assert counter[0] == 1 and counter[-1] == 11                        # counts the seconds
     np.testing.assert_array_equal(ch["/ft"]["Int32_output"], counter)  # same communication point
     np.testing.assert_array_equal(ch["/ft"]["Boolean_output"], 0)
-    sim = load(read_run(tmp_path / "s.toml"), fmus=fmu_dir)
+    sim = load(read_run(tmp_path / "s.toml"))             # the bare engine: no AMB extensions needed
     try:
         assert sim.system.instances["ft"].get_value("String_parameter") == "from the ssd"
     finally:
@@ -171,7 +171,7 @@ def test_unit_mismatch_is_refused_naming_both_ends(tmp_path, refs, fmu_dir, unit
     ft = with_units(refs["Feedthrough_2.0"], tmp_path / "ft_bad.fmu", unit, unit, defs)
     loop_with_ft(tmp_path, fmu_dir, {"1x": ft}, "bad")
     (tmp_path / "bad.toml").write_text('system = "bad.ssd"\nstop_time = 0.01\nstep = 1e-5\n')
-    r = cli("run", str(tmp_path / "bad.toml"), "-o", str(tmp_path / "bad.mcap"), env_fmus=fmu_dir)
+    r = cli("run", str(tmp_path / "bad.toml"), "-o", str(tmp_path / "bad.mcap"))
     assert r.returncode == 2 and "Traceback" not in r.stderr
     for n in (needle, "controller.i_ref_1x [A]", f"ft_1x.Float64_continuous_input [{unit}]"):
         assert n in r.stderr, r.stderr
@@ -181,7 +181,7 @@ def test_type_mismatch_is_refused(tmp_path, refs, fmu_dir):
     small_system(tmp_path, "t", {"stair": refs["Stair_2.0"], "ft": refs["Feedthrough_3.0"]},
                  [("stair.counter", "ft.Float64_continuous_input")])
     with pytest.raises(UserError, match="type Integer of stair.counter does not match Float64 of ft.Float64_continuous_input"):
-        load(read_run_text(tmp_path, 't.ssd'), fmus=fmu_dir)
+        load(read_run_text(tmp_path, 't.ssd'))
 
 
 def read_run_text(tmp_path, ssd: str):

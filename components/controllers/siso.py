@@ -7,7 +7,8 @@ Factors (as in ``models/<machine>/controllers.toml``):
 * ``biquad``    (s^2 + 2 zeta_num wn s + wn^2) / (s^2 + 2 zeta_den wd s + wd^2) * (wd/wn)^2
 * ``lag``       1 / (tau s + 1)
 
-Each factor is realized as a small state space and the factors are connected in series; this
+Each factor is realized as a small state space (scipy.signal.tf2ss) and the factors are connected
+in series; this
 keeps the realization well conditioned (a single polynomial of degree 8 with coefficients up
 to 1e30 would not be).
 """
@@ -17,27 +18,9 @@ from math import pi
 
 import numpy as np
 from scipy.linalg import matrix_balance
+from scipy.signal import tf2ss
 
 StateSpace = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
-
-
-def _tf_ss(num: list[float], den: list[float]) -> StateSpace:
-    """Controllable canonical realization of a proper SISO num/den (highest power first)."""
-    num = np.atleast_1d(np.asarray(num, float))
-    den = np.atleast_1d(np.asarray(den, float))
-    num = np.concatenate([np.zeros(den.size - num.size), num]) / den[0]
-    den = den / den[0]
-    n = den.size - 1
-    d = num[0]
-    if n == 0:
-        return np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.array([[d]])
-    A = np.zeros((n, n))
-    A[0, :] = -den[1:]
-    A[1:, :-1] = np.eye(n - 1)
-    B = np.zeros((n, 1))
-    B[0, 0] = 1.0
-    C = (num[1:] - d * den[1:]).reshape(1, n)
-    return A, B, C, np.array([[d]])
 
 
 def factor_tf(f: dict) -> tuple[list[float], list[float]]:
@@ -62,7 +45,11 @@ def factor_tf(f: dict) -> tuple[list[float], list[float]]:
 
 
 def series(a: StateSpace, b: StateSpace) -> StateSpace:
-    """b after a (u -> a -> b -> y)."""
+    """b after a (u -> a -> b -> y).
+
+    python-control's ``series`` does this, but this module also runs inside our FMUs, whose
+    host needs only numpy and scipy, and scipy.signal has no state-space series connection.
+    """
     A1, B1, C1, D1 = a
     A2, B2, C2, D2 = b
     n1, n2 = A1.shape[0], A2.shape[0]
@@ -83,9 +70,9 @@ def siso_state_space(factors: list[dict]) -> StateSpace:
     """
     if not factors:
         raise ValueError("a controller needs at least one factor")
-    A, B, C, D = _tf_ss(*factor_tf(factors[0]))
+    A, B, C, D = tf2ss(*factor_tf(factors[0]))
     for f in factors[1:]:
-        A, B, C, D = series((A, B, C, D), _tf_ss(*factor_tf(f)))
+        A, B, C, D = series((A, B, C, D), tf2ss(*factor_tf(f)))
     Ab, T = matrix_balance(A, permute=False)        # Ab = T^-1 A T, T diagonal
     d = np.diag(T)
     return Ab, B / d[:, None], C * d[None, :], D

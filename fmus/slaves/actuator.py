@@ -3,7 +3,8 @@
 Inputs i_ref_* [A], p_* [m], v_* [m/s]. Outputs F_* total force [N] (direct feedthrough from
 p_* through the position stiffness), i_up_*, i_dn_* coil currents [A], V_up_*, V_dn_* coil
 voltages [V], sat_* 1 where the axis hit a voltage or current limit during the last step.
-Parameter ``linear`` selects Eq 2-3 of Lantto (1999) instead of the saturating model.
+Parameter ``linear`` selects Eq 2-3 of Lantto (1999) instead of the saturating model. The
+parameters start at the values of the machine the FMU was built for (its actuator.toml).
 """
 from __future__ import annotations
 
@@ -14,16 +15,13 @@ from ..components.actuator import Actuator, ActuatorParams
 from .base import AmbSlave, bundled_model
 from .fmi import Boolean, Causality, Variability
 
-_DEFAULTS = ActuatorParams.from_dict(bundled_model("lantto", "actuator"))
-
-
 class ActuatorSlave(AmbSlave):
     description = "AMB power amplifier + electromagnets, 4 axes, voltage/current saturation (Lantto 1999 Sec 2.1-2.2)"
     DEPENDS = {f"F_{c}": (f"p_{c}",) for c in CHANNELS}
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        d = _DEFAULTS
+        d = self.defaults = ActuatorParams.from_dict(bundled_model("actuator", self.resources))
         self.in_i = [self.real(f"i_ref_{c}", "input", "A", 0.0, f"control-current reference {c}") for c in CHANNELS]
         self.in_p = [self.real(f"p_{c}", "input", "m", 0.0, f"rotor displacement at magnet {c}") for c in CHANNELS]
         self.in_v = [self.real(f"v_{c}", "input", "m/s", 0.0, f"rotor velocity at magnet {c}") for c in CHANNELS]
@@ -67,7 +65,7 @@ class ActuatorSlave(AmbSlave):
     def _params(self) -> ActuatorParams:
         v = self.values
         kw = {k: v[vr] for k, vr in self.par.items()}
-        return ActuatorParams(saturation_order=_DEFAULTS.saturation_order, i_fmax=_DEFAULTS.i_fmax,
+        return ActuatorParams(saturation_order=self.defaults.saturation_order, i_fmax=self.defaults.i_fmax,
                               variable_inductance=bool(self.variable_inductance), **kw)
 
     def build(self):

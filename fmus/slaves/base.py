@@ -24,18 +24,18 @@ PACKAGE = __package__.split(".")[0]
 _ENTRY_DICT_PINS: list = []
 
 
-def bundled_model(machine: str, name: str, resources: str | None = None) -> dict:
-    """Model data packed into the FMU: ``<resources>/<bundle>/models/<machine>/<name>.toml``.
+def bundled_model(name: str, resources: str | None = None) -> dict:
+    """Data of the machine packed into the FMU: ``<resources>/<bundle>/machine/<name>.toml``
+    (``name``: a data role such as ``rotor``, or ``machine`` for machine.toml).
 
     ``resources`` is the FMU instance's resources folder. It is preferred over this module's
     own location: a host may have imported this module from an FMU it has since unloaded and
     deleted, and reuse it (same name, same code) for a later FMU.
     """
     root = Path(resources) / PACKAGE if resources and (Path(resources) / PACKAGE).is_dir() else BUNDLE
-    f = root / "models" / machine / f"{name}.toml"
+    f = root / "machine" / f"{name}.toml"
     if not f.is_file():
-        known = sorted(p.name for p in (root / "models").iterdir() if p.is_dir())
-        raise ValueError(f"no model data {machine}/{name}.toml in this FMU (machines: {known})")
+        raise ValueError(f"this FMU carries no {name} data (machine/{name}.toml)")
     with open(f, "rb") as fh:
         return tomllib.load(fh)
 

@@ -15,7 +15,7 @@ import numpy as np
 from ..components import CHANNELS
 from ..components.compensator import CompensatorParams, UnbalanceCompensator
 from .base import AmbSlave, bundled_model
-from .fmi import Causality, Status, String, Variability
+from .fmi import Status
 
 
 class CompensatorSlave(AmbSlave):
@@ -36,21 +36,18 @@ class CompensatorSlave(AmbSlave):
                        for p in ("re", "im") for c in CHANNELS]
         self.out_speed = self.real("speed", "output", "Hz", 0.0, "speed measured from the phase rate")
         self.out_n = self.real("updates", "output", "", 0.0, "number of u_S updates")
-        self.par_Ts = self.real("Ts", "parameter", "s", 1e-5, "sample period")
-        self.par_start = self.real("start_speed", "parameter", "Hz", 40.0, "compensation runs above this speed", True)
-        self.machine = "lantto"
-        self.register_variable(String("machine", causality=Causality.parameter, variability=Variability.fixed,
-                                      description="machine whose compensator.toml is used (bundled)"))
-        self.si_units["machine"] = ""
+        self.params = CompensatorParams.from_dict(bundled_model("compensator", self.resources))
+        machine = bundled_model("machine", self.resources).get("controller", {})
+        self.par_Ts = self.real("Ts", "parameter", "s", machine.get("sample_period", 0.0), "sample period")
+        self.par_start = self.real("start_speed", "parameter", "Hz", self.params.start_speed,
+                                   "compensation runs above this speed", True)
         self._in = self.block(self.in_y)
         self._out = self.block(self.out_yc, self.out_ys, self.out_us, [self.out_speed, self.out_n])
         self._reset_prev = 0.0
 
     def build(self):
         v = self.values
-        d = bundled_model(self.machine, "compensator", self.resources)
-        p = CompensatorParams.from_dict(d)
-        self.comp = UnbalanceCompensator(p, v[self.par_Ts])
+        self.comp = UnbalanceCompensator(replace(self.params, start_speed=v[self.par_start]), v[self.par_Ts])
 
     def _after_set(self, vrs):
         if self._ready:

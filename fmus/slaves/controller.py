@@ -1,6 +1,7 @@
 """Position-controller FMU slave: components.controllers.position behind FMI ports.
 
-Inputs y_* sensor displacements [m]; outputs i_ref_* = -gain * C y [A] (direct feedthrough
+The designs are those of the machine the FMU was built for (its controllers.toml); the design
+and Ts start at the machine's ``[controller]`` settings. Inputs y_* sensor displacements [m]; outputs i_ref_* = -gain * C y [A] (direct feedthrough
 from y through the discrete D matrix). The controller samples every ``Ts`` [s]; each doStep
 must span a whole number of samples (the input is held over them).
 """
@@ -23,13 +24,12 @@ class ControllerSlave(AmbSlave):
         self.in_y = [self.real(f"y_{c}", "input", "m", 0.0, f"measured displacement {c}") for c in CHANNELS]
         self.out_i = [self.real(f"i_ref_{c}", "output", "A", 0.0, f"control-current reference {c}") for c in CHANNELS]
         self.par_gain = self.real("gain", "parameter", "", 1.0, "loop-gain factor multiplying the output", tunable=True)
-        self.par_Ts = self.real("Ts", "parameter", "s", 1e-5, "sample period")
+        machine = bundled_model("machine", self.resources).get("controller", {})
+        self.par_Ts = self.real("Ts", "parameter", "s", machine.get("sample_period", 0.0), "sample period")
         self.par_u0 = [self.real(f"u0_{c}", "parameter", "A", 0.0, f"output the controller starts at rest with, {c}") for c in CHANNELS]
-        self.machine = "lantto"
-        self.design = "eq34"
+        self.design = machine.get("design", "")
         self.method = "tustin"
-        for name, desc in (("machine", "machine whose controllers.toml is used (bundled)"),
-                           ("design", "controller design name in controllers.toml (eq18, eq20A-D, eq34)"),
+        for name, desc in (("design", "controller design name in the machine's controllers.toml"),
                            ("method", "discretization: tustin or zoh")):
             self.register_variable(String(name, causality=Causality.parameter, variability=Variability.fixed,
                                           description=desc))
@@ -38,11 +38,13 @@ class ControllerSlave(AmbSlave):
         self._out = self.block(self.out_i)
 
     def build(self):
-        designs = bundled_model(self.machine, "controllers", self.resources)
+        designs = bundled_model("controllers", self.resources)
         if self.design not in designs:
             raise ValueError(f"unknown controller design {self.design!r}; known: {sorted(designs)}")
         d = ControllerDesign.from_dict(self.design, designs[self.design])
         v = self.values
+        if v[self.par_Ts] <= 0:
+            raise ValueError(f"sample period Ts must be positive, got {v[self.par_Ts]}")
         self.ctrl = PositionController(d, v[self.par_Ts], self.method, gain=v[self.par_gain])
         self.ctrl.set_steady(np.array([v[vr] for vr in self.par_u0]))
 

@@ -5,6 +5,11 @@ Omega speed [rad/s]. Outputs y_* sensor displacements [m], p_* magnet displaceme
 v_* magnet velocities [m/s], beta rotation angle [rad], contact_1/2 retainer contact flags.
 No direct feedthrough. The retainer bearings (components.retainer) sit at the magnet locations;
 their contact force is simulated when ``retainer_stiffness`` > 0 (off by default).
+
+The rotor is the one of the machine the FMU was built for (its rotor.toml): any number of
+modes, one ``unbalance_<plane>`` / ``unbalance_<plane>_phase`` parameter pair per balancing
+plane (``planes_balancing``, or 1..m for the m columns of B_bal), the retainer clearance and
+radius of the data as start values.
 """
 from __future__ import annotations
 
@@ -16,7 +21,7 @@ from ..components import CHANNELS
 from ..components.retainer import RetainerBearings
 from ..components.rotor import Rotor, RotorModel
 from .base import AmbSlave, bundled_model
-from .fmi import Boolean, Causality, String, Variability
+from .fmi import Boolean, Causality, Variability
 
 
 class RotorSlave(AmbSlave):
@@ -24,6 +29,11 @@ class RotorSlave(AmbSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        data = bundled_model("rotor", self.resources)
+        self.model = RotorModel.from_dict(data)
+        planes = [str(p) for p in data.get("planes_balancing", range(1, self.model.B_bal.shape[1] + 1))]
+        if len(planes) != self.model.B_bal.shape[1]:
+            raise ValueError(f"rotor data: {len(planes)} planes_balancing for {self.model.B_bal.shape[1]} columns of B_bal")
         self.in_F = [self.real(f"F_{c}", "input", "N", 0.0, f"bearing force at end {c[0]}, +{c[1]}") for c in CHANNELS]
         self.in_Fd = [self.real(f"Fd_{c}", "input", "N", 0.0, f"external disturbance force at bearing {c[0]}, +{c[1]}") for c in CHANNELS]
         self.in_Omega = self.real("Omega", "input", "rad/s", 0.0, "rotational speed")
@@ -37,34 +47,32 @@ class RotorSlave(AmbSlave):
         self.par_gdir = self.real("gravity_angle", "parameter", "deg", -90.0,
                                   "direction of gravity in the x-y plane from +x (-90 = along -y)")
         self.par_u = []
-        for k in (1, 2, 3):
+        for k in planes:
             self.par_u.append((self.real(f"unbalance_{k}", "parameter", "kg.m", 0.0, f"unbalance magnitude in balancing plane {k}"),
                                self.real(f"unbalance_{k}_phase", "parameter", "deg", 0.0, f"unbalance angle in plane {k} at beta = 0, from +x")))
         self.par_ret = {
-            "clearance": self.real("retainer_clearance", "parameter", "m", 250e-6, "retainer bearing radial clearance"),
+            "clearance": self.real("retainer_clearance", "parameter", "m", data.get("retainer_clearance", 0.0),
+                                   "retainer bearing radial clearance (0 = no retainer)"),
             "stiffness": self.real("retainer_stiffness", "parameter", "N/m", 0.0,
                                    "retainer contact stiffness (0 = contact reported, not simulated)"),
             "damping": self.real("retainer_damping", "parameter", "N.s/m", 0.0, "retainer contact damping"),
             "friction": self.real("retainer_friction", "parameter", "", 0.1, "retainer friction coefficient"),
-            "radius": self.real("retainer_radius", "parameter", "m", 0.03, "rotor radius at the retainer"),
+            "radius": self.real("retainer_radius", "parameter", "m", data.get("retainer_radius", 0.0),
+                                "rotor radius at the retainer (friction torque)"),
         }
         self.par_wres = self.real("omega_resolution", "parameter", "rad/s", 0.0,
                                   "speed grid of the discretization during speed changes (0 = exact)")
-        self.rotor_data = "lantto"
-        self.register_variable(String("rotor_data", causality=Causality.parameter,
-                                      variability=Variability.fixed,
-                                      description="machine whose rotor.toml is used (bundled)"))
         self.start_levitated = False
         self.register_variable(Boolean("start_levitated", causality=Causality.parameter,
                                        variability=Variability.fixed,
                                        description="start at rest in the levitated static equilibrium (sensors at zero) under gravity"))
-        self.si_units.update({"rotor_data": "", "start_levitated": ""})
+        self.si_units["start_levitated"] = ""
         self._in = self.block(self.in_F, self.in_Fd)
         self._out = self.block(self.out_y, self.out_p, self.out_v, [self.out_beta], self.out_contact)
 
     def build(self):
         v = self.values
-        model = RotorModel.from_dict(bundled_model(self.rotor_data, "rotor", self.resources))
+        model = self.model
         a = math.radians(v[self.par_gdir])
         grav = (v[self.par_g] * math.cos(a), v[self.par_g] * math.sin(a))
         unb = np.array([v[m] * np.exp(1j * math.radians(v[ph])) for m, ph in self.par_u])

@@ -3,15 +3,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from .master import Observer, RunResult, Simulation
+from .observer import Observer, RunInfo, RunResult
 
 
 class MemoryRecorder(Observer):
     """Keeps every logged sample: ``rec[instance][variable]`` -> array, ``rec.t`` -> times [s]."""
 
-    def start(self, sim: Simulation) -> None:
+    def start(self, run: RunInfo) -> None:
         self._chans = [(ch.instance, ch.names + ch.extra_names, ch.buffer, ch.index, ch.extra_buffer, ch.extra_index)
-                       for ch in sim.log_channels]
+                       for ch in run.channels]
         self._t: list[float] = []
         self._rows = {inst: [] for inst, *_ in self._chans}
         self.result: RunResult | None = None

@@ -6,7 +6,7 @@ are reported.
 """
 from __future__ import annotations
 
-from .master import Observer, Simulation
+from ..engine.observer import Observer, RunInfo
 
 MESSAGES = {"sat": "voltage/current limit reached on {inst} axis {ch}",
             "contact": "retainer bearing contact at {inst} end {ch} (|p| >= clearance)"}
@@ -17,10 +17,10 @@ class FlagEvents(Observer):
         self.quiet = quiet
         self.limit = limit
 
-    def start(self, sim: Simulation) -> None:
-        self.sim = sim
+    def start(self, run: RunInfo) -> None:
+        self.emit = run.emit
         self.watch = []
-        for ch in sim.log_channels:
+        for ch in run.channels:
             for j, n in enumerate(ch.names):
                 kind = n.split("_", 1)[0]
                 if kind in MESSAGES and "_" in n:
@@ -32,7 +32,7 @@ class FlagEvents(Observer):
             on = buf[i] >= 0.5
             if on and not was and t - last_on > self.quiet and count < self.limit:
                 level = "WARNING" if kind == "contact" else "INFO"
-                self.sim._event(t, level, MESSAGES[kind].format(inst=inst, ch=chn))
+                self.emit(t, level, MESSAGES[kind].format(inst=inst, ch=chn))
                 w[6] = count + 1
             if on:
                 w[5] = t

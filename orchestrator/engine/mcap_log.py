@@ -22,7 +22,7 @@ from pathlib import Path
 from mcap.writer import Writer
 
 from . import __version__
-from .master import Observer, RunResult, Simulation
+from .observer import Observer, RunInfo, RunResult
 
 LEVELS = {"DEBUG": 1, "INFO": 2, "WARNING": 3, "ERROR": 4, "FATAL": 5}
 
@@ -49,7 +49,7 @@ def ns(t: float) -> int:
 
 
 class McapRecorder(Observer):
-    """Writes the logged channels of a :class:`Simulation` to ``path``."""
+    """Writes the logged channels of a run to ``path``."""
 
     def __init__(self, path: Path | str, attachments: dict[str, Path] | None = None):
         self.path = Path(path)
@@ -57,13 +57,13 @@ class McapRecorder(Observer):
         self._f = None
         self._w = None
 
-    def start(self, sim: Simulation) -> None:
+    def start(self, run: RunInfo) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._f = open(self.path, "wb")
         w = self._w = Writer(self._f)
         w.start(profile="", library=f"amb-cosim {__version__}")
         self._chans = []
-        for ch in sim.log_channels:
+        for ch in run.channels:
             props = {"t": {"type": "number", "description": "simulation time [s]"}}
             names = ch.names + ch.extra_names
             units = ch.units + ch.extra_units
@@ -85,22 +85,22 @@ class McapRecorder(Observer):
                                 ch.extra_buffer, ch.extra_index))
         sid = w.register_schema("foxglove.Log", "jsonschema", json.dumps(FOXGLOVE_LOG_SCHEMA).encode())
         self._log = w.register_channel("/events", "json", sid)
-        sysfile = sim.system.structure.file
+        sysfile = run.system.structure.file
         w.add_metadata("run", {
             "tool": f"amb-cosim {__version__}",
             "python": platform.python_version(),
             "system": str(sysfile),
             "system_sha256": hashlib.sha256(sysfile.read_bytes()).hexdigest(),
-            "run_file": str(sim.cfg.file),
+            "run_file": str(run.config.file),
             "wall_clock_start": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-            "start_time": repr(sim.t0), "stop_time": repr(sim.t0 + sim.nsteps * sim.h),
-            "step": repr(sim.h), "log_every": str(sim.cfg.log_every),
-            "steps_per_instance": json.dumps(sim.mult),
+            "start_time": repr(run.t0), "stop_time": repr(run.t0 + run.nsteps * run.h),
+            "step": repr(run.h), "log_every": str(run.config.log_every), "start": run.config.start,
+            "steps_per_instance": json.dumps(run.multiples),
             "fmus": json.dumps({n: {"path": str(i.path), "fmiVersion": i.md.fmiVersion, "model": i.model_name}
-                                for n, i in sim.system.instances.items()}),
+                                for n, i in run.system.instances.items()}),
         })
         now = _time.time_ns()
-        for name, file in {sysfile.name: sysfile, Path(sim.cfg.file).name: Path(sim.cfg.file), **self.attachments}.items():
+        for name, file in {sysfile.name: sysfile, Path(run.config.file).name: Path(run.config.file), **self.attachments}.items():
             media = {".ssd": "application/xml", ".ssp": "application/zip"}.get(Path(file).suffix, "application/toml")
             w.add_attachment(create_time=now, log_time=0, name=name, media_type=media, data=Path(file).read_bytes())
         self._seq = 0

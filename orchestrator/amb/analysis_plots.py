@@ -5,8 +5,8 @@ from pathlib import Path
 
 import numpy as np
 
-from components.analysis.margins import ISO_14839_3
-from components.analysis.nyquist import forbidden_region, s_circle, t_circle
+from ...components.analysis.margins import ISO_14839_3
+from ...components.analysis.nyquist import forbidden_region, s_circle, t_circle
 
 
 
@@ -124,7 +124,7 @@ def sensitivity_plot(res: dict, loop, out: Path) -> Path:
 
 def bode_plot(res: dict, loop, out: Path) -> Path:
     """Fig 27: controller x actuator and open loop in the rotated (translation / conical) channels."""
-    from components.controllers.position import rotation
+    from ...components.controllers.position import rotation
     plt = _plt()
     f = res["frequencies"]
     w = 2 * np.pi * f

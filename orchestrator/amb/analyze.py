@@ -1,8 +1,11 @@
 """``amb-cosim analyze``: linear analysis of a run's system from the same model data.
 
-The loop is assembled by :class:`components.analysis.loop.LinearLoop` from the parameters the
-``.ssd`` (and the run file's ``[parameters]``) give our FMUs: the rotor data, the linear
-actuator constants (Eq 3: h_f0, c0, k_cf, L_dyn) and the controller design and gain. Results per
+The loop is assembled by :class:`components.analysis.loop.LinearLoop` from what our FMUs in the
+system carry (the machine's rotor data and controller designs) and the parameter values the
+``.ssd`` (and the run file's ``[parameters]``) give them: the linear actuator constants (Eq 3:
+h_f0, c0, k_cf, L_dyn) and the controller design and gain. What to draw per machine (the
+Nyquist-diagram frequencies, the bending-mode band, the maximum speed) is the machine's
+``[analysis]`` table. Results per
 speed: stability and least-damped closed-loop poles, stable range of a common gain factor (with
 and without 10 % sensor-sensitivity error), sensitivity peaks at plant input and output with
 their ISO 14839-3 zone, the robust-stability verdict of the generalized Nyquist diagram, and the
@@ -11,72 +14,98 @@ models of Eq 29-31.
 """
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-import models
-from components.actuator import ActuatorParams
-from components.analysis.campbell import campbell
-from components.analysis.loop import LinearLoop
-from components.analysis.margins import gain_range, iso_zone, per_end_map, sensitivity_peak, sensor_vertices
-from components.analysis.numerical_range import hull_of_ranges, is_symmetric_loop, support, symmetric_hull
-from components.analysis.nyquist import (disjoint, eigenloci, forbidden_region, negative_real_crossings,
-                                         polygon_from_support)
-from components.analysis.structured import structured_support
-from components.analysis.reduced import reduced_models, rotation_angles
-from components.controllers.position import ControllerDesign
-from components.rotor import RotorModel
-
-from .equilibrium import ACTUATOR_PARAMS
-from .errors import UserError
-from .runfile import read_run
-from .ssp import read_ssd
+from ...components.analysis.campbell import campbell
+from ...components.analysis.loop import LinearLoop
+from ...components.analysis.margins import gain_range, iso_zone, per_end_map, sensitivity_peak, sensor_vertices
+from ...components.analysis.numerical_range import hull_of_ranges, is_symmetric_loop, support, symmetric_hull
+from ...components.analysis.nyquist import (disjoint, eigenloci, forbidden_region, negative_real_crossings,
+                                            polygon_from_support)
+from ...components.analysis.reduced import reduced_models, rotation_angles
+from ...components.analysis.structured import structured_support
+from ...components.controllers.position import ControllerDesign
+from ...components.rotor import RotorModel
+from ...fmus.build import carried_data
+from ..engine.errors import UserError
+from ..engine.runfile import read_run
+from ..engine.ssp import read_ssd
+from ..engine.system import System
+from .equilibrium import actuator_params, find
+from .our_fmus import OurFmus
 
 HZ = 2 * np.pi
-GND_FREQS = [5, 10, 20, 40, 60, 80, 100, 150, 200, 250, 300, 350, 400, 450, 500]   # Fig 22 / Fig 29 [Hz]
 CHECK_DIRECTIONS = 180         # directions of the separating-axis check (exact supports, 2 deg apart)
-BEND_BAND_HZ = (560.0, 760.0)  # band of the structured bending-mode diagram
 
 
-def loop_from_run(run: Path | str) -> tuple[LinearLoop, float, dict]:
-    """(loop, controller gain, description) for the system of a run file (or an ``.ssd``)."""
+@dataclass(frozen=True)
+class AnalysisSettings:
+    """The ``[analysis]`` table of a machine.toml (what to analyse and draw, per machine)."""
+
+    max_speed: float = 0.0                          # [Hz] analysed with 0 Hz by default
+    nyquist_frequencies: list[float] = field(default_factory=list)   # [Hz] ranges drawn (Fig 22); [] = 12 log-spaced
+    bending_band: tuple[float, float] | None = None  # [Hz] structured diagram band; None = no bending modes
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "AnalysisSettings":
+        band = d.get("bending_band")
+        return cls(float(d.get("max_speed", 0.0)), [float(x) for x in d.get("nyquist_frequencies", [])],
+                   (float(band[0]), float(band[1])) if band else None)
+
+
+def loop_from_run(run: Path | str, fmi: int = 2) -> tuple[LinearLoop, float, dict]:
+    """(loop, controller gain, description) for the system of a run file (or an ``.ssd``).
+
+    The loop is built from what our rotor, actuator and controller FMUs of the system carry and
+    the parameter values they run with (the ``.ssd`` bindings and the run file's
+    ``[parameters]`` applied to the real instances), so the analysis and the co-simulation
+    share every number.
+    """
     run = Path(run)
-    if run.suffix == ".ssd":                      # a system file: its bindings only
+    if run.suffix in (".ssd", ".ssp"):             # a system file: its bindings only
         structure, overrides = read_ssd(run), {}
     else:
         cfg = read_run(run)
         structure, overrides = read_ssd(cfg.system), cfg.parameters
-    found = {}
-    for name, comp in structure.components.items():
-        ident = Path(comp.source).stem
-        if ident in ("AmbRotor", "AmbActuator", "AmbController"):
-            found[ident] = {**comp.parameters, **overrides.get(name, {})}
-    missing = {"AmbRotor", "AmbActuator", "AmbController"} - set(found)
-    if missing:
-        raise UserError(f"analyze needs our rotor, actuator and controller FMUs in {structure.file.name}; "
-                        f"missing: {', '.join(sorted(missing))}")
-    r, a, c = found["AmbRotor"], found["AmbActuator"], found["AmbController"]
-    machine = r.get("rotor_data", "lantto")
-    rotor_data = models.load(machine, "rotor")
-    act = ActuatorParams.from_dict(models.load("lantto", "actuator"))
-    field_of = {fmu_name: f for f, fmu_name in ACTUATOR_PARAMS.items()}
-    act = replace(act, **{field_of[k]: float(v) for k, v in a.items() if k in field_of})
-    designs = models.load(c.get("machine", "lantto"), "controllers")
-    dname = c.get("design", "eq34")
+    system = System(structure, resolve=OurFmus(fmi), allow_loops=True)
+    try:
+        inst = system.instances
+        found = {m: find(inst, m, "analyze") for m in ("AmbRotor", "AmbActuator", "AmbController")}
+        missing = [m for m, i in found.items() if i is None]
+        if missing:
+            raise UserError(f"analyze needs our rotor, actuator and controller FMUs in {structure.file.name}; "
+                            f"missing: {', '.join(missing)}")
+        for i in found.values():
+            i.setup(0.0, 1.0)
+            for p, v in {**structure.components[i.name].parameters, **overrides.get(i.name, {})}.items():
+                i.set_value(p, v)
+            i.enter_init()
+        rot, act, ctl = found["AmbRotor"], found["AmbActuator"], found["AmbController"]
+        rotor_data = carried_data(rot.path, "rotor")
+        settings = carried_data(rot.path, "machine")
+        params = actuator_params(act)
+        designs = carried_data(ctl.path, "controllers")
+        dname, gain = ctl.get_value("design"), float(ctl.get_value("gain"))
+    finally:
+        system.close()
     if dname not in designs:
         raise UserError(f"unknown controller design {dname!r}; known: {', '.join(sorted(designs))}")
-    loop = LinearLoop(RotorModel.from_dict(rotor_data), act, ControllerDesign.from_dict(dname, designs[dname]))
-    desc = {"system": str(structure.file), "machine": machine, "controller": dname,
-            "max_speed": float(rotor_data.get("max_speed", 0.0))}
-    return loop, float(c.get("gain", 1.0)), desc
+    loop = LinearLoop(RotorModel.from_dict(rotor_data), params, ControllerDesign.from_dict(dname, designs[dname]))
+    an = AnalysisSettings.from_dict(settings.get("analysis", {}))
+    desc = {"system": str(structure.file), "machine": settings.get("name", ""), "controller": dname,
+            "max_speed": an.max_speed, "settings": an}
+    return loop, gain, desc
 
 
 def analyze(loop: LinearLoop, speeds_hz: list[float], gain: float = 1.0, sensor_error: float = 0.1,
-            f_min: float = 1.0, f_max: float = 2000.0, n_freq: int = 2000) -> dict:
+            f_min: float = 1.0, f_max: float = 2000.0, n_freq: int = 2000,
+            settings: AnalysisSettings = AnalysisSettings()) -> dict:
     """All results as plain data (see the module docstring)."""
     w = HZ * np.geomspace(f_min, f_max, n_freq)
+    gnd_freqs = settings.nyquist_frequencies or list(np.round(np.geomspace(5.0, f_max / 4, 12), 1))
     forb = forbidden_region()
     res: dict = {"gain": gain, "sensor_error": sensor_error, "speeds": {}}
     for f in speeds_hz:
@@ -102,11 +131,15 @@ def analyze(loop: LinearLoop, speeds_hz: list[float], gain: float = 1.0, sensor_
         clear_s = clear.copy()
         if touch.size:
             clear_s[touch] = disjoint(structured_support(verts[:, touch], CHECK_DIRECTIONS), forb)
-        k_plot = np.array([int(np.argmin(np.abs(w / HZ - fq))) for fq in GND_FREQS])
+        k_plot = np.array([int(np.argmin(np.abs(w / HZ - fq))) for fq in gnd_freqs])
         ranges = symmetric_hull(verts[:, k_plot], 180)[1] if symmetric else hull_of_ranges(verts[:, k_plot], 180)
         # the bending-mode view of Fig 29: structured ranges around the first bending mode
-        k_bend = np.where((w / HZ >= BEND_BAND_HZ[0]) & (w / HZ <= BEND_BAND_HZ[1]))[0][::2]
-        bend = polygon_from_support(structured_support(verts[:, k_bend], 180)) if symmetric else None
+        if settings.bending_band is not None:
+            lo_b, hi_b = settings.bending_band
+            k_bend = np.where((w / HZ >= lo_b) & (w / HZ <= hi_b))[0][::2]
+            bend = polygon_from_support(structured_support(verts[:, k_bend], 180)) if symmetric else None
+        else:
+            k_bend, bend = np.array([], int), None
         # distance of -1 to the numerical ranges: -1 outside a convex range at distance
         # max over alpha of (Re(-e^{-j alpha}) - h(alpha)) (0 if inside)
         alpha = 2 * np.pi * np.arange(CHECK_DIRECTIONS) / CHECK_DIRECTIONS
@@ -128,7 +161,7 @@ def analyze(loop: LinearLoop, speeds_hz: list[float], gain: float = 1.0, sensor_
             "structured_hits_hz": [float(x) for x in (w[~clear_s] / HZ)],
             "closest_to_minus_one": {"distance": float(dist[k]), "frequency": float(w[k] / HZ)},
             "negative_real_crossings": crossings,
-            "_ranges": dict(zip(GND_FREQS, ranges)),
+            "_ranges": dict(zip(gnd_freqs, ranges)),
             "_bending": (w[k_bend] / HZ, bend),
         }
     res["frequencies"] = w / HZ
@@ -144,7 +177,7 @@ def analyze(loop: LinearLoop, speeds_hz: list[float], gain: float = 1.0, sensor_
     red = reduced_models(loop.rotor, loop.actuator.c0, loop.controller.alpha1_deg or -45.0,
                          loop.controller.alpha2_deg or 45.0)
     res["reduced"] = {"alpha1_deg": a1, "alpha2_deg": a2, "m_r": list(red.m_r), "c_r": list(red.c_r),
-                      "v_bending1": [float(red.v[0, 2]), float(red.v[1, 2])]}
+                      "v_bending": [[float(red.v[0, n]), float(red.v[1, n])] for n in range(2, loop.rotor.n)]}
     return res
 
 

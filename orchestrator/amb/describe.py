@@ -16,9 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-import models
-from components.actuator import Actuator, ActuatorParams
-from components.analysis.describing import relative_response, with_vmax
+from ...components.actuator import Actuator, ActuatorParams
+from ...components.analysis.describing import relative_response, with_vmax
 
 FIG9_FREQS = [50, 75, 100, 150, 200, 250, 300]                 # [Hz]
 FIG9_AMPS = [0.05, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 15.0, 20.0, 30.0, 50.0]
@@ -37,7 +36,7 @@ def describe(params: ActuatorParams, vmax: list[float], loop=None) -> dict:
         p = with_vmax(params, V)
         out["fig9"][f"{V:g}"] = {f"{f}": relative_response(p, FIG9_AMPS, f)[0].tolist() for f in FIG9_FREQS}
     if loop is not None:
-        from components.analysis.large_signal import limit_cycle_gains, small_signal_limit
+        from ...components.analysis.large_signal import limit_cycle_gains, small_signal_limit
         k_ss = small_signal_limit(loop, 0.0, list(np.linspace(50, 300, 51)))
         out["large_signal"] = {"small_signal_gain_limit": k_ss, "vmax": {}}
         for V, tab in out["fig9"].items():
@@ -99,7 +98,7 @@ def write(res: dict, out: Path, csv_path: Path | None, json_path: Path | None) -
     fig.savefig(files[-1], dpi=110)
     plt.close(fig)
     if "_loop" in res:
-        from components.analysis.numerical_range import symmetric_hull
+        from ...components.analysis.numerical_range import symmetric_hull
         loop = res["_loop"]
         w = 2 * np.pi * np.array(FIG9_FREQS, float)
         _, pts = symmetric_hull(loop.open_loop(0.0, w, "input")[None], 180)
@@ -140,7 +139,3 @@ def write(res: dict, out: Path, csv_path: Path | None, json_path: Path | None) -
         Path(json_path).write_text(json.dumps(js, indent=1))
         files.append(Path(json_path))
     return files
-
-
-def default_params() -> ActuatorParams:
-    return ActuatorParams.from_dict(models.load("lantto", "actuator"))

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import UserError
-from .readback import read_signals
+from ..engine.errors import UserError
+from ..engine.readback import read_signals
 
 
 def _find(signals: dict, prefix: str) -> tuple[str, dict] | None:

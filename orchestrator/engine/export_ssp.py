@@ -17,7 +17,7 @@ import zipfile
 from pathlib import Path
 
 from .errors import UserError
-from .run import load
+from .run import Extensions, load
 from .runfile import read_run
 from .ssp import NS
 
@@ -69,11 +69,11 @@ def _parameter_set(name: str, values: dict, fmu) -> bytes:
 
 
 def export_ssp(run: Path | str, output: Path | str, swap: dict[str, Path] | None = None,
-               fmus: Path | None = None) -> dict:
+               extensions: Extensions = Extensions(), strict: bool = False) -> dict:
     """Write ``output`` (.ssp) for run file ``run``; returns what went in and what was left out."""
     cfg = read_run(run)
     output = Path(output)
-    sim = load(cfg, swap=swap, fmus=fmus)
+    sim = load(cfg, swap=swap, extensions=extensions, strict=strict)
     system = sim.system
     try:
         st = system.structure
@@ -95,8 +95,8 @@ def export_ssp(run: Path | str, output: Path | str, swap: dict[str, Path] | None
                 if v.causality in ("input", "output") and v.kind in _TAG:
                     k = ET.SubElement(conns, _ssd("Connector"), {"name": v.name, "kind": v.causality})
                     _typed_connector(k, v)
-            values = dict(st.components[name].parameters)
-            values.update(cfg.parameters.get(name, {}))
+            values = {p: v for p, v in st.components[name].parameters.items() if p in inst.variables}
+            values.update(sim.parameters.get(name, {}))
             values.update(sim.start_values.get(name, {}))
             if values:
                 ssv[f"resources/{name}.ssv"] = _parameter_set(PARAMETER_SET, values, inst)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import sys
 from dataclasses import dataclass, field
 
-from .master import Observer, RunResult, Simulation
+from .observer import Observer, RunInfo, RunResult
 
 
 @dataclass
@@ -44,10 +44,10 @@ class Stats:
 class StatsObserver(Observer):
     """Keeps :class:`Stats` of the logged samples during a run."""
 
-    def start(self, sim: Simulation) -> None:
-        self.stats = Stats(dt_log=sim.h * sim.cfg.log_every)
+    def start(self, run: RunInfo) -> None:
+        self.stats = Stats(dt_log=run.log_interval)
         self._tracked = []
-        for ch in sim.log_channels:
+        for ch in run.channels:
             tr = self.stats.track(ch.instance, ch.names)
             if tr:
                 self._tracked.append((ch.buffer, [(ch.index[i], kind, key) for i, kind, key in tr]))
@@ -59,35 +59,27 @@ class StatsObserver(Observer):
 
 
 class Progress(Observer):
-    """A one-line progress bar on a terminal (stderr), refreshed at most 10 times a second."""
+    """A tqdm progress bar of simulated time on a terminal (stderr), refreshed at most 10 times a second."""
 
     def __init__(self, stream=sys.stderr):
         self.stream = stream
-        self._last = 0.0
 
-    def start(self, sim: Simulation) -> None:
-        import time
-        self._clock = time.perf_counter
-        self._t0 = self._clock()
-        self._n = max(sim.nsteps, 1)
+    def start(self, run: RunInfo) -> None:
+        from tqdm import tqdm
+        self._bar = tqdm(total=max(run.nsteps, 1), file=self.stream, unit="step", mininterval=0.1,
+                         leave=False, dynamic_ncols=True)
+        self._k = 0
 
     def sample(self, t: float, k: int) -> None:
-        now = self._clock()
-        if now - self._last < 0.1:
-            return
-        self._last = now
-        frac = k / self._n
-        bar = "#" * int(30 * frac)
-        self.stream.write(f"\r[{bar:<30}] {100 * frac:5.1f}%  t = {t:.4f} s  wall {now - self._t0:6.1f} s")
-        self.stream.flush()
+        self._bar.update(k - self._k)
+        self._k = k
 
     def finish(self, result: RunResult) -> None:
-        self.stream.write("\r" + " " * 78 + "\r")
-        self.stream.flush()
+        self._bar.close()
 
 
 def format_summary(info: dict) -> str:
-    """One screen of text from a summary dict (see :func:`orchestrator.run.summary_dict`)."""
+    """One screen of text from a summary dict (see :func:`.run.summary_dict`)."""
     lines = [
         f"status           {info['status']}" + (f"  ({info['message']})" if info.get("message") else ""),
         f"simulated        {info['sim_time']:.6g} s in {info['steps']} steps of {info['step']:.3g} s",
@@ -95,6 +87,8 @@ def format_summary(info: dict) -> str:
     if info.get("wall_time") is not None:
         lines.append(f"wall time        {info['wall_time']:.3f} s   real-time factor {info['real_time_factor']:.3g} "
                      f"({'faster' if info['real_time_factor'] >= 1 else 'slower'} than real time)")
+    if info.get("settle_time"):
+        lines.append(f"settled          {info['settle_time']:.6g} s before the start (start = settle)")
     if info["peak"]:
         lines.append("peak displacement")
         for k, v in info["peak"].items():

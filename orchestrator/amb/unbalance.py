@@ -6,13 +6,12 @@ from pathlib import Path
 
 import numpy as np
 
-import models
-from components.actuator import Actuator, ActuatorParams
-from components.analysis.synchronous import estimate_unbalance, synchronous_amplitudes
-from components.rotor import RotorModel
-
-from .errors import UserError
-from .readback import read_signals
+from ...components.actuator import Actuator, ActuatorParams
+from ...components.analysis.synchronous import estimate_unbalance, synchronous_amplitudes
+from ...components.rotor import RotorModel
+from ...models import Machine, MachineError, machine_of
+from ..engine.errors import UserError
+from ..engine.readback import info, read_signals
 
 CH = ("1x", "2x", "1y", "2y")
 
@@ -69,9 +68,30 @@ def write_sync(mcaps: list[Path], png: Path, csv_path: Path | None) -> list[Path
     return files
 
 
-def balance(mcap: Path, f_from: float = 200.0, f_to: float = 540.0, noise: float = 0.0, modes: int = 3,
-            machine: str = "lantto", seed: int = 1, position_stiffness: float | None = None) -> dict:
-    """Balancing-plane unbalances [kg m] from a compensated run-up (Eq 47-50)."""
+def recorded_machine(mcap: Path) -> Machine:
+    """The machine folder of the system a recording was made of (its ``run`` metadata)."""
+    system = info(mcap)["metadata"].get("run", {}).get("system")
+    try:
+        m = machine_of(system) if system else None
+    except MachineError as e:
+        raise UserError(f"{mcap}: {e}; give the machine folder with --machine") from None
+    if m is None:
+        raise UserError(f"{mcap}: the recorded system {system or '(not recorded)'} is not in a machine folder; "
+                        f"give the machine folder with --machine")
+    return m
+
+
+def balance(mcap: Path, machine: Machine, f_from: float | None = None, f_to: float | None = None, noise: float = 0.0,
+            modes: int | None = None, seed: int = 1, position_stiffness: float | None = None) -> dict:
+    """Balancing-plane unbalances [kg m] from a compensated run-up (Eq 47-50).
+
+    The speed band and the number of modes default to the machine's ``[balance]`` table; the
+    position stiffness to the zero-load linearization of its actuator.
+    """
+    b = machine.section("balance")
+    f_from = b.get("from", 0.0) if f_from is None else f_from
+    f_to = b.get("to", float("inf")) if f_to is None else f_to
+    modes = b.get("modes", 2) if modes is None else modes
     _, rot = _load(mcap, ("/rotor",))
     rng = np.random.default_rng(seed)
     sig = {f"y_{c}": rot[f"y_{c}"] + (rng.normal(0.0, noise, rot["t"].size) if noise else 0.0) for c in CH}
@@ -81,11 +101,14 @@ def balance(mcap: Path, f_from: float = 200.0, f_to: float = 540.0, noise: float
         raise UserError(f"{mcap}: fewer than 3 windows between {f_from} and {f_to} Hz")
     # forward component in the rotating frame, per sensor end: (P_x + j P_y) / 2
     p_rot = np.column_stack([(ph["y_1x"] + 1j * ph["y_1y"]) / 2, (ph["y_2x"] + 1j * ph["y_2y"]) / 2])[m]
-    model = RotorModel.from_dict(models.load(machine, "rotor"))
+    model = RotorModel.from_dict(machine.load("rotor"))
+    if not 1 <= modes <= model.n:
+        raise UserError(f"--modes must be between 1 and the rotor's {model.n} modes, got {modes}")
     if position_stiffness is None:
-        position_stiffness = Actuator(ActuatorParams.from_dict(models.load(machine, "actuator"))).linearization()[1]
+        position_stiffness = Actuator(ActuatorParams.from_dict(machine.load("actuator"))).linearization()[1]
     U = estimate_unbalance(model, speed[m], p_rot, modes, position_stiffness)
     return {"planes": [{"plane": k + 1, "unbalance_gmm": abs(u) * 1e6, "phase_deg": float(np.degrees(np.angle(u))),
                         "correction_gmm": abs(u) * 1e6, "correction_phase_deg": float(np.degrees(np.angle(-u)))}
                        for k, u in enumerate(U)],
-            "U_bp": U, "speeds": int(m.sum()), "position_stiffness": position_stiffness}
+            "U_bp": U, "speeds": int(m.sum()), "position_stiffness": position_stiffness,
+            "from_hz": f_from, "to_hz": f_to, "modes": modes}

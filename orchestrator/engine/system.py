@@ -5,12 +5,19 @@ dependencies; an output without declared dependencies is assumed to depend on ev
 an instance whose outputs depend on an input is evaluated after the instance feeding that
 input. A cycle of such dependencies is an algebraic loop: reported with its members and
 links, or (``allow_loops``) kept in ``System.loops`` for the master to iterate.
+The engine knows no FMU by name: an application's own FMUs (source not a file) are found by
+the ``resolve`` callback it passes.
 """
 from __future__ import annotations
 
 import difflib
 from dataclasses import dataclass
+from graphlib import TopologicalSorter
 from pathlib import Path
+from typing import Callable
+
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components
 
 from .errors import UserError
 from .fmu import FmuInstance
@@ -29,24 +36,26 @@ class Link:
     scale: tuple[float, float] | None = None     # unit conversion: dst = a * src + b
 
 
-def resolve_source(path: Path, fmu_dir: Path | None) -> Path:
-    """Where the FMU of a component is: as written, or (for our own FMUs) in the build folder."""
-    if path.is_file():
-        return path
-    if fmu_dir is not None:
-        from fmus.build import FMUS
-        if path.stem in FMUS:
-            return fmu_dir / path.name
-    return path
+#: where a component's FMU is when its ``source`` is not a file (an application's own FMUs):
+#: called with (system structure, component name, resolved source path); None = not ours
+Resolver = Callable[[SystemStructure, str, Path], "Path | None"]
 
 
 class System:
-    """Instantiated FMUs of an SSP system, with parameters applied and links checked."""
+    """Instantiated FMUs of an SSP system, with parameters applied and links checked.
 
-    def __init__(self, structure: SystemStructure, fmu_dir: Path | None = None,
-                 swap: dict[str, Path] | None = None, allow_loops: bool = False):
+    ``swap`` replaces instances' FMUs; a swapped-in FMU's bindings to parameters it does not
+    have are dropped with one warning in ``self.warnings`` (``strict``: an error). ``resolve``
+    finds FMUs whose source is not a file (see :data:`Resolver`).
+    """
+
+    def __init__(self, structure: SystemStructure, resolve: Resolver | None = None,
+                 swap: dict[str, Path] | None = None, allow_loops: bool = False, strict: bool = False):
         self.structure = structure
         self.allow_loops = allow_loops
+        self.strict = strict
+        self.swapped = set(swap or {})
+        self.warnings: list[str] = []
         self.instances: dict[str, FmuInstance] = {}
         for name in swap or {}:
             if name not in structure.components:
@@ -55,7 +64,12 @@ class System:
                 raise UserError(f"swap: no instance named {name!r}{hint} (instances: {', '.join(structure.components)})")
         try:
             for name, comp in structure.components.items():
-                path = Path(swap[name]) if swap and name in swap else resolve_source(comp.path, fmu_dir)
+                if name in self.swapped:
+                    path = Path(swap[name])
+                elif not comp.path.is_file() and resolve is not None:
+                    path = resolve(structure, name, comp.path) or comp.path
+                else:
+                    path = comp.path
                 self.instances[name] = FmuInstance(name, path)
             self.links = [self._check(c) for c in structure.connections]
             self._check_parameters()
@@ -83,58 +97,46 @@ class System:
         return Link(c.start_element, sv.name, c.end_element, dv.name, scale)
 
     def _check_parameters(self) -> None:
+        dropped = []
         for name, comp in self.structure.components.items():
             inst = self.instances[name]
             for p in comp.parameters:
+                if p not in inst.variables and name in self.swapped and not self.strict:
+                    dropped.append(f"{name}.{p}")
+                    continue
                 v = inst.var(p)
                 if v.causality not in ("parameter", "input"):
                     raise UserError(f"component {name!r}: {p} is an {v.causality}; only parameters and inputs can be bound")
+        if dropped:
+            self.warnings.append(f"bindings the swapped-in FMU does not have, dropped: {', '.join(dropped)}")
 
     def _order(self) -> list[str]:
         """Instances sorted so that feedthrough sources come first; sets ``self.loops``.
 
-        The strongly connected components of the feedthrough graph (Tarjan) come out in
-        dependency order; a component of more than one instance, or an instance feeding itself
-        through feedthrough, is an algebraic loop. ``self.loops`` lists them (members in
-        evaluation order); unless ``allow_loops``, the first is reported as an error.
+        The strongly connected components of the feedthrough graph (scipy.sparse.csgraph) are
+        put in dependency order (graphlib); a component of more than one instance, or an
+        instance feeding itself through feedthrough, is an algebraic loop. ``self.loops`` lists
+        them (members in declaration order); unless ``allow_loops``, the first is an error.
         """
-        deps: dict[str, set[str]] = {n: set() for n in self.instances}
+        names = list(self.instances)
+        pos = {n: i for i, n in enumerate(names)}
+        deps: dict[str, set[str]] = {n: set() for n in names}
         via: dict[tuple[str, str], list[str]] = {}
         for l in self.links:
             ft = self.instances[l.dst].feedthrough
             if any(d is None or l.dst_var in d for d in ft.values()):
                 deps[l.dst].add(l.src)
                 via.setdefault((l.src, l.dst), []).append(f"{l.src}.{l.src_var} -> {l.dst}.{l.dst_var}")
-        index: dict[str, int] = {}
-        low: dict[str, int] = {}
-        stack: list[str] = []
-        on_stack: set[str] = set()
-        comps: list[list[str]] = []
-
-        def strong(v: str) -> None:
-            index[v] = low[v] = len(index)
-            stack.append(v)
-            on_stack.add(v)
-            for w in sorted(deps[v]):
-                if w not in index:
-                    strong(w)
-                    low[v] = min(low[v], low[w])
-                elif w in on_stack:
-                    low[v] = min(low[v], index[w])
-            if low[v] == index[v]:
-                comp = []
-                while True:
-                    w = stack.pop()
-                    on_stack.discard(w)
-                    comp.append(w)
-                    if w == v:
-                        break
-                decl = list(self.instances)
-                comps.append(sorted(comp, key=decl.index))
-
-        for n in self.instances:
-            if n not in index:
-                strong(n)
+        edges = [(pos[s], pos[d]) for d, srcs in deps.items() for s in srcs]
+        graph = csr_matrix(([1] * len(edges), ([e[0] for e in edges], [e[1] for e in edges])),
+                           shape=(len(names), len(names)))
+        _, label = connected_components(graph, directed=True, connection="strong")
+        members: dict[int, list[str]] = {}
+        for n in names:
+            members.setdefault(int(label[pos[n]]), []).append(n)
+        sorter = TopologicalSorter({c: {int(label[pos[s]]) for n in m for s in deps[n]} - {c}
+                                    for c, m in members.items()})
+        comps = [members[c] for c in sorter.static_order()]
         self.loops = [c for c in comps if len(c) > 1 or c[0] in deps[c[0]]]
         if self.loops and not self.allow_loops:
             c = self.loops[0]

@@ -6,11 +6,15 @@ Example (see ``models/lantto/hammer.toml``)::
     start_time = 0.0               # [s]
     stop_time = 0.3                # [s]
     step = 1e-5                    # macro step [s]
-    start = "levitated"            # or "rest": initialize at the levitated static equilibrium
+    start = "levitated"            # "rest", "settle" (see settle.py) or an application's initializer
+                                   # (the AMB layer's "levitated": our FMUs at their static equilibrium)
     coupling = "gauss-seidel"      # or "jacobi" (libcosim/ecos ordering, see master.py)
     algebraic_loops = "error"      # or "iterate": fixed-point iteration at each communication point
     loop_tolerance = 1e-12         # relative change of the loop's outputs that ends the iteration
     loop_max_iterations = 100
+    [settle]                       # optional, for start = "settle" (see settle.py)
+    outputs = ["rotor.y_*"]
+    tolerance = 1e-8
     [steps]                        # optional: integer multiples of the macro step per instance
     controller = 1
     [swap]                         # optional: replace an instance's FMU (path relative to this file)
@@ -60,6 +64,16 @@ class Event:
         return f"{self.kind} on {self.instance}.{self.variable} at t = {self.time:g} s ({a})"
 
 
+@dataclass(frozen=True)
+class SettleConfig:
+    """``[settle]``: which outputs must settle, how far [their unit], over what window and limit [s]."""
+
+    outputs: list[str] | None = None
+    tolerance: float = 1e-8
+    window: float = 0.05
+    time_limit: float = 5.0
+
+
 @dataclass
 class RunConfig:
     file: Path
@@ -79,6 +93,7 @@ class RunConfig:
     log_variables: dict[str, list[str]] | None = None
     output: Path | None = None
     swap: dict[str, Path] = field(default_factory=dict)
+    settle: SettleConfig = field(default_factory=SettleConfig)
 
 
 def _num(d: dict, key: str, where: str, default=None) -> float:
@@ -90,6 +105,22 @@ def _num(d: dict, key: str, where: str, default=None) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise UserError(f"{where}: '{key}' must be a number, got {v!r}")
     return float(v)
+
+
+def _settle(d: dict, where: str) -> SettleConfig:
+    if not isinstance(d, dict):
+        raise UserError(f"{where} must be a table")
+    unknown = set(d) - {"outputs", "tolerance", "window", "time_limit"}
+    if unknown:
+        raise UserError(f"{where}: unknown key(s) {', '.join(sorted(unknown))} (known: outputs, tolerance, window, time_limit)")
+    outs = d.get("outputs")
+    if outs is not None and (not isinstance(outs, list) or not all(isinstance(o, str) and "." in o for o in outs)):
+        raise UserError(f"{where}: outputs must be a list of 'instance.variable' patterns, got {outs!r}")
+    s = SettleConfig(outs, _num(d, "tolerance", where, 1e-8), _num(d, "window", where, 0.05),
+                     _num(d, "time_limit", where, 5.0))
+    if s.tolerance <= 0 or s.window <= 0 or s.time_limit < s.window:
+        raise UserError(f"{where}: tolerance and window must be positive and time_limit at least one window")
+    return s
 
 
 def read_run(file: Path | str) -> RunConfig:
@@ -104,7 +135,7 @@ def read_run(file: Path | str) -> RunConfig:
         raise UserError(f"{file}: malformed TOML ({e})") from None
     where = str(file)
     known = {"system", "start_time", "stop_time", "step", "start", "steps", "parameters", "events", "log", "output",
-             "description", "swap", "coupling", "algebraic_loops", "loop_tolerance", "loop_max_iterations"}
+             "description", "swap", "settle", "coupling", "algebraic_loops", "loop_tolerance", "loop_max_iterations"}
     unknown = set(d) - known
     if unknown:
         raise UserError(f"{where}: unknown key(s) {', '.join(sorted(unknown))} (known: {', '.join(sorted(known))})")
@@ -118,8 +149,9 @@ def read_run(file: Path | str) -> RunConfig:
     if cfg.stop_time <= cfg.start_time:
         raise UserError(f"{where}: stop_time {cfg.stop_time} must be after start_time {cfg.start_time}")
     cfg.start = d.get("start", "rest")
-    if cfg.start not in ("rest", "levitated"):
-        raise UserError(f"{where}: start must be 'rest' or 'levitated', got {cfg.start!r}")
+    if not isinstance(cfg.start, str) or not cfg.start.isidentifier():
+        raise UserError(f"{where}: start must be a name such as 'rest', 'settle' or 'levitated', got {cfg.start!r}")
+    cfg.settle = _settle(d.get("settle", {}), f"{where}: settle")
     cfg.coupling = d.get("coupling", "gauss-seidel")
     if cfg.coupling not in ("gauss-seidel", "jacobi"):
         raise UserError(f"{where}: coupling must be 'gauss-seidel' or 'jacobi', got {cfg.coupling!r}")

@@ -1,0 +1,38 @@
+"""Our FMUs for the engine: the resolver that finds (and builds when needed) the FMUs of a
+machine in the per-user cache, for systems whose component sources are not files.
+
+A component whose ``source`` names one of our model identifiers (``resources/AmbRotor.fmu``, ...)
+and does not exist as a file is built for the machine folder that holds the system (its
+``machine.toml``). Only the FMUs a system uses are built.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from ...fmus.build import FMUS, ensure
+from ...models import MachineError, machine_of
+from ..engine.errors import UserError
+from ..engine.ssp import SystemStructure
+
+
+class OurFmus:
+    """Resolver (see :data:`orchestrator.engine.system.Resolver`) for FMI ``fmi`` builds."""
+
+    def __init__(self, fmi: int = 2, quiet: bool = True):
+        self.fmi, self.quiet = fmi, quiet
+
+    def __call__(self, structure: SystemStructure, name: str, path: Path) -> Path | None:
+        ident = path.stem
+        if ident not in FMUS:
+            return None
+        try:
+            m = machine_of(structure.file)
+        except MachineError as e:
+            raise UserError(str(e)) from None
+        if m is None:
+            raise UserError(f"component {name!r}: {path} does not exist, and {structure.file.parent} is not a machine "
+                            f"folder (no machine.toml) to build {ident} for")
+        try:
+            return ensure(m, [ident], fmi=self.fmi, quiet=self.quiet)[ident]
+        except (ValueError, MachineError) as e:
+            raise UserError(f"component {name!r}: cannot build {ident} for machine {m.name!r}: {e}") from None

@@ -1,0 +1,284 @@
+"""Fixed-step co-simulation master with per-instance integer step multiples.
+
+At every communication point t_k = t0 + k h:
+
+1. *manipulate*: manipulators apply parameter events and announce events (:mod:`.events`);
+2. *communicate*: the coupling algorithm (:mod:`.algorithms`) sets the inputs of the instances
+   due at k (k % multiple == 0) and reads their outputs; instances not due hold their last
+   outputs (sample and hold);
+3. *observe*: observers record t_k (every ``log.every``-th point);
+4. *step*: every due instance does ``doStep(t_k, multiple h)`` with its inputs held.
+
+Initialization (:meth:`Simulation.initialize`): set up every FMU, apply the ``.ssd`` bindings and
+the run file's ``[parameters]``, run the start initializer in initialization mode (``rest``: none;
+others, such as the AMB layer's ``levitated``, are given by the application), exit
+initialization; ``start = "settle"`` then steps the loop with events held off until the chosen
+outputs settle (:mod:`.settle`), and the run's clock starts at ``start_time`` from there.
+"""
+from __future__ import annotations
+
+import fnmatch
+import math
+import time as _time
+from typing import Callable, Mapping
+
+from .algorithms import algorithm_for
+from .errors import UserError
+from .events import InputManipulator, ScheduledEvents
+from .fmu import FmuInstance, RealBatch
+from .observer import Channel, Observer, RunInfo, RunResult
+from .plan import Converted, Copy, Diverged, InputBatch, InstancePlan, Manipulated, StepPlan
+from .runfile import RunConfig
+from .settle import settle
+from .system import System
+
+#: a start initializer: called in initialization mode, returns {instance: {variable: value}} to set
+Initializer = Callable[[Mapping[str, FmuInstance]], dict[str, dict[str, object]]]
+
+BUILT_IN_STARTS = ("rest", "settle")
+
+
+class Simulation:
+    """A configured run of a loaded system."""
+
+    def __init__(self, system: System, cfg: RunConfig, initializers: Mapping[str, Initializer] | None = None):
+        self.system = system
+        self.cfg = cfg
+        self.h = cfg.step
+        self.t0 = cfg.start_time
+        self.initializers = dict(initializers or {})
+        self.warnings: list[str] = list(system.warnings)
+        self.nsteps = int(round((cfg.stop_time - cfg.start_time) / cfg.step))
+        if abs(self.nsteps * cfg.step - (cfg.stop_time - cfg.start_time)) > 1e-9 * cfg.step * max(self.nsteps, 1):
+            raise UserError(f"stop_time - start_time = {cfg.stop_time - cfg.start_time:g} s is not a whole number of steps of {cfg.step:g} s")
+        if cfg.start not in BUILT_IN_STARTS and cfg.start not in self.initializers:
+            known = ", ".join([*BUILT_IN_STARTS, *self.initializers])
+            raise UserError(f"{cfg.file}: start = {cfg.start!r} is not known here (known: {known})")
+        inst = system.instances
+        for name in list(cfg.steps) + list(cfg.parameters):
+            if name not in inst:
+                raise UserError(f"{cfg.file}: no instance named {name!r} (instances: {', '.join(inst)})")
+        self.parameters = self._run_parameters()
+        self.mult = {n: cfg.steps.get(n, 1) for n in inst}
+        for e in cfg.events:
+            if e.instance not in inst:
+                raise UserError(f"event {e.describe()}: no instance named {e.instance!r} (instances: {', '.join(inst)})")
+            v = inst[e.instance].var(e.variable)
+            if e.kind == "parameter":
+                if v.causality != "parameter" or v.variability != "tunable":
+                    raise UserError(f"event {e.describe()}: {e.instance}.{e.variable} is not a tunable parameter")
+            elif v.causality != "input" or v.kind != "real":
+                raise UserError(f"event {e.describe()}: {e.instance}.{e.variable} is not a Real/Float input")
+        self.channels = self._log_spec()
+        self._build_outputs()
+        self.start_values: dict[str, dict[str, object]] = {}
+        self.settle_time = 0.0          # [s] FMU time spent settling before the run's clock started
+        self._plan: StepPlan | None = None
+
+    # ---- set-up -----------------------------------------------------------------------
+    def _run_parameters(self) -> dict[str, dict]:
+        """The run file's [parameters]; those a swapped-in FMU lacks are dropped (or refused)."""
+        out, dropped = {}, []
+        for n, values in self.cfg.parameters.items():
+            fmu = self.system.instances[n]
+            out[n] = {}
+            for p, v in values.items():
+                if p not in fmu.variables and n in self.system.swapped and not self.system.strict:
+                    dropped.append(f"{n}.{p}")
+                    continue
+                var = fmu.var(p)
+                if var.causality not in ("parameter", "input"):
+                    raise UserError(f"parameters.{n}.{p}: {p} is an {var.causality}, not a parameter or input")
+                out[n][p] = v
+        if dropped:
+            self.warnings.append(f"run-file parameters the swapped-in FMU does not have, dropped: {', '.join(dropped)}")
+        return out
+
+    def _log_spec(self) -> dict[str, list[str]]:
+        inst = self.system.instances
+        spec = self.cfg.log_variables
+        out = {}
+        for name in (spec or {}):
+            if name not in inst:
+                raise UserError(f"log.variables: no instance named {name!r} (instances: {', '.join(inst)})")
+        for name, fmu in inst.items():
+            outputs = [n for n in fmu.names("output") if fmu.var(n).kind in ("real", "integer", "boolean")]
+            if spec is None:
+                out[name] = outputs
+                continue
+            pats = spec.get(name, [])
+            for p in pats:
+                if not any(fnmatch.fnmatchcase(n, p) for n in outputs):
+                    raise UserError(f"log.variables.{name}: {p!r} matches no numeric output of {name} (outputs: {', '.join(outputs)})")
+            chosen = [n for n in outputs if any(fnmatch.fnmatchcase(n, p) for p in pats)]
+            if chosen:
+                out[name] = chosen
+        return out
+
+    def _split(self, n: str, names: list[str]) -> tuple[list[str], list[str]]:
+        """(doubles, every other type) of instance n's ``names``."""
+        fmu = self.system.instances[n]
+        return [v for v in names if fmu.var(v).is_double], [v for v in names if not fmu.var(v).is_double]
+
+    def _build_outputs(self) -> None:
+        """Output buffers: logged outputs first, in channel order, then those only links need."""
+        inst = self.system.instances
+        needed = {n: list(self.channels.get(n, [])) for n in inst}
+        for l in self.system.links:
+            if l.src_var not in needed[l.src]:
+                needed[l.src].append(l.src_var)
+        self.out, self.out_typed = {}, {}
+        for n in inst:
+            doubles, others = self._split(n, needed[n])
+            self.out[n], self.out_typed[n] = RealBatch(inst[n], doubles), inst[n].batch(others)
+        self.log_channels = []
+        for n, names in self.channels.items():
+            fmu = inst[n]
+            real, typed = self._split(n, names)
+            self.log_channels.append(Channel(
+                n, real, [self.out[n].names.index(v) for v in real], self.out[n].values,
+                [fmu.var(v).unit for v in real], [fmu.var(v).description for v in real],
+                typed, [self.out_typed[n].names.index(v) for v in typed], self.out_typed[n].values,
+                [fmu.var(v).unit for v in typed], [fmu.var(v).description for v in typed]))
+
+    def _build_plan(self) -> StepPlan:
+        """Input batches per instance (split early/late by the coupling algorithm) and the loops."""
+        inst, order = self.system.instances, self.system.order
+        pos = {n: i for i, n in enumerate(order)}
+        self.algorithm = algorithm_for(self.cfg.coupling, bool(self.system.loops))
+        manip: dict[tuple[str, str], list] = {}
+        for e in self.cfg.events:
+            if e.kind != "parameter":
+                manip.setdefault((e.instance, e.variable), []).append(e)
+        src_of = {(l.dst, l.dst_var): l for l in self.system.links}
+        eps = self.h * 1e-3
+
+        def source(l):
+            if inst[l.src].var(l.src_var).is_double:
+                return self.out[l.src].values, self.out[l.src].names.index(l.src_var)
+            return self.out_typed[l.src].values, self.out_typed[l.src].names.index(l.src_var)
+
+        plans = []
+        for n in order:
+            ft = not all(d is not None and not d for d in inst[n].feedthrough.values())
+            early, late = [], []
+            inputs = [v for (d, v) in src_of if d == n] + [v for (d, v) in manip if d == n and (d, v) not in src_of]
+            for v in inputs:
+                l = src_of.get((n, v))
+                (early if self.algorithm.early(pos[l.src] if l else -1, pos[n], ft) else late).append(v)
+            phases = []
+            for names in (early, late):
+                batches = []
+                for names_of_type in self._split(n, names):
+                    if not names_of_type:
+                        continue
+                    batch = inst[n].batch(names_of_type)
+                    copies, converted, manipulated = [], [], []
+                    for j, v in enumerate(batch.names):
+                        l = src_of.get((n, v))
+                        src, si = source(l) if l is not None else (None, None)
+                        if (n, v) in manip:
+                            base = 0.0 if l is not None else float(inst[n].get_value(v))
+                            manipulated.append(Manipulated(j, src, si, base, InputManipulator(manip[(n, v)], eps)))
+                        elif l.scale is not None:
+                            converted.append(Converted(j, src, si, *l.scale))
+                        else:
+                            copies.append(Copy(j, src, si))
+                    batches.append(InputBatch(batch, copies, converted, manipulated))
+                phases.append(batches)
+            plans.append(InstancePlan(inst[n], self.out[n], self.out_typed[n], self.mult[n], *phases))
+        loops = [[pos[m] for m in lp] for lp in self.system.loops] if self.cfg.coupling != "jacobi" else []
+        plan = StepPlan(plans, loops, self.cfg.loop_tolerance, self.cfg.loop_max_iterations)
+        self.algorithm.setup(plan)
+        return plan
+
+    # ---- initialization ----------------------------------------------------------------
+    def initialize(self) -> dict[str, dict[str, object]]:
+        """Set up, apply bindings and run parameters, run the start initializer, exit initialization.
+
+        Returns the start values the initializer applied (empty for ``rest`` and ``settle``).
+        """
+        sysd = self.system.structure
+        inst = self.system.instances
+        settle_limit = self.cfg.settle.time_limit if self.cfg.start == "settle" else 0.0
+        for n, fmu in inst.items():
+            fmu.setup(self.t0, self.t0 + settle_limit + self.nsteps * self.h)
+            for p, v in sysd.components[n].parameters.items():
+                if p in fmu.variables:          # System has dropped (or refused) the others
+                    fmu.set_value(p, v)
+            for p, v in self.parameters.get(n, {}).items():
+                fmu.set_value(p, v)
+        for fmu in inst.values():
+            fmu.enter_init()
+        applied = {}
+        if self.cfg.start in self.initializers:
+            applied = self.initializers[self.cfg.start](inst)
+            for n, vals in applied.items():
+                for p, v in vals.items():
+                    inst[n].set_value(p, v)
+        for fmu in inst.values():
+            fmu.exit_init()
+        self.start_values = applied
+        self._plan = self._build_plan()
+        if self.cfg.start == "settle":
+            self.settle_time = settle(self._plan, self.algorithm, self.cfg.settle, self.t0, self.h)
+        return applied
+
+    # ---- stepping -------------------------------------------------------------------
+    def run(self, observers: list[Observer] = ()) -> RunResult:
+        """Step from start to stop time; observers always see ``finish`` (also on error)."""
+        if self._plan is None:
+            raise RuntimeError("Simulation.run before initialize")
+        observers = list(observers)
+        self._observers = observers
+        info = RunInfo(self.system, self.cfg, self.log_channels, self.h, self.t0, self.nsteps, dict(self.mult),
+                       self.emit)
+        for o in observers:
+            o.start(info)
+        for w in self.warnings:
+            self.emit(self.t0, "WARNING", w)
+        if self.cfg.start == "settle":
+            self.emit(self.t0, "INFO", f"start = settle: settled after {self.settle_time:.6g} s with events held off "
+                                       f"(FMU time = run time + {self.settle_time:.6g} s)")
+        inst = self.system.instances
+        manipulators = [ScheduledEvents(self.cfg.events, lambda n, v, x: inst[n].set_value(v, x), self.emit,
+                                        self.h * 1e-3)]
+        instances = self._plan.instances
+        communicate = self.algorithm.communicate
+        h, t0, N, offset = self.h, self.t0, self.nsteps, self.settle_time
+        multirate = any(p.multiple != 1 for p in instances)
+        every = self.cfg.log_every
+        samplers = [o.sample for o in observers]
+        status, message, k = "ok", "", 0
+        wall0 = _time.perf_counter()
+        try:
+            for k in range(N + 1):
+                t = t0 + k * h
+                for m in manipulators:
+                    m.before_step(t)
+                due = [p for p in instances if k % p.multiple == 0] if multirate else instances
+                communicate(t, due)
+                if k % every == 0:
+                    for sample in samplers:
+                        sample(t, k)
+                if k == N:
+                    break
+                for p in due:
+                    p.do_step(t + offset, p.multiple * h)
+        except Diverged as e:
+            status, message = "diverged", str(e)
+        except KeyboardInterrupt:
+            status, message = "interrupted", f"interrupted at t = {t0 + k * h:.6g} s"
+        except Exception as e:  # a failing FMU: report, finish the recording
+            status, message = "error", f"{type(e).__name__}: {e}"
+        result = RunResult(status, message, k, k * h, _time.perf_counter() - wall0)
+        if status != "ok":
+            self.emit(t0 + k * h, "ERROR" if status != "interrupted" else "WARNING", message)
+        for o in observers:
+            o.finish(result)
+        return result
+
+    def emit(self, t: float, level: str, message: str) -> None:
+        """Report an event to every observer of the current run."""
+        for o in getattr(self, "_observers", ()):
+            o.event(t, level, message)

@@ -1,0 +1,77 @@
+"""Observers watch a run: recorders (MCAP, memory), statistics, progress, flag events.
+
+Call order, for every run: ``start(run)`` once before the first communication point,
+``sample(t, k)`` at every logged communication point (the logged outputs are in the channel
+buffers), ``event(t, level, message)`` whenever something is reported, ``finish(result)``
+always, also when the run fails or is interrupted. An observer reads values through the
+:class:`Channel` buffers and reports through :meth:`RunInfo.emit`; it needs nothing else of the
+simulation.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+
+@dataclass
+class Channel:
+    """What is logged of one instance: names and positions in its output buffers.
+
+    ``buffer[index[j]]`` is the current value of the double ``names[j]``;
+    ``extra_buffer[extra_index[j]]`` that of the Integer/Boolean/Float32 ``extra_names[j]``.
+    """
+
+    instance: str
+    names: list[str]
+    index: list[int]
+    buffer: object
+    units: list[str] = field(default_factory=list)
+    descriptions: list[str] = field(default_factory=list)
+    extra_names: list[str] = field(default_factory=list)
+    extra_index: list[int] = field(default_factory=list)
+    extra_buffer: list = field(default_factory=list)
+    extra_units: list[str] = field(default_factory=list)
+    extra_descriptions: list[str] = field(default_factory=list)
+
+
+@dataclass
+class RunResult:
+    status: str             # "ok", "diverged", "error", "interrupted"
+    message: str
+    steps: int
+    sim_time: float         # simulated duration [s]
+    wall_time: float        # [s]
+
+    @property
+    def real_time_factor(self) -> float:
+        """Simulated seconds per wall-clock second (> 1: faster than real time)."""
+        return self.sim_time / self.wall_time if self.wall_time > 0 else math.inf
+
+
+@dataclass(frozen=True)
+class RunInfo:
+    """What an observer may know of a run (given to :meth:`Observer.start`)."""
+
+    system: object                      # the loaded :class:`~.system.System`
+    config: object                      # the :class:`~.runfile.RunConfig`
+    channels: list[Channel]
+    h: float                            # macro step [s]
+    t0: float                           # start time [s]
+    nsteps: int
+    multiples: dict[str, int]           # instance -> step multiple
+    emit: Callable[[float, str, str], None]   # report (t, level, message) to every observer
+
+    @property
+    def log_interval(self) -> float:
+        """Time between two logged samples [s]."""
+        return self.h * self.config.log_every
+
+
+class Observer:
+    """Records or reports a run. Every hook is optional (see the module docstring)."""
+
+    def start(self, run: RunInfo) -> None: ...
+    def sample(self, t: float, k: int) -> None: ...
+    def event(self, t: float, level: str, message: str) -> None: ...
+    def finish(self, result: RunResult) -> None: ...
