@@ -249,13 +249,14 @@ class Simulation:
         multirate = any(p.multiple != 1 for p in instances)
         every = self.cfg.log_every
         samplers = [o.sample for o in observers]
+        before = [m.before_step for m in manipulators]
         status, message, k = "ok", "", 0
         wall0 = _time.perf_counter()
         try:
             for k in range(N + 1):
                 t = t0 + k * h
-                for m in manipulators:
-                    m.before_step(t)
+                for manipulate in before:
+                    manipulate(t)
                 due = [p for p in instances if k % p.multiple == 0] if multirate else instances
                 communicate(t, due)
                 if k % every == 0:

@@ -7,8 +7,8 @@ point is read); the plan holds both as :class:`InputBatch` es, one FMI set call 
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+from math import isfinite
 from typing import Callable
 
 from .fmu import FmuInstance, RealBatch, TypedBatch
@@ -97,8 +97,8 @@ class InstancePlan:
     def read(self, t: float) -> None:
         """Read the outputs into their buffers; raise :class:`Diverged` on a non-finite double."""
         vals = self._get()
-        if not math.isfinite(sum(vals[:])):           # a slice converts in C, 5x faster than iterating
-            bad = [n for n, x in zip(self.outputs.names, vals) if not math.isfinite(x)]
+        if not isfinite(sum(vals[:])):           # a slice converts in C, 5x faster than iterating
+            bad = [n for n, x in zip(self.outputs.names, vals) if not isfinite(x)]
             raise Diverged(f"{self.name} output(s) {', '.join(bad)} not finite at t = {t:.9g} s")
         if self._tget is not None:
             self._tget()

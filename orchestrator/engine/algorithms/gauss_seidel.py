@@ -19,7 +19,9 @@ class GaussSeidel:
 
     def communicate(self, t: float, due: list[InstancePlan]) -> None:
         for p in due:
-            p.set_early(t)
+            for b in p.early:           # (p.set_early inlined: this runs every macro step)
+                b.apply(t)
             p.read(t)
         for p in due:
-            p.set_late(t)
+            for b in p.late:
+                b.apply(t)

@@ -20,4 +20,5 @@ class Jacobi:
         for p in due:
             p.read(t)
         for p in due:
-            p.set_late(t)
+            for b in p.late:
+                b.apply(t)
