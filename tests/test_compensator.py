@@ -76,3 +76,25 @@ def test_fig45_compensation_removes_the_synchronous_control_current(tmp_path, fm
     after = np.abs(ctl["i_ref_2x"][t > 1.4]).max()
     assert before > 1.0 and after < before / 5
     assert s["/compensator"]["updates"][-1] >= 11
+
+
+@pytest.mark.slow
+def test_balance_refuses_a_constant_speed_recording(run_file, tmp_path, fmu_dir):
+    """One speed cannot separate three balancing planes: a clear error (it gave 1e11 g mm)."""
+    run = run_file("""stop_time = 0.5
+step = 2e-5
+start = "levitated"
+[parameters.rotor]
+Omega = 2387.610416728243
+unbalance_1 = 8e-4
+[parameters.actuator]
+linear = true
+[parameters.controller]
+Ts = 2e-5
+[log]
+variables = { rotor = ["y_*", "beta"] }
+""")
+    out = tmp_path / "const.mcap"
+    assert cli("run", str(run), "-o", str(out), "-q").returncode == 0
+    r = cli("balance", str(out), "--machine", str(LANTTO), "--from", "370", "--to", "390")
+    assert r.returncode == 2 and "do not separate 3 balancing planes" in r.stderr and "Traceback" not in r.stderr, r.stderr

@@ -32,8 +32,9 @@ def test_a_forbidden_import_is_caught(tmp_path):
 
 def test_installed_under_one_namespace():
     import amb_cosim.orchestrator.engine as engine
-    site = Path(engine.__file__).resolve().parents[2]
-    assert site.name == "amb_cosim" and ROOT not in Path(engine.__file__).resolve().parents
+    f = Path(engine.__file__).resolve()
+    site = f.parents[2]
+    assert site.name == "amb_cosim" and site.parent.name == "site-packages", f
+    assert str(ROOT) not in sys.path and not f.is_relative_to(ROOT / "orchestrator")
     for name in ("models", "components", "fmus", "orchestrator"):
         assert not (site.parent / name).exists(), f"top-level {name} installed"
-        assert str(ROOT) not in sys.path

@@ -7,13 +7,16 @@ from pathlib import Path
 import numpy as np
 
 from ...components.actuator import Actuator, ActuatorParams
-from ...components.analysis.synchronous import estimate_unbalance, synchronous_amplitudes
+from ...components.analysis.synchronous import balancing_matrix, estimate_unbalance, synchronous_amplitudes
 from ...components.rotor import RotorModel
 from ...models import Machine, MachineError, machine_of
 from ..engine.errors import UserError
 from ..engine.readback import info, read_signals
 
 CH = ("1x", "2x", "1y", "2y")
+#: largest condition number of the influence matrix T accepted: beyond it the planes are not
+#: separated by the speeds used (constant speed gives ~1e5 and unbalances of 1e11 g mm)
+MAX_CONDITION = 1e4
 
 
 def _load(mcap: Path, topics=("/rotor", "/controller")):
@@ -106,6 +109,11 @@ def balance(mcap: Path, machine: Machine, f_from: float | None = None, f_to: flo
         raise UserError(f"--modes must be between 1 and the rotor's {model.n} modes, got {modes}")
     if position_stiffness is None:
         position_stiffness = Actuator(ActuatorParams.from_dict(machine.load("actuator"))).linearization()[1]
+    cond = np.linalg.cond(balancing_matrix(model, speed[m], modes, position_stiffness))
+    if not cond < MAX_CONDITION:
+        raise UserError(f"{mcap}: the {int(m.sum())} speeds used ({speed[m].min():.1f}-{speed[m].max():.1f} Hz) do not "
+                        f"separate {model.B_bal.shape[1]} balancing planes with {modes} modes (condition number of T "
+                        f"{cond:.3g}); balance needs a run-up over a speed band, or fewer modes")
     U = estimate_unbalance(model, speed[m], p_rot, modes, position_stiffness)
     return {"planes": [{"plane": k + 1, "unbalance_gmm": abs(u) * 1e6, "phase_deg": float(np.degrees(np.angle(u))),
                         "correction_gmm": abs(u) * 1e6, "correction_phase_deg": float(np.degrees(np.angle(-u)))}
