@@ -11,10 +11,12 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from ..models import SHIPPED, MachineError, machine
-from .engine.errors import UserError
+from .engine.errors import (EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_FMU_FAILURE, EXIT_OK, EXIT_SIGINT, EXIT_SIGTERM,
+                            FmuFailure, UserError)
+
+EXIT_CODES = (f"exit codes: {EXIT_OK} ok, {EXIT_DIVERGED} diverged or a limit reached, {EXIT_BAD_INPUT} bad input, "
+              f"{EXIT_FMU_FAILURE} FMU failure, {EXIT_SIGINT} stopped by SIGINT (Ctrl-C), {EXIT_SIGTERM} stopped by SIGTERM")
 
 
 def _build(a) -> int:
@@ -43,10 +45,14 @@ def _run(a) -> int:
     swap = _swaps(a.swap)
     obs = [Progress()] if sys.stderr.isatty() and not a.quiet else []
     summary, out = run_file(a.run, a.output, observers=obs, swap=swap, strict=a.strict, start=a.start,
-                            extensions=amb_extensions(a.fmi, quiet=False))
+                            extensions=amb_extensions(a.fmi, quiet=False), stop=a.stop)
     print(format_summary(summary))
     print(f"recording        {out}")
-    return 0 if summary["status"] == "ok" else 1
+    if summary["status"] != "ok":
+        print(f"amb-cosim: {summary['status']}: {summary['message']} (recording finished: {out})", file=sys.stderr)
+    if summary["signal"]:
+        return EXIT_SIGTERM if summary["signal"] == "SIGTERM" else EXIT_SIGINT
+    return EXIT_OK if summary["status"] == "ok" else EXIT_DIVERGED
 
 
 def _export_ssp(a) -> int:
@@ -122,6 +128,7 @@ def _analyze(a) -> int:
 
 
 def _describe(a) -> int:
+    import numpy as np
     from .amb.describe import describe, write
     try:
         vmax = [float(x) for x in a.vmax.split(",")]
@@ -172,7 +179,8 @@ def _balance(a) -> int:
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="amb-cosim", description="Co-simulation of active-magnetic-bearing rotor systems (FMI, SSP, MCAP)")
+    p = argparse.ArgumentParser(prog="amb-cosim", description="Co-simulation of active-magnetic-bearing rotor systems (FMI, SSP, MCAP)",
+                                epilog=EXIT_CODES)
     sub = p.add_subparsers(dest="cmd", required=True)
     b = sub.add_parser("build", help="build the rotor, actuator, controller and compensator FMUs of a machine")
     b.add_argument("--machine", default=str(SHIPPED), help="machine folder (with machine.toml; default: the shipped Lantto machine)")
@@ -180,7 +188,7 @@ def parser() -> argparse.ArgumentParser:
                    help="FMI version: 2 (pythonfmu, default) or 3 (pythonfmu3)")
     b.add_argument("--dest", help="output folder (default: the per-user FMU cache, $AMB_COSIM_FMU_DIR to move it)")
     b.set_defaults(func=_build)
-    r = sub.add_parser("run", help="run a run file (TOML) and record it to MCAP")
+    r = sub.add_parser("run", help="run a run file (TOML) and record it to MCAP", epilog=EXIT_CODES)
     r.add_argument("run", help="run file, e.g. models/lantto/hammer.toml")
     r.add_argument("-o", "--output", help="MCAP file to write (default: from the run file)")
     r.add_argument("--swap", action="append", metavar="INSTANCE=FMU", help="replace one component's FMU for this run")
@@ -240,13 +248,21 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
+        if args.cmd == "run":       # signals from here on stop the run at a step boundary
+            from .engine.run import deferred_signals
+            args.stop = []
+            with deferred_signals(args.stop):
+                return args.func(args)
         return args.func(args)
     except (UserError, MachineError) as e:
         print(f"amb-cosim: error: {e}", file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
+    except FmuFailure as e:
+        print(f"amb-cosim: FMU failure: {e}", file=sys.stderr)
+        return EXIT_FMU_FAILURE
     except KeyboardInterrupt:
         print("amb-cosim: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_SIGINT
     except BrokenPipeError:          # output piped into e.g. `head`: stop quietly
         sys.stderr.close()
         return 0

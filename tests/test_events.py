@@ -85,7 +85,7 @@ Ts = 3e-5
 """)
     out = tmp_path / "fail.mcap"
     r = cli("run", str(p), "-o", str(out))
-    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert r.returncode == 3 and "Traceback" not in r.stderr          # exit 3: an FMU failed
     assert "controller" in r.stderr and "fmi2DoStep failed" in r.stderr
     d = info(out)                               # summary section present: the file was finished
     assert d["status"] == "error"

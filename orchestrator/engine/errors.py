@@ -3,3 +3,13 @@
 
 class UserError(Exception):
     """Bad input (files, names, values) the user can fix; the message says what and where."""
+
+
+class FmuFailure(Exception):
+    """An FMU failed (a call returned Error or Fatal, or raised): the run stopped, its recording
+    was finished; the message names the instance, the call and the time."""
+
+
+#: exit codes of the CLI, documented in the README and ``amb-cosim --help``
+EXIT_OK, EXIT_DIVERGED, EXIT_BAD_INPUT, EXIT_FMU_FAILURE = 0, 1, 2, 3
+EXIT_SIGINT, EXIT_SIGTERM = 130, 143

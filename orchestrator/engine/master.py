@@ -26,6 +26,7 @@ from .algorithms import algorithm_for
 from .errors import UserError
 from .events import InputManipulator, ScheduledEvents
 from .fmu import FmuInstance, RealBatch
+from .limits import Limits
 from .observer import Channel, Observer, RunInfo, RunResult
 from .plan import Converted, Copy, Diverged, InputBatch, InstancePlan, Manipulated, StepPlan
 from .runfile import RunConfig
@@ -34,6 +35,8 @@ from .system import System
 
 #: a start initializer: called in initialization mode, returns {instance: {variable: value}} to set
 Initializer = Callable[[Mapping[str, FmuInstance]], dict[str, dict[str, object]]]
+#: default limits of an application: called after initialization, returns {pattern: bound}
+DefaultLimits = Callable[[Mapping[str, FmuInstance]], dict[str, float]]
 
 BUILT_IN_STARTS = ("rest", "settle")
 
@@ -41,8 +44,12 @@ BUILT_IN_STARTS = ("rest", "settle")
 class Simulation:
     """A configured run of a loaded system."""
 
-    def __init__(self, system: System, cfg: RunConfig, initializers: Mapping[str, Initializer] | None = None):
+    def __init__(self, system: System, cfg: RunConfig, initializers: Mapping[str, Initializer] | None = None,
+                 default_limits: DefaultLimits | None = None):
         self.system = system
+        self.default_limits = default_limits
+        #: set (to a signal name) by a signal handler: the run stops at the next communication point
+        self.stop_requested: list[str] = []
         self.cfg = cfg
         self.h = cfg.step
         self.t0 = cfg.start_time
@@ -220,6 +227,8 @@ class Simulation:
             fmu.exit_init()
         self.start_values = applied
         self._plan = self._build_plan()
+        defaults = self.default_limits(inst) if self.default_limits else {}
+        self.limits = Limits(self._plan, {**defaults, **self.cfg.limits}, set(self.cfg.limits))
         if self.cfg.start == "settle":
             self.settle_time = settle(self._plan, self.algorithm, self.cfg.settle, self.t0, self.h)
         return applied
@@ -250,15 +259,21 @@ class Simulation:
         every = self.cfg.log_every
         samplers = [o.sample for o in observers]
         before = [m.before_step for m in manipulators]
+        check = self.limits.check if self.limits else None
+        stop = self.stop_requested
         status, message, k = "ok", "", 0
         wall0 = _time.perf_counter()
         try:
             for k in range(N + 1):
                 t = t0 + k * h
+                if stop:                    # a signal arrived: stop at this step boundary
+                    raise _Stopped(f"stopped by {stop[0]} at t = {t:.9g} s")
                 for manipulate in before:
                     manipulate(t)
                 due = [p for p in instances if k % p.multiple == 0] if multirate else instances
                 communicate(t, due)
+                if check is not None:
+                    check(t)
                 if k % every == 0:
                     for sample in samplers:
                         sample(t, k)
@@ -268,13 +283,15 @@ class Simulation:
                     p.do_step(t + offset, p.multiple * h)
         except Diverged as e:
             status, message = "diverged", str(e)
+        except _Stopped as e:
+            status, message = "interrupted", str(e)
         except KeyboardInterrupt:
             status, message = "interrupted", f"interrupted at t = {t0 + k * h:.6g} s"
         except Exception as e:  # a failing FMU: report, finish the recording
             status, message = "error", f"{type(e).__name__}: {e}"
         result = RunResult(status, message, k, k * h, _time.perf_counter() - wall0)
         if status != "ok":
-            self.emit(t0 + k * h, "ERROR" if status != "interrupted" else "WARNING", message)
+            self.emit(t0 + k * h, "ERROR", message)
         for o in observers:
             o.finish(result)
         return result
@@ -283,3 +300,7 @@ class Simulation:
         """Report an event to every observer of the current run."""
         for o in getattr(self, "_observers", ()):
             o.event(t, level, message)
+
+
+class _Stopped(Exception):
+    """A stop requested by a signal, raised at a communication point."""

@@ -22,6 +22,7 @@ from pathlib import Path
 from mcap.writer import Writer
 
 from . import __version__
+from .errors import UserError
 from .observer import Observer, RunInfo, RunResult
 
 LEVELS = {"DEBUG": 1, "INFO": 2, "WARNING": 3, "ERROR": 4, "FATAL": 5}
@@ -58,8 +59,11 @@ class McapRecorder(Observer):
         self._w = None
 
     def start(self, run: RunInfo) -> None:
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._f = open(self.path, "wb")
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._f = open(self.path, "wb")
+        except OSError as e:
+            raise UserError(f"output {self.path}: cannot write ({e.strerror})") from None
         w = self._w = Writer(self._f)
         w.start(profile="", library=f"amb-cosim {__version__}")
         self._chans = []

@@ -6,13 +6,15 @@ own FMUs come from, the ``levitated`` start, saturation and contact events) come
 """
 from __future__ import annotations
 
+import signal
 import sys
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Mapping
 
-from .errors import UserError
-from .master import Initializer, Simulation
+from .errors import FmuFailure, UserError
+from .master import DefaultLimits, Initializer, Simulation
 from .mcap_log import McapRecorder
 from .observer import Observer, RunResult
 from .runfile import RunConfig, read_run
@@ -28,6 +30,7 @@ class Extensions:
     resolve: Resolver | None = None                                  # FMUs whose source is not a file
     initializers: Mapping[str, Initializer] = field(default_factory=dict)   # start = "<name>"
     observers: Callable[[], list[Observer]] = list                   # extra observers of every run
+    limits: DefaultLimits | None = None                              # default [limits] of a system
 
 
 def summary_dict(cfg: RunConfig, result: RunResult, stats, settle_time: float = 0.0) -> dict:
@@ -48,7 +51,7 @@ def load(cfg: RunConfig, swap: dict[str, Path] | None = None, extensions: Extens
     system = System(structure, resolve=extensions.resolve, swap={**cfg.swap, **(swap or {})},
                     allow_loops=cfg.coupling == "jacobi" or cfg.algebraic_loops == "iterate", strict=strict)
     try:
-        sim = Simulation(system, cfg, extensions.initializers)
+        sim = Simulation(system, cfg, extensions.initializers, extensions.limits)
         sim.initialize()
     except BaseException:
         system.close()
@@ -56,28 +59,78 @@ def load(cfg: RunConfig, swap: dict[str, Path] | None = None, extensions: Extens
     return sim
 
 
+def check_output(path: Path) -> None:
+    """Refuse an output path that cannot be written, before anything is loaded."""
+    if path.is_dir():
+        raise UserError(f"output {path} is a directory; give a file name, e.g. {path / 'run.mcap'}")
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise UserError(f"output {path}: the folder {parent} does not exist")
+    existed = path.exists()
+    try:
+        with open(path, "ab"):
+            pass
+    except OSError as e:
+        raise UserError(f"output {path}: not writable ({e.strerror})") from None
+    if not existed:
+        path.unlink()
+
+
+@contextmanager
+def deferred_signals(stop: list[str]):
+    """While active, SIGINT and SIGTERM only append their name to ``stop`` (the master stops at
+    the next communication point); a signal is never delivered into an FMU's Python as an
+    exception. A second signal of the same kind acts as usual (the user insists)."""
+    def handler(signum, frame):
+        name = signal.Signals(signum).name
+        if name in stop:
+            signal.signal(signum, previous[signum])
+            signal.raise_signal(signum)
+        stop.append(name)
+    previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    for s in previous:
+        signal.signal(s, handler)
+    try:
+        yield
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+
+
 def run_file(run: Path | str, output: Path | str | None = None, observers: list[Observer] = (),
              swap: dict[str, Path] | None = None, extensions: Extensions = Extensions(),
-             strict: bool = False, start: str | None = None, warn=sys.stderr) -> tuple[dict, Path]:
+             strict: bool = False, start: str | None = None, warn=sys.stderr,
+             stop: list[str] | None = None) -> tuple[dict, Path]:
     """Run ``run`` (a run TOML) and write its MCAP; returns (summary dict, MCAP path).
 
     ``start`` overrides the run file's ``start`` (e.g. ``"settle"`` for a swapped-in FMU).
     Warnings (e.g. dropped bindings of a swapped-in FMU) go to ``warn`` (a text stream, or None)
-    and onto the recording's event channel.
+    and onto the recording's event channel. The output path is checked before any FMU is
+    loaded; SIGINT/SIGTERM stop the run at the next communication point with the recording
+    finished (``summary["signal"]`` names the signal); ``stop`` is the list a caller's
+    :func:`deferred_signals` fills (else the handlers are installed here). A failing FMU raises :class:`FmuFailure`
+    after the recording is finished.
     """
     cfg = read_run(run)
     if start is not None:
         cfg.start = start
     out = Path(output) if output else (cfg.output or Path(Path(run).stem + ".mcap"))
-    sim = load(cfg, swap=swap, extensions=extensions, strict=strict)
-    if warn is not None:
-        for w in sim.warnings:
-            print(f"amb-cosim: warning: {w}", file=warn)
-    stats = StatsObserver()
-    try:
-        result = sim.run([McapRecorder(out), stats, *extensions.observers(), *observers])
-    finally:
-        sim.system.close()
+    check_output(out)
+    own = stop is None                  # the caller (the CLI) may have installed the handlers already
+    stop = [] if own else stop
+    with deferred_signals(stop) if own else nullcontext():
+        sim = load(cfg, swap=swap, extensions=extensions, strict=strict)
+        sim.stop_requested = stop           # a signal during loading stops the run before its first step
+        try:
+            if warn is not None:
+                for w in sim.warnings:
+                    print(f"amb-cosim: warning: {w}", file=warn)
+            stats = StatsObserver()
+            result = sim.run([McapRecorder(out), stats, *extensions.observers(), *observers])
+        finally:
+            sim.system.close()
     if result.status == "error":
-        raise UserError(f"run failed: {result.message} (partial recording in {out})")
-    return summary_dict(cfg, result, stats.stats, sim.settle_time), out
+        raise FmuFailure(f"run failed: {result.message} (partial recording in {out})")
+    summary = summary_dict(cfg, result, stats.stats, sim.settle_time)
+    summary["signal"] = stop[0] if stop and result.status == "interrupted" else None
+    return summary, out

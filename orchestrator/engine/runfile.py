@@ -35,6 +35,7 @@ Example (see ``models/lantto/hammer.toml``)::
 """
 from __future__ import annotations
 
+import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -94,9 +95,10 @@ class RunConfig:
     output: Path | None = None
     swap: dict[str, Path] = field(default_factory=dict)
     settle: SettleConfig = field(default_factory=SettleConfig)
+    limits: dict[str, float] = field(default_factory=dict)      # pattern -> bound on |value|
 
 
-def _num(d: dict, key: str, where: str, default=None) -> float:
+def _num(d: dict, key: str, where: str, default=None, finite: bool = True) -> float:
     if key not in d:
         if default is None:
             raise UserError(f"{where}: missing '{key}'")
@@ -104,6 +106,8 @@ def _num(d: dict, key: str, where: str, default=None) -> float:
     v = d[key]
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise UserError(f"{where}: '{key}' must be a number, got {v!r}")
+    if finite and not math.isfinite(v):
+        raise UserError(f"{where}: '{key}' must be a finite number, got {v!r}")
     return float(v)
 
 
@@ -135,7 +139,7 @@ def read_run(file: Path | str) -> RunConfig:
         raise UserError(f"{file}: malformed TOML ({e})") from None
     where = str(file)
     known = {"system", "start_time", "stop_time", "step", "start", "steps", "parameters", "events", "log", "output",
-             "description", "swap", "settle", "coupling", "algebraic_loops", "loop_tolerance", "loop_max_iterations"}
+             "description", "swap", "settle", "limits", "coupling", "algebraic_loops", "loop_tolerance", "loop_max_iterations"}
     unknown = set(d) - known
     if unknown:
         raise UserError(f"{where}: unknown key(s) {', '.join(sorted(unknown))} (known: {', '.join(sorted(known))})")
@@ -152,6 +156,16 @@ def read_run(file: Path | str) -> RunConfig:
     if not isinstance(cfg.start, str) or not cfg.start.isidentifier():
         raise UserError(f"{where}: start must be a name such as 'rest', 'settle' or 'levitated', got {cfg.start!r}")
     cfg.settle = _settle(d.get("settle", {}), f"{where}: settle")
+    lim = d.get("limits", {})
+    if not isinstance(lim, dict):
+        raise UserError(f"{where}: limits must be a table of 'instance.variable' = bound")
+    for pat, bound in lim.items():
+        if "." not in pat:
+            raise UserError(f"{where}: limits: {pat!r} must be 'instance.variable' (glob patterns allowed)")
+        b = _num(lim, pat, f"{where}: limits", finite=False)
+        if not b > 0:
+            raise UserError(f"{where}: limits.{pat} must be positive (inf switches a default off), got {b}")
+        cfg.limits[pat] = b
     cfg.coupling = d.get("coupling", "gauss-seidel")
     if cfg.coupling not in ("gauss-seidel", "jacobi"):
         raise UserError(f"{where}: coupling must be 'gauss-seidel' or 'jacobi', got {cfg.coupling!r}")

@@ -1,0 +1,52 @@
+"""Limits: bounds on outputs that stop a run as ``diverged`` when crossed.
+
+A run file's ``[limits]`` table maps ``instance.variable`` glob patterns to bounds on the absolute
+value, in the variable's own unit; an application may add defaults (the AMB layer: a multiple of
+the retainer clearance on our rotor's displacements), which the run file's entries override
+(a bound of ``inf`` switches a default off). Checked at every communication point, on the
+double outputs the run reads (logged or connected)::
+
+    [limits]
+    "rotor.y_*" = 1e-3        # [m]
+"""
+from __future__ import annotations
+
+import fnmatch
+import math
+
+from .errors import UserError
+from .plan import Diverged, StepPlan
+
+
+class Limits:
+    """Bounds on outputs of a :class:`StepPlan`; :meth:`check` raises :class:`Diverged`."""
+
+    def __init__(self, plan: StepPlan, bounds: dict[str, float], required: set[str]):
+        """``required``: patterns that must match something (the run file's own; defaults may not)."""
+        self._checks = []               # (buffer, index, bound, name, unit)
+        matched = set()
+        for p in plan.instances:
+            for j, n in enumerate(p.outputs.names):
+                full = f"{p.name}.{n}"
+                hits = [pat for pat in bounds if fnmatch.fnmatchcase(full, pat)]
+                if not hits:
+                    continue
+                matched.update(hits)
+                bound = bounds[max(hits, key=len)]          # the most specific pattern wins
+                if math.isfinite(bound):
+                    self._checks.append((p.outputs.values, j, bound, full))
+        for pat in sorted(required - matched):
+            raise UserError(f"limits: {pat!r} matches no double output read by the run (instance.variable; "
+                            f"logged or connected outputs only)")
+
+    def __bool__(self) -> bool:
+        return bool(self._checks)
+
+    def describe(self) -> str:
+        return ", ".join(f"|{n}| <= {b:g}" for _, _, b, n in self._checks)
+
+    def check(self, t: float) -> None:
+        for buf, j, bound, name in self._checks:
+            x = buf[j]
+            if x > bound or x < -bound:
+                raise Diverged(f"limit reached: {name} = {x:.6g} beyond +/-{bound:g} at t = {t:.9g} s")
