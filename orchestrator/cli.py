@@ -93,6 +93,15 @@ def _info(a) -> int:
     return 0
 
 
+def _recover(a) -> int:
+    from .engine.recover import recover
+    d = recover(a.mcap, a.output)
+    print(f"wrote {d['file']}: {d['messages']} messages on {d['channels']} channels up to t = {d['end']:.6g} s, "
+          f"{d['attachments']} attachments")
+    print(f"the original stopped at: {d['stopped_at'] or 'its end (nothing was missing)'}")
+    return 0
+
+
 def _plot(a) -> int:
     from .amb.plot import plot_run
     print(f"wrote {plot_run(a.mcap, a.output)}")
@@ -210,6 +219,10 @@ def parser() -> argparse.ArgumentParser:
     i.add_argument("mcap")
     i.add_argument("--json", action="store_true", help="machine-readable output")
     i.set_defaults(func=_info)
+    rc = sub.add_parser("recover", help="salvage an unfinished MCAP (killed run, full disk) into a valid indexed file")
+    rc.add_argument("mcap")
+    rc.add_argument("-o", "--output", required=True, help="MCAP file to write")
+    rc.set_defaults(func=_recover)
     pl = sub.add_parser("plot", help="plot a recorded run (displacements, currents, voltages, orbit)")
     pl.add_argument("mcap")
     pl.add_argument("-o", "--output", help="PNG file (default: next to the MCAP)")

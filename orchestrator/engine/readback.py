@@ -10,12 +10,34 @@ from mcap.reader import make_reader
 from .errors import UserError
 from .summary import Stats
 
+MAGIC = b"\x89MCAP0\r\n"
 
-def _reader(f):
+
+def _reader(f, path: Path):
+    """A reader of a finished MCAP file; an unfinished one is one line pointing to ``recover``."""
     try:
-        return make_reader(f)
+        r = make_reader(f)
+        summary = r.get_summary()
     except Exception as e:
-        raise UserError(f"not an MCAP file: {e}") from None
+        f.seek(0)
+        if f.read(len(MAGIC)) != MAGIC:
+            raise UserError(f"{path}: not an MCAP file ({type(e).__name__})") from None
+        summary = None                  # an MCAP start without a valid end: the writer never finished
+    if summary is None:
+        raise UserError(f"{path}: unfinished MCAP file (no summary section: the run was killed or the disk "
+                        f"filled up); `amb-cosim recover {path} -o fixed.mcap` salvages every complete chunk")
+    return r
+
+
+def _messages(path: Path, topics: list[str] | None):
+    with open(path, "rb") as f:
+        try:
+            yield from _reader(f, path).iter_messages(topics=topics)
+        except UserError:
+            raise
+        except Exception as e:
+            raise UserError(f"{path}: damaged MCAP file ({type(e).__name__}: {e}); "
+                            f"`amb-cosim recover {path} -o fixed.mcap` salvages the intact part") from None
 
 
 def read_signals(path: Path | str, topics: list[str] | None = None) -> dict[str, dict[str, np.ndarray]]:
@@ -24,19 +46,17 @@ def read_signals(path: Path | str, topics: list[str] | None = None) -> dict[str,
     if not path.is_file():
         raise UserError(f"MCAP file not found: {path}")
     data: dict[str, dict[str, list]] = {}
-    with open(path, "rb") as f:
-        for schema, channel, message in _reader(f).iter_messages(topics=topics):
-            if channel.topic == "/events" or channel.message_encoding != "json":
-                continue
-            d = data.setdefault(channel.topic, {})
-            for k, v in json.loads(message.data).items():
-                d.setdefault(k, []).append(v)
+    for schema, channel, message in _messages(path, topics):
+        if channel.topic == "/events" or channel.message_encoding != "json":
+            continue
+        d = data.setdefault(channel.topic, {})
+        for k, v in json.loads(message.data).items():
+            d.setdefault(k, []).append(v)
     return {t: {k: np.asarray(v, float) for k, v in d.items()} for t, d in data.items()}
 
 
 def read_events(path: Path | str) -> list[dict]:
-    with open(path, "rb") as f:
-        return [json.loads(m.data) for _, c, m in _reader(f).iter_messages(topics=["/events"])]
+    return [json.loads(m.data) for _, c, m in _messages(Path(path), ["/events"])]
 
 
 def info(path: Path | str) -> dict:
@@ -45,12 +65,14 @@ def info(path: Path | str) -> dict:
     if not path.is_file():
         raise UserError(f"MCAP file not found: {path}")
     with open(path, "rb") as f:
-        r = _reader(f)
+        r = _reader(f, path)
         summary = r.get_summary()
-        if summary is None:
-            raise UserError(f"{path}: the file has no summary section (the run did not finish writing it)")
-        meta = {m.name: dict(m.metadata) for m in r.iter_metadata()}
-        attachments = [a.name for a in r.iter_attachments()]
+        try:
+            meta = {m.name: dict(m.metadata) for m in r.iter_metadata()}
+            attachments = [a.name for a in r.iter_attachments()]
+        except Exception as e:
+            raise UserError(f"{path}: damaged MCAP file ({type(e).__name__}: {e}); "
+                            f"`amb-cosim recover {path} -o fixed.mcap` salvages the intact part") from None
         stats = summary.statistics
         channels = {}
         for cid, ch in summary.channels.items():
