@@ -85,6 +85,22 @@ class ActuatorParams:
                    eddy_lag_frequency=nl.get("eddy_lag_frequency", 0.0), xy_coupling=nl.get("xy_coupling", 0.0))
 
 
+def check(p: ActuatorParams) -> None:
+    """Refuse constants no actuator can have (ValueError naming the parameter and the value)."""
+    positive = {"i_max": p.i_max, "V_max": p.V_max, "k_cf": p.k_cf, "L_dyn": p.L, "h_f0": p.h_f0, "h_f00": p.h_f00,
+                "c00": p.c00, "F_static": p.F_static, "saturation_order": p.saturation_order}
+    for name, v in positive.items():
+        if not (math.isfinite(v) and v > 0):
+            raise ValueError(f"actuator: {name} must be a positive finite number, got {v!r}")
+    for name, v in {"r": p.r, "c0": p.c0, "eddy_lag_deg": p.eddy_lag_deg, "xy_coupling": abs(p.xy_coupling)}.items():
+        if not (math.isfinite(v) and v >= 0):
+            raise ValueError(f"actuator: {name} must be a finite number >= 0, got {v!r}")
+    if not 0 < p.i_bias < p.i_max:
+        raise ValueError(f"actuator: i_bias must lie in (0, i_max = {p.i_max}), got {p.i_bias!r}")
+    if p.eddy_lag_deg and not p.eddy_lag_frequency > 0.0:
+        raise ValueError("actuator: eddy_lag_deg is set but eddy_lag_frequency is not (a positive frequency [Hz])")
+
+
 def nonlinear_constants(p: ActuatorParams) -> tuple[float, float, float]:
     """(s0 [m], k_m [N m^2/A^2], x_s [A/m]) of the nonlinear force law.
 
@@ -111,8 +127,7 @@ class Actuator:
     """
 
     def __init__(self, params: ActuatorParams, linear: bool = False):
-        if params.eddy_lag_deg and params.eddy_lag_frequency <= 0.0:
-            raise ValueError("actuator: eddy_lag_deg is set but eddy_lag_frequency is not (a positive frequency [Hz])")
+        check(params)
         self.p = params
         self.linear = linear
         self.s0, self.k_m, self.x_s = nonlinear_constants(params)

@@ -262,7 +262,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         if args.cmd == "run":       # signals from here on stop the run at a step boundary
-            from .engine.run import deferred_signals
+            from .engine.signals import deferred_signals
             args.stop = []
             with deferred_signals(args.stop):
                 return args.func(args)

@@ -11,9 +11,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..components import CHANNELS
-from ..components.actuator import Actuator, ActuatorParams
+from ..components.actuator import Actuator, ActuatorParams, check
 from .base import AmbSlave, bundled_model
-from .fmi import Boolean, Causality, Variability
+from .fmi import Boolean, Causality, Status, Variability
 
 class ActuatorSlave(AmbSlave):
     description = "AMB power amplifier + electromagnets, 4 axes, voltage/current saturation (Lantto 1999 Sec 2.1-2.2)"
@@ -74,7 +74,13 @@ class ActuatorSlave(AmbSlave):
 
     def _after_set(self, vrs):
         if self._ready and not self._tunable.isdisjoint(vrs):
-            self.act.p = self._params()
+            p = self._params()
+            try:
+                check(p)
+            except ValueError as e:
+                self.log(f"{self.instance_name}: {e}", Status.error)
+                raise
+            self.act.p = p
 
     def refresh_outputs(self):
         a = self.act

@@ -13,7 +13,7 @@ import sys
 import tomllib
 from pathlib import Path
 
-from .fmi import FMI, Causality, Real, SlaveBase, Variability
+from .fmi import FMI, Causality, Real, SlaveBase, Status, Variability
 
 BUNDLE = Path(__file__).resolve().parents[1]
 PACKAGE = __package__.split(".")[0]
@@ -134,7 +134,15 @@ class AmbSlave(SlaveBase):
         """Create the component from the parameter values (called once at initialization)."""
 
     def exit_initialization_mode(self):
-        self.build()
+        """Build the component; a bad parameter value is refused with its reason in the FMI log.
+
+        (pythonfmu 0.7 ignores a False return here, so the error is logged and raised: the
+        host sees the call fail, with the reason in the log and in pythonfmu's message.)"""
+        try:
+            self.build()
+        except ValueError as e:
+            self.log(f"{self.instance_name}: {e}", Status.error)
+            raise
         self._ready = True
         self.refresh_outputs()
         return True

@@ -102,6 +102,7 @@ class RealBatch:
             s = (self._get(self._c, self.vrs, self.n, self.values, self.n) if self._fmi3
                  else self._get(self._c, self.vrs, self.n, self.values))
             if s > 1:
+                self._fmu.mark(s)
                 raise RuntimeError(f"component {self._fmu.name!r}: get of {', '.join(self.names)} failed{self._fmu.last_message()}")
         return self.values
 
@@ -111,6 +112,7 @@ class RealBatch:
             s = (self._set(self._c, self.vrs, self.n, self.values, self.n) if self._fmi3
                  else self._set(self._c, self.vrs, self.n, self.values))
             if s > 1:
+                self._fmu.mark(s)
                 raise RuntimeError(f"component {self._fmu.name!r}: set of {', '.join(self.names)} failed{self._fmu.last_message()}")
 
 
@@ -145,6 +147,7 @@ class TypedBatch:
             m = len(idx)
             s = get(self._c, vrs, m, buf, m) if self._fmi3 else get(self._c, vrs, m, buf)
             if s > 1:
+                self._fmu.mark(s)
                 raise RuntimeError(f"component {self._fmu.name!r}: get failed{self._fmu.last_message()}")
             for k, j in enumerate(idx):
                 self.values[j] = bytes(buf[k] or b"") if is_str else conv(buf[k])
@@ -157,6 +160,7 @@ class TypedBatch:
                 buf[k] = self.values[j] if is_str else conv(self.values[j])
             s = set_(self._c, vrs, m, buf, m) if self._fmi3 else set_(self._c, vrs, m, buf)
             if s > 1:
+                self._fmu.mark(s)
                 raise RuntimeError(f"component {self._fmu.name!r}: set failed{self._fmu.last_message()}")
 
 
@@ -222,6 +226,24 @@ class FmuInstance:
             self._last_t = ctypes.c_double()
             self._step_args = [ctypes.byref(x) for x in self._flags] + [ctypes.byref(self._last_t)]
         self._start_stop = (0.0, None)
+        #: "ok", or "error"/"fatal" once a call returned that status (FMI 2.0/3.0 state machines:
+        #: after Error only FreeInstance may follow, after Fatal nothing)
+        self.state = "ok"
+
+    def mark(self, status: int) -> None:
+        """Record a failed call's status (2 Discard, 3 Error, 4 Fatal)."""
+        if status >= 4:
+            self.state = "fatal"
+        elif status == 3 and self.state == "ok":
+            self.state = "error"
+
+    def _call(self, what: str, fn, *args, **kw):
+        """A lifecycle call through fmpy; a failure marks the state and is one RuntimeError line."""
+        try:
+            return fn(*args, **kw)
+        except Exception as e:
+            self.mark(getattr(e, "status", 4))
+            raise RuntimeError(f"component {self.name!r}: {what} failed{self.last_message()}") from None
 
     def _log2(self, env, instance, status, category, message) -> None:
         if status >= 1:                       # warning and worse
@@ -231,8 +253,9 @@ class FmuInstance:
         self._log2(env, None, status, category, message)
 
     def last_message(self) -> str:
-        """': <the FMU's last warning or error>' or '' (for error messages)."""
-        return f": {self.messages[-1]}" if self.messages else ""
+        """': <the FMU's last two warnings or errors>' or '' (for error messages): a failing call
+        often logs its reason first and a generic status line after it."""
+        return f": {' | '.join(list(self.messages)[-2:])}" if self.messages else ""
 
     def _read_dependencies(self) -> dict[str, set[str] | None]:
         """output name -> names of inputs it depends on directly (None = undeclared: all)."""
@@ -310,17 +333,17 @@ class FmuInstance:
     def setup(self, start_time: float, stop_time: float) -> None:
         self._start_stop = (start_time, stop_time)
         if self.fmi == 2:
-            self.slave.setupExperiment(startTime=start_time, stopTime=stop_time)
+            self._call("setupExperiment", self.slave.setupExperiment, startTime=start_time, stopTime=stop_time)
 
     def enter_init(self) -> None:
         if self.fmi == 2:
-            self.slave.enterInitializationMode()
+            self._call("enterInitializationMode", self.slave.enterInitializationMode)
         else:
             t0, t1 = self._start_stop
-            self.slave.enterInitializationMode(startTime=t0, stopTime=t1)
+            self._call("enterInitializationMode", self.slave.enterInitializationMode, startTime=t0, stopTime=t1)
 
     def exit_init(self) -> None:
-        self.slave.exitInitializationMode()
+        self._call("exitInitializationMode", self.slave.exitInitializationMode)
 
     def do_step(self, t: float, h: float) -> None:
         if self.fmi == 2:
@@ -332,14 +355,22 @@ class FmuInstance:
                 raise RuntimeError(f"component {self.name!r} asked to terminate the simulation at t = {t:.9g} s"
                                    f"{self.last_message()}")
         if status > 1:
+            self.mark(status)
             raise RuntimeError(f"component {self.name!r}: fmi{self.fmi}DoStep failed at t = {t:.9g} s{self.last_message()}")
 
     def close(self) -> None:
+        """Terminate and free the instance as its state allows, and remove its extracted folder.
+
+        After Fatal no call at all goes into the instance (its binary stays loaded until the
+        process ends); after Error only FreeInstance.
+        """
         try:
-            self.slave.terminate()
-        except Exception:
-            pass
-        try:
-            self.slave.freeInstance()
+            if self.state == "ok":
+                try:
+                    self.slave.terminate()
+                except Exception:
+                    pass
+            if self.state != "fatal":
+                self.slave.freeInstance()
         finally:
             shutil.rmtree(self._unzipdir, ignore_errors=True)

@@ -6,14 +6,14 @@ own FMUs come from, the ``levitated`` start, saturation and contact events) come
 """
 from __future__ import annotations
 
-import signal
 import sys
-from contextlib import contextmanager, nullcontext
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Mapping
 
 from .errors import FmuFailure, UserError
+from .signals import deferred_signals
 from .master import DefaultLimits, Initializer, Simulation
 from .mcap_log import McapRecorder
 from .observer import Observer, RunResult
@@ -53,6 +53,9 @@ def load(cfg: RunConfig, swap: dict[str, Path] | None = None, extensions: Extens
     try:
         sim = Simulation(system, cfg, extensions.initializers, extensions.limits)
         sim.initialize()
+    except RuntimeError as e:           # an FMU call failed while initializing
+        system.close()
+        raise FmuFailure(f"initialization failed: {e}") from None
     except BaseException:
         system.close()
         raise
@@ -74,27 +77,6 @@ def check_output(path: Path) -> None:
         raise UserError(f"output {path}: not writable ({e.strerror})") from None
     if not existed:
         path.unlink()
-
-
-@contextmanager
-def deferred_signals(stop: list[str]):
-    """While active, SIGINT and SIGTERM only append their name to ``stop`` (the master stops at
-    the next communication point); a signal is never delivered into an FMU's Python as an
-    exception. A second signal of the same kind acts as usual (the user insists)."""
-    def handler(signum, frame):
-        name = signal.Signals(signum).name
-        if name in stop:
-            signal.signal(signum, previous[signum])
-            signal.raise_signal(signum)
-        stop.append(name)
-    previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
-    for s in previous:
-        signal.signal(s, handler)
-    try:
-        yield
-    finally:
-        for s, h in previous.items():
-            signal.signal(s, h)
 
 
 def run_file(run: Path | str, output: Path | str | None = None, observers: list[Observer] = (),
