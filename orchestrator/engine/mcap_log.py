@@ -118,6 +118,10 @@ class McapRecorder(Observer):
                 vals = vals + [xbuf[i] for i in xidx]
             add(cid, lt, (fmt % (t, *vals)).encode(), lt, self._seq)
         self._seq += 1
+        if not self._seq & 1023:
+            # hand what the writer has written (whole chunks) to the OS now and then: a process
+            # killed from inside an FMU (os._exit, a crash) then leaves them on disk, recoverable
+            self._f.flush()
 
     def event(self, t: float, level: str, message: str) -> None:
         lt = ns(t)
