@@ -1,8 +1,8 @@
 """Our FMUs for the engine: the resolver that finds (and builds when needed) the FMUs of a
 machine in the per-user cache, for systems whose component sources are not files.
 
-A component whose ``source`` names one of our model identifiers (``resources/AmbRotor.fmu``, ...)
-and does not exist as a file is built for the machine folder that holds the system (its
+A component whose ``source`` is ``resources/<one of our model identifiers>.fmu`` (the .ssp layout,
+e.g. ``resources/AmbRotor.fmu``) and does not exist as a file is built for the machine folder that holds the system (its
 ``machine.toml``). Only the FMUs a system uses are built.
 """
 from __future__ import annotations
@@ -23,8 +23,8 @@ class OurFmus:
 
     def __call__(self, structure: SystemStructure, name: str, path: Path) -> Path | None:
         ident = path.stem
-        if ident not in FMUS:
-            return None
+        if ident not in FMUS or path != (structure.file.parent / "resources" / f"{ident}.fmu").resolve():
+            return None             # not our naming rule: a missing file stays an error
         try:
             m = machine_of(structure.file)
         except MachineError as e:

@@ -28,6 +28,7 @@ from fmpy.fmi2 import (
 )
 from fmpy.fmi3 import FMU3Slave
 
+from .archives import check_archive
 from .errors import UserError
 
 KIND = {"Real": "real", "Float64": "real", "Float32": "real",
@@ -181,6 +182,7 @@ class FmuInstance:
         self.path = Path(path)
         if not self.path.is_file():
             raise UserError(f"component {name!r}: FMU not found: {self.path}")
+        check_archive(self.path, f"component {name!r}")
         try:
             self.md = read_model_description(str(self.path), validate=False)
         except Exception as e:  # fmpy raises various types for broken archives

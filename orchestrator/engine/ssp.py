@@ -16,6 +16,7 @@ import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .archives import check_archive
 from .errors import UserError
 
 NS = {
@@ -66,6 +67,7 @@ def _unpack(ssp: Path) -> Path:
     """The SystemStructure.ssd of ``ssp``, unpacked into a folder that is removed at exit."""
     try:
         with zipfile.ZipFile(ssp) as z:
+            check_archive(ssp, "SSP archive")
             if "SystemStructure.ssd" not in z.namelist():
                 raise UserError(f"{ssp}: no SystemStructure.ssd in the archive")
             d = Path(tempfile.mkdtemp(prefix="amb_cosim_ssp_"))
