@@ -281,5 +281,34 @@ def main(argv: list[str] | None = None) -> int:
         return 0
 
 
+def entry() -> None:
+    """The ``amb-cosim`` command: :func:`main`, then an exit without interpreter finalization.
+
+    pythonfmu's native loader frees memory at interpreter finalization that is no longer its own
+    (``free(): corrupted unsorted chunks`` after a finished run, about 1 process in 12, seen in CI
+    after fig33/fig35 runs). By the time :func:`main` returns everything of ours is closed:
+    recordings finished, FMU instances freed, extracted folders removed. So the atexit handlers
+    run, the streams are flushed, and the process ends with ``os._exit``, skipping the
+    finalization (and the native libraries' static destructors) where the crash happens.
+    """
+    import atexit
+    import os
+    try:
+        code = main()
+    except SystemExit as e:             # argparse: --help, usage errors
+        code = e.code if isinstance(e.code, int) else (0 if e.code is None else 2)
+    except BaseException:
+        import traceback
+        traceback.print_exc()
+        code = 1
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()
