@@ -105,3 +105,21 @@ def with_our_fmus(ssd_text: str, fmu_dir: Path) -> str:
     """An .ssd text whose sources of our FMUs point into ``fmu_dir`` (for systems written outside
     a machine folder, where there is no machine to build them for)."""
     return ssd_text.replace('source="resources/Amb', f'source="{fmu_dir.as_posix()}/Amb')
+
+
+_EXIT_STATUS = [0]
+
+
+def pytest_sessionfinish(session, exitstatus):
+    _EXIT_STATUS[0] = int(exitstatus)
+
+
+def pytest_unconfigure(config):
+    """End the test process the way ``amb-cosim`` ends (orchestrator/cli.py ``entry``): the tests
+    load pythonfmu FMUs into this process, and pythonfmu's native loader can corrupt the heap
+    during interpreter finalization. Everything is reported by now; skip the finalization."""
+    import atexit
+    atexit._run_exitfuncs()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(_EXIT_STATUS[0])
