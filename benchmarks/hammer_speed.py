@@ -16,7 +16,6 @@ checks that both paths produce the same peak displacement. Usage:
 from __future__ import annotations
 
 import argparse
-import sys
 import tempfile
 import time
 from pathlib import Path

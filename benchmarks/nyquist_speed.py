@@ -16,9 +16,7 @@ each timed (best of --repeat) after the frequency responses are computed. Usage:
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 

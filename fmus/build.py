@@ -24,6 +24,7 @@ import os
 import shutil
 import sys
 import tempfile
+import tomllib
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
@@ -265,7 +266,6 @@ def complete_model_description_3(xml: bytes, units: dict[str, str], depends: dic
 
 def carried_data(fmu: Path | str, role: str) -> dict:
     """The machine data ``role`` (e.g. ``rotor``, or ``machine``) an FMU of ours carries."""
-    import tomllib
     with zipfile.ZipFile(fmu) as z:
         names = [n for n in z.namelist() if n.startswith("resources/ambc") and n.endswith(f"/machine/{role}.toml")]
         if not names:

@@ -101,6 +101,16 @@ def cli(*args: str, cwd: Path | None = None, env: dict | None = None):
                           env={**os.environ, **(env or {})}, cwd=cwd, timeout=900)
 
 
+def build_python_fmu(source: str, module: str, dest: Path, model: str) -> Path:
+    """Build the pythonfmu FMU ``<dest>/<model>.fmu`` from slave ``source`` (module name ``module``,
+    unique per test FMU: pythonfmu imports it by that name into the host)."""
+    from pythonfmu import FmuBuilder
+    (dest / "src").mkdir(parents=True, exist_ok=True)
+    script = dest / "src" / f"{module}.py"
+    script.write_text(source)
+    return Path(FmuBuilder.build_FMU(script, dest=dest / f"{model}.fmu"))
+
+
 def with_our_fmus(ssd_text: str, fmu_dir: Path) -> str:
     """An .ssd text whose sources of our FMUs point into ``fmu_dir`` (for systems written outside
     a machine folder, where there is no machine to build them for)."""

@@ -7,7 +7,7 @@ loop is reported with its cycle, or solved by fixed-point iteration (run-file op
 import textwrap
 
 import pytest
-from conftest import cli, simulate
+from conftest import build_python_fmu, cli, simulate
 
 GAIN = textwrap.dedent('''
     from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
@@ -40,12 +40,7 @@ GAIN = textwrap.dedent('''
 
 @pytest.fixture(scope="module")
 def gain_fmu(tmp_path_factory):
-    from pythonfmu import FmuBuilder
-    d = tmp_path_factory.mktemp("gain")
-    (d / "src").mkdir()
-    script = d / "src" / "amb_test_gain.py"
-    script.write_text(GAIN)
-    return FmuBuilder.build_FMU(script, dest=d / "Gain.fmu")
+    return build_python_fmu(GAIN, "amb_test_gain", tmp_path_factory.mktemp("gain"), "Gain")
 
 
 def loop_system(tmp_path, gain_fmu, extra: str, k1=0.5, b1=1.0, k2=-0.8, b2=2.0, closed=True):

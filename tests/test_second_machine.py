@@ -29,7 +29,7 @@ i_bias, i_max, V_max, k_cf, L, h_f0, c0 = 2.0, 6.0, 100.0, 100.0, 0.02, 150.0, 5
 kp, ti, kd, td, f_lp, z_lp = 10000.0, 0.2, 9.0, 1e-4, 1500.0, 0.5
 
 MACHINE = {
-    "machine.toml": f'''
+    "machine.toml": '''
 name = "spindle"
 description = "rigid test spindle (tests/test_second_machine.py)"
 [data]

@@ -15,7 +15,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from conftest import LANTTO, cli
+from conftest import LANTTO, build_python_fmu, cli
 from amb_cosim.orchestrator.engine.readback import read_events, read_signals
 
 CH = ("1x", "2x", "1y", "2y")
@@ -110,14 +110,10 @@ def _no_feedthrough(fmu):
 
 @pytest.fixture(scope="module")
 def indep_rotor(tmp_path_factory):
-    from pythonfmu import FmuBuilder
-    d = tmp_path_factory.mktemp("indep")
     with open(LANTTO / "rotor.toml", "rb") as f:
         r = tomllib.load(f)
-    (d / "src").mkdir()
-    script = d / "src" / "amb_test_indep_rotor.py"
-    script.write_text(ROTOR.format(**{k: repr(r[k]) for k in ("M", "K", "D", "G", "B_b", "C_S")}))
-    fmu = FmuBuilder.build_FMU(script, dest=d / "IndepRotor.fmu")
+    fmu = build_python_fmu(ROTOR.format(**{k: repr(r[k]) for k in ("M", "K", "D", "G", "B_b", "C_S")}),
+                           "amb_test_indep_rotor", tmp_path_factory.mktemp("indep"), "IndepRotor")
     _no_feedthrough(fmu)
     return fmu
 

@@ -103,8 +103,7 @@ class RealBatch:
             s = (self._get(self._c, self.vrs, self.n, self.values, self.n) if self._fmi3
                  else self._get(self._c, self.vrs, self.n, self.values))
             if s > 1:
-                self._fmu.mark(s)
-                raise RuntimeError(f"component {self._fmu.name!r}: get of {', '.join(self.names)} failed{self._fmu.last_message()}")
+                raise self._fmu.failure(s, f"get of {', '.join(self.names)}")
         return self.values
 
     def set(self) -> None:
@@ -113,8 +112,7 @@ class RealBatch:
             s = (self._set(self._c, self.vrs, self.n, self.values, self.n) if self._fmi3
                  else self._set(self._c, self.vrs, self.n, self.values))
             if s > 1:
-                self._fmu.mark(s)
-                raise RuntimeError(f"component {self._fmu.name!r}: set of {', '.join(self.names)} failed{self._fmu.last_message()}")
+                raise self._fmu.failure(s, f"set of {', '.join(self.names)}")
 
 
 class TypedBatch:
@@ -148,8 +146,7 @@ class TypedBatch:
             m = len(idx)
             s = get(self._c, vrs, m, buf, m) if self._fmi3 else get(self._c, vrs, m, buf)
             if s > 1:
-                self._fmu.mark(s)
-                raise RuntimeError(f"component {self._fmu.name!r}: get failed{self._fmu.last_message()}")
+                raise self._fmu.failure(s, "get")
             for k, j in enumerate(idx):
                 self.values[j] = bytes(buf[k] or b"") if is_str else conv(buf[k])
         return self.values
@@ -161,8 +158,7 @@ class TypedBatch:
                 buf[k] = self.values[j] if is_str else conv(self.values[j])
             s = set_(self._c, vrs, m, buf, m) if self._fmi3 else set_(self._c, vrs, m, buf)
             if s > 1:
-                self._fmu.mark(s)
-                raise RuntimeError(f"component {self._fmu.name!r}: set failed{self._fmu.last_message()}")
+                raise self._fmu.failure(s, "set")
 
 
 def _unit_defs(md) -> dict[str, UnitDef]:
@@ -232,20 +228,21 @@ class FmuInstance:
         #: after Error only FreeInstance may follow, after Fatal nothing)
         self.state = "ok"
 
-    def mark(self, status: int) -> None:
-        """Record a failed call's status (2 Discard, 3 Error, 4 Fatal)."""
+    def failure(self, status: int, what: str, when: str = "") -> RuntimeError:
+        """Record a failed call's status (2 Discard, 3 Error, 4 Fatal) and return the one-line
+        error to raise: ``component 'x': <what> failed<when>: <the FMU's last log lines>``."""
         if status >= 4:
             self.state = "fatal"
         elif status == 3 and self.state == "ok":
             self.state = "error"
+        return RuntimeError(f"component {self.name!r}: {what} failed{when}{self.last_message()}")
 
     def _call(self, what: str, fn, *args, **kw):
         """A lifecycle call through fmpy; a failure marks the state and is one RuntimeError line."""
         try:
             return fn(*args, **kw)
         except Exception as e:
-            self.mark(getattr(e, "status", 4))
-            raise RuntimeError(f"component {self.name!r}: {what} failed{self.last_message()}") from None
+            raise self.failure(getattr(e, "status", 4), what) from None
 
     def _log2(self, env, instance, status, category, message) -> None:
         if status >= 1:                       # warning and worse
@@ -357,8 +354,7 @@ class FmuInstance:
                 raise RuntimeError(f"component {self.name!r} asked to terminate the simulation at t = {t:.9g} s"
                                    f"{self.last_message()}")
         if status > 1:
-            self.mark(status)
-            raise RuntimeError(f"component {self.name!r}: fmi{self.fmi}DoStep failed at t = {t:.9g} s{self.last_message()}")
+            raise self.failure(status, f"fmi{self.fmi}DoStep", f" at t = {t:.9g} s")
 
     def close(self) -> None:
         """Terminate and free the instance as its state allows, and remove its extracted folder.

@@ -18,13 +18,12 @@ outputs settle (:mod:`.settle`), and the run's clock starts at ``start_time`` fr
 from __future__ import annotations
 
 import fnmatch
-import math
 import time as _time
 from typing import Callable, Mapping
 
 from .algorithms import algorithm_for
 from .errors import UserError
-from .events import InputManipulator, ScheduledEvents
+from .events import InputManipulator, Manipulator, ScheduledEvents
 from .fmu import FmuInstance, RealBatch
 from .limits import Limits
 from .observer import Channel, Observer, RunInfo, RunResult
@@ -250,7 +249,7 @@ class Simulation:
             self.emit(self.t0, "INFO", f"start = settle: settled after {self.settle_time:.6g} s with events held off "
                                        f"(FMU time = run time + {self.settle_time:.6g} s)")
         inst = self.system.instances
-        manipulators = [ScheduledEvents(self.cfg.events, lambda n, v, x: inst[n].set_value(v, x), self.emit,
+        manipulators: list[Manipulator] = [ScheduledEvents(self.cfg.events, lambda n, v, x: inst[n].set_value(v, x), self.emit,
                                         self.h * 1e-3)]
         instances = self._plan.instances
         communicate = self.algorithm.communicate

@@ -4,6 +4,8 @@ Output y = amplitude (a force fed to our rotor), input u is read and ignored."""
 import textwrap
 from pathlib import Path
 
+from conftest import build_python_fmu
+
 SOURCE = textwrap.dedent('''
     import math
     import os
@@ -45,8 +47,4 @@ SOURCE = textwrap.dedent('''
 
 
 def build(dest: Path) -> Path:
-    from pythonfmu import FmuBuilder
-    (dest / "src").mkdir(parents=True, exist_ok=True)
-    script = dest / "src" / "amb_test_fault.py"
-    script.write_text(SOURCE)
-    return Path(FmuBuilder.build_FMU(script, dest=dest / "Fault.fmu"))
+    return build_python_fmu(SOURCE, "amb_test_fault", dest, "Fault")

@@ -2,9 +2,6 @@
 raises, returns Error, outputs NaN or kills the process. The run ends with the documented exit
 code and one clear line, the recording is finished (or, for a killed process, recoverable), the
 extracted FMU folders are gone, and the process never dies of a signal."""
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest

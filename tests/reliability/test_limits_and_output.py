@@ -1,6 +1,5 @@
 """Divergence stops a run at a limit (exit 1, file finished); bad output paths and non-finite
 numbers are refused before any FMU is loaded (exit 2)."""
-import os
 
 import pytest
 

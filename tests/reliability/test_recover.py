@@ -1,7 +1,6 @@
 """Unfinished recordings: a SIGKILLed run and files cut at random offsets. info/plot/sync say so
 in one line and point to ``recover``; ``recover`` writes a valid indexed file with every complete
 chunk, whose messages are exactly the first messages of the complete run."""
-import os
 import random
 import signal
 import subprocess
