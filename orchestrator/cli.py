@@ -12,11 +12,12 @@ import sys
 from pathlib import Path
 
 from ..models import SHIPPED, MachineError, machine
-from .engine.errors import (EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_FMU_FAILURE, EXIT_OK, EXIT_SIGINT, EXIT_SIGTERM,
-                            FmuFailure, UserError)
+from .engine.errors import (EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_FMU_FAILURE, EXIT_OK, EXIT_OUTPUT_FAILURE,
+                            EXIT_SIGINT, EXIT_SIGTERM, FmuFailure, OutputFailure, UserError)
 
 EXIT_CODES = (f"exit codes: {EXIT_OK} ok, {EXIT_DIVERGED} diverged or a limit reached, {EXIT_BAD_INPUT} bad input, "
-              f"{EXIT_FMU_FAILURE} FMU failure, {EXIT_SIGINT} stopped by SIGINT (Ctrl-C), {EXIT_SIGTERM} stopped by SIGTERM")
+              f"{EXIT_FMU_FAILURE} FMU failure, {EXIT_OUTPUT_FAILURE} the recording could not be written (disk full), "
+              f"{EXIT_SIGINT} stopped by SIGINT (Ctrl-C), {EXIT_SIGTERM} stopped by SIGTERM")
 
 
 def _build(a) -> int:
@@ -273,6 +274,9 @@ def main(argv: list[str] | None = None) -> int:
     except FmuFailure as e:
         print(f"amb-cosim: FMU failure: {e}", file=sys.stderr)
         return EXIT_FMU_FAILURE
+    except OutputFailure as e:
+        print(f"amb-cosim: output failure: {e}", file=sys.stderr)
+        return EXIT_OUTPUT_FAILURE
     except KeyboardInterrupt:
         print("amb-cosim: interrupted", file=sys.stderr)
         return EXIT_SIGINT

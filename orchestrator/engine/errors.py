@@ -10,6 +10,11 @@ class FmuFailure(Exception):
     was finished; the message names the instance, the call and the time."""
 
 
+class OutputFailure(Exception):
+    """The recording could not be written (disk full, file too large, I/O error): the run stopped
+    at the next step boundary; the file holds the chunks written before (``amb-cosim recover``)."""
+
+
 #: exit codes of the CLI, documented in the README and ``amb-cosim --help``
-EXIT_OK, EXIT_DIVERGED, EXIT_BAD_INPUT, EXIT_FMU_FAILURE = 0, 1, 2, 3
+EXIT_OK, EXIT_DIVERGED, EXIT_BAD_INPUT, EXIT_FMU_FAILURE, EXIT_OUTPUT_FAILURE = 0, 1, 2, 3, 4
 EXIT_SIGINT, EXIT_SIGTERM = 130, 143

@@ -49,6 +49,18 @@ _FMI3_ACCESS = {"Float64": ("Float64", ctypes.c_double), "Float32": ("Float32", 
                 "String": ("String", ctypes.c_char_p)}
 
 
+def accepts(kind: str, value) -> bool:
+    """Whether a TOML/SSV ``value`` may be set on a variable of value ``kind`` (no lossy casts:
+    an integer is a real, true/false is only a Boolean, text only a String)."""
+    if kind == "real":
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+    if kind == "integer":
+        return isinstance(value, int) and not isinstance(value, bool)
+    if kind == "boolean":
+        return isinstance(value, bool)
+    return isinstance(value, str)
+
+
 @dataclass(frozen=True)
 class UnitDef:
     """A unit's SI dimension and scaling: value_SI = factor * value + offset."""

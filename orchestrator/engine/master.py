@@ -22,11 +22,12 @@ import time as _time
 from typing import Callable, Mapping
 
 from .algorithms import algorithm_for
-from .errors import UserError
+from .errors import OutputFailure, UserError
 from .events import InputManipulator, Manipulator, ScheduledEvents
-from .fmu import FmuInstance, RealBatch
+from .fmu import FmuInstance, RealBatch, accepts
 from .limits import Limits
 from .observer import Channel, Observer, RunInfo, RunResult
+from .recording_size import check_recording_size
 from .plan import Converted, Copy, Diverged, InputBatch, InstancePlan, Manipulated, StepPlan
 from .runfile import RunConfig
 from .settle import settle
@@ -54,9 +55,7 @@ class Simulation:
         self.t0 = cfg.start_time
         self.initializers = dict(initializers or {})
         self.warnings: list[str] = list(system.warnings)
-        self.nsteps = int(round((cfg.stop_time - cfg.start_time) / cfg.step))
-        if abs(self.nsteps * cfg.step - (cfg.stop_time - cfg.start_time)) > 1e-9 * cfg.step * max(self.nsteps, 1):
-            raise UserError(f"stop_time - start_time = {cfg.stop_time - cfg.start_time:g} s is not a whole number of steps of {cfg.step:g} s")
+        self.nsteps = int(round((cfg.stop_time - cfg.start_time) / cfg.step))   # whole: checked by the schema
         if cfg.start not in BUILT_IN_STARTS and cfg.start not in self.initializers:
             known = ", ".join([*BUILT_IN_STARTS, *self.initializers])
             raise UserError(f"{cfg.file}: start = {cfg.start!r} is not known here (known: {known})")
@@ -77,6 +76,7 @@ class Simulation:
                 raise UserError(f"event {e.describe()}: {e.instance}.{e.variable} is not a Real/Float input")
         self.channels = self._log_spec()
         self._build_outputs()
+        check_recording_size(cfg, self.nsteps, self.log_channels)
         self.start_values: dict[str, dict[str, object]] = {}
         self.settle_time = 0.0          # [s] FMU time spent settling before the run's clock started
         self._plan: StepPlan | None = None
@@ -95,6 +95,8 @@ class Simulation:
                 var = fmu.var(p)
                 if var.causality not in ("parameter", "input"):
                     raise UserError(f"parameters.{n}.{p}: {p} is an {var.causality}, not a parameter or input")
+                if not accepts(var.kind, v):
+                    raise UserError(f"parameters.{n}.{p}: {p} is a {var.type}, got {v!r}")
                 out[n][p] = v
         if dropped:
             self.warnings.append(f"run-file parameters the swapped-in FMU does not have, dropped: {', '.join(dropped)}")
@@ -241,8 +243,16 @@ class Simulation:
         self._observers = observers
         info = RunInfo(self.system, self.cfg, self.log_channels, self.h, self.t0, self.nsteps, dict(self.mult),
                        self.emit)
-        for o in observers:
-            o.start(info)
+        started = []
+        try:
+            for o in observers:
+                o.start(info)
+                started.append(o)
+        except OutputFailure as e:          # the recording cannot even begin (e.g. a full disk)
+            result = RunResult("error", str(e), 0, 0.0, 0.0)
+            for o in started:
+                o.finish(result)
+            return result
         for w in self.warnings:
             self.emit(self.t0, "WARNING", w)
         if self.cfg.start == "settle":
@@ -286,6 +296,8 @@ class Simulation:
             status, message = "interrupted", str(e)
         except KeyboardInterrupt:
             status, message = "interrupted", f"interrupted at t = {t0 + k * h:.6g} s"
+        except OutputFailure as e:          # the recording cannot be written: stop here
+            status, message = "error", str(e)
         except Exception as e:  # a failing FMU: report, finish the recording
             status, message = "error", f"{type(e).__name__}: {e}"
         result = RunResult(status, message, k, k * h, _time.perf_counter() - wall0)

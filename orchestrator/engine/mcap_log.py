@@ -7,7 +7,10 @@
 * metadata record ``run`` (tool version, system hash, wall-clock start) at the start and
   ``summary`` (status, steps, wall time, real-time factor) at the end;
 * the .ssd and the run file as attachments;
-* the file is always finished (summary section written), also when the run fails.
+* the file is always finished (summary section written), also when the run fails; when the
+  file itself cannot be written (disk full, file size limit), the recorder raises
+  :class:`OutputFailure` at that step, stops writing, and leaves the chunks written so far
+  (``amb-cosim recover`` makes a valid file of them).
 """
 from __future__ import annotations
 
@@ -22,7 +25,7 @@ from pathlib import Path
 from mcap.writer import Writer
 
 from . import __version__
-from .errors import UserError
+from .errors import OutputFailure, UserError
 from .observer import Observer, RunInfo, RunResult
 
 LEVELS = {"DEBUG": 1, "INFO": 2, "WARNING": 3, "ERROR": 4, "FATAL": 5}
@@ -52,8 +55,10 @@ def ns(t: float) -> int:
 class McapRecorder(Observer):
     """Writes the logged channels of a run to ``path``."""
 
-    def __init__(self, path: Path | str, attachments: dict[str, Path] | None = None):
+    def __init__(self, path: Path | str, attachments: dict[str, Path] | None = None, chunk_size: int = 1024 * 1024):
+        """``chunk_size`` [B, uncompressed]: a killed run loses at most the chunk being filled."""
         self.path = Path(path)
+        self.chunk_size = chunk_size
         self.attachments = attachments or {}
         self._f = None
         self._w = None
@@ -64,7 +69,26 @@ class McapRecorder(Observer):
             self._f = open(self.path, "wb")
         except OSError as e:
             raise UserError(f"output {self.path}: cannot write ({e.strerror})") from None
-        w = self._w = Writer(self._f)
+        self.error: str | None = None         # why writing failed (the file is then left as it is)
+        self._t = run.t0
+        try:
+            self._start(run)
+        except OSError as e:
+            self._failed(e)
+
+    def _failed(self, e: OSError) -> None:
+        """Stop writing after a write error; raise it as :class:`OutputFailure`."""
+        self.error = f"output {self.path}: write failed at t = {self._t:.9g} s ({e.strerror or e})"
+        w, self._w = self._w, None
+        try:
+            self._f.close()
+        except OSError:
+            pass                            # the buffered tail cannot be written either
+        del w
+        raise OutputFailure(self.error) from None
+
+    def _start(self, run: RunInfo) -> None:
+        w = self._w = Writer(self._f, chunk_size=self.chunk_size)
         w.start(profile="", library=f"amb-cosim {__version__}")
         self._chans = []
         for ch in run.channels:
@@ -110,25 +134,39 @@ class McapRecorder(Observer):
         self._seq = 0
 
     def sample(self, t: float, k: int) -> None:
+        if self._w is None:
+            raise OutputFailure(self.error)
         lt = ns(t)
         add = self._w.add_message
-        for cid, fmt, buf, idx, xbuf, xidx in self._chans:
-            vals = buf[:idx] if idx.__class__ is int else [buf[i] for i in idx]
-            if xidx:
-                vals = vals + [xbuf[i] for i in xidx]
-            add(cid, lt, (fmt % (t, *vals)).encode(), lt, self._seq)
-        self._seq += 1
-        if not self._seq & 1023:
-            # hand what the writer has written (whole chunks) to the OS now and then: a process
-            # killed from inside an FMU (os._exit, a crash) then leaves them on disk, recoverable
-            self._f.flush()
+        try:
+            for cid, fmt, buf, idx, xbuf, xidx in self._chans:
+                vals = buf[:idx] if idx.__class__ is int else [buf[i] for i in idx]
+                if xidx:
+                    vals = vals + [xbuf[i] for i in xidx]
+                add(cid, lt, (fmt % (t, *vals)).encode(), lt, self._seq)
+            self._seq += 1
+            if not self._seq & 1023:
+                # hand what the writer has written (whole chunks) to the OS now and then: a process
+                # killed from inside an FMU (os._exit, a crash) then leaves them on disk, recoverable
+                self._f.flush()
+        except OSError as e:
+            self._t = t
+            self._failed(e)
 
     def event(self, t: float, level: str, message: str) -> None:
+        if self._w is None:                 # writing failed: the event is reported, not recorded
+            return
         lt = ns(t)
         sec, nsec = divmod(lt, 1_000_000_000)
         msg = {"timestamp": {"sec": sec, "nsec": nsec}, "level": LEVELS[level], "message": message,
                "name": "amb-cosim", "file": "", "line": 0}
-        self._w.add_message(self._log, lt, json.dumps(msg).encode(), lt, 0)
+        try:
+            self._w.add_message(self._log, lt, json.dumps(msg).encode(), lt, 0)
+        except OSError as e:
+            try:
+                self._failed(e)
+            except OutputFailure:
+                pass                        # raised again by the next sample, reported by the run
 
     def finish(self, result: RunResult) -> None:
         if self._w is None:
@@ -140,6 +178,12 @@ class McapRecorder(Observer):
                 "real_time_factor": repr(result.real_time_factor) if math.isfinite(result.real_time_factor) else "inf",
             })
             self._w.finish()
-        finally:
             self._f.close()
+        except OSError as e:                # the end cannot be written: the run's result stands,
+            self.error = f"output {self.path}: could not be finished ({e.strerror or e})"   # the file is unfinished
+            try:
+                self._f.close()
+            except OSError:
+                pass
+        finally:
             self._w = None

@@ -16,7 +16,7 @@ MAGIC = b"\x89MCAP0\r\n"
 def _reader(f, path: Path):
     """A reader of a finished MCAP file; an unfinished one is one line pointing to ``recover``."""
     try:
-        r = make_reader(f)
+        r = make_reader(f, validate_crcs=True)
         summary = r.get_summary()
     except Exception as e:
         f.seek(0)
@@ -30,9 +30,11 @@ def _reader(f, path: Path):
 
 
 def _messages(path: Path, topics: list[str] | None):
+    """(channel, decoded JSON message) of ``topics`` (all if None), in log-time order."""
     with open(path, "rb") as f:
         try:
-            yield from _reader(f, path).iter_messages(topics=topics)
+            for _, channel, message in _reader(f, path).iter_messages(topics=topics):
+                yield channel, (json.loads(message.data) if channel.message_encoding == "json" else None)
         except UserError:
             raise
         except Exception as e:
@@ -46,17 +48,23 @@ def read_signals(path: Path | str, topics: list[str] | None = None) -> dict[str,
     if not path.is_file():
         raise UserError(f"MCAP file not found: {path}")
     data: dict[str, dict[str, list]] = {}
-    for schema, channel, message in _messages(path, topics):
-        if channel.topic == "/events" or channel.message_encoding != "json":
+    for channel, msg in _messages(path, topics):
+        if channel.topic == "/events" or not isinstance(msg, dict):
             continue
         d = data.setdefault(channel.topic, {})
-        for k, v in json.loads(message.data).items():
+        for k, v in msg.items():
             d.setdefault(k, []).append(v)
-    return {t: {k: np.asarray(v, float) for k, v in d.items()} for t, d in data.items()}
+    try:
+        return {t: {k: np.asarray(v, float) for k, v in d.items()} for t, d in data.items()}
+    except (TypeError, ValueError) as e:
+        raise UserError(f"{path}: a channel holds values that are not numbers ({e})") from None
 
 
 def read_events(path: Path | str) -> list[dict]:
-    return [json.loads(m.data) for _, c, m in _messages(Path(path), ["/events"])]
+    path = Path(path)
+    if not path.is_file():
+        raise UserError(f"MCAP file not found: {path}")
+    return [m for _, m in _messages(path, ["/events"]) if isinstance(m, dict)]
 
 
 def info(path: Path | str) -> dict:
@@ -64,6 +72,14 @@ def info(path: Path | str) -> dict:
     path = Path(path)
     if not path.is_file():
         raise UserError(f"MCAP file not found: {path}")
+    try:
+        return _info(path)
+    except (KeyError, ValueError, TypeError, AttributeError) as e:     # records that parse but make no sense
+        raise UserError(f"{path}: damaged MCAP file ({type(e).__name__}: {e}); "
+                        f"`amb-cosim recover {path} -o fixed.mcap` salvages the intact part") from None
+
+
+def _info(path: Path) -> dict:
     with open(path, "rb") as f:
         r = _reader(f, path)
         summary = r.get_summary()
@@ -108,5 +124,5 @@ def info(path: Path | str) -> dict:
         "wall_time": float(s["wall_time"]) if "wall_time" in s else None,
         "real_time_factor": float(s.get("real_time_factor", "nan")),
         "peak": st.peak, "sat_time": st.sat_time,
-        "events": [e["message"] for e in read_events(path)],
+        "events": [str(e["message"]) for e in read_events(path)],
     }

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Mapping
 
-from .errors import FmuFailure, UserError
+from .errors import FmuFailure, OutputFailure, UserError
 from .signals import deferred_signals
 from .master import DefaultLimits, Initializer, Simulation
 from .mcap_log import McapRecorder
@@ -91,7 +91,8 @@ def run_file(run: Path | str, output: Path | str | None = None, observers: list[
     loaded; SIGINT/SIGTERM stop the run at the next communication point with the recording
     finished (``summary["signal"]`` names the signal); ``stop`` is the list a caller's
     :func:`deferred_signals` fills (else the handlers are installed here). A failing FMU raises :class:`FmuFailure`
-    after the recording is finished.
+    after the recording is finished; a recording that cannot be written (disk full) stops the run
+    and raises :class:`OutputFailure`, the chunks written so far left for ``recover``.
     """
     cfg = read_run(run)
     if start is not None:
@@ -107,10 +108,14 @@ def run_file(run: Path | str, output: Path | str | None = None, observers: list[
             if warn is not None:
                 for w in sim.warnings:
                     print(f"amb-cosim: warning: {w}", file=warn)
-            stats = StatsObserver()
-            result = sim.run([McapRecorder(out), stats, *extensions.observers(), *observers])
+            stats, recorder = StatsObserver(), McapRecorder(out)
+            result = sim.run([recorder, stats, *extensions.observers(), *observers])
         finally:
             sim.system.close()
+    if recorder.error:
+        kept = (f"`amb-cosim recover {out} -o fixed.mcap` salvages every complete chunk" if out.is_file()
+                and out.stat().st_size > 0 else "nothing of the recording was kept")
+        raise OutputFailure(f"{recorder.error}; the run stopped at t = {result.sim_time:.9g} s; {kept}")
     if result.status == "error":
         raise FmuFailure(f"run failed: {result.message} (partial recording in {out})")
     summary = summary_dict(cfg, result, stats.stats, sim.settle_time)

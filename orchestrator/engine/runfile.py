@@ -32,24 +32,29 @@ Example (see ``models/lantto/hammer.toml``)::
     variables = { rotor = ["y_*"] }   # glob patterns per instance; default: all outputs
     [output]
     file = "hammer.mcap"           # relative to the current folder; -o overrides
+    max_gigabytes = 10.0           # refuse a run whose recording is estimated larger
+    [limits]                       # optional: |value| bounds that stop the run as diverged
+    "rotor.y_*" = 1e-3
+
+The schema (types, ranges, unknown keys, times in order) is :mod:`.runfile_schema`.
 """
 from __future__ import annotations
 
-import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from .errors import UserError
+from .runfile_schema import validate
 
+#: the arguments each event kind takes (beside kind, target, time), as the run file spells them
 EVENT_FIELDS = {
-    "impulse": {"amplitude", "duration"},
-    "step": {"value"},
-    "ramp": {"value", "duration"},
-    "sine": {"amplitude", "frequency"},
-    "parameter": {"value"},
+    "impulse": ("amplitude", "duration"),
+    "step": ("value",),
+    "ramp": ("value", "duration", "from"),
+    "sine": ("amplitude", "frequency", "phase_deg", "until"),
+    "parameter": ("value",),
 }
-EVENT_OPTIONAL = {"sine": {"phase_deg", "until"}, "ramp": {"from"}}
 
 
 @dataclass(frozen=True)
@@ -93,125 +98,36 @@ class RunConfig:
     log_every: int = 1
     log_variables: dict[str, list[str]] | None = None
     output: Path | None = None
+    max_gigabytes: float = 10.0         # estimated recording size above which the run is refused
     swap: dict[str, Path] = field(default_factory=dict)
     settle: SettleConfig = field(default_factory=SettleConfig)
     limits: dict[str, float] = field(default_factory=dict)      # pattern -> bound on |value|
 
 
-def _num(d: dict, key: str, where: str, default=None, finite: bool = True) -> float:
-    if key not in d:
-        if default is None:
-            raise UserError(f"{where}: missing '{key}'")
-        return default
-    v = d[key]
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise UserError(f"{where}: '{key}' must be a number, got {v!r}")
-    if finite and not math.isfinite(v):
-        raise UserError(f"{where}: '{key}' must be a finite number, got {v!r}")
-    return float(v)
-
-
-def _settle(d: dict, where: str) -> SettleConfig:
-    if not isinstance(d, dict):
-        raise UserError(f"{where} must be a table")
-    unknown = set(d) - {"outputs", "tolerance", "window", "time_limit"}
-    if unknown:
-        raise UserError(f"{where}: unknown key(s) {', '.join(sorted(unknown))} (known: outputs, tolerance, window, time_limit)")
-    outs = d.get("outputs")
-    if outs is not None and (not isinstance(outs, list) or not all(isinstance(o, str) and "." in o for o in outs)):
-        raise UserError(f"{where}: outputs must be a list of 'instance.variable' patterns, got {outs!r}")
-    s = SettleConfig(outs, _num(d, "tolerance", where, 1e-8), _num(d, "window", where, 0.05),
-                     _num(d, "time_limit", where, 5.0))
-    if s.tolerance <= 0 or s.window <= 0 or s.time_limit < s.window:
-        raise UserError(f"{where}: tolerance and window must be positive and time_limit at least one window")
-    return s
-
-
 def read_run(file: Path | str) -> RunConfig:
-    """Parse and check ``file``; every problem is a :class:`UserError` naming the file."""
+    """Parse and check ``file`` (see :mod:`.runfile_schema`); every problem is one
+    :class:`UserError` line naming the file and the key."""
     file = Path(file)
     if not file.is_file():
         raise UserError(f"run file not found: {file}")
-    text = file.read_text()
     try:
-        d = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
+        d = tomllib.loads(file.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
         raise UserError(f"{file}: malformed TOML ({e})") from None
-    where = str(file)
-    known = {"system", "start_time", "stop_time", "step", "start", "steps", "parameters", "events", "log", "output",
-             "description", "swap", "settle", "limits", "coupling", "algebraic_loops", "loop_tolerance", "loop_max_iterations"}
-    unknown = set(d) - known
-    if unknown:
-        raise UserError(f"{where}: unknown key(s) {', '.join(sorted(unknown))} (known: {', '.join(sorted(known))})")
-    if "system" not in d:
-        raise UserError(f"{where}: missing 'system' (the .ssd file)")
-    cfg = RunConfig(file=file, system=(file.parent / d["system"]).resolve(),
-                    start_time=_num(d, "start_time", where, 0.0), stop_time=_num(d, "stop_time", where),
-                    step=_num(d, "step", where))
-    if cfg.step <= 0:
-        raise UserError(f"{where}: step must be positive, got {cfg.step}")
-    if cfg.stop_time <= cfg.start_time:
-        raise UserError(f"{where}: stop_time {cfg.stop_time} must be after start_time {cfg.start_time}")
-    cfg.start = d.get("start", "rest")
-    if not isinstance(cfg.start, str) or not cfg.start.isidentifier():
-        raise UserError(f"{where}: start must be a name such as 'rest', 'settle' or 'levitated', got {cfg.start!r}")
-    cfg.settle = _settle(d.get("settle", {}), f"{where}: settle")
-    lim = d.get("limits", {})
-    if not isinstance(lim, dict):
-        raise UserError(f"{where}: limits must be a table of 'instance.variable' = bound")
-    for pat, bound in lim.items():
-        if "." not in pat:
-            raise UserError(f"{where}: limits: {pat!r} must be 'instance.variable' (glob patterns allowed)")
-        b = _num(lim, pat, f"{where}: limits", finite=False)
-        if not b > 0:
-            raise UserError(f"{where}: limits.{pat} must be positive (inf switches a default off), got {b}")
-        cfg.limits[pat] = b
-    cfg.coupling = d.get("coupling", "gauss-seidel")
-    if cfg.coupling not in ("gauss-seidel", "jacobi"):
-        raise UserError(f"{where}: coupling must be 'gauss-seidel' or 'jacobi', got {cfg.coupling!r}")
-    cfg.algebraic_loops = d.get("algebraic_loops", "error")
-    if cfg.algebraic_loops not in ("error", "iterate"):
-        raise UserError(f"{where}: algebraic_loops must be 'error' or 'iterate', got {cfg.algebraic_loops!r}")
-    cfg.loop_tolerance = _num(d, "loop_tolerance", where, 1e-12)
-    n_it = d.get("loop_max_iterations", 100)
-    if not isinstance(n_it, int) or isinstance(n_it, bool) or n_it < 1 or cfg.loop_tolerance <= 0:
-        raise UserError(f"{where}: loop_max_iterations must be a positive integer and loop_tolerance positive")
-    cfg.loop_max_iterations = n_it
-    for inst, n in d.get("steps", {}).items():
-        if not isinstance(n, int) or isinstance(n, bool) or n < 1:
-            raise UserError(f"{where}: steps.{inst} must be a positive integer multiple of the macro step, got {n!r}")
-        cfg.steps[inst] = n
-    cfg.parameters = {k: dict(v) for k, v in d.get("parameters", {}).items()}
-    for inst, f in d.get("swap", {}).items():
-        if not isinstance(f, str):
-            raise UserError(f"{where}: swap.{inst} must be the path of an FMU, got {f!r}")
-        cfg.swap[inst] = (file.parent / f).resolve()
-    for i, e in enumerate(d.get("events", [])):
-        w = f"{where}: events[{i}]"
-        kind = e.get("kind")
-        if kind not in EVENT_FIELDS:
-            raise UserError(f"{w}: unknown event kind {kind!r} (known: {', '.join(EVENT_FIELDS)})")
-        target = e.get("target", "")
-        if "." not in target:
-            raise UserError(f"{w}: target must be 'instance.variable', got {target!r}")
-        inst, var = target.split(".", 1)
-        allowed = EVENT_FIELDS[kind] | EVENT_OPTIONAL.get(kind, set()) | {"kind", "target", "time"}
-        extra = set(e) - allowed
-        if extra:
-            raise UserError(f"{w}: unknown field(s) {', '.join(sorted(extra))} for a {kind} event")
-        args = {k: _num(e, k, w) for k in EVENT_FIELDS[kind]}
-        for k in EVENT_OPTIONAL.get(kind, ()):
-            if k in e:
-                args[k] = _num(e, k, w)
-        if kind in ("impulse", "ramp") and args["duration"] <= 0:
-            raise UserError(f"{w}: duration must be positive")
-        cfg.events.append(Event(kind, inst, var, _num(e, "time", w), args))
-    log = d.get("log", {})
-    cfg.log_every = int(log.get("every", 1))
-    if cfg.log_every < 1:
-        raise UserError(f"{where}: log.every must be >= 1")
-    if "variables" in log:
-        cfg.log_variables = {k: list(v) for k, v in log["variables"].items()}
-    out = d.get("output", {}).get("file")
-    cfg.output = Path(out) if out else None
-    return cfg
+    doc = validate(d, str(file))
+    events = []
+    for e in doc.events:
+        inst, var = e.target.split(".", 1)
+        args = {k: getattr(e, "from_" if k == "from" else k) for k in EVENT_FIELDS[e.kind]}
+        events.append(Event(e.kind, inst, var, e.time, {k: v for k, v in args.items() if v is not None}))
+    return RunConfig(
+        file=file, system=(file.parent / doc.system).resolve(), start_time=doc.start_time,
+        stop_time=doc.stop_time, step=doc.step, start=doc.start, coupling=doc.coupling,
+        algebraic_loops=doc.algebraic_loops, loop_tolerance=doc.loop_tolerance,
+        loop_max_iterations=doc.loop_max_iterations, steps=dict(doc.steps),
+        parameters={k: dict(v) for k, v in doc.parameters.items()}, events=events,
+        log_every=doc.log.every, log_variables=doc.log.variables,
+        output=Path(doc.output.file) if doc.output.file else None, max_gigabytes=doc.output.max_gigabytes,
+        swap={k: (file.parent / f).resolve() for k, f in doc.swap.items()},
+        settle=SettleConfig(doc.settle.outputs, doc.settle.tolerance, doc.settle.window, doc.settle.time_limit),
+        limits=dict(doc.limits))

@@ -9,6 +9,7 @@ is unpacked into a temporary folder (removed at exit) and its ``SystemStructure.
 from __future__ import annotations
 
 import atexit
+import math
 import shutil
 import tempfile
 import xml.etree.ElementTree as ET
@@ -24,6 +25,8 @@ NS = {
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
 }
+
+CONNECTOR_KINDS = ("input", "output", "parameter", "calculatedParameter", "structuralParameter", "inout")
 
 
 @dataclass
@@ -54,13 +57,41 @@ class SystemStructure:
     connections: list[Connection]
 
 
-def _value(el: ET.Element) -> object:
-    for tag, conv in (("Real", float), ("Integer", int), ("Boolean", lambda s: s.strip().lower() in ("true", "1")),
-                      ("String", str)):
+def _boolean(s: str) -> bool:
+    if s.strip() not in ("true", "false", "1", "0"):
+        raise ValueError(s)
+    return s.strip() in ("true", "1")
+
+
+def _real(s: str) -> float:
+    x = float(s)
+    if not math.isfinite(x):
+        raise ValueError(s)
+    return x
+
+
+def _value(el: ET.Element, where: str) -> object:
+    """The value of an ``ssv:Parameter`` (xs:double, xs:int, xs:boolean or text)."""
+    for tag, conv, what in (("Real", _real, "a finite number"), ("Integer", int, "an integer"),
+                            ("Boolean", _boolean, "true or false"), ("String", str, "text")):
         v = el.find(f"ssv:{tag}", NS)
         if v is not None:
-            return conv(v.get("value"))
-    raise UserError(f"parameter {el.get('name')!r}: no ssv:Real/Integer/Boolean/String value")
+            text = v.get("value")
+            try:
+                return conv(text)
+            except (TypeError, ValueError):
+                raise UserError(f"{where}: parameter {el.get('name')!r}: ssv:{tag} value must be {what}, "
+                                f"got {text!r}") from None
+    raise UserError(f"{where}: parameter {el.get('name')!r}: no ssv:Real/Integer/Boolean/String value")
+
+
+def _named(el: ET.Element, attrs: tuple[str, ...], what: str, where: str) -> list[str]:
+    """The values of the required attributes ``attrs`` of ``el``."""
+    vals = [el.get(a) for a in attrs]
+    if not all(vals):
+        missing = [a for a, v in zip(attrs, vals) if not v]
+        raise UserError(f"{where}: {what} without {' and '.join(missing)}")
+    return vals
 
 
 def _unpack(ssp: Path) -> Path:
@@ -106,22 +137,28 @@ def read_ssd(file: Path | str) -> SystemStructure:
             raise UserError(f"{file}: a component needs both name and source")
         comp = Component(name=name, source=source, path=(file.parent / source).resolve())
         for k in c.iterfind("ssd:Connectors/ssd:Connector", NS):
+            cname, kind = _named(k, ("name", "kind"), f"a connector of {name!r}", str(file))
+            if kind not in CONNECTOR_KINDS:
+                raise UserError(f"{file}: connector {name}.{cname}: kind {kind!r} is not one of {', '.join(CONNECTOR_KINDS)}")
             real = k.find("ssc:Real", NS)
-            comp.connectors[k.get("name")] = (k.get("kind"), (real.get("unit") if real is not None else None) or "")
+            comp.connectors[cname] = (kind, (real.get("unit") if real is not None else None) or "")
         for b in c.iterfind("ssd:ParameterBindings/ssd:ParameterBinding", NS):
             if b.get("source"):
-                sets = [_parse(file.parent / b.get("source"), f"component {name!r}: parameter file")]
+                ssv = file.parent / b.get("source")
+                sets, where = [_parse(ssv, f"component {name!r}: parameter file")], str(ssv)
             else:
-                sets = b.findall("ssd:ParameterValues/ssv:ParameterSet", NS)
+                sets, where = b.findall("ssd:ParameterValues/ssv:ParameterSet", NS), str(file)
             for ps in sets:
                 for p in ps.iterfind("ssv:Parameters/ssv:Parameter", NS):
-                    comp.parameters[p.get("name")] = _value(p)
+                    pname, = _named(p, ("name",), f"a parameter of {name!r}", where)
+                    comp.parameters[pname] = _value(p, where)
         if name in comps:
             raise UserError(f"{file}: two components named {name!r}")
         comps[name] = comp
     conns = []
     for k in system.iterfind("ssd:Connections/ssd:Connection", NS):
-        conn = Connection(k.get("startElement"), k.get("startConnector"), k.get("endElement"), k.get("endConnector"))
+        conn = Connection(*_named(k, ("startElement", "startConnector", "endElement", "endConnector"),
+                                  "a connection", str(file)))
         for el in (conn.start_element, conn.end_element):
             if el not in comps:
                 raise UserError(f"{file}: connection {conn}: no component named {el!r} (components: {', '.join(comps)})")

@@ -20,7 +20,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
 from .errors import UserError
-from .fmu import FmuInstance
+from .fmu import FmuInstance, accepts
 from .ssp import Connection, SystemStructure
 from .units import conversion
 
@@ -107,6 +107,9 @@ class System:
                 v = inst.var(p)
                 if v.causality not in ("parameter", "input"):
                     raise UserError(f"component {name!r}: {p} is an {v.causality}; only parameters and inputs can be bound")
+                value = comp.parameters[p]
+                if not accepts(v.kind, value):
+                    raise UserError(f"component {name!r}: binding {p} = {value!r} does not fit its type {v.type}")
         if dropped:
             self.warnings.append(f"bindings the swapped-in FMU does not have, dropped: {', '.join(dropped)}")
 
