@@ -104,7 +104,7 @@ def main() -> int:
     print(f"status {summary['status']}, {steps} steps in {wall:.1f} s wall: {wall / steps * 1e6:.1f} us/step, "
           f"real-time factor {a.stop / wall:.3f}")
     print(f"{'simulated':>10} {'wall [s]':>9} {'RSS [MB]':>9} {'peak RSS [MB]':>14}")
-    print(f"{"before":>10} {"":>9} {rss0[0]:>9.0f} {rss0[1]:>14.0f}")
+    print(f"{'before':>10} {'':>9} {rss0[0]:>9.0f} {rss0[1]:>14.0f}")
     for m in marks:
         rss, peak, w = probe.seen[m]
         print(f"{m:>8.0f} s {w:>9.1f} {rss:>9.0f} {peak:>14.0f}")
