@@ -29,6 +29,26 @@ def _build(a) -> int:
     return 0
 
 
+def _export_controller(a) -> int:
+    from ..fmus.export_controller import export_controller, read_design
+
+    def names(s):
+        return [x.strip() for x in s.split(",")] if s else None
+
+    def units(s):
+        return "" if not s else s.strip() if "," not in s else names(s)
+    try:
+        design = read_design(a.design)
+        steady = [float(x) for x in a.steady_input.split(",")] if a.steady_input else None
+        out = export_controller(design, a.output, inputs=names(a.inputs), outputs=names(a.outputs), Ts=a.Ts,
+                                method=a.method, fmi=a.fmi, input_unit=units(a.input_unit),
+                                output_unit=units(a.output_unit), steady_input=steady, name=a.name)
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    print(f"wrote {out}")
+    return 0
+
+
 def _swaps(items) -> dict[str, Path]:
     swap = {}
     for s in items or []:
@@ -198,6 +218,20 @@ def parser() -> argparse.ArgumentParser:
                    help="FMI version: 2 (pythonfmu, default) or 3 (pythonfmu3)")
     b.add_argument("--dest", help="output folder (default: the per-user FMU cache, $AMB_COSIM_FMU_DIR to move it)")
     b.set_defaults(func=_build)
+    ec = sub.add_parser("export-controller", help="turn a controller design (.npz, .toml, .py) into an FMU")
+    ec.add_argument("design", help=".npz (A, B, C, D[, dt]), .toml ([ss] or [tf] table) or .py (a design() function "
+                                   "returning a python-control StateSpace or TransferFunction)")
+    ec.add_argument("-o", "--output", required=True, help="FMU file to write (its stem is the model identifier)")
+    ec.add_argument("--inputs", help="comma-separated input names (default u_1,u_2,..)")
+    ec.add_argument("--outputs", help="comma-separated output names (default y_1,y_2,..)")
+    ec.add_argument("--input-unit", help="unit of every input, or one per input, comma-separated (e.g. m)")
+    ec.add_argument("--output-unit", help="unit of every output, or one per output (e.g. A)")
+    ec.add_argument("--Ts", type=float, help="sample period [s] for a continuous design")
+    ec.add_argument("--method", choices=("tustin", "zoh", "foh"), default="tustin", help="discretization (default tustin)")
+    ec.add_argument("--steady-input", help="comma-separated constant input the state starts in equilibrium for (default: at rest)")
+    ec.add_argument("--name", help="model identifier (default: the output file's stem)")
+    ec.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version (default 2)")
+    ec.set_defaults(func=_export_controller)
     r = sub.add_parser("run", help="run a run file (TOML) and record it to MCAP", epilog=EXIT_CODES)
     r.add_argument("run", help="run file, e.g. models/lantto/hammer.toml")
     r.add_argument("-o", "--output", help="MCAP file to write (default: from the run file)")

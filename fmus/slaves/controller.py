@@ -11,11 +11,12 @@ import numpy as np
 
 from ..components import CHANNELS
 from ..components.controllers.position import ControllerDesign, PositionController
-from .base import AmbSlave, bundled_model
-from .fmi import Causality, Status, String, Variability
+from .base import bundled_model
+from .fmi import Causality, String, Variability
+from .sampled import SampledControllerSlave
 
 
-class ControllerSlave(AmbSlave):
+class ControllerSlave(SampledControllerSlave):
     description = "Discrete AMB position controller (Lantto 1999 Eq 18/20 decentralized, Eq 34 rotation-matrix MIMO)"
     DEPENDS = {f"i_ref_{c}": tuple(f"y_{k}" for k in CHANNELS) for c in CHANNELS}
 
@@ -47,22 +48,3 @@ class ControllerSlave(AmbSlave):
             raise ValueError(f"sample period Ts must be positive, got {v[self.par_Ts]}")
         self.ctrl = PositionController(d, v[self.par_Ts], self.method, gain=v[self.par_gain])
         self.ctrl.set_steady(np.array([v[vr] for vr in self.par_u0]))
-
-    def _after_set(self, vrs):
-        if self._ready:
-            self.ctrl.gain = self.values[self.par_gain]
-
-    def refresh_outputs(self):
-        self.values[self._out] = self.ctrl.output(np.array(self.values[self._in])).tolist()
-        self._dirty = False
-
-    def step(self, current_time, step_size):
-        n = round(step_size / self.ctrl.Ts)
-        if n < 1 or abs(n * self.ctrl.Ts - step_size) > 1e-9 * max(step_size, 1e-12) + 1e-15:
-            self.log(f"step {step_size} s is not a multiple of the sample period Ts = {self.ctrl.Ts} s", Status.error)
-            return False
-        y = np.array(self.values[self._in])
-        for _ in range(n):
-            self.ctrl.update(y)
-        self._dirty = True
-        return True

@@ -1,0 +1,54 @@
+"""Any discrete-time LTI controller, stepped sample by sample.
+
+    x[k+1] = A x[k] + B u[k]
+    y[k]   = gain (C x[k] + D u[k])
+
+``u`` are the controller's inputs (for an AMB position controller the measured displacements
+[m]) and ``y`` its outputs (e.g. current references [A]), in the units and sign convention of
+the design it was made from: whatever the design's own ``C`` and ``D`` say (no sign is added
+here). ``gain`` multiplies the output (a loop-gain factor, 1 = the design as given).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+class DiscreteLti:
+    """State-space controller with sample period ``Ts`` [s]."""
+
+    def __init__(self, A, B, C, D, Ts: float, gain: float = 1.0):
+        self.A, self.B, self.C, self.D = (np.atleast_2d(np.asarray(m, float)) for m in (A, B, C, D))
+        n, m, p = self.A.shape[0], self.B.shape[1], self.C.shape[0]
+        if self.A.shape != (n, n) or self.B.shape != (n, m) or self.C.shape != (p, n) or self.D.shape != (p, m):
+            raise ValueError(f"inconsistent state-space shapes A {self.A.shape}, B {self.B.shape}, "
+                             f"C {self.C.shape}, D {self.D.shape}")
+        if not all(np.all(np.isfinite(M)) for M in (self.A, self.B, self.C, self.D)):
+            raise ValueError("state-space matrices must be finite")
+        if not Ts > 0:
+            raise ValueError(f"sample period must be positive, got {Ts}")
+        self.Ts = Ts
+        self.gain = gain
+        self.x = np.zeros(n)
+
+    @property
+    def feedthrough(self) -> np.ndarray:
+        """(outputs x inputs) booleans: which output depends directly on which input (D != 0)."""
+        return self.D != 0
+
+    def output(self, u: np.ndarray) -> np.ndarray:
+        return self.gain * (self.C @ self.x + self.D @ u)
+
+    def update(self, u: np.ndarray) -> None:
+        self.x = self.A @ self.x + self.B @ u
+
+    def set_steady(self, u0: np.ndarray) -> None:
+        """Put the state at the equilibrium for a constant input ``u0``: x = A x + B u0.
+
+        Raises ValueError if there is none (an integrator driven by a nonzero ``u0``).
+        """
+        n = self.A.shape[0]
+        b = self.B @ np.asarray(u0, float)
+        x, *_ = np.linalg.lstsq(np.eye(n) - self.A, b, rcond=None)
+        if np.max(np.abs((np.eye(n) - self.A) @ x - b), initial=0.0) > 1e-9 * max(1.0, np.max(np.abs(b), initial=0.0)):
+            raise ValueError("the controller has no steady state for this input (integral action on a nonzero input)")
+        self.x = x
