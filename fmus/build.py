@@ -41,6 +41,8 @@ FMUS = {
     "AmbActuator": ("actuator", "ActuatorSlave", "actuator"),
     "AmbController": ("controller", "ControllerSlave", "controllers"),
     "AmbCompensator": ("compensator", "CompensatorSlave", "compensator"),
+    "AmbVoltagePlant": ("voltage_plant", "VoltagePlantSlave", "plant"),
+    "AmbServoController": ("servo_controller", "ServoControllerSlave", "servo"),
 }
 
 # SI base-unit exponents (kg, m, s, A, rad) and factor of each unit we use
@@ -50,7 +52,8 @@ UNITS = {
     "A": dict(A=1), "V": dict(kg=1, m=2, s=-3, A=-1), "V/A": dict(kg=1, m=2, s=-3, A=-2),
     "Ohm": dict(kg=1, m=2, s=-3, A=-2), "H": dict(kg=1, m=2, s=-2, A=-2),
     "rad": dict(rad=1), "rad/s": dict(rad=1, s=-1), "deg": dict(rad=1, factor=0.017453292519943295),
-    "kg.m": dict(kg=1, m=1), "N.s/m": dict(kg=1, s=-1), "Hz": dict(s=-1),
+    "kg.m": dict(kg=1, m=1), "N.s/m": dict(kg=1, s=-1), "Hz": dict(s=-1), "kg": dict(kg=1),
+    "m.s": dict(m=1, s=1),
 }
 
 

@@ -15,8 +15,9 @@ from pathlib import Path
 DATA = Path(__file__).resolve().parent
 #: the machine shipped with the package (Lantto 1999)
 SHIPPED = DATA / "lantto"
-#: data roles a machine may have; our FMUs need rotor and actuator, controllers, compensator
-ROLES = ("rotor", "actuator", "controllers", "compensator")
+#: data roles a machine may have; our FMUs need rotor and actuator, controllers, compensator;
+#: ``plant``: a plant model of its own (the MBC500 voltage-input model), ``servo``: its state feedback
+ROLES = ("rotor", "actuator", "controllers", "compensator", "plant", "servo")
 MANIFEST = "machine.toml"
 
 

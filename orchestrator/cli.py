@@ -49,6 +49,15 @@ def _export_controller(a) -> int:
     return 0
 
 
+def _design_servo(a) -> int:
+    from .amb.servo_design import design_servo
+    m = machine(a.machine)
+    out = Path(a.output) if a.output else m.folder / "servo.toml"
+    d = design_servo(m, out)
+    print(f"wrote {d['file']}: certified gamma {d['gamma']:.4g}, slowest pole {d['slowest_pole']:.4g} 1/s over the polytope")
+    return 0
+
+
 def _swaps(items) -> dict[str, Path]:
     swap = {}
     for s in items or []:
@@ -232,6 +241,11 @@ def parser() -> argparse.ArgumentParser:
     ec.add_argument("--name", help="model identifier (default: the output file's stem)")
     ec.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version (default 2)")
     ec.set_defaults(func=_export_controller)
+    ds = sub.add_parser("design-servo", help="LMI H-infinity state feedback of a voltage-input machine (the MBC500) "
+                                             "over its uncertainty polytope")
+    ds.add_argument("--machine", required=True, help="machine folder with plant data, [uncertainty], [lmi] and [servo]")
+    ds.add_argument("-o", "--output", help="servo data file to write (default: the machine's servo.toml)")
+    ds.set_defaults(func=_design_servo)
     r = sub.add_parser("run", help="run a run file (TOML) and record it to MCAP", epilog=EXIT_CODES)
     r.add_argument("run", help="run file, e.g. models/lantto/hammer.toml")
     r.add_argument("-o", "--output", help="MCAP file to write (default: from the run file)")

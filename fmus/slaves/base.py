@@ -98,6 +98,10 @@ class AmbSlave(SlaveBase):
         self.si_units[name] = unit
         return vr
 
+    def reals(self, prefix: str, causality: str, unit: str, what: str, names) -> list[int]:
+        """One Real ``<prefix>_<name>`` per name (e.g. per axis), described as ``<what> <name>``."""
+        return [self.real(f"{prefix}_{n}", causality, unit, 0.0, f"{what} {n}") for n in names]
+
     @staticmethod
     def block(*groups: list[int]) -> slice:
         """The slice of ``values`` covering value references registered one after another."""
