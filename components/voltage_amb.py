@@ -120,17 +120,6 @@ def robust_servo_design(model: VoltageAmbModel, uncertainty: dict, settings: dic
                                w_scale=settings["w_scale"])
 
 
-def servo_matrices(F: np.ndarray, G: np.ndarray):
-    """(A, B, C, D) of the integral-type servo controller (Eq 19-21) in plain numpy: states v
-    (integrated error [m s]), inputs [x (n), y_m (p), r (p)], output u = F x + G v [V], with
-    v' = r - y_m (y_m the measured gaps [m], output disturbance included)."""
-    F, G = np.atleast_2d(np.asarray(F, float)), np.atleast_2d(np.asarray(G, float))
-    m, n = F.shape
-    p = G.shape[1]
-    B = np.hstack([np.zeros((p, n)), -np.eye(p), np.eye(p)])
-    return np.zeros((p, p)), B, G, np.hstack([F, np.zeros((m, 2 * p))])
-
-
 class VoltageAmbPlant:
     """The model of :class:`VoltageAmbModel` stepped in time: exact zero-order-hold steps of the
     linear model (matrix exponential, cached per step size and operating point), the coil

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..components.controllers.lti import integral_state_feedback
 from .build import UNITS, build_fmu, code_sources
 
 METHODS = ("tustin", "zoh", "foh")
@@ -133,10 +134,22 @@ def export_controller(sys, path: Path | str, inputs: list[str] | None = None, ou
                      bundle, path, fmi)
 
 
+def state_feedback(K, Ki=None):
+    """A state feedback as a python-control ``StateSpace`` for :func:`export_controller`:
+    ``u = -K x`` (inputs x), or with integral action ``u = -K x - Ki v``, ``v' = r - y`` (inputs
+    [x, y, r]: the plant's measured states, its outputs and their references)."""
+    import control
+    K = np.atleast_2d(np.asarray(K, float))
+    if Ki is None:
+        return control.ss(np.zeros((0, 0)), np.zeros((0, K.shape[1])), np.zeros((K.shape[0], 0)), -K)
+    return control.ss(*integral_state_feedback(-K, -np.atleast_2d(np.asarray(Ki, float))))
+
+
 def read_design(file: Path | str):
     """A python-control object from a design file: ``.npz`` (A, B, C, D and dt if discrete),
-    ``.toml`` (an ``[ss]`` table A, B, C, D, dt, or a ``[tf]`` table num, den, dt; num/den per
-    output-input pair as nested lists, or flat lists for SISO), or ``.py`` (a ``design()``
+    ``.toml`` (an ``[ss]`` table A, B, C, D, dt, a ``[tf]`` table num, den, dt -- num/den per
+    output-input pair as nested lists, or flat lists for SISO -- or a ``[state_feedback]`` table
+    K and optionally Ki, see :func:`state_feedback`), or ``.py`` (a ``design()``
     function returning the object)."""
     import control
     file = Path(file)
@@ -160,12 +173,17 @@ def read_design(file: Path | str):
                 return control.ss(*(np.atleast_2d(np.asarray(t[k], float)) for k in "ABCD"), t.get("dt", 0))
             except KeyError as e:
                 raise ValueError(f"{file}: [ss] needs A, B, C, D (and dt if discrete); missing {e}") from None
+        if "state_feedback" in doc:
+            t = doc["state_feedback"]
+            if "K" not in t:
+                raise ValueError(f"{file}: [state_feedback] needs K (and Ki for integral action)")
+            return state_feedback(t["K"], t.get("Ki"))
         if "tf" in doc:
             t = doc["tf"]
             if "num" not in t or "den" not in t:
                 raise ValueError(f"{file}: [tf] needs num and den (and dt if discrete)")
             return control.tf(t["num"], t["den"], t.get("dt", 0))
-        raise ValueError(f"{file}: needs an [ss] or a [tf] table")
+        raise ValueError(f"{file}: needs an [ss], a [tf] or a [state_feedback] table")
     if suffix == ".py":
         spec = importlib.util.spec_from_file_location(f"amb_cosim_design_{file.stem}", file)
         module = importlib.util.module_from_spec(spec)

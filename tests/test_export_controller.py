@@ -104,6 +104,11 @@ def test_design_files_through_the_cli(tmp_path):
         assert r.returncode == 0, r.stderr
         assert validate_fmu(str(out)) == [] and "wrote" in r.stdout
     assert read_design(tmp_path / "d.npz").dt == STEP
+    (tmp_path / "sf.toml").write_text("[state_feedback]\nK = [[1.0, 2.0]]\nKi = [[0.5]]\n")
+    sf = read_design(tmp_path / "sf.toml")                # inputs [x (2), y (1), r (1)], one integrator
+    assert (sf.nstates, sf.ninputs, sf.noutputs) == (1, 4, 1)
+    np.testing.assert_array_equal(sf.D, [[-1.0, -2.0, 0.0, 0.0]])
+    np.testing.assert_array_equal(sf.C, [[-0.5]])
     r = cli("export-controller", str(tmp_path / "d.toml"), "-o", str(tmp_path / "x.fmu"))
     assert r.returncode == 2 and "needs a positive sample period Ts" in r.stderr, r.stderr
     r = cli("export-controller", str(tmp_path / "d.npz"), "-o", str(tmp_path / "y.fmu"), "--input-unit", "furlong")
@@ -146,3 +151,36 @@ def test_a_mimo_transfer_function_is_realized_without_slycot():
     w = np.logspace(-2, 2, 9)
     err = np.abs(G.frequency_response(w).complex - S.frequency_response(w).complex)
     assert S.A.shape == (6, 6) and np.max(err) < 1e-12
+
+
+def test_a_static_state_feedback_exports(tmp_path):
+    from amb_cosim.fmus.export_controller import state_feedback
+    K = np.array([[1.0, -2.0, 0.5], [0.0, 3.0, -1.0]])
+    fmu = export_controller(state_feedback(K), tmp_path / "Sf.fmu", Ts=STEP)
+    assert validate_fmu(str(fmu)) == []
+    U, Y = drive(tmp_path, fmu, 3, np.random.default_rng(3))
+    np.testing.assert_allclose(Y, -K @ U, rtol=1e-15, atol=0)
+
+
+@pytest.mark.slow
+def test_the_mbc500_servo_exported_with_integral_action_equals_its_machine_fmu(tmp_path, fmu_cache):
+    """u = -K x - Ki int(r - y) with K = -F, Ki = -G of models/mbc500/servo.toml, exported and
+    swapped in for the AmbServoController the machine builds: the same levitation."""
+    from amb_cosim.fmus.export_controller import state_feedback
+    from amb_cosim.orchestrator.engine.readback import read_signals
+    mbc = models.DATA / "mbc500"
+    servo = models.machine(mbc).load("servo")
+    axes = ("l1", "r1", "l3", "r3")
+    names = [f"{v}_{a}" for v in ("g", "gdot", "i", "y", "r") for a in axes]
+    units = ["m"] * 4 + ["m/s"] * 4 + ["A"] * 4 + ["m"] * 8
+    fmu = export_controller(state_feedback(-np.array(servo["F"]), -np.array(servo["G"])), tmp_path / "Servo.fmu",
+                            Ts=servo["Ts"], method=servo["method"], inputs=names, outputs=[f"e_{a}" for a in axes],
+                            input_unit=units, output_unit="V")
+    runs = {}
+    for name, extra in (("machine", []), ("exported", ["--swap", f"servo={fmu}"])):
+        out = tmp_path / f"{name}.mcap"
+        r = cli("run", str(mbc / "levitation.toml"), "-o", str(out), "-q", *extra)
+        assert r.returncode == 0, r.stderr
+        runs[name] = read_signals(out)["/plant"]
+    for a in axes:
+        assert np.max(np.abs(runs["machine"][f"g_{a}"] - runs["exported"][f"g_{a}"])) <= 1e-12 * 2.5e-4

@@ -170,13 +170,13 @@ def test_the_levitation_equals_the_linear_sampled_loop(tmp_path, plant, fmu_cach
     """The co-simulated levitation against python-control's own simulation of the sampled loop
     (plant by ZOH at 0.1 ms, the servo integrator by ZOH, u = F x + G v), built from the model."""
     import control
-    from amb_cosim.components.voltage_amb import servo_matrices
+    from amb_cosim.components.controllers.lti import integral_state_feedback
     servo = models.machine(MBC500).load("servo")
     Ts = servo["Ts"]
     sig = recorded(tmp_path, shipped_run(tmp_path, "levitation.toml", {}))
     A, B, C = plant.state_space(0.0)
     Pd = control.sample_system(control.ss(A, B, np.eye(12), 0), Ts, method="zoh")
-    Ac, Bc, Cc, Dc = servo_matrices(servo["F"], servo["G"])
+    Ac, Bc, Cc, Dc = integral_state_feedback(servo["F"], servo["G"])
     Sd = control.sample_system(control.ss(Ac, Bc, Cc, Dc), Ts, method="zoh")
     Mx = np.vstack([np.eye(12), C, np.zeros((4, 12))])                   # controller inputs [x, y, r = 0]
     Acl = np.block([[Pd.A + Pd.B @ Sd.D @ Mx, Pd.B @ Sd.C], [Sd.B @ Mx, Sd.A]])

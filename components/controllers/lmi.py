@@ -89,16 +89,3 @@ def hinf_state_feedback(vertices, Bw, Cz, Dw, alpha: float = 0.0, u_max: float |
         if solve(cp.Minimize(0), [g == fixed]) == "optimal":
             break
     return LmiDesign(K=us * Y.value @ np.linalg.inv(X.value) @ T, gamma=fixed_value, alpha=alpha, iterations=steps)
-
-
-def servo_controller(F: np.ndarray, G: np.ndarray):
-    """The integral-type servo of Eq 19-21 as a continuous python-control ``StateSpace``:
-    states v (integrated error), inputs [x (n), y_m (p), r (p)], output u = F x + G v, with
-    v' = r - y_m (y_m the measured output, disturbance included)."""
-    import control
-    F, G = np.atleast_2d(F), np.atleast_2d(G)
-    m, n = F.shape
-    p = G.shape[1]
-    B = np.hstack([np.zeros((p, n)), -np.eye(p), np.eye(p)])
-    D = np.hstack([F, np.zeros((m, 2 * p))])
-    return control.ss(np.zeros((p, p)), B, G, D)

@@ -52,3 +52,17 @@ class DiscreteLti:
         if np.max(np.abs((np.eye(n) - self.A) @ x - b), initial=0.0) > 1e-9 * max(1.0, np.max(np.abs(b), initial=0.0)):
             raise ValueError("the controller has no steady state for this input (integral action on a nonzero input)")
         self.x = x
+
+
+def integral_state_feedback(F, G):
+    """(A, B, C, D) of a state feedback with integral action (the integral-type servo of Kim,
+    Jung, Yang 2000, Eq 19-21): states v, the integrated error [unit of y times s]; inputs
+    [x (n), y (p), r (p)]; output u = F x + G v with v' = r - y. (A controller written
+    u = -K x - K_i int(r - y) has F = -K, G = -K_i.)"""
+    F, G = np.atleast_2d(np.asarray(F, float)), np.atleast_2d(np.asarray(G, float))
+    m, n = F.shape
+    p = G.shape[1]
+    if G.shape[0] != m:
+        raise ValueError(f"F has {m} rows (inputs of the plant), G {G.shape[0]}")
+    B = np.hstack([np.zeros((p, n)), -np.eye(p), np.eye(p)])
+    return np.zeros((p, p)), B, G, np.hstack([F, np.zeros((m, 2 * p))])

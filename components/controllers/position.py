@@ -6,6 +6,11 @@ Structures (Lantto 1999):
 * ``rotation`` (Eq 34): per plane (x and y alike) C = R_R2 diag{C1, C2} R_R1 with
   R(alpha) = [[cos a, -sin a], [sin a, cos a]], R_R1 = R(alpha1) acting on the sensor pair
   (end 1, end 2), R_R2 = R(alpha2) producing the current pair.
+* ``ss``: any continuous 4x4 design given by its matrices A, B, C, D (e.g. from an H-infinity or
+  mu synthesis elsewhere).
+* ``tf``: transfer functions ``num``/``den`` (coefficients, highest power first): one SISO pair
+  used in every channel, or 4x4 nested lists (output channel, input channel); realized entry by
+  entry (scipy), not minimal for shared dynamics.
 
 Input y [m] (sensor displacements), output i_ref = -gain * C y [A] (negative feedback).
 The continuous design is discretized at the sample period Ts by ``method`` (``tustin``,
@@ -39,6 +44,7 @@ class ControllerDesign:
     alpha1_deg: float = 0.0
     alpha2_deg: float = 0.0
     amplifier_lag_tau: float = 0.0  # [s] lag the seed's formula included (Eq 18/20), removed from blocks
+    matrices: StateSpace | None = None   # ``ss`` and ``tf`` designs: the continuous 4x4 realization
 
     @classmethod
     def from_dict(cls, name: str, d: dict) -> "ControllerDesign":
@@ -50,12 +56,15 @@ class ControllerDesign:
         :attr:`amplifier_lag_tau` for comparison with the seed's transfer functions.
         """
         st = d.get("structure", "decentralized")
+        if st in ("ss", "tf"):
+            mats = _ss_design(name, d) if st == "ss" else _tf_design(name, d)
+            return cls(name=name, structure=st, blocks=(), matrices=mats)
         if st == "decentralized":
             blocks = (list(d["C"]),)
         elif st == "rotation":
             blocks = (list(d["C1"]), list(d["C2"]))
         else:
-            raise ValueError(f"controller {name}: unknown structure {st!r} (decentralized, rotation)")
+            raise ValueError(f"controller {name}: unknown structure {st!r} (decentralized, rotation, ss, tf)")
         lag = bool(d.get("includes_amplifier_lag", False))
         tau = 0.0
         if lag:
@@ -74,6 +83,8 @@ class ControllerDesign:
 
     def continuous(self) -> StateSpace:
         """Continuous 4x4 state space y -> C y (without the minus sign and the gain)."""
+        if self.matrices is not None:
+            return self.matrices
         blocks = self.blocks if self.structure == "rotation" else self.blocks * 2
         siso = [siso_state_space(b) for b in blocks]          # per plane: block 1, block 2
         A = block_diag(*[s[0] for s in siso])
@@ -90,6 +101,10 @@ class ControllerDesign:
     def frequency_response(self, w: np.ndarray) -> np.ndarray:
         """(len(w), 4, 4) complex response of C (positive sign, gain 1)."""
         w = np.asarray(w, float)
+        if self.matrices is not None:
+            A, B, C, D = self.matrices
+            n = A.shape[0]
+            return np.array([C @ np.linalg.solve(1j * wk * np.eye(n) - A, B) + D for wk in w]).reshape(w.size, 4, 4)
         R_in, R_out = self.plane_io()
         if self.structure == "rotation":
             g = [frequency_response(b, w) for b in self.blocks]
@@ -106,6 +121,45 @@ class ControllerDesign:
         """The continuous controller as a python-control ``StateSpace`` (y [m] -> C y [A])."""
         import control
         return control.ss(*self.continuous())
+
+
+def _ss_design(name: str, d: dict) -> StateSpace:
+    try:
+        A, B, C, D = (np.atleast_2d(np.asarray(d[k], float)) for k in "ABCD")
+    except KeyError as e:
+        raise ValueError(f"controller {name}: an ss design needs A, B, C, D; missing {e}") from None
+    n = A.shape[0] if A.size else 0
+    A = A.reshape(n, n)
+    B, C = B.reshape(n, 4), C.reshape(4, n)
+    if D.shape != (4, 4):
+        raise ValueError(f"controller {name}: D must be 4x4 (channels 1x, 2x, 1y, 2y), got {D.shape}")
+    return A, B, C, D
+
+
+def _tf_design(name: str, d: dict) -> StateSpace:
+    """The 4x4 realization of ``num``/``den``: SISO (every channel) or 4x4 nested lists."""
+    from scipy.signal import tf2ss
+    num, den = d.get("num"), d.get("den")
+    if num is None or den is None:
+        raise ValueError(f"controller {name}: a tf design needs num and den")
+    if not isinstance(num[0], list):                      # one SISO transfer function per channel
+        num, den = [[num if i == j else [0.0] for j in range(4)] for i in range(4)], \
+                   [[den if i == j else [1.0] for j in range(4)] for i in range(4)]
+    parts = []
+    for i in range(4):
+        for j in range(4):
+            if any(num[i][j]):
+                A, B, C, D = (np.atleast_2d(m) for m in tf2ss(num[i][j], den[i][j]))
+                parts.append((i, j, A if A.size else np.zeros((0, 0)), B.reshape(-1, 1), C.reshape(1, -1), D))
+    n = sum(p[2].shape[0] for p in parts)
+    A, B, C, D = np.zeros((n, n)), np.zeros((n, 4)), np.zeros((4, n)), np.zeros((4, 4))
+    k = 0
+    for i, j, Ai, Bi, Ci, Di in parts:
+        m = Ai.shape[0]
+        A[k:k + m, k:k + m], B[k:k + m, j:j + 1], C[i:i + 1, k:k + m] = Ai, Bi, Ci
+        D[i, j] += Di[0, 0]
+        k += m
+    return A, B, C, D
 
 
 class PositionController:

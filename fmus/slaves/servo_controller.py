@@ -8,11 +8,10 @@ from the states). The outputs carry the design's sign (u = F x + G v, Eq 21).
 """
 from __future__ import annotations
 
-import numpy as np
 from scipy.signal import cont2discrete
 
-from ..components.controllers.lti import DiscreteLti
-from ..components.voltage_amb import AXES, servo_matrices
+from ..components.controllers.lti import DiscreteLti, integral_state_feedback
+from ..components.voltage_amb import AXES
 from .base import bundled_model
 from .sampled import SampledControllerSlave
 
@@ -35,5 +34,5 @@ class ServoControllerSlave(SampledControllerSlave):
 
     def build(self):
         s = self.servo
-        A, B, C, D, _ = cont2discrete(servo_matrices(s["F"], s["G"]), s["Ts"], method=s["method"])
+        A, B, C, D, _ = cont2discrete(integral_state_feedback(s["F"], s["G"]), s["Ts"], method=s["method"])
         self.ctrl = DiscreteLti(A, B, C, D, s["Ts"], gain=self.values[self.par_gain])
