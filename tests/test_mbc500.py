@@ -120,6 +120,9 @@ def test_the_lmi_design_levitates_within_half_a_second_inside_the_voltage_limit(
 
 CORNERS = {"nominal": {}, "R-M-": {"R": 1.43, "M": 0.14454}, "R-M+": {"R": 1.43, "M": 0.38106},
            "R+M-": {"R": 2.97, "M": 0.14454}, "R+M+": {"R": 2.97, "M": 0.38106}}
+# Table 3's cases (speed [1/min], R, M), spinning
+CORNERS.update({name: {"Omega": rpm * 2 * math.pi / 60, "R": R, "M": M}
+                for name, (rpm, R, M) in models.machine(MBC500).section("cases").items()})
 
 
 def shipped_run(tmp_path, name: str, plant: dict) -> "Path":
@@ -146,7 +149,8 @@ def recorded(tmp_path, run) -> dict:
 @pytest.mark.parametrize("corner", list(CORNERS))
 def test_table_3_cases_settle_within_half_a_second(tmp_path, corner, fmu_cache):
     """Levitation from 0.25 mm (Fig 5), a 0.1 mm vertical reference step at 2 s (Fig 6) and a 0.1 mm
-    output disturbance at 2 s (Fig 7), at nominal R, M and at the four (R, M) corners of Table 2:
+    output disturbance at 2 s (Fig 7), at nominal R, M, at the four (R, M) corners of Table 2 and
+    in the three spinning cases of Table 3 (0, 5000, 10,000 1/min):
     within 2 % of the step after 0.5 s, zero steady-state error, coil voltages within 24 V."""
     ps = CORNERS[corner]
     lev = recorded(tmp_path, shipped_run(tmp_path, "levitation.toml", ps))
