@@ -66,6 +66,22 @@ def tf_to_ss(tf):
     return control.ss(A, B, C, D, tf.dt)
 
 
+def _continuous(sys):
+    """(A, B, C, D) of a continuous StateSpace or TransferFunction."""
+    import control
+    if isinstance(sys, control.TransferFunction):
+        sys = tf_to_ss(sys)
+    return sys.A, sys.B, sys.C, sys.D
+
+
+def carried_design(fmu: Path | str) -> dict | None:
+    """The design an FMU made by :func:`export_controller` carries (its design.json), or None."""
+    import zipfile
+    with zipfile.ZipFile(fmu) as z:
+        names = [n for n in z.namelist() if n.startswith("resources/ambx") and n.endswith("/design.json")]
+        return json.loads(z.read(names[0])) if names else None
+
+
 def discretize(sys, Ts: float | None = None, method: str = "tustin"):
     """The discrete StateSpace of ``sys`` (StateSpace or TransferFunction): a continuous one
     sampled at ``Ts`` [s] with ``method``; a discrete one as it is (``Ts``, if given, must equal
@@ -124,6 +140,9 @@ def export_controller(sys, path: Path | str, inputs: list[str] | None = None, ou
         "A": A.ravel().tolist() if n else [], "B": B.ravel().tolist() if n else [],
         "C": C.ravel().tolist() if n else [], "D": D.ravel().tolist(),
     }
+    if not sys.isdtime(strict=True):        # the continuous design too, for the loop analysis
+        c = _continuous(sys)
+        design["continuous"] = {k: np.asarray(M, float).tolist() for k, M in zip("ABCD", c)}
     data = json.dumps(design, indent=1).encode()
     h = hashlib.sha256(data)
     for f, rel in code_sources():

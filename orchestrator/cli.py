@@ -141,7 +141,7 @@ def _plot(a) -> int:
 def _analyze(a) -> int:
     from .amb import analysis_plots as ap
     from .amb.analyze import analyze, format_table, loop_from_run, public
-    loop, gain, desc = loop_from_run(a.run, fmi=a.fmi)
+    loop, gain, desc = loop_from_run(a.run, fmi=a.fmi, swap=_swaps(a.swap))
     if a.speeds:
         try:
             speeds = [float(x) for x in a.speeds.split(",")]
@@ -282,6 +282,9 @@ def parser() -> argparse.ArgumentParser:
     an.add_argument("-o", "--output", default="analysis", help="folder for the PNG figures (default: analysis)")
     an.add_argument("--json", help="write every result to this JSON file")
     an.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version of our own FMUs")
+    an.add_argument("--swap", action="append", default=[], metavar="INSTANCE=FMU",
+                    help="analyse with an instance's FMU replaced, e.g. controller=MyController.fmu "
+                         "(an export-controller FMU of a continuous design)")
     an.set_defaults(func=_analyze)
     de = sub.add_parser("describe", help="describing functions of the saturating actuator (Fig 9, Fig 10)")
     de.add_argument("--vmax", default="150,75", help="amplifier voltage limits [V], comma-separated (default 150,75)")

@@ -184,3 +184,32 @@ def test_the_mbc500_servo_exported_with_integral_action_equals_its_machine_fmu(t
         runs[name] = read_signals(out)["/plant"]
     for a in axes:
         assert np.max(np.abs(runs["machine"][f"g_{a}"] - runs["exported"][f"g_{a}"])) <= 1e-12 * 2.5e-4
+
+
+@pytest.mark.slow
+def test_analyze_takes_an_exported_controller(tmp_path, fmu_dir):
+    """`analyze --swap controller=Eq34.fmu` (Eq 34 exported from its python-control object) gives
+    the analysis of our own Eq 34 controller: the loop analysis accepts any LTI controller."""
+    import json
+    mach = models.machine(LANTTO)
+    name, Ts = mach.settings["controller"]["design"], mach.settings["controller"]["sample_period"]
+    design = ControllerDesign.from_dict(name, mach.load("controllers")[name])
+    channels = ("1x", "2x", "1y", "2y")
+    # ports in another order than ours: the analysis maps them by name
+    fmu = export_controller(-design.to_control()[[1, 0, 2, 3], [3, 2, 1, 0]], tmp_path / "Eq34.fmu", Ts=Ts,
+                            inputs=[f"y_{c}" for c in ("2y", "1y", "2x", "1x")],
+                            outputs=[f"i_ref_{c}" for c in ("2x", "1x", "1y", "2y")], input_unit="m", output_unit="A")
+    res = {}
+    for label, extra in (("ours", []), ("exported", ["--swap", f"controller={fmu}"])):
+        js = tmp_path / f"{label}.json"
+        r = cli("analyze", str(LANTTO / "hammer.toml"), "--speeds", "0,540", "-o", str(tmp_path / label),
+                "--json", str(js), *extra)
+        assert r.returncode == 0, r.stderr
+        res[label] = json.loads(js.read_text())
+    assert res["exported"]["description"]["controller"] == "Eq34"
+    for k in ("0", "540"):
+        a, b = res["ours"]["speeds"][k], res["exported"]["speeds"][k]
+        assert b["stable"] and b["gain_range"] == pytest.approx(a["gain_range"], rel=1e-6)
+        assert b["sensitivity"]["output"]["peak"] == pytest.approx(a["sensitivity"]["output"]["peak"], rel=1e-6)
+    r = cli("analyze", str(LANTTO / "hammer.toml"), "--swap", f"controller={tmp_path / 'Ctrl.fmu'}")
+    assert r.returncode == 2

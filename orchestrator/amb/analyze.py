@@ -27,9 +27,11 @@ from ...components.analysis.nyquist import (disjoint, eigenloci, forbidden_regio
                                             polygon_from_support)
 from ...components.analysis.reduced import reduced_models, rotation_angles
 from ...components.analysis.structured import structured_support
+from ...components import CHANNELS
 from ...components.controllers.position import ControllerDesign
 from ...components.rotor import RotorModel
 from ...fmus.build import carried_data
+from ...fmus.export_controller import carried_design
 from ..engine.errors import UserError
 from ..engine.runfile import read_run
 from ..engine.ssp import read_ssd
@@ -56,7 +58,27 @@ class AnalysisSettings:
                    (float(band[0]), float(band[1])) if band else None)
 
 
-def loop_from_run(run: Path | str, fmi: int = 2) -> tuple[LinearLoop, float, dict]:
+def _exported_design(ctl, dname: str) -> ControllerDesign:
+    """Our LinearLoop's controller from an FMU of ``export_controller`` (ports y_<c> -> i_ref_<c>):
+    its continuous design, the sign turned to the analysis' i_ref = -C y."""
+    d = carried_design(ctl.path)
+    if "continuous" not in d:
+        raise UserError(f"analyze: controller {ctl.name!r} was exported from a discrete design; the loop "
+                        f"analysis is continuous-time (export the continuous design with --Ts)")
+    ins, outs = [p["name"] for p in d["inputs"]], [p["name"] for p in d["outputs"]]
+    want_in, want_out = [f"y_{c}" for c in CHANNELS], [f"i_ref_{c}" for c in CHANNELS]
+    if sorted(ins) != sorted(want_in) or sorted(outs) != sorted(want_out):
+        raise UserError(f"analyze: controller {ctl.name!r} must map {', '.join(want_in)} to {', '.join(want_out)}; "
+                        f"it has {', '.join(ins)} -> {', '.join(outs)}")
+    c = d["continuous"]
+    A, B, C, D = (np.atleast_2d(np.asarray(c[k], float)) for k in "ABCD")
+    pi, po = [ins.index(n) for n in want_in], [outs.index(n) for n in want_out]
+    n = A.shape[0] if A.size else 0
+    B, C = B.reshape(n, len(ins))[:, pi], C.reshape(len(outs), n)[po, :]
+    return ControllerDesign(name=dname, structure="ss", blocks=(), matrices=(A.reshape(n, n), B, -C, -D[np.ix_(po, pi)]))
+
+
+def loop_from_run(run: Path | str, fmi: int = 2, swap: dict[str, Path] | None = None) -> tuple[LinearLoop, float, dict]:
     """(loop, controller gain, description) for the system of a run file (or an ``.ssd``).
 
     The loop is built from what our rotor, actuator and controller FMUs of the system carry and
@@ -70,10 +92,13 @@ def loop_from_run(run: Path | str, fmi: int = 2) -> tuple[LinearLoop, float, dic
     else:
         cfg = read_run(run)
         structure, overrides = read_ssd(cfg.system), cfg.parameters
-    system = System(structure, resolve=OurFmus(fmi), allow_loops=True)
+    system = System(structure, resolve=OurFmus(fmi), allow_loops=True, swap=swap)
     try:
         inst = system.instances
         found = {m: find(inst, m, "analyze") for m in ("AmbRotor", "AmbActuator", "AmbController")}
+        if found["AmbController"] is None:      # a controller exported from any design
+            exported = [i for i in inst.values() if carried_design(i.path) is not None]
+            found["AmbController"] = exported[0] if len(exported) == 1 else None
         missing = [m for m, i in found.items() if i is None]
         if missing:
             raise UserError(f"analyze needs our rotor, actuator and controller FMUs in {structure.file.name}; "
@@ -81,19 +106,26 @@ def loop_from_run(run: Path | str, fmi: int = 2) -> tuple[LinearLoop, float, dic
         for i in found.values():
             i.setup(0.0, 1.0)
             for p, v in {**structure.components[i.name].parameters, **overrides.get(i.name, {})}.items():
-                i.set_value(p, v)
+                if p in i.variables or i.name not in system.swapped:     # a swapped-in FMU's missing ones are dropped
+                    i.set_value(p, v)
             i.enter_init()
         rot, act, ctl = found["AmbRotor"], found["AmbActuator"], found["AmbController"]
         rotor_data = carried_data(rot.path, "rotor")
         settings = carried_data(rot.path, "machine")
         params = actuator_params(act)
-        designs = carried_data(ctl.path, "controllers")
-        dname, gain = ctl.get_value("design"), float(ctl.get_value("gain"))
+        gain = float(ctl.get_value("gain"))
+        if ctl.model_name == "AmbController":
+            designs = carried_data(ctl.path, "controllers")
+            dname = ctl.get_value("design")
+            if dname not in designs:
+                raise UserError(f"unknown controller design {dname!r}; known: {', '.join(sorted(designs))}")
+            design = ControllerDesign.from_dict(dname, designs[dname])
+        else:
+            dname = ctl.model_name
+            design = _exported_design(ctl, dname)
     finally:
         system.close()
-    if dname not in designs:
-        raise UserError(f"unknown controller design {dname!r}; known: {', '.join(sorted(designs))}")
-    loop = LinearLoop(RotorModel.from_dict(rotor_data), params, ControllerDesign.from_dict(dname, designs[dname]))
+    loop = LinearLoop(RotorModel.from_dict(rotor_data), params, design)
     an = AnalysisSettings.from_dict(settings.get("analysis", {}))
     desc = {"system": str(structure.file), "machine": settings.get("name", ""), "controller": dname,
             "max_speed": an.max_speed, "settings": an}
