@@ -53,7 +53,10 @@ def _design_servo(a) -> int:
     from .amb.servo_design import design_servo
     m = machine(a.machine)
     out = Path(a.output) if a.output else m.folder / "servo.toml"
-    d = design_servo(m, out)
+    try:
+        d = design_servo(m, out)
+    except (KeyError, ValueError) as e:           # missing settings, or no feasible design
+        raise UserError(f"design-servo: {e if isinstance(e, ValueError) else f'missing {e} in {m.folder}'}") from None
     print(f"wrote {d['file']}: certified gamma {d['gamma']:.4g}, slowest pole {d['slowest_pole']:.4g} 1/s over the polytope")
     return 0
 

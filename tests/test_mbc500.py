@@ -190,3 +190,9 @@ def test_the_levitation_equals_the_linear_sampled_loop(tmp_path, plant, fmu_cach
     ref = control.initial_response(control.ss(Acl, np.zeros((16, 1)), np.eye(4, 16), 0, Ts), np.arange(n) * Ts, x0)
     got = np.array([sig["/plant"][f"g_{a}"] for a in ("l1", "r1", "l3", "r3")])
     assert np.max(np.abs(got - ref.outputs)) < 1e-9 * 2.5e-4
+
+
+def test_design_servo_refuses_a_machine_without_the_settings(tmp_path):
+    from conftest import cli
+    r = cli("design-servo", "--machine", str(models.SHIPPED), "-o", str(tmp_path / "s.toml"))
+    assert r.returncode == 2 and "Traceback" not in r.stderr and "has no plant data" in r.stderr, r.stderr
