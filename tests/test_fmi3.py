@@ -8,7 +8,8 @@ from conftest import PULSE, cli, hammer_toml, simulate
 from fmpy.validation import validate_fmu
 from other_masters import run_ecos
 
-from amb_cosim.fmus.build import FMUS
+from amb_cosim.fmus.build import FMUS, available
+from amb_cosim.models import DATA, machine
 from amb_cosim.orchestrator.engine.readback import info, read_signals
 
 CH = ("1x", "2x", "1y", "2y")
@@ -19,13 +20,23 @@ def hammer(linear: bool, swap: dict | None = None, coupling="gauss-seidel", stop
                        log={"rotor": ["y_*"], "actuator": ["i_up_*", "V_up_*"]})
 
 
-@pytest.mark.parametrize("ident", sorted(FMUS))
-def test_fmi3_fmus_validate_with_the_ports_of_the_fmi2_build(fmu_dir, fmu3_dir, ident):
+#: every FMU of ours, by the shipped machine it is built for
+BUILDS = [(m, ident) for m in ("lantto", "mbc500") for ident in available(machine(DATA / m))]
+
+
+def test_every_fmu_of_ours_is_built_for_a_shipped_machine():
+    assert sorted(ident for _, ident in BUILDS) == sorted(FMUS)
+
+
+@pytest.mark.parametrize("name,ident", BUILDS, ids=[i for _, i in BUILDS])
+def test_fmi3_fmus_validate_with_the_ports_of_the_fmi2_build(fmu_cache, name, ident):
     """fmpy validate passes; same names, causalities, units and feedthrough as the FMI 2.0 build."""
-    path = fmu3_dir / f"{ident}.fmu"
+    from amb_cosim.fmus.build import ensure
+    m = machine(DATA / name)
+    path, path2 = ensure(m, [ident], fmi=3)[ident], ensure(m, [ident], fmi=2)[ident]
     assert validate_fmu(str(path)) == []
     from amb_cosim.orchestrator.engine.fmu import FmuInstance
-    f2, f3 = FmuInstance("a", fmu_dir / f"{ident}.fmu"), FmuInstance("b", path)
+    f2, f3 = FmuInstance("a", path2), FmuInstance("b", path)
     try:
         assert f3.fmi == 3 and f3.md.coSimulation.modelIdentifier == ident
         ports2 = {n: (v.causality, v.kind, v.unit) for n, v in f2.variables.items()}
