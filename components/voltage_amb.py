@@ -128,8 +128,9 @@ class VoltageAmbPlant:
 
     def __init__(self, model: VoltageAmbModel, V_max: float, omega: float = 0.0, R: float | None = None,
                  M: float | None = None):
-        if not V_max > 0:
-            raise ValueError(f"V_max must be positive, got {V_max}")
+        for name, v in (("V_max", V_max), ("R", model.R if R is None else R), ("M", model.M if M is None else M)):
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a positive finite number, got {v}")
         self.model, self.V_max = model, V_max
         self.A, self.B, _ = model.state_space(omega, R, M)
         self.x = np.zeros(12)
@@ -142,11 +143,9 @@ class VoltageAmbPlant:
 
     def _zoh(self, h: float):
         if h not in self._cache:
-            from scipy.linalg import expm
-            Z = np.zeros((16, 16))
-            Z[:12, :12], Z[:12, 12:] = self.A * h, self.B * h
-            E = expm(Z)
-            self._cache[h] = E[:12, :12], E[:12, 12:]
+            from scipy.signal import cont2discrete
+            Ad, Bd, *_ = cont2discrete((self.A, self.B, np.eye(12), np.zeros((12, 4))), h, method="zoh")
+            self._cache[h] = Ad, Bd
         return self._cache[h]
 
     def step(self, h: float, u: np.ndarray) -> None:

@@ -65,13 +65,18 @@ def _sources(machine: Machine) -> list[tuple[Path, str]]:
     return out
 
 
+def sources_digest(sources: list[tuple[Path | bytes, str]]) -> str:
+    """12 hex digits over this build script and ``sources`` ((file or bytes, path in the bundle))."""
+    h = hashlib.sha256(Path(__file__).read_bytes())      # how it is built counts too
+    for f, rel in sources:
+        h.update(rel.encode())
+        h.update(f if isinstance(f, bytes) else f.read_bytes())
+    return h.hexdigest()[:12]
+
+
 def digest(machine: Machine) -> str:
     """12 hex digits over this build script, the component and slave code and the machine's data."""
-    h = hashlib.sha256(Path(__file__).read_bytes())      # how it is built counts too
-    for f, rel in _sources(machine):
-        h.update(rel.encode())
-        h.update(f.read_bytes())
-    return h.hexdigest()[:12]
+    return sources_digest(_sources(machine))
 
 
 def bundle_name(ident: str, machine: Machine, fmi: int = 2) -> str:

@@ -9,7 +9,6 @@ negative-feedback controller has its minus sign in C and D), stated in the FMU's
 """
 from __future__ import annotations
 
-import hashlib
 import importlib.util
 import json
 import re
@@ -18,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..components.controllers.lti import integral_state_feedback
-from .build import UNITS, build_fmu, code_sources
+from ..components.controllers.lti import integral_state_feedback, realize_tf
+from .build import UNITS, build_fmu, code_sources, sources_digest
 
 METHODS = ("tustin", "zoh", "foh")
 RESERVED = {"gain", "time"}
@@ -45,33 +44,20 @@ def _ports(names, count: int, default: str, units, what: str) -> list[dict]:
 
 
 def tf_to_ss(tf):
-    """A state-space realization of a (MIMO) TransferFunction without slycot: each entry G_ij
-    realized on its own (SISO), y_i = sum_j G_ij u_j; not minimal for shared dynamics."""
+    """A state-space realization of a (MIMO) TransferFunction without slycot (python-control's
+    own needs slycot for MIMO): :func:`realize_tf`, entry by entry."""
     import control
-    from scipy.linalg import block_diag
-    p, m = tf.noutputs, tf.ninputs
-    if (p, m) == (1, 1):
-        return control.tf2ss(tf)
-    parts = [(i, j, control.tf2ss(control.tf(tf.num[i][j], tf.den[i][j], tf.dt))) for i in range(p) for j in range(m)]
-    A = block_diag(*[s.A for *_, s in parts]) if parts else np.zeros((0, 0))
-    n = A.shape[0]
-    B, C, D = np.zeros((n, m)), np.zeros((p, n)), np.zeros((p, m))
-    k = 0
-    for i, j, s in parts:
-        ns = s.A.shape[0]
-        B[k:k + ns, j:j + 1] = s.B
-        C[i:i + 1, k:k + ns] = s.C
-        D[i, j] = s.D[0, 0]
-        k += ns
-    return control.ss(A, B, C, D, tf.dt)
+    return control.ss(*realize_tf(tf.num, tf.den), tf.dt)
 
 
-def _continuous(sys):
-    """(A, B, C, D) of a continuous StateSpace or TransferFunction."""
+def as_state_space(sys):
+    """``sys`` (a python-control StateSpace or TransferFunction) as a StateSpace."""
     import control
     if isinstance(sys, control.TransferFunction):
-        sys = tf_to_ss(sys)
-    return sys.A, sys.B, sys.C, sys.D
+        return tf_to_ss(sys)
+    if not isinstance(sys, control.StateSpace):
+        raise ValueError(f"a design must be a python-control StateSpace or TransferFunction, got {type(sys).__name__}")
+    return sys
 
 
 def carried_design(fmu: Path | str) -> dict | None:
@@ -89,10 +75,7 @@ def discretize(sys, Ts: float | None = None, method: str = "tustin"):
     import control
     if method not in METHODS:
         raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
-    if isinstance(sys, control.TransferFunction):
-        sys = tf_to_ss(sys)
-    if not isinstance(sys, control.StateSpace):
-        raise ValueError(f"a design must be a python-control StateSpace or TransferFunction, got {type(sys).__name__}")
+    sys = as_state_space(sys)
     if sys.isdtime(strict=True):
         if sys.dt is True:
             raise ValueError("a discrete design needs a numeric sample period dt")
@@ -116,6 +99,7 @@ def export_controller(sys, path: Path | str, inputs: list[str] | None = None, ou
     identifier (default: the file name's stem).
     """
     path = Path(path)
+    sys = as_state_space(sys)
     d = discretize(sys, Ts, method)
     A, B, C, D = (np.atleast_2d(np.asarray(m, float)) for m in (d.A, d.B, d.C, d.D))
     p, m = D.shape
@@ -141,16 +125,11 @@ def export_controller(sys, path: Path | str, inputs: list[str] | None = None, ou
         "C": C.ravel().tolist() if n else [], "D": D.ravel().tolist(),
     }
     if not sys.isdtime(strict=True):        # the continuous design too, for the loop analysis
-        c = _continuous(sys)
-        design["continuous"] = {k: np.asarray(M, float).tolist() for k, M in zip("ABCD", c)}
+        design["continuous"] = {k: np.asarray(getattr(sys, k), float).tolist() for k in "ABCD"}
     data = json.dumps(design, indent=1).encode()
-    h = hashlib.sha256(data)
-    for f, rel in code_sources():
-        h.update(rel.encode())
-        h.update(f.read_bytes())
-    bundle = f"ambx{'' if fmi == 2 else fmi}_{h.hexdigest()[:12]}_{ident.lower()}"
-    return build_fmu(ident, "lti_controller", "LtiControllerSlave", code_sources() + [(data, "design.json")],
-                     bundle, path, fmi)
+    sources = code_sources() + [(data, "design.json")]
+    bundle = f"ambx{'' if fmi == 2 else fmi}_{sources_digest(sources)}_{ident.lower()}"
+    return build_fmu(ident, "lti_controller", "LtiControllerSlave", sources, bundle, path, fmi)
 
 
 def state_feedback(K, Ki=None):

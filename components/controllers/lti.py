@@ -66,3 +66,26 @@ def integral_state_feedback(F, G):
         raise ValueError(f"F has {m} rows (inputs of the plant), G {G.shape[0]}")
     B = np.hstack([np.zeros((p, n)), -np.eye(p), np.eye(p)])
     return np.zeros((p, p)), B, G, np.hstack([F, np.zeros((m, 2 * p))])
+
+
+def realize_tf(num, den):
+    """(A, B, C, D) of a p x m transfer-function matrix (``num[i][j]``, ``den[i][j]``: coefficients,
+    highest power first): every nonzero entry realized on its own (scipy's tf2ss), y_i = sum_j
+    G_ij u_j. Not minimal for dynamics shared between entries; needs no slycot."""
+    from scipy.signal import tf2ss
+    p, m = len(num), len(num[0])
+    parts = []
+    for i in range(p):
+        for j in range(m):
+            if np.any(np.asarray(num[i][j], float)):
+                A, B, C, D = (np.atleast_2d(x) for x in tf2ss(num[i][j], den[i][j]))
+                parts.append((i, j, A if A.size else np.zeros((0, 0)), B.reshape(-1, 1), C.reshape(1, -1), D))
+    n = sum(part[2].shape[0] for part in parts)
+    A, B, C, D = np.zeros((n, n)), np.zeros((n, m)), np.zeros((p, n)), np.zeros((p, m))
+    k = 0
+    for i, j, Ai, Bi, Ci, Di in parts:
+        r = Ai.shape[0]
+        A[k:k + r, k:k + r], B[k:k + r, j:j + 1], C[i:i + 1, k:k + r] = Ai, Bi, Ci
+        D[i, j] += Di[0, 0]
+        k += r
+    return A, B, C, D

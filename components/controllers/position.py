@@ -25,6 +25,7 @@ import numpy as np
 from scipy.linalg import block_diag
 from scipy.signal import cont2discrete
 
+from .lti import realize_tf
 from .siso import StateSpace, frequency_response, siso_state_space
 
 
@@ -138,28 +139,13 @@ def _ss_design(name: str, d: dict) -> StateSpace:
 
 def _tf_design(name: str, d: dict) -> StateSpace:
     """The 4x4 realization of ``num``/``den``: SISO (every channel) or 4x4 nested lists."""
-    from scipy.signal import tf2ss
     num, den = d.get("num"), d.get("den")
     if num is None or den is None:
         raise ValueError(f"controller {name}: a tf design needs num and den")
     if not isinstance(num[0], list):                      # one SISO transfer function per channel
         num, den = [[num if i == j else [0.0] for j in range(4)] for i in range(4)], \
                    [[den if i == j else [1.0] for j in range(4)] for i in range(4)]
-    parts = []
-    for i in range(4):
-        for j in range(4):
-            if any(num[i][j]):
-                A, B, C, D = (np.atleast_2d(m) for m in tf2ss(num[i][j], den[i][j]))
-                parts.append((i, j, A if A.size else np.zeros((0, 0)), B.reshape(-1, 1), C.reshape(1, -1), D))
-    n = sum(p[2].shape[0] for p in parts)
-    A, B, C, D = np.zeros((n, n)), np.zeros((n, 4)), np.zeros((4, n)), np.zeros((4, 4))
-    k = 0
-    for i, j, Ai, Bi, Ci, Di in parts:
-        m = Ai.shape[0]
-        A[k:k + m, k:k + m], B[k:k + m, j:j + 1], C[i:i + 1, k:k + m] = Ai, Bi, Ci
-        D[i, j] += Di[0, 0]
-        k += m
-    return A, B, C, D
+    return realize_tf(num, den)
 
 
 class PositionController:

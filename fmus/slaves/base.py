@@ -24,16 +24,20 @@ PACKAGE = __package__.split(".")[0]
 _ENTRY_DICT_PINS: list = []
 
 
-def bundled_model(name: str, resources: str | None = None) -> dict:
-    """Data of the machine packed into the FMU: ``<resources>/<bundle>/machine/<name>.toml``
-    (``name``: a data role such as ``rotor``, or ``machine`` for machine.toml).
+def bundle_root(resources: str | None = None) -> Path:
+    """This FMU's bundle folder, ``<resources>/<bundle>``.
 
     ``resources`` is the FMU instance's resources folder. It is preferred over this module's
     own location: a host may have imported this module from an FMU it has since unloaded and
     deleted, and reuse it (same name, same code) for a later FMU.
     """
-    root = Path(resources) / PACKAGE if resources and (Path(resources) / PACKAGE).is_dir() else BUNDLE
-    f = root / "machine" / f"{name}.toml"
+    return Path(resources) / PACKAGE if resources and (Path(resources) / PACKAGE).is_dir() else BUNDLE
+
+
+def bundled_model(name: str, resources: str | None = None) -> dict:
+    """Data of the machine packed into the FMU: ``<resources>/<bundle>/machine/<name>.toml``
+    (``name``: a data role such as ``rotor``, or ``machine`` for machine.toml)."""
+    f = bundle_root(resources) / "machine" / f"{name}.toml"
     if not f.is_file():
         raise ValueError(f"this FMU carries no {name} data (machine/{name}.toml)")
     with open(f, "rb") as fh:

@@ -9,19 +9,12 @@ doStep must span a whole number of samples (the input is held over them).
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 
 from ..components.controllers.lti import DiscreteLti
-from .base import BUNDLE, PACKAGE
+from .base import bundle_root
 from .sampled import SampledControllerSlave
-
-
-def bundled_design(resources: str | None) -> dict:
-    """The ``design.json`` of this FMU (see :func:`.base.bundled_model` for the lookup)."""
-    root = Path(resources) / PACKAGE if resources and (Path(resources) / PACKAGE).is_dir() else BUNDLE
-    return json.loads((root / "design.json").read_text())
 
 
 class LtiControllerSlave(SampledControllerSlave):
@@ -29,7 +22,7 @@ class LtiControllerSlave(SampledControllerSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        d = self.design = bundled_design(self.resources)
+        d = self.design = json.loads((bundle_root(self.resources) / "design.json").read_text())
         self.description = d["description"]
         ins, outs = d["inputs"], d["outputs"]
         self.in_u = [self.real(p["name"], "input", p["unit"], 0.0, p["description"]) for p in ins]

@@ -43,9 +43,6 @@ class VoltagePlantSlave(AmbSlave):
 
     def build(self):
         v = self.values
-        for name, vr in (("R", self.par_R), ("M", self.par_M), ("V_max", self.par_V)):
-            if not (np.isfinite(v[vr]) and v[vr] > 0):
-                raise ValueError(f"{name} must be a positive finite number, got {v[vr]}")
         self.plant = VoltageAmbPlant(self.plant_model, v[self.par_V], v[self.par_Omega], v[self.par_R], v[self.par_M])
         self.plant.set_gaps(np.array([v[vr] for vr in self.par_g0]))
 

@@ -79,12 +79,11 @@ class McapRecorder(Observer):
     def _failed(self, e: OSError) -> None:
         """Stop writing after a write error; raise it as :class:`OutputFailure`."""
         self.error = f"output {self.path}: write failed at t = {self._t:.9g} s ({e.strerror or e})"
-        w, self._w = self._w, None
+        self._w = None
         try:
             self._f.close()
         except OSError:
             pass                            # the buffered tail cannot be written either
-        del w
         raise OutputFailure(self.error) from None
 
     def _start(self, run: RunInfo) -> None:

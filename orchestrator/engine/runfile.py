@@ -47,15 +47,6 @@ from pathlib import Path
 from .errors import UserError
 from .runfile_schema import validate
 
-#: the arguments each event kind takes (beside kind, target, time), as the run file spells them
-EVENT_FIELDS = {
-    "impulse": ("amplitude", "duration"),
-    "step": ("value",),
-    "ramp": ("value", "duration", "from"),
-    "sine": ("amplitude", "frequency", "phase_deg", "until"),
-    "parameter": ("value",),
-}
-
 
 @dataclass(frozen=True)
 class Event:
@@ -118,8 +109,8 @@ def read_run(file: Path | str) -> RunConfig:
     events = []
     for e in doc.events:
         inst, var = e.target.split(".", 1)
-        args = {k: getattr(e, "from_" if k == "from" else k) for k in EVENT_FIELDS[e.kind]}
-        events.append(Event(e.kind, inst, var, e.time, {k: v for k, v in args.items() if v is not None}))
+        args = e.model_dump(by_alias=True, exclude={"kind", "target", "time"}, exclude_none=True)
+        events.append(Event(e.kind, inst, var, e.time, args))
     return RunConfig(
         file=file, system=(file.parent / doc.system).resolve(), start_time=doc.start_time,
         stop_time=doc.stop_time, step=doc.step, start=doc.start, coupling=doc.coupling,
