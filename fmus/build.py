@@ -43,6 +43,9 @@ FMUS = {
     "AmbCompensator": ("compensator", "CompensatorSlave", "compensator"),
     "AmbVoltagePlant": ("voltage_plant", "VoltagePlantSlave", "plant"),
     "AmbServoController": ("servo_controller", "ServoControllerSlave", "servo"),
+    "AmbLtiPlant": ("lti_plant", "LtiPlantSlave", "lti_plant"),
+    # any controller design file (.toml with its [export] settings): written by export_controller
+    "AmbDesignController": ("lti_controller", "LtiControllerSlave", "design"),
 }
 
 # SI base-unit exponents (kg, m, s, A, rad) and factor of each unit we use
@@ -182,7 +185,11 @@ def build(machine: Machine, dest: Path | str | None = None, only: list[str] | No
     dest.mkdir(parents=True, exist_ok=True)
     built = {}
     for ident in idents:
-        module, cls, _ = FMUS[ident]
+        module, cls, role = FMUS[ident]
+        if role == "design":
+            from .export_controller import export_design_file
+            built[ident] = export_design_file(machine.files["design"], dest / f"{ident}.fmu", fmi=fmi, name=ident)
+            continue
         built[ident] = build_fmu(ident, module, cls, _sources(machine), bundle_name(ident, machine, fmi),
                                  dest / f"{ident}.fmu", fmi)
         if not quiet:

@@ -143,11 +143,40 @@ def state_feedback(K, Ki=None):
     return control.ss(*integral_state_feedback(-K, -np.atleast_2d(np.asarray(Ki, float))))
 
 
+EXPORT_KEYS = {"Ts", "method", "inputs", "outputs", "input_unit", "output_unit", "steady_input", "description"}
+
+
+def export_settings(file: Path | str) -> dict:
+    """The ``[export]`` table of a ``.toml`` design file (keyword arguments of
+    :func:`export_controller`: Ts, method, inputs, outputs, input_unit, output_unit,
+    steady_input, description); empty for other files or when absent."""
+    file = Path(file)
+    if file.suffix.lower() != ".toml":
+        return {}
+    try:
+        doc = tomllib.loads(file.read_text()).get("export", {})
+    except tomllib.TOMLDecodeError as e:
+        raise ValueError(f"{file}: malformed TOML ({e})") from None
+    unknown = set(doc) - EXPORT_KEYS
+    if unknown:
+        raise ValueError(f"{file}: [export] has unknown key(s) {', '.join(sorted(unknown))} "
+                         f"(known: {', '.join(sorted(EXPORT_KEYS))})")
+    return doc
+
+
+def export_design_file(file: Path | str, path: Path | str, fmi: int = 2, name: str | None = None, **overrides) -> Path:
+    """:func:`export_controller` of the design in ``file`` with its ``[export]`` settings
+    (``overrides``, e.g. ``Ts=...``, win over them)."""
+    kw = {**export_settings(file), **{k: v for k, v in overrides.items() if v is not None}}
+    return export_controller(read_design(file), path, fmi=fmi, name=name, **kw)
+
+
 def read_design(file: Path | str):
     """A python-control object from a design file: ``.npz`` (A, B, C, D and dt if discrete),
     ``.toml`` (an ``[ss]`` table A, B, C, D, dt, a ``[tf]`` table num, den, dt -- num/den per
     output-input pair as nested lists, or flat lists for SISO -- or a ``[state_feedback]`` table
-    K and optionally Ki, see :func:`state_feedback`), or ``.py`` (a ``design()``
+    K and optionally Ki, see :func:`state_feedback`; an optional ``[export]`` table holds the
+    export settings, see :func:`export_settings`), or ``.py`` (a ``design()``
     function returning the object)."""
     import control
     file = Path(file)

@@ -16,8 +16,10 @@ DATA = Path(__file__).resolve().parent
 #: the machine shipped with the package (Lantto 1999)
 SHIPPED = DATA / "lantto"
 #: data roles a machine may have; our FMUs need rotor and actuator, controllers, compensator;
-#: ``plant``: a plant model of its own (the MBC500 voltage-input model), ``servo``: its state feedback
-ROLES = ("rotor", "actuator", "controllers", "compensator", "plant", "servo")
+#: ``plant``: a plant model of its own (the MBC500 voltage-input model), ``servo``: its state feedback;
+#: ``lti_plant``: a linear benchmark plant (its model name and parameters), ``design``: a controller
+#: design file (export-controller's .toml with its [export] settings)
+ROLES = ("rotor", "actuator", "controllers", "compensator", "plant", "servo", "lti_plant", "design")
 MANIFEST = "machine.toml"
 
 
@@ -59,8 +61,9 @@ class Machine:
         return [(MANIFEST, self.folder / MANIFEST)] + [(f"{r}.toml", f) for r, f in sorted(self.files.items())]
 
 
-def machine(folder: Path | str) -> Machine:
-    """Read the machine folder ``folder`` (it must hold machine.toml)."""
+def machine(folder: Path | str, may_lack: tuple[str, ...] = ()) -> Machine:
+    """Read the machine folder ``folder`` (it must hold machine.toml). Data files of the roles
+    ``may_lack`` may be absent (left out of ``files``): a design command writes them."""
     folder = Path(folder).resolve()
     f = folder / MANIFEST
     if not f.is_file():
@@ -76,6 +79,8 @@ def machine(folder: Path | str) -> Machine:
     for role, name in data.items():
         p = folder / name
         if not p.is_file():
+            if role in may_lack:
+                continue
             raise MachineError(f"{f}: [data] {role} = {name!r}, but {p} does not exist")
         files[role] = p
     return Machine(folder, str(d.get("name", folder.name)), files, d)

@@ -86,6 +86,20 @@ def run_file(run: Path | str, output: Path | str | None = None, observers: list[
     """Run ``run`` (a run TOML) and write its MCAP; returns (summary dict, MCAP path).
 
     ``start`` overrides the run file's ``start`` (e.g. ``"settle"`` for a swapped-in FMU).
+    The rest is :func:`run_config`.
+    """
+    cfg = read_run(run)
+    if start is not None:
+        cfg.start = start
+    out = Path(output) if output else (cfg.output or Path(Path(run).stem + ".mcap"))
+    return run_config(cfg, out, observers, swap, extensions, strict, warn, stop)
+
+
+def run_config(cfg: RunConfig, out: Path, observers: list[Observer] = (), swap: dict[str, Path] | None = None,
+               extensions: Extensions = Extensions(), strict: bool = False, warn=sys.stderr,
+               stop: list[str] | None = None) -> tuple[dict, Path]:
+    """Run a checked run configuration and write its MCAP ``out``; returns (summary dict, MCAP path).
+
     Warnings (e.g. dropped bindings of a swapped-in FMU) go to ``warn`` (a text stream, or None)
     and onto the recording's event channel. The output path is checked before any FMU is
     loaded; SIGINT/SIGTERM stop the run at the next communication point with the recording
@@ -94,10 +108,7 @@ def run_file(run: Path | str, output: Path | str | None = None, observers: list[
     after the recording is finished; a recording that cannot be written (disk full) stops the run
     and raises :class:`OutputFailure`, the chunks written so far left for ``recover``.
     """
-    cfg = read_run(run)
-    if start is not None:
-        cfg.start = start
-    out = Path(output) if output else (cfg.output or Path(Path(run).stem + ".mcap"))
+    out = Path(out)
     check_output(out)
     own = stop is None                  # the caller (the CLI) may have installed the handlers already
     stop = [] if own else stop

@@ -1,0 +1,110 @@
+"""``amb-cosim design``: a machine's controller design from its data, written as its ``design``
+file (an export-controller ``.toml``: the design and its ``[export]`` settings).
+
+The method is machine.toml ``[design] method``:
+
+* ``two_loop_mixsyn``: Resnik's inner loop (``[inner_loops.<inner>]``) and an H-infinity outer
+  loop by ``mixsyn`` with the weights ``w1``, ``w2``, ``w3`` (num/den tables) on the nominal
+  plant (``[design] k`` over the plant data): u = -(K_inf + K_inner) y, see
+  :mod:`components.controllers.mixed_sensitivity`.
+* ``acker``: a sampled-data state feedback u(kT) = -k' x(kT) placing the eigenvalues
+  ``poles`` ([re, im] pairs) of the plant discretized at ``sample_period`` T (zero-order hold)
+  with ``control.acker`` (Ackermann's formula k' = e' P(A), Eq 11), for the plant parameters of
+  ``[design.plant]`` over the plant data.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ...components.benchmark_plants import definition
+from ...components.controllers.mixed_sensitivity import factored_tf, two_loop_design
+from ...models import Machine
+
+
+def _matrix(M) -> str:
+    M = np.atleast_2d(np.asarray(M, float))
+    return "[\n" + "".join("  [" + ", ".join(repr(float(x)) for x in r) + "],\n" for r in M) + "]"
+
+
+def plant_model(m: Machine, **values):
+    """The machine's ``lti_plant`` model with ``values`` over its data's parameters."""
+    data = m.load("lti_plant")
+    return definition(data["model"]).model({**data["parameters"], **values})
+
+
+def siso(model, u: str, y: str):
+    """The transfer path u -> y of an :class:`LtiPlantModel` as a python-control StateSpace."""
+    import control
+    i = [p.name for p in model.inputs].index(u)
+    o = [p.name for p in model.outputs].index(y)
+    return control.ss(model.A, model.B[:, [i]], model.C[[o], :], model.D[[o], [i]])
+
+
+def inner_loop(m: Machine, name: str):
+    """K_inner ``name`` of machine.toml ``[inner_loops]`` as a TransferFunction."""
+    loops = m.section("inner_loops")
+    if name not in loops:
+        raise ValueError(f"no [inner_loops.{name}] in {m.folder / 'machine.toml'} (there: {', '.join(loops)})")
+    d = loops[name]
+    return factored_tf(d["gain"], d["num"], d["den"])
+
+
+def _weight(d: dict):
+    import control
+    return control.tf(d["num"], d["den"])
+
+
+def two_loop(m: Machine):
+    """The two-loop design of ``m`` (see :func:`two_loop_design`)."""
+    s = m.section("design")
+    plant = siso(plant_model(m, k=s["k"]), "u", "y")
+    return two_loop_design(plant, inner_loop(m, s["inner"]), _weight(s["w1"]), _weight(s["w2"]), _weight(s["w3"]))
+
+
+def acker_gains(m: Machine) -> np.ndarray:
+    """k' of the ``acker`` method (see the module docstring)."""
+    import control
+    from scipy.signal import cont2discrete
+    s = m.section("design")
+    model = plant_model(m, **s.get("plant", {}))
+    Ad, Bd, *_ = cont2discrete((model.A, model.B, model.C, model.D), s["sample_period"], method="zoh")
+    poles = [complex(re, im) for re, im in s["poles"]]
+    return np.asarray(control.acker(Ad, Bd, poles), float).ravel()
+
+
+def design(m: Machine, out: Path | str | None = None) -> dict:
+    """Design for machine ``m`` and write ``out`` (default: the machine's design file); returns
+    the figures of the design and the file."""
+    s = m.section("design")
+    method = s.get("method")
+    out = Path(out) if out else m.folder / Path(m.settings.get("data", {}).get("design", "design.toml")).name
+    if method == "two_loop_mixsyn":
+        d = two_loop(m)
+        K = d.controller()
+        head = (f"# Two-loop controller u = -(K_inf + K_inner) y (Resnik 1991, Fig 3.3), designed by `amb-cosim design`\n"
+                f"# from machine.toml [design]: K_inner = [inner_loops.{s['inner']}], K_inf by mixsyn on its inner\n"
+                f"# closed loop at k = {s['k']}. Continuous; the FMU samples it at [export] Ts.\n"
+                f"gamma = {d.gamma!r}      # H-infinity norm of the weighted closed loop (Eq 3.2)\n")
+        body = f"[ss]\nA = {_matrix(K.A)}\nB = {_matrix(K.B)}\nC = {_matrix(K.C)}\nD = {_matrix(K.D)}\n"
+        export = (f'[export]\nTs = {s["sample_period"]!r}\nmethod = "{s["discretization"]}"\ninputs = ["y"]\n'
+                  f'outputs = ["u"]\ninput_unit = "m"\noutput_unit = "N"\n'
+                  f'description = "two-loop H-infinity controller u = -(K_inf + K_inner) y, {m.name}"\n')
+        figures = {"gamma": d.gamma, "states": K.nstates}
+    elif method == "acker":
+        k = acker_gains(m)
+        states = [p.name for p in plant_model(m).states]
+        head = (f"# Sampled-data state feedback u(kT) = -k' x(kT) (Ackermann 1979, Eq 43), designed by `amb-cosim\n"
+                f"# design` from machine.toml [design]: the eigenvalues {s['poles']} placed by Eq 11.\n")
+        body = f"[state_feedback]\nK = {_matrix(k)}\n"
+        units = [p.unit for p in plant_model(m).states]
+        export = (f'[export]\nTs = {s["sample_period"]!r}\nmethod = "zoh"\ninputs = {json.dumps(states)}\n'
+                  f'outputs = ["u"]\ninput_unit = {json.dumps(units)}\noutput_unit = "N"\n'
+                  f'description = "state feedback u = -K x sampled at T, {m.name}"\n')
+        figures = {"k": k.tolist()}
+    else:
+        raise ValueError(f"{m.folder / 'machine.toml'}: [design] method must be two_loop_mixsyn or acker, got {method!r}")
+    out.write_text(head + body + export)
+    return {**figures, "method": method, "file": out}
