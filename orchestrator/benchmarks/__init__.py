@@ -10,6 +10,7 @@ from ...models import DATA
 #: ``format_report(results)``, the shipped machine folder)
 BENCHMARKS = {
     "wie-bernstein": ("wie_bernstein", DATA / "wie_bernstein"),
+    "ackermann": ("ackermann", DATA / "ackermann"),
 }
 
 

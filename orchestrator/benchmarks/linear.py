@@ -57,3 +57,21 @@ def stability_range(poles_at, lo: float, hi: float, nominal: float, tol: float =
     up = next((edge(grid_up[i - 1], k) for i, k in enumerate(grid_up) if i and not stable(k)), hi)
     dn = next((edge(grid_dn[i - 1], k) for i, k in enumerate(grid_dn) if i and not stable(k)), lo)
     return dn, up
+
+
+def sampled_feedback_response(A, B, C, K, x0, h: float, every: int, steps: int):
+    """(outputs [n_out x (steps + 1)], u [steps + 1]) of the continuous plant (A, B, C) under
+    the sampled-data state feedback u = -K x, sampled every ``every`` steps h and held: exact
+    (zero-order hold at h) at every step, the time grid of a co-simulation at step h."""
+    from scipy.signal import cont2discrete
+    Ad, Bd, *_ = cont2discrete((A, B, C, np.zeros((C.shape[0], B.shape[1]))), h, method="zoh")
+    K = np.atleast_2d(np.asarray(K, float))
+    x = np.asarray(x0, float).copy()
+    ys, us = np.empty((C.shape[0], steps + 1)), np.empty(steps + 1)
+    u = np.zeros(B.shape[1])
+    for n in range(steps + 1):
+        if n % every == 0:
+            u = -K @ x
+        ys[:, n], us[n] = C @ x, u[0]
+        x = Ad @ x + Bd @ u
+    return ys, us
