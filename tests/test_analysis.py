@@ -87,14 +87,18 @@ def test_sensitivity_zone_of_eq34(eq34):
 
 
 def test_python_control_objects_match(eq34):
-    """The loop as python-control objects: same frequency response and closed-loop poles."""
-    import control
+    """The loop as python-control objects: same frequency response and closed-loop poles.
+
+    The StateSpace is evaluated as C (jw I - A)^-1 B + D here: python-control's ``evalfr`` goes
+    through slycot's tb05ad when slycot is installed, which loses 2e-6 (relative) on the small
+    cross-coupling entries of this badly scaled loop (rotor states in m, stiffness 1e8 N/m)."""
     w = HZ * np.array([5.0, 80.0, 400.0, 652.0])
     for cut in ("input", "output"):
         sys = eq34.open_loop_ss(540 * HZ, cut, K_out=np.diag([1.1, 0.9, 1.1, 0.9]))
         ref = eq34.open_loop(540 * HZ, w, cut, K_out=np.diag([1.1, 0.9, 1.1, 0.9]))
         for k, wk in enumerate(w):
-            np.testing.assert_allclose(control.evalfr(sys, 1j * wk), ref[k], rtol=1e-6, atol=1e-9)
+            got = sys.C @ np.linalg.solve(1j * wk * np.eye(sys.nstates) - sys.A, sys.B) + sys.D
+            np.testing.assert_allclose(got, ref[k], rtol=1e-6, atol=1e-9)
     cl = eq34.closed_loop_ss(0.0, 2.0)
     p1 = np.sort_complex(np.linalg.eigvals(cl.A))
     p2 = np.sort_complex(eq34.poles(0.0, 2.0))

@@ -21,14 +21,14 @@ def hammer(linear: bool, swap: dict | None = None, coupling="gauss-seidel", stop
 
 
 #: every FMU of ours, by the shipped machine it is built for
-BUILDS = [(m, ident) for m in ("lantto", "mbc500") for ident in available(machine(DATA / m))]
+BUILDS = [(m, ident) for m in ("lantto", "mbc500", "wie_bernstein", "ackermann") for ident in available(machine(DATA / m))]
 
 
 def test_every_fmu_of_ours_is_built_for_a_shipped_machine():
-    assert sorted(ident for _, ident in BUILDS) == sorted(FMUS)
+    assert {ident for _, ident in BUILDS} == set(FMUS)
 
 
-@pytest.mark.parametrize("name,ident", BUILDS, ids=[i for _, i in BUILDS])
+@pytest.mark.parametrize("name,ident", BUILDS, ids=[f"{m}-{i}" for m, i in BUILDS])
 def test_fmi3_fmus_validate_with_the_ports_of_the_fmi2_build(fmu_cache, name, ident):
     """fmpy validate passes; same names, causalities, units and feedthrough as the FMI 2.0 build."""
     from amb_cosim.fmus.build import ensure
@@ -43,7 +43,8 @@ def test_fmi3_fmus_validate_with_the_ports_of_the_fmi2_build(fmu_cache, name, id
         ports3 = {n: (v.causality, v.kind, v.unit) for n, v in f3.variables.items() if n != "time"}
         assert ports3 == ports2
         assert f3.feedthrough == f2.feedthrough
-        assert sum(1 for u in ports3.values() if u[2]) > 5                  # SI units declared
+        # SI units declared: on all but the dimensionless gain of a small FMU, on > 5 ports of a larger one
+        assert sum(1 for u in ports3.values() if u[2]) >= min(6, len(ports3) - 1)
     finally:
         f2.close()
         f3.close()
