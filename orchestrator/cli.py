@@ -287,8 +287,8 @@ def parser() -> argparse.ArgumentParser:
     dg.add_argument("-o", "--output", help="design file to write (default: the machine's design file)")
     dg.set_defaults(func=_design)
     from .benchmarks import BENCHMARKS
-    bm = sub.add_parser("benchmark", help="reproduce a robust-control benchmark: designs, co-simulation over its "
-                                          "uncertainty, MCAP recordings, pictures and the text's tables")
+    bm = sub.add_parser("benchmark", help="reproduce a robust-control benchmark (Wie-Bernstein, Ackermann's examples, "
+                                          "Lantto's H-infinity designs): designs, co-simulation, MCAPs, pictures, tables")
     bm.add_argument("name", choices=sorted(BENCHMARKS), help="the benchmark")
     bm.add_argument("-o", "--output", default="benchmark", help="folder for MCAPs, pictures and results (default: benchmark)")
     bm.add_argument("--machine", help="machine folder (default: the shipped one of the benchmark)")

@@ -7,11 +7,15 @@ import json
 
 import numpy as np
 import pytest
-from scipy.linalg import expm
-
 from amb_cosim import models
-from amb_cosim.components.controllers.pole_placement import circle_region_vertices, e_matrix, gains, largest_cube
+from amb_cosim.components.controllers.pole_placement import (
+    circle_region_vertices,
+    e_matrix,
+    gains,
+    largest_cube,
+)
 from conftest import cli
+from scipy.linalg import expm
 
 ACK = models.DATA / "ackermann"
 A2 = np.array([[0.0, -4.0], [1.0, 4.0]])      # Eq 36

@@ -11,6 +11,7 @@ from ...models import DATA
 BENCHMARKS = {
     "wie-bernstein": ("wie_bernstein", DATA / "wie_bernstein"),
     "ackermann": ("ackermann", DATA / "ackermann"),
+    "lantto-hinf": ("lantto_hinf", DATA / "lantto"),
 }
 
 

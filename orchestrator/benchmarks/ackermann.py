@@ -20,7 +20,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ...components.controllers.pole_placement import circle_region_vertices, e_matrix, gains, largest_cube
+from ...components.controllers.pole_placement import (
+    circle_region_vertices,
+    e_matrix,
+    gains,
+    largest_cube,
+)
 from ...fmus.export_controller import export_controller, read_design, state_feedback
 from ...models import Machine
 from ..amb.extensions import amb_extensions
@@ -174,15 +179,15 @@ def format_report(res: dict) -> str:
     lines = ["second-order discrete system (Eq 36-38)",
              f"  E = {np.round(so['E'], 6).tolist()}   (Eq 37: [[5, 6], [6, 4], [4, -8]])",
              f"  stability triangle {np.round(so['vertices'], 6).tolist()}   (Eq 38: [21 6], [-1 -14], [-3 -10])",
-             f"  largest square: centre [{c[0]:.6f}, {c[1]:.6f}], half side {so['square_half_side']:.6f} "
+             (f"  largest square: centre [{c[0]:.6f}, {c[1]:.6f}], half side {so['square_half_side']:.6f} "
              f"(text: [-0.454545, -10.727272], 1.454545); eigenvalues "
-             f"{', '.join(f'{z:.3f}' for z in so['eigenvalues_at_centre'])} (text: 0.132, 0.686)",
+             f"{', '.join(f'{z:.3f}' for z in so['eigenvalues_at_centre'])} (text: 0.132, 0.686)"),
              f"DC servo (Eq 39-41), c = {dc['c']:g}: E = {np.round(dc['E'], 6).tolist()}",
              f"  k = {dc['k']}: smallest damping with failed sensors: " +
              ", ".join(f"{name} {d['damping']:.3f}" for name, d in dc["sensor_failures"].items()) + " (1/sqrt(2) = 0.707)",
              "crane (Eq 42-43), T = pi/8",
-             f"  Eq 11 for the first step's eigenvalues: k' = [{', '.join(f'{x:.2f}' for x in cr['acker'])}]   "
-             f"(text: {cr['printed_first']})",
+             (f"  Eq 11 for the first step's eigenvalues: k' = [{', '.join(f'{x:.2f}' for x in cr['acker'])}]   "
+             f"(text: {cr['printed_first']})"),
              f"  {'design, load':<28} {'residual':>9} {'text':>6} {'max |u|':>9} {'x_load vs exact':>16}"]
     pub = cr["published_residual"]
     for r in cr["runs"]:
