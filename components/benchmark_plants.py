@@ -12,6 +12,14 @@
   x1 + l x3), x4 its rate [rad/s]:
   x2' = (m_L g / m_c) x3 + u / m_c,  x4' = -omega^2 x3 - u / (m_c l),  omega^2 = (m_c + m_L) g / (m_c l).
   Outputs: the four states and the load position x_load = x1 + l x3 [m].
+* ``mass_spring_dashpot``: Resnik's MIMO plant (1991, Ch 4.2, Fig 4.1): three masses m1, m2, m3
+  [kg] on six springs of one stiffness k [N/m] and four dashpots of one damping b [N s/m]; mass 1
+  is tied to the ground (k1, b1), to mass 2 (k5, b3) and to mass 3 (k2); mass 2 to the ground (k4,
+  b2) and to mass 3 (k3); mass 3 to the ground (k6, b4) -- the topology the text's A matrix (its
+  rows for masses 1 and 3 are legible) and its pole table (Table 4.1: -0.001 +/- 1j,
+  -0.001 +/- 2j, -0.003 +/- 2j for k = 1, b = 0.002) fix. Forces u1 on mass 1, u2 on mass 2
+  (control), w on mass 3 (disturbance) [N]; measured y1 = x1, y2 = x3 [m] (also the performance
+  outputs z1, z2). States x1..x3 positions [m], v1..v3 velocities [m/s].
 
 Each plant is a :class:`PlantDefinition`: its parameters with units (the FMU's parameters) and
 the function building the model from their values. The numbers live in a machine folder
@@ -76,6 +84,22 @@ def _crane(m_c: float, m_L: float, l: float, g: float) -> LtiPlantModel:
                                   Port("x_load", "m", "load position x1 + l x3")))
 
 
+def _mass_spring_dashpot(m1: float, m2: float, m3: float, k: float, b: float) -> LtiPlantModel:
+    K = k * np.array([[3.0, -1, -1], [-1, 3, -1], [-1, -1, 3]])      # k1+k2+k5, k3+k4+k5, k2+k3+k6 on the diagonal
+    D = b * np.array([[2.0, -1, 0], [-1, 2, 0], [0, 0, 1]])           # b1+b3, b2+b3, b4
+    Mi = np.diag([1 / m1, 1 / m2, 1 / m3])
+    A = np.block([[np.zeros((3, 3)), np.eye(3)], [-Mi @ K, -Mi @ D]])
+    B = np.vstack([np.zeros((3, 3)), Mi])
+    C = np.array([[1.0, 0, 0, 0, 0, 0], [0, 0, 1, 0, 0, 0]])
+    return LtiPlantModel(A, B, C, np.zeros((2, 3)),
+                         states=tuple(Port(f"x{i}", "m", f"position of mass {i}") for i in (1, 2, 3))
+                         + tuple(Port(f"v{i}", "m/s", f"velocity of mass {i}") for i in (1, 2, 3)),
+                         inputs=(Port("u1", "N", "control force on mass 1"), Port("u2", "N", "control force on mass 2"),
+                                 Port("w", "N", "disturbance force on mass 3")),
+                         outputs=(Port("y1", "m", "measured position of mass 1"),
+                                  Port("y2", "m", "measured position of mass 3")))
+
+
 PLANTS = {p.name: p for p in (
     PlantDefinition("two_mass", "Wie-Bernstein two-mass benchmark (Resnik 1991, Ch 3.1)",
                     (Port("m1", "kg", "mass 1 (the actuated one)"), Port("m2", "kg", "mass 2 (the measured one)"),
@@ -83,6 +107,10 @@ PLANTS = {p.name: p for p in (
     PlantDefinition("crane", "Ackermann's crane, linearized for small rope angles (1979, Eq 42)",
                     (Port("m_c", "kg", "crab mass"), Port("m_L", "kg", "load mass"), Port("l", "m", "rope length"),
                      Port("g", "m/s2", "gravity")), _crane),
+    PlantDefinition("mass_spring_dashpot", "Resnik's MIMO mass-spring-dashpot plant (Resnik 1991, Ch 4.2)",
+                    (Port("m1", "kg", "mass 1"), Port("m2", "kg", "mass 2"), Port("m3", "kg", "mass 3"),
+                     Port("k", "N/m", "stiffness of every spring"), Port("b", "N.s/m", "damping of every dashpot")),
+                    _mass_spring_dashpot),
 )}
 
 

@@ -21,7 +21,7 @@ def hammer(linear: bool, swap: dict | None = None, coupling="gauss-seidel", stop
 
 
 #: every FMU of ours, by the shipped machine it is built for
-BUILDS = [(m, ident) for m in ("lantto", "mbc500", "wie_bernstein", "ackermann") for ident in available(machine(DATA / m))]
+BUILDS = [(m, ident) for m in ("lantto", "mbc500", "wie_bernstein", "ackermann", "msd") for ident in available(machine(DATA / m))]
 
 
 def test_every_fmu_of_ours_is_built_for_a_shipped_machine():

@@ -143,7 +143,7 @@ def test_a_bad_design_table_is_one_line(tmp_path):
     (d / "machine.toml").write_text(text)
     r = cli("design", "--machine", str(d))
     assert r.returncode == 2
-    assert "two_loop_mixsyn or acker" in r.stderr and "Traceback" not in r.stderr
+    assert "two_loop_mixsyn, robust_pd or acker" in r.stderr and "Traceback" not in r.stderr
 
 
 @pytest.mark.slow

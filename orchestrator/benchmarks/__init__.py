@@ -12,6 +12,7 @@ BENCHMARKS = {
     "wie-bernstein": ("wie_bernstein", DATA / "wie_bernstein"),
     "ackermann": ("ackermann", DATA / "ackermann"),
     "lantto-hinf": ("lantto_hinf", DATA / "lantto"),
+    "msd": ("msd", DATA / "msd"),
 }
 
 

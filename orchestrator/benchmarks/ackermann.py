@@ -14,7 +14,6 @@
 """
 from __future__ import annotations
 
-import dataclasses
 import json
 from pathlib import Path
 
@@ -28,12 +27,10 @@ from ...components.controllers.pole_placement import (
 )
 from ...fmus.export_controller import export_controller, read_design, state_feedback
 from ...models import Machine
-from ..amb.extensions import amb_extensions
-from ..engine.readback import read_signals
-from ..engine.run import run_config
 from ..engine.runfile import read_run
 from .design import acker_gains, plant_model
 from .linear import sampled_feedback_response
+from .runs import run_case, with_parameters
 
 
 def second_order(m: Machine) -> dict:
@@ -91,12 +88,10 @@ def crane_runs(m: Machine, out: Path, fmi: int = 2, progress=None) -> list[dict]
     rows = []
     for design, fmu in _crane_design_fmus(m, out, fmi).items():
         for load in b["loads"]:
-            params = {**cfg0.parameters, "plant": {**cfg0.parameters.get("plant", {}), "m_L": float(load)}}
-            cfg = dataclasses.replace(cfg0, parameters=params)
+            cfg = with_parameters(cfg0, {"plant": {"m_L": float(load)}})
             tag = design.split()[-1].strip("()").replace(" ", "_").replace(".", "").lower()
             mcap = out / f"crane_{tag}_{load:g}kg.mcap"
-            run_config(cfg, mcap, swap={"controller": fmu} if fmu else None, extensions=amb_extensions(fmi), warn=None)
-            sig = read_signals(mcap, ["/plant", "/controller"])
+            _, sig = run_case(cfg, mcap, fmi, swap={"controller": fmu} if fmu else None)
             t, xl, u = sig["/plant"]["t"], sig["/plant"]["x_load"], sig["/controller"]["u"]
             model = plant_model(m, m_L=float(load))
             ys, us = sampled_feedback_response(model.A, model.B, model.C, gains_of[design], x0, cfg.step, every,

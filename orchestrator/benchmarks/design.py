@@ -7,6 +7,9 @@ The method is machine.toml ``[design] method``:
   loop by ``mixsyn`` with the weights ``w1``, ``w2``, ``w3`` (num/den tables) on the nominal
   plant (``[design] k`` over the plant data): u = -(K_inf + K_inner) y, see
   :mod:`components.controllers.mixed_sensitivity`.
+* ``robust_pd``: a multivariable PD u = -(Kp + Kd s / (tau s + 1)) y from the plant inputs
+  ``controls`` to its outputs ``measurements``, robust over the plants at ``k_grid`` (the slowest
+  decay rate over them maximized, :mod:`components.controllers.multi_model`).
 * ``acker``: a sampled-data state feedback u(kT) = -k' x(kT) placing the eigenvalues
   ``poles`` ([re, im] pairs) of the plant discretized at ``sample_period`` T (zero-order hold)
   with ``control.acker`` (Ackermann's formula k' = e' P(A), Eq 11), for the plant parameters of
@@ -21,6 +24,7 @@ import numpy as np
 
 from ...components.benchmark_plants import definition
 from ...components.controllers.mixed_sensitivity import factored_tf, two_loop_design
+from ...components.controllers.multi_model import RobustPd, robust_pd
 from ...models import Machine
 
 
@@ -64,6 +68,20 @@ def two_loop(m: Machine):
     return two_loop_design(plant, inner_loop(m, s["inner"]), _weight(s["w1"]), _weight(s["w2"]), _weight(s["w3"]))
 
 
+def mimo_path(model, inputs: list[str], outputs: list[str]):
+    """(A, B, C) of an :class:`LtiPlantModel` from the named inputs to the named outputs."""
+    i = [[p.name for p in model.inputs].index(n) for n in inputs]
+    o = [[p.name for p in model.outputs].index(n) for n in outputs]
+    return model.A, model.B[:, i], model.C[o, :]
+
+
+def robust_pd_design(m: Machine) -> RobustPd:
+    """The ``robust_pd`` design of ``m`` (see the module docstring)."""
+    s = m.section("design")
+    plants = [mimo_path(plant_model(m, k=k), s["controls"], s["measurements"]) for k in s["k_grid"]]
+    return robust_pd(plants, s["tau"], s["trials"], s["seed"])
+
+
 def acker_gains(m: Machine) -> np.ndarray:
     """k' of the ``acker`` method (see the module docstring)."""
     import control
@@ -93,6 +111,20 @@ def design(m: Machine, out: Path | str | None = None) -> dict:
                   f'outputs = ["u"]\ninput_unit = "m"\noutput_unit = "N"\n'
                   f'description = "two-loop H-infinity controller u = -(K_inf + K_inner) y, {m.name}"\n')
         figures = {"gamma": d.gamma, "states": K.nstates}
+    elif method == "robust_pd":
+        d = robust_pd_design(m)
+        A, B, C, D = d.matrices()
+        head = (f"# Robust multivariable PD u = -(Kp + Kd s / (tau s + 1)) y, designed by `amb-cosim design` from\n"
+                f"# machine.toml [design]: the slowest decay rate over the plants at k = {s['k_grid']} maximized.\n"
+                f"abscissa = {d.abscissa!r}   # [1/s] max Re of the closed-loop poles over those plants\n"
+                f"Kp = {_matrix(d.Kp)}\nKd = {_matrix(d.Kd)}\ntau = {d.tau!r}\n")
+        body = f"[ss]\nA = {_matrix(A)}\nB = {_matrix(B)}\nC = {_matrix(C)}\nD = {_matrix(D)}\n"
+        units = [next(p.unit for p in plant_model(m).outputs if p.name == n) for n in s["measurements"]]
+        export = (f'[export]\nTs = {s["sample_period"]!r}\nmethod = "{s["discretization"]}"\n'
+                  f'inputs = {json.dumps(s["measurements"])}\noutputs = {json.dumps(s["controls"])}\n'
+                  f'input_unit = {json.dumps(units)}\noutput_unit = "N"\n'
+                  f'description = "robust PD u = -(Kp + Kd s / (tau s + 1)) y, {m.name}"\n')
+        figures = {"abscissa": d.abscissa}
     elif method == "acker":
         k = acker_gains(m)
         states = [p.name for p in plant_model(m).states]
@@ -105,6 +137,6 @@ def design(m: Machine, out: Path | str | None = None) -> dict:
                   f'description = "state feedback u = -K x sampled at T, {m.name}"\n')
         figures = {"k": k.tolist()}
     else:
-        raise ValueError(f"{m.folder / 'machine.toml'}: [design] method must be two_loop_mixsyn or acker, got {method!r}")
+        raise ValueError(f"{m.folder / 'machine.toml'}: [design] method must be two_loop_mixsyn, robust_pd or acker, got {method!r}")
     out.write_text(head + body + export)
     return {**figures, "method": method, "file": out}

@@ -14,7 +14,6 @@ re-synthesized, and the elastic-rotor design run on the test machine.
 """
 from __future__ import annotations
 
-import dataclasses
 import json
 import tomllib
 from pathlib import Path
@@ -33,10 +32,8 @@ from ...components.controllers.point_mass_hinf import (
 from ...fmus.export_controller import export_controller
 from ...models import Machine
 from ..amb.analyze import loop_from_run
-from ..amb.extensions import amb_extensions
-from ..engine.readback import read_signals
-from ..engine.run import run_config
 from ..engine.runfile import read_run
+from .runs import run_case, with_parameters
 
 HZ = 2 * np.pi
 
@@ -109,12 +106,10 @@ def hammer_runs(m: Machine, d: dict, C, out: Path, fmi: int, progress=None) -> d
             cases += [(f"{f:g} x {end} limit, linear", f * g, True) for f in (0.9, 1.1)]
     rows = []
     for label, gain, linear in cases:
-        params = {**cfg0.parameters, "controller": {**cfg0.parameters.get("controller", {}), "gain": float(gain)},
-                  "actuator": {**cfg0.parameters.get("actuator", {}), "linear": linear}}
-        cfg = dataclasses.replace(cfg0, parameters=params, stop_time=cfg0.stop_time * (h["linear_run_factor"] if linear else 1))
+        cfg = with_parameters(cfg0, {"controller": {"gain": float(gain)}, "actuator": {"linear": linear}},
+                              stop_time=cfg0.stop_time * (h["linear_run_factor"] if linear else 1))
         mcap = out / f"hammer_eq21_gain{gain:.4g}{'_linear' if linear else ''}.mcap"
-        summary, _ = run_config(cfg, mcap, swap={"controller": fmu}, extensions=amb_extensions(fmi), warn=None)
-        sig = read_signals(mcap, ["/rotor"])
+        summary, sig = run_case(cfg, mcap, fmi, swap={"controller": fmu})
         t, y = sig["/rotor"]["t"], sig["/rotor"]["y_1x"]
         window = h["growth_window"]
         end_t = t[-1]

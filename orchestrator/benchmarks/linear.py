@@ -6,15 +6,16 @@ from __future__ import annotations
 import numpy as np
 
 
-def closed_loop(plant, controller, u: str, y: str, inputs: list[str], outputs: list[str]):
-    """The loop ``controller`` (y -> u, its own sign) around ``plant`` (a StateSpace with
-    ``inputs``/``outputs`` names) from the remaining plant ``inputs`` to the plant ``outputs``
-    and u, by ``control.interconnect``."""
+def closed_loop(plant, controller, u: str | list[str], y: str | list[str], inputs: list[str], outputs: list[str]):
+    """The loop ``controller`` (y -> u, its own sign; one name or a list each) around ``plant`` (a
+    StateSpace with ``inputs``/``outputs`` names) from the remaining plant ``inputs`` to the plant
+    ``outputs`` and u, by ``control.interconnect``."""
     import control
+    u, y = ([u] if isinstance(u, str) else list(u)), ([y] if isinstance(y, str) else list(y))
     P = control.ss(plant.A, plant.B, plant.C, plant.D, inputs=list(plant.input_labels), outputs=list(plant.output_labels),
                    name="plant")
-    K = control.ss(controller.A, controller.B, controller.C, controller.D, inputs=[y], outputs=[u], name="controller")
-    return control.interconnect([P, K], inplist=inputs, outlist=outputs + [u], check_unused=False)
+    K = control.ss(controller.A, controller.B, controller.C, controller.D, inputs=y, outputs=u, name="controller")
+    return control.interconnect([P, K], inplist=inputs, outlist=outputs + u, check_unused=False)
 
 
 def pulse_response(sys, amplitude: float, duration: float, h: float, stop: float, input_index: int = 0):

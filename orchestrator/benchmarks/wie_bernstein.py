@@ -13,7 +13,6 @@ benchmark, reproduced and extended.
 """
 from __future__ import annotations
 
-import dataclasses
 import json
 from pathlib import Path
 
@@ -21,12 +20,10 @@ import numpy as np
 
 from ...fmus.export_controller import read_design
 from ...models import Machine
-from ..amb.extensions import amb_extensions
-from ..engine.readback import read_signals
-from ..engine.run import run_config
 from ..engine.runfile import read_run
 from .design import inner_loop, plant_model, siso
 from .linear import closed_loop, pulse_response, stability_range
+from .runs import impulse_on, run_case, with_parameters
 
 
 def plant_ss(m: Machine, k: float):
@@ -97,15 +94,13 @@ def run_grid(m: Machine, out: Path, fmi: int = 2, progress=None) -> list[dict]:
     import control
     b = m.section("benchmark")
     cfg0 = read_run(m.folder / b["run"])
-    impulse = next(e for e in cfg0.events if e.kind == "impulse" and (e.instance, e.variable) == ("plant", "w"))
+    impulse = impulse_on(cfg0, "plant", "w")
     K = control.ss(read_design(m.files["design"]))
     rows = []
     for k in b["k_grid"]:
-        params = {**cfg0.parameters, "plant": {**cfg0.parameters.get("plant", {}), "k": float(k)}}
-        cfg = dataclasses.replace(cfg0, parameters=params, log_every=1)
+        cfg = with_parameters(cfg0, {"plant": {"k": float(k)}}, log_every=1)
         mcap = out / f"{m.name}_k{k:g}.mcap"
-        summary, _ = run_config(cfg, mcap, extensions=amb_extensions(fmi), warn=None)
-        sig = read_signals(mcap, ["/plant", "/controller"])
+        summary, sig = run_case(cfg, mcap, fmi)
         t, z, u = sig["/plant"]["t"], sig["/plant"]["z"], sig["/controller"]["u"]
         cl = closed_loop(plant_ss(m, k), K, "u", "y", ["w"], ["z"])
         tl, yl = pulse_response(cl, impulse.args["amplitude"], impulse.args["duration"], cfg.step,
