@@ -29,6 +29,14 @@ import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
+# The builders are imported here, before any FMU of ours is loaded into this process: each of our
+# FMUs carries a copy of pythonfmu (without its native binaries) in its resources and imports it
+# by that name when it is loaded, so a later ``import pythonfmu`` would find that copy, and its
+# FmuBuilder writes FMUs without binaries (seen: `amb-cosim analyze` building the controller FMU
+# after loading the rotor and actuator FMUs from the cache).
+import pythonfmu
+import pythonfmu3
+
 from ..models import Machine
 
 HERE = Path(__file__).resolve().parent
@@ -202,10 +210,7 @@ def build_fmu(ident: str, module: str, cls: str, sources: list[tuple[Path | byte
     """Build one FMU ``target`` (model identifier ``ident``) of slave class ``cls`` in
     ``slaves/<module>.py``, its bundle package ``name`` holding ``sources`` ((file or bytes, path
     inside the bundle)). Written under a temporary name and moved into place."""
-    if fmi == 2:
-        from pythonfmu import FmuBuilder
-    else:
-        from pythonfmu3 import FmuBuilder
+    FmuBuilder = (pythonfmu if fmi == 2 else pythonfmu3).FmuBuilder
     base = f"Fmi{fmi}Slave"
     with tempfile.TemporaryDirectory(prefix="ambc_build_") as tmp:
         tmp = Path(tmp)
@@ -234,6 +239,7 @@ def build_fmu(ident: str, module: str, cls: str, sources: list[tuple[Path | byte
             # pythonfmu takes the .fmu path, pythonfmu3 the folder
             out = Path(FmuBuilder.build_FMU(script, dest=out_dir / f"{ident}.fmu" if fmi == 2 else out_dir,
                                             project_files=[bundle]))
+            _check_binaries(out, ident)
             _rewrite_model_description(out, probe.si_units, probe.DEPENDS, fmi)
             target.parent.mkdir(parents=True, exist_ok=True)
             part = target.with_name(f".{target.name}.{os.getpid()}.part")
@@ -245,6 +251,15 @@ def build_fmu(ident: str, module: str, cls: str, sources: list[tuple[Path | byte
                 del sys.modules[m]
             sys.modules.pop(f"{name}_entry", None)
     return target
+
+
+def _check_binaries(fmu: Path, ident: str) -> None:
+    """Refuse an FMU the builder wrote without native binaries (a pythonfmu imported from an FMU's
+    resources instead of the installed package)."""
+    with zipfile.ZipFile(fmu) as z:
+        if not any(n.startswith("binaries/") and not n.endswith("/") for n in z.namelist()):
+            raise RuntimeError(f"building {ident}: the FMU builder wrote no binaries (pythonfmu imported from "
+                               f"{pythonfmu.__file__}, pythonfmu3 from {pythonfmu3.__file__})")
 
 
 def _rewrite_model_description(fmu: Path, units, depends, fmi: int) -> None:

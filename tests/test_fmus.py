@@ -136,3 +136,26 @@ duration = 0.02
     np.testing.assert_allclose(rec["actuator"]["i_up_1x"], iu, rtol=1e-13, atol=1e-13)
     np.testing.assert_allclose(rec["actuator"]["F_1x"], F, rtol=1e-12, atol=1e-9)
     assert np.max(rec["actuator"]["sat_1x"]) == 1.0          # the 4 A, 150 Hz reference saturates V
+
+
+@pytest.mark.slow
+def test_an_fmu_built_after_others_were_loaded_has_its_binaries(tmp_path):
+    """`amb-cosim analyze` with only the rotor and actuator FMUs in the cache loads those, then
+    builds the controller FMU in the same process: the FMU has its native binaries and the command
+    succeeds (an FMU's bundled copy of pythonfmu once shadowed the installed builder there)."""
+    import os
+    import subprocess
+    import sys
+
+    from conftest import cli
+    env = {"AMB_COSIM_FMU_DIR": str(tmp_path / "cache")}
+    subprocess.run([sys.executable, "-c", "from amb_cosim.fmus.build import ensure\n"
+                    "from amb_cosim.models import SHIPPED, machine\n"
+                    "ensure(machine(SHIPPED), ['AmbRotor', 'AmbActuator'])"],
+                   check=True, env={**os.environ, **env}, cwd=tmp_path)
+    r = cli("analyze", str(models.SHIPPED / "hammer.toml"), "-o", str(tmp_path / "an"), env=env)
+    assert r.returncode == 0, r.stderr
+    built = list((tmp_path / "cache").rglob("AmbController.fmu"))
+    assert len(built) == 1
+    with zipfile.ZipFile(built[0]) as z:
+        assert any(n.startswith("binaries/linux64/") for n in z.namelist())
