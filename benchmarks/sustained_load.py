@@ -96,11 +96,11 @@ def main() -> int:
             s = make_reader(f).get_summary()
         counts = {s.channels[c].topic: n for c, n in s.statistics.channel_message_counts.items()}
         data = {t: n for t, n in counts.items() if t != "/events"}
-        schemas = {s.channels[c].topic: s.schemas[s.channels[c].schema_id] for c in s.channels}
+        fields = {s.channels[c].topic: json.loads(s.channels[c].metadata.get("fields", "[]")) for c in s.channels}
     steps = summary["steps"]
     samples = steps + 1
-    per_sample = sum(len(json.loads(schemas[t].data)["properties"]) for t in data)
-    est = samples * per_sample * BYTES_PER_VALUE
+    per_sample = sum(len(fields[t]) for t in data)
+    est = samples * per_sample * BYTES_PER_VALUE["cdr"]
     print(f"status {summary['status']}, {steps} steps in {wall:.1f} s wall: {wall / steps * 1e6:.1f} us/step, "
           f"real-time factor {a.stop / wall:.3f}")
     print(f"{'simulated':>10} {'wall [s]':>9} {'RSS [MB]':>9} {'peak RSS [MB]':>14}")

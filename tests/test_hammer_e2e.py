@@ -57,9 +57,11 @@ def test_mcap_reads_back_complete(hammer):
         topics = {c.topic: summary.schemas[c.schema_id] for c in summary.channels.values()}
         assert set(topics) == {"/rotor", "/actuator", "/controller", "/events"}
         assert topics["/events"].name == "foxglove.Log"
-        for tpc in ("/rotor", "/actuator", "/controller"):
-            sch = json.loads(topics[tpc].data)
-            assert sch["title"] == f"amb_cosim.{tpc[1:]}" and "t" in sch["properties"]
+        chans = {c.topic: c for c in summary.channels.values()}
+        for tpc in ("/rotor", "/actuator", "/controller"):       # binary (cdr) by default
+            assert topics[tpc].encoding == "ros2msg" and topics[tpc].name == f"amb_cosim/msg/{tpc[1:].capitalize()}"
+            assert topics[tpc].data.decode().splitlines()[1].startswith("float64 t ")
+            assert chans[tpc].message_encoding == "cdr" and json.loads(chans[tpc].metadata["fields"])[0] == "t"
         meta = {m.name: m.metadata for m in r.iter_metadata()}
         assert {"run", "summary"} <= set(meta)
         assert meta["run"]["system_sha256"] and meta["run"]["wall_clock_start"]
@@ -73,10 +75,13 @@ def test_mcap_reads_back_complete(hammer):
             assert msg.log_time >= last                              # non-decreasing in file order
             last = msg.log_time
             assert msg.publish_time == msg.log_time
-            d = json.loads(msg.data, parse_constant=no_nan)
-            if channel.topic != "/events":
-                assert msg.log_time == round(d["t"] * 1e9)          # simulation time, not wall clock
-                assert all(math.isfinite(v) for v in d.values())
+            if channel.topic == "/events":
+                json.loads(msg.data, parse_constant=no_nan)
+                continue
+            v = np.frombuffer(msg.data[4:], "<f8")
+            assert msg.data[:4] == b"\x00\x01\x00\x00"             # CDR, little endian
+            assert msg.log_time == round(v[0] * 1e9)                # simulation time, not wall clock
+            assert np.all(np.isfinite(v))
 
 
 def test_info_and_plot(hammer, tmp_path):

@@ -1,7 +1,18 @@
 """MCAP recording of a run, readable by Foxglove and PlotJuggler without configuration.
 
-* one channel per instance, topic ``/<instance>``, JSON messages ``{"t": .., <var>: ..}``
-  with a titled jsonschema (units and descriptions from the modelDescription);
+* one channel per instance, topic ``/<instance>``, a message per logged step holding the time
+  ``t`` [s] and the instance's logged variables, in one of two encodings (run file
+  ``[log] encoding``):
+
+  - ``cdr`` (the default): ROS 2 messages, schema encoding ``ros2msg`` (``float64 t``, then one
+    ``float64`` field per variable, schema name ``amb_cosim/msg/<Instance>``), message encoding
+    ``cdr`` (little-endian encapsulation header ``00 01 00 00``, then the doubles: 4 + 8 n
+    bytes). Foxglove and PlotJuggler decode it without configuration. ROS 2 field names are
+    lowercase identifiers, so a variable name is lowercased and cleaned (``V_up_1x`` ->
+    ``v_up_1x``, clashes numbered); the channel metadata ``fields`` lists the variable names in
+    field order, ``units`` and ``descriptions`` map them, and :mod:`.readback` uses the names;
+  - ``json``: ``{"t": .., <var>: ..}`` with a titled jsonschema (units and descriptions);
+
 * ``log_time = publish_time =`` simulation time in integer nanoseconds, non-decreasing;
 * events on ``/events`` with the ``foxglove.Log`` schema;
 * metadata record ``run`` (tool version, system hash, wall-clock start) at the start and
@@ -18,6 +29,8 @@ import hashlib
 import json
 import math
 import platform
+import re
+import struct
 import time as _time
 from datetime import datetime, timezone
 from pathlib import Path
@@ -47,6 +60,33 @@ FOXGLOVE_LOG_SCHEMA = {
 }
 
 
+ENCODINGS = ("cdr", "json")
+CDR_HEADER = b"\x00\x01\x00\x00"        # encapsulation: plain CDR, little endian
+
+
+def ros2_field_names(names: list[str]) -> list[str]:
+    """ROS 2 field names (``[a-z][a-z0-9_]*``, no ``__``, no trailing ``_``) for variable names,
+    unique in order: lowercased, other characters to ``_``, a leading non-letter prefixed with
+    ``f_``, a clash numbered ``_2``, ``_3``."""
+    out, seen = [], set()
+    for n in names:
+        f = re.sub(r"_+", "_", re.sub(r"[^a-z0-9_]", "_", n.lower())).strip("_") or "f"
+        if not f[0].isalpha():
+            f = "f_" + f
+        base, k = f, 2
+        while f in seen:
+            f, k = f"{base}_{k}", k + 1
+        seen.add(f)
+        out.append(f)
+    return out
+
+
+def ros2_type_name(instance: str) -> str:
+    """``amb_cosim/msg/<Instance>``: the instance name as a ROS 2 type name (CamelCase)."""
+    camel = "".join(w[:1].upper() + w[1:] for w in re.split(r"[^A-Za-z0-9]+", instance) if w)
+    return f"amb_cosim/msg/{camel if camel[:1].isalpha() else 'I' + camel}"
+
+
 def ns(t: float) -> int:
     """Simulation time [s] -> integer nanoseconds (MCAP log/publish time)."""
     return int(round(t * 1e9))
@@ -55,8 +95,13 @@ def ns(t: float) -> int:
 class McapRecorder(Observer):
     """Writes the logged channels of a run to ``path``."""
 
-    def __init__(self, path: Path | str, attachments: dict[str, Path] | None = None, chunk_size: int = 1024 * 1024):
-        """``chunk_size`` [B, uncompressed]: a killed run loses at most the chunk being filled."""
+    def __init__(self, path: Path | str, attachments: dict[str, Path] | None = None, chunk_size: int = 1024 * 1024,
+                 encoding: str = "cdr"):
+        """``chunk_size`` [B, uncompressed]: a killed run loses at most the chunk being filled;
+        ``encoding``: ``cdr`` or ``json`` (see the module docstring)."""
+        if encoding not in ENCODINGS:
+            raise ValueError(f"encoding must be one of {', '.join(ENCODINGS)}, got {encoding!r}")
+        self.encoding = encoding
         self.path = Path(path)
         self.chunk_size = chunk_size
         self.attachments = attachments or {}
@@ -91,24 +136,15 @@ class McapRecorder(Observer):
         w.start(profile="", library=f"amb-cosim {__version__}")
         self._chans = []
         for ch in run.channels:
-            props = {"t": {"type": "number", "description": "simulation time [s]"}}
             names = ch.names + ch.extra_names
             units = ch.units + ch.extra_units
-            for n, u, d in zip(names, units, ch.descriptions + ch.extra_descriptions):
-                props[n] = {"type": "number", "description": f"{d} [{u or '1'}]".strip()}
-            schema = {"title": f"amb_cosim.{ch.instance}", "type": "object", "properties": props}
-            sid = w.register_schema(f"amb_cosim.{ch.instance}", "jsonschema", json.dumps(schema).encode())
-            cid = w.register_channel(f"/{ch.instance}", "json", sid,
-                                     metadata={"units": json.dumps(dict(zip(names, units)))})
-            # 17 significant digits round-trip every double exactly, and '%.17g' is faster than
-            # repr's shortest form; valid JSON for finite values (the master stops on non-finite).
-            # Integer and Boolean outputs (0/1) are written as JSON integers.
-            fmt = "{" + ",".join(['"t":%.17g'] + [f'"{n}":%.17g' for n in ch.names]
-                                 + [f'"{n}":%.17g' for n in ch.extra_names]) + "}"
+            descriptions = ch.descriptions + ch.extra_descriptions
             # logged outputs lead their instance's buffer (Simulation puts them first), so one
             # C-level slice converts them; fall back to indexing otherwise
             prefix = ch.index == list(range(len(ch.index)))
-            self._chans.append((cid, fmt, ch.buffer, len(ch.index) if prefix else ch.index,
+            pack = self._cdr_channel(w, ch, names, units, descriptions) if self.encoding == "cdr" \
+                else self._json_channel(w, ch, names, units, descriptions)
+            self._chans.append((*pack, ch.buffer, len(ch.index) if prefix else ch.index,
                                 ch.extra_buffer, ch.extra_index))
         sid = w.register_schema("foxglove.Log", "jsonschema", json.dumps(FOXGLOVE_LOG_SCHEMA).encode())
         self._log = w.register_channel("/events", "json", sid)
@@ -132,17 +168,44 @@ class McapRecorder(Observer):
             w.add_attachment(create_time=now, log_time=0, name=name, media_type=media, data=Path(file).read_bytes())
         self._seq = 0
 
+    @staticmethod
+    def _cdr_channel(w: Writer, ch, names, units, descriptions):
+        """Register a ros2msg/cdr channel; returns (channel id, pack(t, *values) -> bytes)."""
+        fields = ros2_field_names(["t"] + names)
+        lines = ["# amb-cosim: one logged step of instance " + ch.instance, "float64 t  # simulation time [s]"]
+        lines += [f"float64 {f}  # {n}: {d} [{u or '1'}]" for f, n, u, d in zip(fields[1:], names, units, descriptions)]
+        sid = w.register_schema(ros2_type_name(ch.instance), "ros2msg", ("\n".join(lines) + "\n").encode())
+        cid = w.register_channel(f"/{ch.instance}", "cdr", sid, metadata={
+            "fields": json.dumps(["t"] + names), "units": json.dumps(dict(zip(names, units))),
+            "descriptions": json.dumps(dict(zip(names, descriptions)))})
+        packer = struct.Struct("<" + "d" * (1 + len(names))).pack
+        return cid, lambda t, vals: CDR_HEADER + packer(t, *vals)
+
+    @staticmethod
+    def _json_channel(w: Writer, ch, names, units, descriptions):
+        """Register a jsonschema/json channel; returns (channel id, pack(t, *values) -> bytes)."""
+        props = {"t": {"type": "number", "description": "simulation time [s]"}}
+        for n, u, d in zip(names, units, descriptions):
+            props[n] = {"type": "number", "description": f"{d} [{u or '1'}]".strip()}
+        schema = {"title": f"amb_cosim.{ch.instance}", "type": "object", "properties": props}
+        sid = w.register_schema(f"amb_cosim.{ch.instance}", "jsonschema", json.dumps(schema).encode())
+        cid = w.register_channel(f"/{ch.instance}", "json", sid, metadata={"units": json.dumps(dict(zip(names, units)))})
+        # 17 significant digits round-trip every double exactly, and '%.17g' is faster than
+        # repr's shortest form; valid JSON for finite values (the master stops on non-finite).
+        fmt = "{" + ",".join(['"t":%.17g'] + [f'"{n}":%.17g' for n in names]) + "}"
+        return cid, lambda t, vals: (fmt % (t, *vals)).encode()
+
     def sample(self, t: float, k: int) -> None:
         if self._w is None:
             raise OutputFailure(self.error)
         lt = ns(t)
         add = self._w.add_message
         try:
-            for cid, fmt, buf, idx, xbuf, xidx in self._chans:
+            for cid, pack, buf, idx, xbuf, xidx in self._chans:
                 vals = buf[:idx] if idx.__class__ is int else [buf[i] for i in idx]
                 if xidx:
                     vals = vals + [xbuf[i] for i in xidx]
-                add(cid, lt, (fmt % (t, *vals)).encode(), lt, self._seq)
+                add(cid, lt, pack(t, vals), lt, self._seq)
             self._seq += 1
             if not self._seq & 1023:
                 # hand what the writer has written (whole chunks) to the OS now and then: a process

@@ -1,4 +1,9 @@
-"""Read an MCAP file written by a run back: channels, signals, duration, the run summary."""
+"""Read an MCAP file written by a run back: channels, signals, duration, the run summary.
+
+Both encodings of :mod:`.mcap_log`: a ``cdr`` channel's messages are joined and read as one
+float64 array (the payload after the 4-byte header, ``1 + n`` doubles per message) and named by
+the channel's ``fields`` metadata; a ``json`` channel is decoded message by message.
+"""
 from __future__ import annotations
 
 import json
@@ -8,6 +13,7 @@ import numpy as np
 from mcap.reader import make_reader
 
 from .errors import UserError
+from .mcap_log import CDR_HEADER
 from .summary import Stats
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -29,35 +35,74 @@ def _reader(f, path: Path):
     return r
 
 
-def _messages(path: Path, topics: list[str] | None):
-    """(channel, decoded JSON message) of ``topics`` (all if None), in log-time order."""
+def _damaged(path: Path, e: Exception) -> UserError:
+    return UserError(f"{path}: damaged MCAP file ({type(e).__name__}: {e}); "
+                     f"`amb-cosim recover {path} -o fixed.mcap` salvages the intact part")
+
+
+def _messages(path: Path, topics: list[str] | None, ordered: bool = True):
+    """(channel, message payload: decoded JSON, or the bytes of a cdr message) of ``topics``
+    (all if None), in log-time order (``ordered``) or in file order (twice as fast)."""
     with open(path, "rb") as f:
         try:
-            for _, channel, message in _reader(f, path).iter_messages(topics=topics):
-                yield channel, (json.loads(message.data) if channel.message_encoding == "json" else None)
+            for _, channel, message in _reader(f, path).iter_messages(topics=topics, log_time_order=ordered):
+                enc = channel.message_encoding
+                yield channel, (json.loads(message.data) if enc == "json" else message.data if enc == "cdr" else None)
         except UserError:
             raise
         except Exception as e:
-            raise UserError(f"{path}: damaged MCAP file ({type(e).__name__}: {e}); "
-                            f"`amb-cosim recover {path} -o fixed.mcap` salvages the intact part") from None
+            raise _damaged(path, e) from None
+
+
+def _cdr_fields(channel) -> list[str]:
+    """The variable names of a cdr channel, in field order ("t" first)."""
+    fields = json.loads(channel.metadata.get("fields", "null"))
+    if not isinstance(fields, list) or not fields or not all(isinstance(n, str) for n in fields):
+        raise ValueError(f"channel {channel.topic}: no 'fields' metadata naming its doubles")
+    return fields
+
+
+def _cdr_arrays(channel, payloads: list[bytes]) -> dict[str, np.ndarray]:
+    """{field: array} of a cdr channel's messages (each 4 + 8 n bytes)."""
+    fields = _cdr_fields(channel)
+    size = 4 + 8 * len(fields)
+    if any(len(p) != size or p[:4] != CDR_HEADER for p in payloads):
+        raise ValueError(f"channel {channel.topic}: a message is not {size} bytes of little-endian CDR")
+    arr = np.frombuffer(b"".join(p[4:] for p in payloads), "<f8").reshape(-1, len(fields))
+    return {n: arr[:, i].copy() for i, n in enumerate(fields)}
 
 
 def read_signals(path: Path | str, topics: list[str] | None = None) -> dict[str, dict[str, np.ndarray]]:
-    """{topic: {field: array}} of every JSON channel except /events ("t" included), or of ``topics``."""
+    """{topic: {field: array}} of every signal channel except /events ("t" included), or of ``topics``."""
     path = Path(path)
     if not path.is_file():
         raise UserError(f"MCAP file not found: {path}")
     data: dict[str, dict[str, list]] = {}
-    for channel, msg in _messages(path, topics):
-        if channel.topic == "/events" or not isinstance(msg, dict):
+    cdr: dict[str, tuple] = {}
+    for channel, msg in _messages(path, topics, ordered=False):
+        if channel.topic == "/events":
             continue
-        d = data.setdefault(channel.topic, {})
-        for k, v in msg.items():
-            d.setdefault(k, []).append(v)
+        if isinstance(msg, bytes):
+            cdr.setdefault(channel.topic, (channel, []))[1].append(msg)
+        elif isinstance(msg, dict):
+            d = data.setdefault(channel.topic, {})
+            for k, v in msg.items():
+                d.setdefault(k, []).append(v)
     try:
-        return {t: {k: np.asarray(v, float) for k, v in d.items()} for t, d in data.items()}
+        out = {t: {k: np.asarray(v, float) for k, v in d.items()} for t, d in data.items()}
     except (TypeError, ValueError) as e:
         raise UserError(f"{path}: a channel holds values that are not numbers ({e})") from None
+    try:
+        out.update({t: _cdr_arrays(channel, payloads) for t, (channel, payloads) in cdr.items()})
+    except ValueError as e:
+        raise _damaged(path, e) from None
+    for sig in out.values():            # read in file order: our files are in time order, others may not be
+        t = sig.get("t")
+        if t is not None and np.any(np.diff(t) < 0):
+            order = np.argsort(t, kind="stable")
+            for k in sig:
+                sig[k] = sig[k][order]
+    return out
 
 
 def read_events(path: Path | str) -> list[dict]:
@@ -87,16 +132,21 @@ def _info(path: Path) -> dict:
             meta = {m.name: dict(m.metadata) for m in r.iter_metadata()}
             attachments = [a.name for a in r.iter_attachments()]
         except Exception as e:
-            raise UserError(f"{path}: damaged MCAP file ({type(e).__name__}: {e}); "
-                            f"`amb-cosim recover {path} -o fixed.mcap` salvages the intact part") from None
+            raise _damaged(path, e) from None
         stats = summary.statistics
         channels = {}
         for cid, ch in summary.channels.items():
             schema = summary.schemas.get(ch.schema_id)
-            props = json.loads(schema.data).get("properties", {}) if schema else {}
+            if ch.message_encoding == "cdr":
+                desc, units = (json.loads(ch.metadata.get(k, "{}")) for k in ("descriptions", "units"))
+                signals = {n: "simulation time [s]" if n == "t" else f"{desc.get(n, '')} [{units.get(n) or '1'}]".strip()
+                           for n in _cdr_fields(ch)}
+            else:
+                props = json.loads(schema.data).get("properties", {}) if schema else {}
+                signals = {k: v.get("description", "") for k, v in props.items()}
             channels[ch.topic] = {"messages": stats.channel_message_counts.get(cid, 0) if stats else None,
-                                  "schema": schema.name if schema else "",
-                                  "signals": {k: v.get("description", "") for k, v in props.items()}}
+                                  "schema": schema.name if schema else "", "encoding": ch.message_encoding,
+                                  "signals": signals}
     run = meta.get("run", {})
     step = float(run.get("step", "nan"))
     every = int(run.get("log_every", "1"))

@@ -1,9 +1,10 @@
 """The size of a run's recording, estimated before the first step, and the bound on it.
 
-A recording holds one JSON message per logged instance per logged step, each with the time and
-the instance's logged outputs. On disk (zstd chunks, see :mod:`.mcap_log`) that is about
-:data:`BYTES_PER_VALUE` per value: the shipped Lantto hammer run (30,001 samples of 46 values)
-is 12.3 MB, 8.9 bytes per value; noisier signals compress less.
+A recording holds one message per logged instance per logged step, each with the time and the
+instance's logged outputs. On disk (zstd chunks, see :mod:`.mcap_log`) that is about
+:data:`BYTES_PER_VALUE` per value for each encoding: the shipped Lantto hammer run (30,001 samples
+of 46 values) is 12.3 MB in JSON, 8.9 bytes per value, and 6.1 bytes per value in CDR (8-byte
+doubles, compressed); noisier signals compress less.
 """
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from .errors import UserError
 from .observer import Channel
 from .runfile import RunConfig
 
-BYTES_PER_VALUE = 9.0       # [B] per logged number on disk, measured (see above)
+BYTES_PER_VALUE = {"cdr": 6.1, "json": 9.0}     # [B] per logged number on disk, measured (see above)
 
 
 def logged_values(nsteps: int, every: int, channels: list[Channel]) -> tuple[int, int]:
@@ -24,7 +25,7 @@ def logged_values(nsteps: int, every: int, channels: list[Channel]) -> tuple[int
 def check_recording_size(cfg: RunConfig, nsteps: int, channels: list[Channel]) -> float:
     """The estimated recording size [GB]; a :class:`UserError` above ``[output] max_gigabytes``."""
     samples, values = logged_values(nsteps, cfg.log_every, channels)
-    gb = values * BYTES_PER_VALUE / 1e9
+    gb = values * BYTES_PER_VALUE[cfg.log_encoding] / 1e9
     if gb > cfg.max_gigabytes:
         raise UserError(
             f"{cfg.file}: the run would log {samples:,} samples x {values // samples} values = {values:.3g} values, "

@@ -119,7 +119,7 @@ def run_config(cfg: RunConfig, out: Path, observers: list[Observer] = (), swap: 
             if warn is not None:
                 for w in sim.warnings:
                     print(f"amb-cosim: warning: {w}", file=warn)
-            stats, recorder = StatsObserver(), McapRecorder(out)
+            stats, recorder = StatsObserver(), McapRecorder(out, encoding=cfg.log_encoding)
             result = sim.run([recorder, stats, *extensions.observers(), *observers])
         finally:
             sim.system.close()

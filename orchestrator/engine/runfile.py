@@ -30,6 +30,7 @@ Example (see ``models/lantto/hammer.toml``)::
     [log]
     every = 1                      # log every N-th macro step
     variables = { rotor = ["y_*"] }   # glob patterns per instance; default: all outputs
+    encoding = "cdr"               # or "json": the MCAP message encoding (see mcap_log.py)
     [output]
     file = "hammer.mcap"           # relative to the current folder; -o overrides
     max_gigabytes = 10.0           # refuse a run whose recording is estimated larger
@@ -88,6 +89,7 @@ class RunConfig:
     events: list[Event] = field(default_factory=list)
     log_every: int = 1
     log_variables: dict[str, list[str]] | None = None
+    log_encoding: str = "cdr"           # MCAP message encoding of the logged channels: cdr or json
     output: Path | None = None
     max_gigabytes: float = 10.0         # estimated recording size above which the run is refused
     swap: dict[str, Path] = field(default_factory=dict)
@@ -117,7 +119,7 @@ def read_run(file: Path | str) -> RunConfig:
         algebraic_loops=doc.algebraic_loops, loop_tolerance=doc.loop_tolerance,
         loop_max_iterations=doc.loop_max_iterations, steps=dict(doc.steps),
         parameters={k: dict(v) for k, v in doc.parameters.items()}, events=events,
-        log_every=doc.log.every, log_variables=doc.log.variables,
+        log_every=doc.log.every, log_variables=doc.log.variables, log_encoding=doc.log.encoding,
         output=Path(doc.output.file) if doc.output.file else None, max_gigabytes=doc.output.max_gigabytes,
         swap={k: (file.parent / f).resolve() for k, f in doc.swap.items()},
         settle=SettleConfig(doc.settle.outputs, doc.settle.tolerance, doc.settle.window, doc.settle.time_limit),

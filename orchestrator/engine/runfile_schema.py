@@ -134,6 +134,7 @@ class SettleDoc(Table):
 class LogDoc(Table):
     every: PositiveInt = 1
     variables: dict[str, list[str]] | None = None
+    encoding: Literal["cdr", "json"] = "cdr"
 
 
 class OutputDoc(Table):

@@ -4,12 +4,11 @@ import tomllib
 
 import pytest
 import tomli_w
-
-from conftest import LANTTO, cli
 from amb_cosim.orchestrator.engine.errors import UserError
 from amb_cosim.orchestrator.engine.readback import info
 from amb_cosim.orchestrator.engine.recording_size import BYTES_PER_VALUE
 from amb_cosim.orchestrator.engine.runfile import read_run
+from conftest import LANTTO, cli
 
 HAMMER = tomllib.loads((LANTTO / "hammer.toml").read_text())
 HAMMER["system"] = (LANTTO / "system.ssd").as_posix()
@@ -99,9 +98,13 @@ def test_the_cli_refuses_before_loading_anything(tmp_path):
 
 
 def test_the_shipped_run_files_pass():
-    for f in sorted(LANTTO.glob("*.toml")):
-        if f.name in ("machine.toml", "rotor.toml", "actuator.toml", "controllers.toml", "compensator.toml"):
-            continue
+    """Every run file of every shipped machine (a TOML naming a ``system``) passes the schema."""
+    import tomllib
+
+    from amb_cosim.models import DATA
+    runs = [f for f in sorted(DATA.glob("*/*.toml")) if "system" in tomllib.loads(f.read_text())]
+    assert len(runs) >= 15 and LANTTO / "hammer.toml" in runs
+    for f in runs:
         read_run(f)
 
 
@@ -112,10 +115,10 @@ def test_a_value_of_the_wrong_type_for_the_fmu_is_refused(run_file, fmu_dir):
 
 
 def test_a_recording_too_large_is_refused_with_its_estimated_size(run_file, fmu_dir):
-    r = cli("run", str(run_file("stop_time = 30.0\nstep = 1e-5\n[output]\nmax_gigabytes = 1.0\n")), "-q")
+    r = cli("run", str(run_file("stop_time = 30.0\nstep = 1e-5\n[output]\nmax_gigabytes = 0.5\n")), "-q")
     # 3,000,001 samples x (16 + 25 + 5) values: time and outputs of rotor, actuator and controller
-    assert r.returncode == 2 and "3,000,001 samples x 46 values = 1.38e+08 values, an estimated 1.24 GB" in r.stderr \
-        and "above [output] max_gigabytes = 1;" in r.stderr, r.stderr
+    assert r.returncode == 2 and "3,000,001 samples x 46 values = 1.38e+08 values, an estimated 0.842 GB" in r.stderr \
+        and "above [output] max_gigabytes = 0.5;" in r.stderr, r.stderr
 
 
 @pytest.mark.slow
@@ -126,5 +129,5 @@ def test_the_size_estimate_matches_a_real_recording(run_file, tmp_path, fmu_dir)
     assert r.returncode == 0, r.stderr
     d = info(out)
     values = sum(ch["messages"] * len(ch["signals"]) for t, ch in d["channels"].items() if t != "/events")
-    ratio = out.stat().st_size / (values * BYTES_PER_VALUE)
+    ratio = out.stat().st_size / (values * BYTES_PER_VALUE["cdr"])
     assert 0.7 < ratio < 1.3, ratio
