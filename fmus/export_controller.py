@@ -89,14 +89,16 @@ def discretize(sys, Ts: float | None = None, method: str = "tustin"):
 
 def export_controller(sys, path: Path | str, inputs: list[str] | None = None, outputs: list[str] | None = None,
                       Ts: float | None = None, method: str = "tustin", fmi: int = 2, input_unit="", output_unit="",
-                      steady_input: list[float] | None = None, description: str = "", name: str | None = None) -> Path:
+                      steady_input: list[float] | None = None, description: str = "", name: str | None = None,
+                      native: bool = False) -> Path:
     """Write ``sys`` as a co-simulation FMU at ``path``; returns the path.
 
     ``inputs``/``outputs``: port names (default ``u_1..u_m`` and ``y_1..y_p``); ``input_unit``/
     ``output_unit``: one unit for all ports or one per port (our unit names, e.g. ``m``, ``A``);
     ``steady_input``: the constant input the state starts in equilibrium for (default 0: at
     rest), also the start values of the FMU's ``u0_<input>`` parameters; ``name``: the model
-    identifier (default: the file name's stem).
+    identifier (default: the file name's stem); ``native``: a C FMU (FMI 2.0, no Python at run
+    time, :mod:`.native_controller`) instead of the pythonfmu one, same ports and semantics.
     """
     path = Path(path)
     sys = as_state_space(sys)
@@ -126,6 +128,11 @@ def export_controller(sys, path: Path | str, inputs: list[str] | None = None, ou
     }
     if not sys.isdtime(strict=True):        # the continuous design too, for the loop analysis
         design["continuous"] = {k: np.asarray(getattr(sys, k), float).tolist() for k in "ABCD"}
+    if native:
+        if fmi != 2:
+            raise ValueError("native FMUs are FMI 2.0 (fmi=2)")
+        from .native_controller import write_native_controller
+        return write_native_controller(design, path, ident)
     data = json.dumps(design, indent=1).encode()
     sources = code_sources() + [(data, "design.json")]
     bundle = f"ambx{'' if fmi == 2 else fmi}_{sources_digest(sources)}_{ident.lower()}"
@@ -164,11 +171,12 @@ def export_settings(file: Path | str) -> dict:
     return doc
 
 
-def export_design_file(file: Path | str, path: Path | str, fmi: int = 2, name: str | None = None, **overrides) -> Path:
+def export_design_file(file: Path | str, path: Path | str, fmi: int = 2, name: str | None = None, native: bool = False,
+                       **overrides) -> Path:
     """:func:`export_controller` of the design in ``file`` with its ``[export]`` settings
     (``overrides``, e.g. ``Ts=...``, win over them)."""
     kw = {**export_settings(file), **{k: v for k, v in overrides.items() if v is not None}}
-    return export_controller(read_design(file), path, fmi=fmi, name=name, **kw)
+    return export_controller(read_design(file), path, fmi=fmi, name=name, native=native, **kw)
 
 
 def read_design(file: Path | str):

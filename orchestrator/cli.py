@@ -30,19 +30,19 @@ def _build(a) -> int:
 
 
 def _export_controller(a) -> int:
-    from ..fmus.export_controller import export_controller, read_design
+    from ..fmus.export_controller import export_design_file
 
     def names(s):
         return [x.strip() for x in s.split(",")] if s else None
 
     def units(s):
-        return "" if not s else s.strip() if "," not in s else names(s)
+        return None if not s else s.strip() if "," not in s else names(s)
     try:
-        design = read_design(a.design)
         steady = [float(x) for x in a.steady_input.split(",")] if a.steady_input else None
-        out = export_controller(design, a.output, inputs=names(a.inputs), outputs=names(a.outputs), Ts=a.Ts,
-                                method=a.method, fmi=a.fmi, input_unit=units(a.input_unit),
-                                output_unit=units(a.output_unit), steady_input=steady, name=a.name)
+        # the options given win over a .toml design's [export] table
+        out = export_design_file(a.design, a.output, fmi=a.fmi, name=a.name, native=a.native,
+                                 inputs=names(a.inputs), outputs=names(a.outputs), Ts=a.Ts, method=a.method,
+                                 input_unit=units(a.input_unit), output_unit=units(a.output_unit), steady_input=steady)
     except ValueError as e:
         raise UserError(str(e)) from None
     print(f"wrote {out}")
@@ -271,10 +271,13 @@ def parser() -> argparse.ArgumentParser:
     ec.add_argument("--input-unit", help="unit of every input, or one per input, comma-separated (e.g. m)")
     ec.add_argument("--output-unit", help="unit of every output, or one per output (e.g. A)")
     ec.add_argument("--Ts", type=float, help="sample period [s] for a continuous design")
-    ec.add_argument("--method", choices=("tustin", "zoh", "foh"), default="tustin", help="discretization (default tustin)")
+    ec.add_argument("--method", choices=("tustin", "zoh", "foh"), help="discretization (default: the design file's "
+                                                                        "[export] method, else tustin)")
     ec.add_argument("--steady-input", help="comma-separated constant input the state starts in equilibrium for (default: at rest)")
     ec.add_argument("--name", help="model identifier (default: the output file's stem)")
     ec.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version (default 2)")
+    ec.add_argument("--native", action="store_true",
+                    help="a C FMU (FMI 2.0, compiled with the system C compiler): no Python needed in the host")
     ec.set_defaults(func=_export_controller)
     ds = sub.add_parser("design-servo", help="LMI H-infinity state feedback of a voltage-input machine (the MBC500) "
                                              "over its uncertainty polytope")
