@@ -56,6 +56,10 @@ FMUS = {
     "AmbDesignController": ("lti_controller", "LtiControllerSlave", "design"),
 }
 
+#: the FMUs of ours with a native (C, FMI 2.0) build: ``build --native``, ``run --native``
+NATIVE = ("AmbDesignController",)
+NATIVE_SOURCES = (HERE / "native_controller.py", HERE / "native" / "lti_controller.c")
+
 # SI base-unit exponents (kg, m, s, A, rad) and factor of each unit we use
 UNITS = {
     "m": dict(m=1), "m/s": dict(m=1, s=-1), "m/s2": dict(m=1, s=-2), "s": dict(s=1),
@@ -108,26 +112,33 @@ def cache_root() -> Path:
     return Path(user_cache_dir("amb-cosim")) / "fmus"
 
 
-def cache_dir(machine: Machine, fmi: int = 2) -> Path:
-    """Where the FMUs of ``machine`` (current sources) live in the cache."""
+def cache_dir(machine: Machine, fmi: int = 2, native: bool = False) -> Path:
+    """Where the FMUs of ``machine`` (current sources) live in the cache: ``fmi2/``, ``fmi3/``, or
+    ``native/`` for the C builds (their hash also covers the C sources)."""
+    if native:
+        return cache_root() / "native" / f"{machine.name}-{sources_digest(_sources(machine) + [(f, f.name) for f in NATIVE_SOURCES])}"
     return cache_root() / f"fmi{fmi}" / f"{machine.name}-{digest(machine)}"
 
 
-def available(machine: Machine) -> list[str]:
-    """Model identifiers of the FMUs ``machine`` has the data for."""
-    return [ident for ident, (_, _, role) in FMUS.items() if role in machine.files]
+def available(machine: Machine, native: bool = False) -> list[str]:
+    """Model identifiers of the FMUs ``machine`` has the data for (with a native build: ``native``)."""
+    return [ident for ident, (_, _, role) in FMUS.items() if role in machine.files and (not native or ident in NATIVE)]
 
 
-def ensure(machine: Machine, only: list[str] | None = None, fmi: int = 2, quiet: bool = True) -> dict[str, Path]:
+def ensure(machine: Machine, only: list[str] | None = None, fmi: int = 2, quiet: bool = True,
+           native: bool = False) -> dict[str, Path]:
     """The cached FMUs ``only`` (default: all the machine has data for), built if missing."""
-    d = cache_dir(machine, fmi)
-    want = available(machine) if only is None else list(only)
+    d = cache_dir(machine, fmi, native)
+    want = available(machine, native) if only is None else list(only)
+    if native and not want:
+        raise ValueError(f"machine {machine.name!r} has none of the FMUs with a native build ({', '.join(NATIVE)})")
     missing = [i for i in want if not (d / f"{i}.fmu").is_file()]
     if missing:
         if not quiet:
-            print(f"building {', '.join(missing)} (FMI {fmi}.0, machine {machine.name}) into {d} ...",
+            kind = "native, FMI 2.0" if native else f"FMI {fmi}.0"
+            print(f"building {', '.join(missing)} ({kind}, machine {machine.name}) into {d} ...",
                   file=sys.stderr, flush=True)
-        build(machine, d, only=missing, fmi=fmi)
+        build(machine, d, only=missing, fmi=fmi, native=native)
     return {i: d / f"{i}.fmu" for i in want}
 
 
@@ -174,29 +185,35 @@ def complete_model_description(xml: bytes, units: dict[str, str], depends: dict[
 
 
 def build(machine: Machine, dest: Path | str | None = None, only: list[str] | None = None, quiet: bool = True,
-          fmi: int = 2) -> dict[str, Path]:
-    """Build the FMUs of ``machine`` (FMI 2.0 with pythonfmu, or 3.0 with pythonfmu3) into ``dest``
-    (default: the cache). ``only``: model identifiers (default: all the machine has data for).
+          fmi: int = 2, native: bool = False) -> dict[str, Path]:
+    """Build the FMUs of ``machine`` (FMI 2.0 with pythonfmu, or 3.0 with pythonfmu3; ``native``:
+    the C builds of :data:`NATIVE`, FMI 2.0) into ``dest`` (default: the cache). ``only``: model
+    identifiers (default: all the machine has data for).
 
     Returns {model identifier: .fmu path}. Each FMU is written to a temporary name first and
     moved into place, so a concurrent reader never sees half an FMU.
     """
-    if fmi not in (2, 3):
-        raise ValueError(f"FMI version must be 2 or 3, got {fmi!r}")
-    idents = available(machine) if only is None else list(only)
+    if fmi not in (2, 3) or (native and fmi != 2):
+        raise ValueError(f"FMI version must be 2 or 3 (native: 2), got {fmi!r}")
+    idents = available(machine, native) if only is None else list(only)
+    if native and not idents:
+        raise ValueError(f"machine {machine.name!r} has none of the FMUs with a native build ({', '.join(NATIVE)})")
     for ident in idents:
         if ident not in FMUS:
             raise ValueError(f"unknown FMU {ident!r} (ours: {', '.join(FMUS)})")
+        if native and ident not in NATIVE:
+            raise ValueError(f"{ident} has no native build yet (native: {', '.join(NATIVE)})")
         if FMUS[ident][2] not in machine.files:
             raise ValueError(f"machine {machine.name!r} has no {FMUS[ident][2]} data for {ident}")
-    dest = Path(dest) if dest is not None else cache_dir(machine, fmi)
+    dest = Path(dest) if dest is not None else cache_dir(machine, fmi, native)
     dest.mkdir(parents=True, exist_ok=True)
     built = {}
     for ident in idents:
         module, cls, role = FMUS[ident]
         if role == "design":
             from .export_controller import export_design_file
-            built[ident] = export_design_file(machine.files["design"], dest / f"{ident}.fmu", fmi=fmi, name=ident)
+            built[ident] = export_design_file(machine.files["design"], dest / f"{ident}.fmu", fmi=fmi, name=ident,
+                                              native=native)
             continue
         built[ident] = build_fmu(ident, module, cls, _sources(machine), bundle_name(ident, machine, fmi),
                                  dest / f"{ident}.fmu", fmi)

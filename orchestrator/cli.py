@@ -23,7 +23,11 @@ EXIT_CODES = (f"exit codes: {EXIT_OK} ok, {EXIT_DIVERGED} diverged or a limit re
 def _build(a) -> int:
     from ..fmus.build import build, ensure
     m = machine(a.machine)
-    out = build(m, a.dest, fmi=a.fmi) if a.dest else ensure(m, fmi=a.fmi, quiet=False)
+    try:
+        out = build(m, a.dest, fmi=a.fmi, native=a.native) if a.dest else ensure(m, fmi=a.fmi, quiet=False,
+                                                                                   native=a.native)
+    except ValueError as e:
+        raise UserError(f"build: {e}") from None
     for ident, path in out.items():
         print(f"{ident:<15} {path}")
     return 0
@@ -110,7 +114,7 @@ def _run(a) -> int:
     swap = _swaps(a.swap)
     obs = [Progress()] if sys.stderr.isatty() and not a.quiet else []
     summary, out = run_file(a.run, a.output, observers=obs, swap=swap, strict=a.strict, start=a.start,
-                            extensions=amb_extensions(a.fmi, quiet=False), stop=a.stop)
+                            extensions=amb_extensions(a.fmi, quiet=False, native=a.native), stop=a.stop)
     print(format_summary(summary))
     print(f"recording        {out}")
     if summary["status"] != "ok":
@@ -261,6 +265,8 @@ def parser() -> argparse.ArgumentParser:
     b.add_argument("--fmi", type=int, choices=(2, 3), default=2,
                    help="FMI version: 2 (pythonfmu, default) or 3 (pythonfmu3)")
     b.add_argument("--dest", help="output folder (default: the per-user FMU cache, $AMB_COSIM_FMU_DIR to move it)")
+    b.add_argument("--native", action="store_true",
+                   help="the native (C, FMI 2.0) builds of the FMUs that have one (today: AmbDesignController)")
     b.set_defaults(func=_build)
     ec = sub.add_parser("export-controller", help="turn a controller design (.npz, .toml, .py) into an FMU")
     ec.add_argument("design", help=".npz (A, B, C, D[, dt]), .toml ([ss] or [tf] table) or .py (a design() function "
@@ -305,6 +311,8 @@ def parser() -> argparse.ArgumentParser:
                    help="refuse bindings and run parameters a swapped-in FMU does not have (default: drop them with a warning)")
     r.add_argument("--start", help="override the run file's start: rest, settle (any FMUs) or levitated (ours)")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--native", action="store_true",
+                   help="our native (C) FMUs where they exist (today: AmbDesignController), pythonfmu ones elsewhere")
     r.add_argument("--fmi", type=int, choices=(2, 3), default=2,
                    help="FMI version of our own FMUs (3: built with pythonfmu3)")
     r.set_defaults(func=_run)

@@ -140,3 +140,27 @@ def test_steady_start_and_an_integrator_without_one(tmp_path):
             g.exit_init()
     finally:
         g.close()
+
+
+def test_build_and_run_native(tmp_path, fmu_cache):
+    """`amb-cosim build --native --machine` builds the machine's native FMUs into the cache's
+    native/ folder; `run --native` uses them (recorded in the MCAP's run metadata) and gives the
+    pythonfmu run's signals within 1e-9 of the peak; a machine without any is one line, exit 2."""
+    import json
+
+    from amb_cosim.orchestrator.engine.readback import info
+    wb = models.DATA / "wie_bernstein"
+    r = cli("build", "--native", "--machine", str(wb))
+    assert r.returncode == 0 and "native" in r.stdout and "AmbDesignController" in r.stdout, r.stderr
+    a, b = tmp_path / "py.mcap", tmp_path / "native.mcap"
+    assert cli("run", str(wb / "impulse.toml"), "-o", str(a), "-q").returncode == 0
+    r = cli("run", str(wb / "impulse.toml"), "-o", str(b), "-q", "--native")
+    assert r.returncode == 0, r.stderr
+    fmus = json.loads(info(b)["metadata"]["run"]["fmus"])
+    assert "/native/" in fmus["controller"]["path"] and "/native/" not in fmus["plant"]["path"]
+    sa, sb = read_signals(a), read_signals(b)
+    for topic in sa:
+        for k, v in sa[topic].items():
+            assert np.max(np.abs(v - sb[topic][k])) <= 1e-9 * max(np.max(np.abs(v)), 1e-300), (topic, k)
+    r = cli("build", "--native")
+    assert r.returncode == 2 and "none of the FMUs with a native build" in r.stderr

@@ -26,7 +26,7 @@ def rotor_limits(instances: Mapping[str, FmuInstance]) -> dict[str, float]:
     return out
 
 
-def amb_extensions(fmi: int = 2, quiet: bool = True) -> Extensions:
+def amb_extensions(fmi: int = 2, quiet: bool = True, native: bool = False) -> Extensions:
     """Extensions for runs of AMB systems with our FMUs built for FMI ``fmi``."""
-    return Extensions(resolve=OurFmus(fmi, quiet), initializers={"levitated": levitated_start},
+    return Extensions(resolve=OurFmus(fmi, quiet, native), initializers={"levitated": levitated_start},
                       observers=lambda: [FlagEvents()], limits=rotor_limits)

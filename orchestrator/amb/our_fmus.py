@@ -9,17 +9,18 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ...fmus.build import FMUS, ensure
+from ...fmus.build import FMUS, NATIVE, ensure
 from ...models import MachineError, machine_of
 from ..engine.errors import UserError
 from ..engine.ssp import SystemStructure
 
 
 class OurFmus:
-    """Resolver (see :data:`orchestrator.engine.system.Resolver`) for FMI ``fmi`` builds."""
+    """Resolver (see :data:`orchestrator.engine.system.Resolver`) for FMI ``fmi`` builds; with
+    ``native``, the native (C) build of the FMUs that have one (``fmus.build.NATIVE``)."""
 
-    def __init__(self, fmi: int = 2, quiet: bool = True):
-        self.fmi, self.quiet = fmi, quiet
+    def __init__(self, fmi: int = 2, quiet: bool = True, native: bool = False):
+        self.fmi, self.quiet, self.native = fmi, quiet, native
 
     def __call__(self, structure: SystemStructure, name: str, path: Path) -> Path | None:
         ident = path.stem
@@ -33,6 +34,7 @@ class OurFmus:
             raise UserError(f"component {name!r}: {path} does not exist, and {structure.file.parent} is not a machine "
                             f"folder (no machine.toml) to build {ident} for")
         try:
-            return ensure(m, [ident], fmi=self.fmi, quiet=self.quiet)[ident]
+            native = self.native and ident in NATIVE
+            return ensure(m, [ident], fmi=2 if native else self.fmi, quiet=self.quiet, native=native)[ident]
         except (ValueError, MachineError) as e:
             raise UserError(f"component {name!r}: cannot build {ident} for machine {m.name!r}: {e}") from None
