@@ -1,9 +1,9 @@
 """Any continuous linear plant x' = A x + B u, y = C x + D u, stepped exactly for inputs held
 over each step (the co-simulation's zero-order hold).
 
-A step of length h is ``x <- Phi(h) x + Gamma(h) u`` with ``[[Phi, Gamma], [0, I]] =
-expm([[A, B], [0, 0]] h)`` (the zero-order-hold discretization, exact for u constant over the
-step); the pair is computed once per distinct h. The ports, states and parameters are named
+A step of length h is ``x <- Phi(h) x + Gamma(h) u``, scipy's zero-order-hold discretization
+(``cont2discrete``, the matrix exponential of ``[[A, B], [0, 0]] h``: exact for u constant over
+the step); the pair is computed once per distinct h. The ports, states and parameters are named
 with their units by the plant's model (:class:`LtiPlantModel`), so one FMU serves every plant.
 """
 from __future__ import annotations
@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm
+from scipy.signal import cont2discrete
 
 
 @dataclass(frozen=True)
@@ -65,12 +65,8 @@ class LtiPlant:
     def zoh(self, h: float) -> tuple[np.ndarray, np.ndarray]:
         """(Phi, Gamma) of a step h [s]."""
         if h not in self._zoh:
-            A, B = self.model.A, self.model.B
-            n, m = B.shape
-            M = np.zeros((n + m, n + m))
-            M[:n, :n], M[:n, n:] = A * h, B * h
-            E = expm(M)
-            self._zoh[h] = (E[:n, :n], E[:n, n:])
+            m = self.model
+            self._zoh[h] = cont2discrete((m.A, m.B, m.C, m.D), h, method="zoh")[:2]
         return self._zoh[h]
 
     def step(self, h: float, u: np.ndarray) -> None:

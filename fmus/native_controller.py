@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .build import UNITS
+from .build import _add_units
 
 SOURCE = Path(__file__).resolve().parent / "native" / "lti_controller.c"
 FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
@@ -79,21 +79,14 @@ def model_description(design: dict, ident: str, guid: str) -> bytes:
                        canGetAndSetFMUstate="false", canSerializeFMUstate="false",
                        canNotUseMemoryManagementFunctions="true")
     ET.SubElement(ET.SubElement(cs, "SourceFiles"), "File", name=SOURCE.name)     # FMI 2.0's source list
-    used = sorted({x["unit"] for x in ins + outs if x["unit"]})
-    if used:
-        ud = ET.SubElement(root, "UnitDefinitions")
-        for u in used:
-            ET.SubElement(ET.SubElement(ud, "Unit", name=u), "BaseUnit",
-                          {k: repr(v) if k == "factor" else str(v) for k, v in UNITS[u].items()})
     mv = ET.SubElement(root, "ModelVariables")
+    reals, units = [], {}
 
     def var(name, vr, description, causality, unit, start=None, variability=None):
         sv = ET.SubElement(mv, "ScalarVariable", name=name, valueReference=str(vr), description=description,
                            causality=causality, **({"variability": variability} if variability else {}))
-        attrs = {} if start is None else {"start": repr(float(start))}
-        if unit:
-            attrs["unit"] = unit
-        ET.SubElement(sv, "Real", attrs)
+        reals.append((name, ET.SubElement(sv, "Real", {} if start is None else {"start": repr(float(start))})))
+        units[name] = unit
 
     for j, x in enumerate(ins):
         var(x["name"], j, x["description"], "input", x["unit"], 0.0)
@@ -103,6 +96,7 @@ def model_description(design: dict, ident: str, guid: str) -> bytes:
     for j, (x, u0) in enumerate(zip(ins, design["steady_input"])):
         var(f"u0_{x['name']}", m + p + 1 + j, f"constant {x['name']} the controller state starts in equilibrium for",
             "parameter", x["unit"], u0, "fixed")
+    _add_units(root, reals, units)          # unit attributes and <UnitDefinitions>, as for our other FMUs
     ms = ET.SubElement(root, "ModelStructure")
     o = ET.SubElement(ms, "Outputs")
     for i in range(p):

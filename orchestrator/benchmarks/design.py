@@ -39,12 +39,21 @@ def plant_model(m: Machine, **values):
     return definition(data["model"]).model({**data["parameters"], **values})
 
 
+def plant_ss(m: Machine, **values):
+    """The machine's plant (``values`` over its parameters) as a StateSpace with its named inputs
+    and outputs."""
+    import control
+    model = plant_model(m, **values)
+    return control.ss(model.A, model.B, model.C, model.D, inputs=[p.name for p in model.inputs],
+                      outputs=[p.name for p in model.outputs])
+
+
 def siso(model, u: str, y: str):
     """The transfer path u -> y of an :class:`LtiPlantModel` as a python-control StateSpace."""
     import control
     i = [p.name for p in model.inputs].index(u)
     o = [p.name for p in model.outputs].index(y)
-    return control.ss(model.A, model.B[:, [i]], model.C[[o], :], model.D[[o], [i]])
+    return control.ss(*mimo_path(model, [u], [y]), model.D[[o], [i]])
 
 
 def inner_loop(m: Machine, name: str):

@@ -37,6 +37,12 @@ def pulse_response(sys, amplitude: float, duration: float, h: float, stop: float
     return np.arange(n) * h, out
 
 
+def settling_time(t: np.ndarray, z: np.ndarray, band: float) -> float:
+    """The last time |z| is outside ``band`` (0 if never)."""
+    out = np.nonzero(np.abs(z) >= band)[0]
+    return float(t[out[-1]]) if out.size else 0.0
+
+
 def stability_range(poles_at, lo: float, hi: float, nominal: float, tol: float = 1e-4) -> tuple[float, float]:
     """The interval around ``nominal`` in which ``max Re poles_at(k) < 0``, searched within
     [lo, hi] on a logarithmic grid and refined by bisection to ``tol`` (relative); an end that

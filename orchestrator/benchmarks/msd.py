@@ -18,25 +18,17 @@ import numpy as np
 from ...fmus.export_controller import read_design
 from ...models import Machine
 from ..engine.runfile import read_run
-from .design import plant_model
-from .linear import closed_loop, pulse_response, stability_range
+from .design import plant_model, plant_ss
+from .linear import closed_loop, pulse_response, settling_time, stability_range
 from .runs import impulse_on, run_case, with_parameters
-from .wie_bernstein import settling_time
 
 OUTPUTS, CONTROLS = ["y1", "y2"], ["u1", "u2"]
 SEARCH = (0.01, 100.0)          # [N/m] where the range of stable k is searched
 
 
-def plant_ss(m: Machine, k: float):
-    import control
-    model = plant_model(m, k=k)
-    return control.ss(model.A, model.B, model.C, model.D, inputs=[p.name for p in model.inputs],
-                      outputs=[p.name for p in model.outputs])
-
-
 def loop(m: Machine, K, k: float):
     """From w to [y1, y2, u1, u2] at spring constant k."""
-    return closed_loop(plant_ss(m, k), K, CONTROLS, OUTPUTS, ["w"], OUTPUTS)
+    return closed_loop(plant_ss(m, k=k), K, CONTROLS, OUTPUTS, ["w"], OUTPUTS)
 
 
 def reproduce(m: Machine, out: Path, fmi: int = 2, progress=None) -> dict:

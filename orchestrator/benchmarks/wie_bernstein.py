@@ -21,17 +21,9 @@ import numpy as np
 from ...fmus.export_controller import read_design
 from ...models import Machine
 from ..engine.runfile import read_run
-from .design import inner_loop, plant_model, siso
-from .linear import closed_loop, pulse_response, stability_range
+from .design import inner_loop, plant_model, plant_ss, siso
+from .linear import closed_loop, pulse_response, settling_time, stability_range
 from .runs import impulse_on, run_case, with_parameters
-
-
-def plant_ss(m: Machine, k: float):
-    """The plant at spring constant k with named inputs (u, w) and outputs (y, z, x1)."""
-    import control
-    model = plant_model(m, k=k)
-    return control.ss(model.A, model.B, model.C, model.D, inputs=[p.name for p in model.inputs],
-                      outputs=[p.name for p in model.outputs])
 
 
 def margins(loop) -> tuple[float, float]:
@@ -68,18 +60,12 @@ def inner_loop_tables(m: Machine) -> dict:
     return out
 
 
-def settling_time(t: np.ndarray, z: np.ndarray, band: float) -> float:
-    """The last time |z| is outside ``band`` (0 if never)."""
-    out = np.nonzero(np.abs(z) >= band)[0]
-    return float(t[out[-1]]) if out.size else 0.0
-
-
 def our_design(m: Machine) -> dict:
     """Stability range, margins and settling of the machine's controller design."""
     import control
     K = control.ss(read_design(m.files["design"]))
     b = m.section("benchmark")
-    lo, hi = stability_range(lambda k: closed_loop(plant_ss(m, k), K, "u", "y", ["w"], ["z"]).poles(), 0.01, 100.0, 1.0)
+    lo, hi = stability_range(lambda k: closed_loop(plant_ss(m, k=k), K, "u", "y", ["w"], ["z"]).poles(), 0.01, 100.0, 1.0)
     rows = {}
     for k in b["margins_k"]:
         gm, pm = margins(control.tf(siso(plant_model(m, k=k), "u", "y")) * control.tf(-K))
@@ -102,7 +88,7 @@ def run_grid(m: Machine, out: Path, fmi: int = 2, progress=None) -> list[dict]:
         mcap = out / f"{m.name}_k{k:g}.mcap"
         summary, sig = run_case(cfg, mcap, fmi)
         t, z, u = sig["/plant"]["t"], sig["/plant"]["z"], sig["/controller"]["u"]
-        cl = closed_loop(plant_ss(m, k), K, "u", "y", ["w"], ["z"])
+        cl = closed_loop(plant_ss(m, k=k), K, "u", "y", ["w"], ["z"])
         tl, yl = pulse_response(cl, impulse.args["amplitude"], impulse.args["duration"], cfg.step,
                                 cfg.stop_time - cfg.start_time)
         peak_z, peak_u = float(np.max(np.abs(yl[0]))), float(np.max(np.abs(yl[1])))
