@@ -139,7 +139,12 @@ class RotorModel:
         fg = np.concatenate([self.gravity_modal_mass * gravity[0], self.gravity_modal_mass * gravity[1]])
         A = np.block([[Kt, -Bf], [Cs, np.zeros((4, 4))]])
         b = np.concatenate([fg, np.zeros(4)])
-        sol = np.linalg.lstsq(A, b, rcond=None)[0]
+        # LU where the system is regular (exact zeros stay zeros: no gravity along x, no x motion);
+        # least squares for a rotor whose sensors do not see every rigid mode
+        if np.linalg.matrix_rank(A) == A.shape[0]:
+            sol = np.linalg.solve(A, b)
+        else:
+            sol = np.linalg.lstsq(A, b, rcond=None)[0]
         return sol[:2 * n], sol[2 * n:]
 
 

@@ -27,6 +27,7 @@ import tempfile
 import tomllib
 import xml.etree.ElementTree as ET
 import zipfile
+from contextlib import contextmanager
 from pathlib import Path
 
 # The builders are imported here, before any FMU of ours is loaded into this process: each of our
@@ -57,8 +58,10 @@ FMUS = {
 }
 
 #: the FMUs of ours with a native (C, FMI 2.0) build: ``build --native``, ``run --native``
-NATIVE = ("AmbDesignController",)
-NATIVE_SOURCES = (HERE / "native_controller.py", HERE / "native" / "lti_controller.c")
+NATIVE = ("AmbRotor", "AmbActuator", "AmbController", "AmbCompensator", "AmbDesignController")
+#: what the native builds are made of besides the slave and component code (their cache hash)
+NATIVE_SOURCES = tuple(sorted((HERE / "native").glob("*.[ch]"))) + (
+    HERE / "native_fmu.py", HERE / "native_machine.py", HERE / "native_controller.py")
 
 # SI base-unit exponents (kg, m, s, A, rad) and factor of each unit we use
 UNITS = {
@@ -72,7 +75,7 @@ UNITS = {
 }
 
 
-def _sources(machine: Machine) -> list[tuple[Path, str]]:
+def machine_sources(machine: Machine) -> list[tuple[Path, str]]:
     """(file, path inside the bundle) of everything an FMU of ``machine`` carries."""
     out = code_sources()
     for name, f in machine.hashed_files():
@@ -91,7 +94,7 @@ def sources_digest(sources: list[tuple[Path | bytes, str]]) -> str:
 
 def digest(machine: Machine) -> str:
     """12 hex digits over this build script, the component and slave code and the machine's data."""
-    return sources_digest(_sources(machine))
+    return sources_digest(machine_sources(machine))
 
 
 def bundle_name(ident: str, machine: Machine, fmi: int = 2) -> str:
@@ -116,7 +119,7 @@ def cache_dir(machine: Machine, fmi: int = 2, native: bool = False) -> Path:
     """Where the FMUs of ``machine`` (current sources) live in the cache: ``fmi2/``, ``fmi3/``, or
     ``native/`` for the C builds (their hash also covers the C sources)."""
     if native:
-        return cache_root() / "native" / f"{machine.name}-{sources_digest(_sources(machine) + [(f, f.name) for f in NATIVE_SOURCES])}"
+        return cache_root() / "native" / f"{machine.name}-{sources_digest(machine_sources(machine) + [(f, f.name) for f in NATIVE_SOURCES])}"
     return cache_root() / f"fmi{fmi}" / f"{machine.name}-{digest(machine)}"
 
 
@@ -215,11 +218,37 @@ def build(machine: Machine, dest: Path | str | None = None, only: list[str] | No
             built[ident] = export_design_file(machine.files["design"], dest / f"{ident}.fmu", fmi=fmi, name=ident,
                                               native=native)
             continue
-        built[ident] = build_fmu(ident, module, cls, _sources(machine), bundle_name(ident, machine, fmi),
-                                 dest / f"{ident}.fmu", fmi)
+        if native:
+            from .native_machine import write_native_machine_fmu
+            built[ident] = write_native_machine_fmu(ident, machine, dest / f"{ident}.fmu")
+        else:
+            built[ident] = build_fmu(ident, module, cls, machine_sources(machine), bundle_name(ident, machine, fmi),
+                                     dest / f"{ident}.fmu", fmi)
         if not quiet:
             print(f"built {built[ident]}")
     return built
+
+
+@contextmanager
+def imported_bundle(tmp: Path, name: str, sources: list[tuple[Path | bytes, str]], fmi: int = 2):
+    """The bundle package ``name`` of ``sources`` written under ``tmp/bundle`` and importable while
+    the context lasts (its modules are dropped from ``sys.modules`` afterwards). Yields the folder
+    that plays the FMU's resources."""
+    _write_bundle(tmp / "bundle", name, sources, fmi)
+    sys.path.insert(0, str(tmp / "bundle"))
+    try:
+        yield tmp / "bundle"
+    finally:
+        sys.path.remove(str(tmp / "bundle"))
+        for m in [m for m in sys.modules if m == name or m.startswith(name + ".")]:
+            del sys.modules[m]
+
+
+def probe_slave(ident: str, module: str, cls: str, name: str, resources: Path):
+    """An instance of the slave class ``cls`` of ``slaves/<module>.py`` in the imported bundle
+    ``name``, named ``ident`` like the built FMU's entry class (its modelDescription is the FMU's)."""
+    slave_cls = getattr(importlib.import_module(f"{name}.slaves.{module}"), cls)
+    return type(ident, (slave_cls,), {})(instance_name="probe", resources=str(resources))
 
 
 def build_fmu(ident: str, module: str, cls: str, sources: list[tuple[Path | bytes, str]], name: str,
@@ -229,10 +258,8 @@ def build_fmu(ident: str, module: str, cls: str, sources: list[tuple[Path | byte
     inside the bundle)). Written under a temporary name and moved into place."""
     FmuBuilder = (pythonfmu if fmi == 2 else pythonfmu3).FmuBuilder
     base = f"Fmi{fmi}Slave"
-    with tempfile.TemporaryDirectory(prefix="ambc_build_") as tmp:
+    with tempfile.TemporaryDirectory(prefix="ambc_build_") as tmp, imported_bundle(Path(tmp), name, sources, fmi) as bundle:
         tmp = Path(tmp)
-        bundle = _write_bundle(tmp / "bundle", name, sources, fmi)
-        sys.path.insert(0, str(tmp / "bundle"))
         try:
             script_dir = tmp / ident
             script_dir.mkdir()
@@ -249,13 +276,12 @@ def build_fmu(ident: str, module: str, cls: str, sources: list[tuple[Path | byte
                 f"# module is still in sys.modules (heap corruption when the next FMU loads).\n"
                 f"# This self-reference keeps it alive.\n"
                 f"_GLOBALS_PIN = globals()\n")
-            slave_cls = getattr(importlib.import_module(f"{name}.slaves.{module}"), cls)
-            probe = slave_cls(instance_name="probe", resources=str(tmp / "bundle"))
+            probe = probe_slave(ident, module, cls, name, bundle)
             out_dir = tmp / "out"
             out_dir.mkdir()
             # pythonfmu takes the .fmu path, pythonfmu3 the folder
             out = Path(FmuBuilder.build_FMU(script, dest=out_dir / f"{ident}.fmu" if fmi == 2 else out_dir,
-                                            project_files=[bundle]))
+                                            project_files=[bundle / name]))
             _check_binaries(out, ident)
             _rewrite_model_description(out, probe.si_units, probe.DEPENDS, fmi)
             target.parent.mkdir(parents=True, exist_ok=True)
@@ -263,9 +289,6 @@ def build_fmu(ident: str, module: str, cls: str, sources: list[tuple[Path | byte
             shutil.move(str(out), part)
             os.replace(part, target)
         finally:
-            sys.path.remove(str(tmp / "bundle"))
-            for m in [m for m in sys.modules if m == name or m.startswith(name + ".")]:
-                del sys.modules[m]
             sys.modules.pop(f"{name}_entry", None)
     return target
 

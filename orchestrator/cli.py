@@ -266,7 +266,7 @@ def parser() -> argparse.ArgumentParser:
                    help="FMI version: 2 (pythonfmu, default) or 3 (pythonfmu3)")
     b.add_argument("--dest", help="output folder (default: the per-user FMU cache, $AMB_COSIM_FMU_DIR to move it)")
     b.add_argument("--native", action="store_true",
-                   help="the native (C, FMI 2.0) builds of the FMUs that have one (today: AmbDesignController)")
+                   help="the native (C, FMI 2.0) builds of the FMUs that have one (the rotor, actuator, position controller, compensator and design controllers)")
     b.set_defaults(func=_build)
     ec = sub.add_parser("export-controller", help="turn a controller design (.npz, .toml, .py) into an FMU")
     ec.add_argument("design", help=".npz (A, B, C, D[, dt]), .toml ([ss] or [tf] table) or .py (a design() function "
@@ -312,7 +312,7 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--start", help="override the run file's start: rest, settle (any FMUs) or levitated (ours)")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     r.add_argument("--native", action="store_true",
-                   help="our native (C) FMUs where they exist (today: AmbDesignController), pythonfmu ones elsewhere")
+                   help="our native (C) FMUs where they exist (the rotor, actuator, position controller, compensator and design controllers), pythonfmu ones elsewhere")
     r.add_argument("--fmi", type=int, choices=(2, 3), default=2,
                    help="FMI version of our own FMUs (3: built with pythonfmu3)")
     r.set_defaults(func=_run)

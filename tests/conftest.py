@@ -20,6 +20,9 @@ LANTTO = SHIPPED
 SYSTEM = LANTTO / "system.ssd"
 #: the short hammer of the tests: instance, variable, t_on [s], duration [s], amplitude [N]
 PULSE = ("rotor", "Fd_1x", 0.005, 1e-3, 2500.0)
+#: options for fmpy's build_platform_binary: a rebuild of our native FMUs links the C math library, as
+#: their buildDescription.xml declares (fmpy's CMake project links no library of its own)
+LINK_LIBM = {"CMAKE_C_STANDARD_LIBRARIES:STRING": "-lm"}
 
 
 def hammer_toml(system: Path | str | None = SYSTEM, stop: float = 0.05, linear: bool | None = False,

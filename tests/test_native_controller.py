@@ -11,7 +11,7 @@ import pytest
 from amb_cosim import models
 from amb_cosim.fmus.export_controller import carried_design, export_design_file
 from amb_cosim.orchestrator.engine.readback import read_signals
-from conftest import cli
+from conftest import LINK_LIBM, cli
 
 HOST = Path(__file__).resolve().parent / "c_host" / "host.c"
 # machine folder, run file
@@ -102,7 +102,7 @@ def test_a_plain_c_host_steps_it_and_a_rebuild_from_sources_agrees(tmp_path):
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.max(np.abs(want)))
     shutil.rmtree(unz / "binaries")
     (tmp_path / "cmake").mkdir()
-    build_platform_binary(unz, build_dir=tmp_path / "cmake")
+    build_platform_binary(unz, build_dir=tmp_path / "cmake", cmake_options=LINK_LIBM)
     again = host_output(tmp_path, unz / "binaries/linux64/WieBernsteinNative.so", guid, 1e-3, 50, 0.01)
     np.testing.assert_allclose(again, got, rtol=1e-13, atol=1e-13 * np.max(np.abs(got)))
 
@@ -145,7 +145,8 @@ def test_steady_start_and_an_integrator_without_one(tmp_path):
 def test_build_and_run_native(tmp_path, fmu_cache):
     """`amb-cosim build --native --machine` builds the machine's native FMUs into the cache's
     native/ folder; `run --native` uses them (recorded in the MCAP's run metadata) and gives the
-    pythonfmu run's signals within 1e-9 of the peak; a machine without any is one line, exit 2."""
+    pythonfmu run's signals within 1e-9 of the peak; a machine without any (the MBC500's voltage plant and servo
+    controller have none) is one line, exit 2."""
     import json
 
     from amb_cosim.orchestrator.engine.readback import info
@@ -162,5 +163,5 @@ def test_build_and_run_native(tmp_path, fmu_cache):
     for topic in sa:
         for k, v in sa[topic].items():
             assert np.max(np.abs(v - sb[topic][k])) <= 1e-9 * max(np.max(np.abs(v)), 1e-300), (topic, k)
-    r = cli("build", "--native")
+    r = cli("build", "--native", "--machine", str(models.DATA / "mbc500"))
     assert r.returncode == 2 and "none of the FMUs with a native build" in r.stderr

@@ -27,6 +27,7 @@ def rotor_limits(instances: Mapping[str, FmuInstance]) -> dict[str, float]:
 
 
 def amb_extensions(fmi: int = 2, quiet: bool = True, native: bool = False) -> Extensions:
-    """Extensions for runs of AMB systems with our FMUs built for FMI ``fmi``."""
-    return Extensions(resolve=OurFmus(fmi, quiet, native), initializers={"levitated": levitated_start},
+    """Extensions for runs of AMB systems with our FMUs built for FMI ``fmi`` (``native``: their native
+    builds where they exist, as a run file's ``native = true`` asks)."""
+    return Extensions(resolve=OurFmus(fmi, quiet, native), native_resolve=OurFmus(fmi, quiet, True), initializers={"levitated": levitated_start},
                       observers=lambda: [FlagEvents()], limits=rotor_limits)

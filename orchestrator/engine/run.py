@@ -28,6 +28,7 @@ class Extensions:
     """What an application adds to the engine; every part is optional."""
 
     resolve: Resolver | None = None                                  # FMUs whose source is not a file
+    native_resolve: Resolver | None = None                           # the same, native builds (run file: native = true)
     initializers: Mapping[str, Initializer] = field(default_factory=dict)   # start = "<name>"
     observers: Callable[[], list[Observer]] = list                   # extra observers of every run
     limits: DefaultLimits | None = None                              # default [limits] of a system
@@ -48,7 +49,8 @@ def load(cfg: RunConfig, swap: dict[str, Path] | None = None, extensions: Extens
     ``strict`` refuses bindings and run parameters a swapped-in FMU does not have.
     """
     structure = read_ssd(cfg.system)
-    system = System(structure, resolve=extensions.resolve, swap={**cfg.swap, **(swap or {})},
+    resolve = extensions.native_resolve if cfg.native and extensions.native_resolve else extensions.resolve
+    system = System(structure, resolve=resolve, swap={**cfg.swap, **(swap or {})},
                     allow_loops=cfg.coupling == "jacobi" or cfg.algebraic_loops == "iterate", strict=strict)
     try:
         sim = Simulation(system, cfg, extensions.initializers, extensions.limits)

@@ -12,6 +12,8 @@ Example (see ``models/lantto/hammer.toml``)::
     algebraic_loops = "error"      # or "iterate": fixed-point iteration at each communication point
     loop_tolerance = 1e-12         # relative change of the loop's outputs that ends the iteration
     loop_max_iterations = 100
+    native = false                 # true: the application's native (compiled) builds of the FMUs its
+                                   # resolver provides, where they exist (the AMB layer: run --native)
     [settle]                       # optional, for start = "settle" (see settle.py)
     outputs = ["rotor.y_*"]
     tolerance = 1e-8
@@ -93,6 +95,7 @@ class RunConfig:
     output: Path | None = None
     max_gigabytes: float = 10.0         # estimated recording size above which the run is refused
     swap: dict[str, Path] = field(default_factory=dict)
+    native: bool = False                # resolve FMUs with the application's native resolver
     settle: SettleConfig = field(default_factory=SettleConfig)
     limits: dict[str, float] = field(default_factory=dict)      # pattern -> bound on |value|
 
@@ -121,6 +124,6 @@ def read_run(file: Path | str) -> RunConfig:
         parameters={k: dict(v) for k, v in doc.parameters.items()}, events=events,
         log_every=doc.log.every, log_variables=doc.log.variables, log_encoding=doc.log.encoding,
         output=Path(doc.output.file) if doc.output.file else None, max_gigabytes=doc.output.max_gigabytes,
-        swap={k: (file.parent / f).resolve() for k, f in doc.swap.items()},
+        swap={k: (file.parent / f).resolve() for k, f in doc.swap.items()}, native=doc.native,
         settle=SettleConfig(doc.settle.outputs, doc.settle.tolerance, doc.settle.window, doc.settle.time_limit),
         limits=dict(doc.limits))

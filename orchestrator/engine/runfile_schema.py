@@ -156,6 +156,7 @@ class RunDoc(Table):
     settle: SettleDoc = SettleDoc()
     steps: dict[str, PositiveInt] = {}
     swap: dict[str, Annotated[str, Field(min_length=1)]] = {}
+    native: bool = False
     parameters: dict[str, dict[str, Scalar]] = {}
     events: list[EventDoc] = []
     log: LogDoc = LogDoc()
