@@ -14,7 +14,7 @@ thread pool, which with Python FMUs (one GIL) costs more than it gives on this m
 they are measured both on all cores and pinned to one core. Prints wall time per step, the
 ratios, and the largest difference of the final sensor readings against ours (jacobi). Usage:
 
-    python benchmarks/masters_speed.py [--repeat 3] [--fmi 2|3]
+    python benchmarks/masters_speed.py [--repeat 3] [--fmi 2|3] [--native]
 """
 from __future__ import annotations
 
@@ -45,14 +45,14 @@ PULSE = ("rotor", "Fd_1x", 0.005, 1e-3, 2500.0)
 SENSORS = [("rotor", f"y_{c}") for c in ("1x", "2x", "1y", "2y")]
 
 
-def run_file(tmp: Path, coupling: str, fmus: Path, fmi: int) -> Path:
+def run_file(tmp: Path, coupling: str, fmus: Path, fmi: int, native: bool = False) -> Path:
     swap = ""
     if fmi == 3:
         swap = "[swap]\n" + "".join(f'{n} = "{(fmus / f"{m}.fmu").as_posix()}"\n'
                                     for n, m in (("rotor", "AmbRotor"), ("actuator", "AmbActuator"),
                                                  ("controller", "AmbController")))
     p = tmp / f"{coupling}.toml"
-    p.write_text(f"""system = "{(SHIPPED / 'system.ssd').as_posix()}"
+    p.write_text(("native = true\n" if native else "") + f"""system = "{(SHIPPED / 'system.ssd').as_posix()}"
 stop_time = {STOP}
 step = {STEP}
 start = "levitated"
@@ -110,6 +110,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3, help="runs per master; the best is reported")
     ap.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version of our FMUs")
+    ap.add_argument("--native", action="store_true", help="our native (C) FMUs (FMI 2.0) in every master")
     ap.add_argument("--worker", help=argparse.SUPPRESS)       # internal: measure one master
     ap.add_argument("--paths", help=argparse.SUPPRESS)
     ap.add_argument("--cores", type=int, default=0, help=argparse.SUPPRESS)
@@ -121,13 +122,17 @@ def main() -> None:
         print(json.dumps(measure(a.worker, json.loads(a.paths), n, a.repeat)))
         return
     m = machine(SHIPPED)
+    if a.native and a.fmi != 2:
+        raise SystemExit("native FMUs are FMI 2.0")
     ensure(m, fmi=a.fmi)                    # built outside the timing, in the FMU cache
+    if a.native:
+        ensure(m, ["AmbRotor", "AmbActuator", "AmbController"], native=True)
     fmus = cache_dir(m, a.fmi)
     ncpu = len(os.sched_getaffinity(0))
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        paths = {"jacobi": str(run_file(tmp, "jacobi", fmus, a.fmi)),
-                 "gauss-seidel": str(run_file(tmp, "gauss-seidel", fmus, a.fmi)),
+        paths = {"jacobi": str(run_file(tmp, "jacobi", fmus, a.fmi, a.native)),
+                 "gauss-seidel": str(run_file(tmp, "gauss-seidel", fmus, a.fmi, a.native)),
                  "ssp": str(tmp / "hammer.ssp")}
         export_ssp(paths["jacobi"], paths["ssp"], extensions=amb_extensions())
         # each master in a fresh process; the third-party masters step their FMUs on a thread pool,
@@ -148,7 +153,7 @@ def main() -> None:
                     res[label] = m
     ref = res["ours (jacobi)"]["final"]
     scale = max(abs(v) for v in ref.values())
-    print(f"hammer system (linear actuator), FMI {a.fmi}.0 FMUs: {STOP} s simulated, {n} steps of {STEP * 1e6:.0f} us, "
+    print(f"hammer system (linear actuator), {'native ' if a.native else ''}FMI {a.fmi}.0 FMUs: {STOP} s simulated, {n} steps of {STEP * 1e6:.0f} us, "
           f"best of {a.repeat}, no logging, each in a fresh process")
     print(f"{'master':<22}{'wall [s]':>10}{'us/step':>10}{'real-time factor':>18}{'final y vs ours (jacobi)':>27}")
     for name, r in res.items():

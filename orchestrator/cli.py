@@ -114,7 +114,8 @@ def _run(a) -> int:
     swap = _swaps(a.swap)
     obs = [Progress()] if sys.stderr.isatty() and not a.quiet else []
     summary, out = run_file(a.run, a.output, observers=obs, swap=swap, strict=a.strict, start=a.start,
-                            extensions=amb_extensions(a.fmi, quiet=False, native=a.native), stop=a.stop)
+                            extensions=amb_extensions(a.fmi, quiet=False, native=a.native), stop=a.stop,
+                            fast_path=not a.python_loop)
     print(format_summary(summary))
     print(f"recording        {out}")
     if summary["status"] != "ok":
@@ -128,7 +129,8 @@ def _export_ssp(a) -> int:
     from .amb.extensions import amb_extensions
     from .engine.export_ssp import export_ssp
     swap = _swaps(a.swap)
-    d = export_ssp(a.run, a.output, swap=swap, strict=a.strict, extensions=amb_extensions(a.fmi, quiet=False))
+    d = export_ssp(a.run, a.output, swap=swap, strict=a.strict,
+                   extensions=amb_extensions(a.fmi, quiet=False, native=a.native))
     print(f"wrote {d['file']}: {len(d['components'])} components ({', '.join(d['components'])}), "
           f"{d['connections']} connections, {d['parameters']} parameter values (parameter set {d['parameter_set']!r}), "
           f"step {d['step']:g} s")
@@ -315,6 +317,8 @@ def parser() -> argparse.ArgumentParser:
                    help="our native (C) FMUs where they exist (the rotor, actuator, position controller, compensator and design controllers), pythonfmu ones elsewhere")
     r.add_argument("--fmi", type=int, choices=(2, 3), default=2,
                    help="FMI version of our own FMUs (3: built with pythonfmu3)")
+    r.add_argument("--python-loop", action="store_true",
+                   help="step every point in Python (default: blocks of points in the compiled loop where the system allows)")
     r.set_defaults(func=_run)
     ex = sub.add_parser("export-ssp", help="write a run's system as an SSP archive (.ssd + FMUs + SSV parameter sets)")
     ex.add_argument("run", help="run file, e.g. models/lantto/hammer.toml")
@@ -322,6 +326,7 @@ def parser() -> argparse.ArgumentParser:
     ex.add_argument("--swap", action="append", metavar="INSTANCE=FMU", help="replace one component's FMU")
     ex.add_argument("--strict", action="store_true", help="refuse bindings a swapped-in FMU does not have")
     ex.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version of our own FMUs")
+    ex.add_argument("--native", action="store_true", help="pack the native (C) builds of our FMUs where they exist")
     ex.set_defaults(func=_export_ssp)
     i = sub.add_parser("info", help="channels, signals and summary of a recorded run")
     i.add_argument("mcap")

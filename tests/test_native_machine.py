@@ -13,6 +13,7 @@ from amb_cosim.orchestrator.engine.readback import read_signals
 from conftest import LANTTO, LINK_LIBM, cli
 
 MACHINE_FMUS = ("AmbRotor", "AmbActuator", "AmbController", "AmbCompensator")
+CH = ("1x", "2x", "1y", "2y")
 
 
 @pytest.fixture(scope="module")
@@ -149,3 +150,28 @@ def test_a_native_rotor_rebuilt_from_its_sources_gives_the_same_run(tmp_path, na
         r = cli("run", str(run), "-o", str(out), "-q", "--swap", f"rotor={fmu}")
         assert r.returncode == 0, r.stderr
     assert_twins(a, b, rel=1e-12)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("master", ["libcosim", "ecos"])
+def test_native_system_in_third_party_masters(tmp_path, native_dir, master):
+    """The hammer system (nonlinear actuator, Jacobi coupling) exported with the native FMUs
+    (`export-ssp --native`) runs in libcosim and in ecos: the sensor signals equal ours (Jacobi,
+    the same native FMUs) within 1e-9 of their peak over 3000 steps."""
+    from conftest import PULSE, hammer_toml, simulate
+    from other_masters import run_ecos, run_libcosim
+    run = tmp_path / "jacobi.toml"
+    run.write_text("native = true\n" + hammer_toml(stop=0.03, linear=False, coupling="jacobi", log={"rotor": ["y_*"]}))
+    ssp = tmp_path / "native.ssp"
+    r = cli("export-ssp", str(run), "-o", str(ssp), "--native")
+    assert r.returncode == 0, r.stderr
+    with zipfile.ZipFile(ssp) as z:
+        assert "sources/rotor.c" in zipfile.ZipFile(z.open("resources/AmbRotor.fmu")).namelist()
+    res, ours = simulate(run)
+    assert res.status == "ok"
+    n = 3000
+    out = (run_libcosim if master == "libcosim" else run_ecos)(ssp, 1e-5, n, [("rotor", f"y_{c}") for c in CH], PULSE)
+    peak = max(np.max(np.abs(ours["rotor"][f"y_{c}"])) for c in CH)
+    assert peak > 50e-6
+    dev = max(np.max(np.abs(out[("rotor", f"y_{c}")] - ours["rotor"][f"y_{c}"][1:n + 1])) for c in CH) / peak
+    assert dev < 1e-9, dev

@@ -62,6 +62,57 @@ class InputManipulator:
         return v
 
 
+    def next_change(self, t: float) -> float:
+        """The first time after ``t`` where this input's manipulation may change form (an event
+        starting or ending); inf when none. An estimate: :meth:`constant_over` decides."""
+        times = []
+        for e in self.events:
+            a = e.args
+            times.append(e.time - self.eps)
+            if e.kind == "impulse":
+                times.append(e.time + a["duration"] - self.eps)
+            elif e.kind == "ramp":
+                times.append(e.time + a["duration"])
+            elif e.kind == "sine" and "until" in a:
+                times.append(a["until"] - self.eps)
+        return min((x for x in times if x > t), default=math.inf)
+
+    def constant_over(self, t0: float, t1: float) -> tuple[float, float] | None:
+        """(a, b) such that ``self(t, base) == a * base + b`` exactly for every t0 <= t <= t1 (a is 1
+        or 0), or None where the value varies in time there (an event starts or ends, a ramp or a
+        sine runs) or is not that form in floating point (two offsets on one input)."""
+        a, b, offsets = 1.0, 0.0, 0
+        for i, e in enumerate(self.events):
+            x = e.args
+            if t1 < e.time - self.eps:
+                continue                                # not started anywhere in [t0, t1]
+            if t0 < e.time - self.eps:
+                return None                             # starts inside
+            dt0, dt1 = t0 - e.time, t1 - e.time
+            if e.kind == "impulse":
+                if dt0 >= x["duration"] - self.eps:
+                    continue                            # over
+                if dt1 >= x["duration"] - self.eps:
+                    return None                         # ends inside
+                if a == 1.0:
+                    if offsets:
+                        return None
+                    b, offsets = x["amplitude"], 1
+                else:
+                    b += x["amplitude"]
+            elif e.kind == "step":
+                a, b, offsets = 0.0, x["value"], 0
+            elif e.kind == "ramp":
+                v0 = x.get("from", self._ramp_from.get(i))
+                if v0 is None or dt0 / x["duration"] < 1.0:
+                    return None                         # running (or never evaluated)
+                a, b, offsets = 0.0, v0 + (x["value"] - v0) * 1.0, 0
+            elif e.kind == "sine":
+                if "until" not in x or t0 < x["until"] - self.eps:
+                    return None
+        return a, b
+
+
 def active_at(e: Event, t: float, eps: float) -> bool:
     """True once an event's time has come."""
     return t >= e.time - eps
@@ -82,6 +133,11 @@ class ScheduledEvents:
         self._params = [e for e in self._announce if e.kind == "parameter"]
         self._set, self._emit, self._eps = set_parameter, emit, eps
         self._next = self._announce[0].time - eps if self._announce else math.inf
+
+    @property
+    def next_time(self) -> float:
+        """The time from which the next call of :meth:`before_step` has work (inf: none)."""
+        return self._next
 
     def before_step(self, t: float) -> None:
         if t < self._next:

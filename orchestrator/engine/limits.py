@@ -23,7 +23,7 @@ class Limits:
 
     def __init__(self, plan: StepPlan, bounds: dict[str, float], required: set[str]):
         """``required``: patterns that must match something (the run file's own; defaults may not)."""
-        self._checks = []               # (buffer, index, bound, name, unit)
+        self.checks = []               # (buffer, index, bound, name, unit)
         matched = set()
         for p in plan.instances:
             for j, n in enumerate(p.outputs.names):
@@ -34,19 +34,19 @@ class Limits:
                 matched.update(hits)
                 bound = bounds[max(hits, key=len)]          # the most specific pattern wins
                 if math.isfinite(bound):
-                    self._checks.append((p.outputs.values, j, bound, full))
+                    self.checks.append((p.outputs.values, j, bound, full))
         for pat in sorted(required - matched):
             raise UserError(f"limits: {pat!r} matches no double output read by the run (instance.variable; "
                             f"logged or connected outputs only)")
 
     def __bool__(self) -> bool:
-        return bool(self._checks)
+        return bool(self.checks)
 
     def describe(self) -> str:
-        return ", ".join(f"|{n}| <= {b:g}" for _, _, b, n in self._checks)
+        return ", ".join(f"|{n}| <= {b:g}" for _, _, b, n in self.checks)
 
     def check(self, t: float) -> None:
-        for buf, j, bound, name in self._checks:
+        for buf, j, bound, name in self.checks:
             x = buf[j]
             if x > bound or x < -bound:
                 raise Diverged(f"limit reached: {name} = {x:.6g} beyond +/-{bound:g} at t = {t:.9g} s")

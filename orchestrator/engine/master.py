@@ -9,6 +9,10 @@ At every communication point t_k = t0 + k h:
 3. *observe*: observers record t_k (every ``log.every``-th point);
 4. *step*: every due instance does ``doStep(t_k, multiple h)`` with its inputs held.
 
+Blocks of points where nothing needs Python (no scheduled event, no varying input manipulation,
+no algebraic loop; FMI 2.0 FMUs exchanging Reals) run in the compiled loop of :mod:`.fastpath`,
+with the same calls in the same order; the observers then sample the block's logged points.
+
 Initialization (:meth:`Simulation.initialize`): set up every FMU, apply the ``.ssd`` bindings and
 the run file's ``[parameters]``, run the start initializer in initialization mode (``rest``: none;
 others, such as the AMB layer's ``levitated``, are given by the application), exit
@@ -24,11 +28,20 @@ from typing import Callable, Mapping
 from .algorithms import algorithm_for
 from .errors import OutputFailure, UserError
 from .events import InputManipulator, Manipulator, ScheduledEvents
+from .fastpath import FastPath
 from .fmu import FmuInstance, RealBatch, accepts
 from .limits import Limits
 from .observer import Channel, Observer, RunInfo, RunResult
+from .plan import (
+    Converted,
+    Copy,
+    Diverged,
+    InputBatch,
+    InstancePlan,
+    Manipulated,
+    StepPlan,
+)
 from .recording_size import check_recording_size
-from .plan import Converted, Copy, Diverged, InputBatch, InstancePlan, Manipulated, StepPlan
 from .runfile import RunConfig
 from .settle import settle
 from .system import System
@@ -80,6 +93,11 @@ class Simulation:
         self.start_values: dict[str, dict[str, object]] = {}
         self.settle_time = 0.0          # [s] FMU time spent settling before the run's clock started
         self._plan: StepPlan | None = None
+        #: run blocks of points in the compiled loop (:mod:`.fastpath`) where the system allows it
+        self.fast_path = True
+        #: which loop stepped the last run: "compiled" or "python (<why>)", and the points it compiled
+        self.loop = "python"
+        self.compiled_points = 0
 
     # ---- set-up -----------------------------------------------------------------------
     def _run_parameters(self) -> dict[str, dict]:
@@ -270,10 +288,21 @@ class Simulation:
         before = [m.before_step for m in manipulators]
         check = self.limits.check if self.limits else None
         stop = self.stop_requested
+        fast = None
+        if self.fast_path:
+            fast, why = FastPath.of(self)
+            self.loop = "compiled" if fast is not None else f"python ({why})"
+        scheduled = manipulators[0]
         status, message, k = "ok", "", 0
         wall0 = _time.perf_counter()
         try:
-            for k in range(N + 1):
+            while True:
+                if fast is not None and k < N and not stop:
+                    k1 = fast.block_end(k, N, scheduled.next_time)
+                    if k1 > k:              # points k .. k1-1 in the compiled loop
+                        fast.run(k, k1, samplers)
+                        k = k1
+                        continue
                 t = t0 + k * h
                 if stop:                    # a signal arrived: stop at this step boundary
                     raise _Stopped(f"stopped by {stop[0]} at t = {t:.9g} s")
@@ -290,17 +319,22 @@ class Simulation:
                     break
                 for p in due:
                     p.do_step(t + offset, p.multiple * h)
+                k += 1
         except Diverged as e:
+            k = getattr(e, "step", k)
             status, message = "diverged", str(e)
         except _Stopped as e:
             status, message = "interrupted", str(e)
         except KeyboardInterrupt:
             status, message = "interrupted", f"interrupted at t = {t0 + k * h:.6g} s"
         except OutputFailure as e:          # the recording cannot be written: stop here
+            k = getattr(e, "step", k)
             status, message = "error", str(e)
         except Exception as e:  # a failing FMU: report, finish the recording
+            k = getattr(e, "step", k)
             status, message = "error", f"{type(e).__name__}: {e}"
         result = RunResult(status, message, k, k * h, _time.perf_counter() - wall0)
+        self.compiled_points = fast.points if fast is not None else 0
         if status != "ok":
             self.emit(t0 + k * h, "ERROR", message)
         for o in observers:

@@ -79,6 +79,7 @@ class InstancePlan:
     def __init__(self, fmu: FmuInstance, outputs: RealBatch, typed_outputs: TypedBatch, multiple: int,
                  early: list[InputBatch], late: list[InputBatch]):
         self.name = fmu.name
+        self.fmu = fmu
         self.multiple = multiple
         self.early, self.late = early, late
         self.outputs, self.typed_outputs = outputs, typed_outputs
@@ -98,10 +99,14 @@ class InstancePlan:
         """Read the outputs into their buffers; raise :class:`Diverged` on a non-finite double."""
         vals = self._get()
         if not isfinite(sum(vals[:])):           # a slice converts in C, 5x faster than iterating
-            bad = [n for n, x in zip(self.outputs.names, vals) if not isfinite(x)]
-            raise Diverged(f"{self.name} output(s) {', '.join(bad)} not finite at t = {t:.9g} s")
+            self.check_finite(t)
         if self._tget is not None:
             self._tget()
+
+    def check_finite(self, t: float) -> None:
+        """Raise :class:`Diverged` naming the outputs in the buffer that are not finite (their sum was not)."""
+        bad = [n for n, x in zip(self.outputs.names, self.outputs.values) if not isfinite(x)]
+        raise Diverged(f"{self.name} output(s) {', '.join(bad)} not finite at t = {t:.9g} s")
 
 
 @dataclass

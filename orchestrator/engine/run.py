@@ -84,7 +84,7 @@ def check_output(path: Path) -> None:
 def run_file(run: Path | str, output: Path | str | None = None, observers: list[Observer] = (),
              swap: dict[str, Path] | None = None, extensions: Extensions = Extensions(),
              strict: bool = False, start: str | None = None, warn=sys.stderr,
-             stop: list[str] | None = None) -> tuple[dict, Path]:
+             stop: list[str] | None = None, fast_path: bool = True) -> tuple[dict, Path]:
     """Run ``run`` (a run TOML) and write its MCAP; returns (summary dict, MCAP path).
 
     ``start`` overrides the run file's ``start`` (e.g. ``"settle"`` for a swapped-in FMU).
@@ -94,19 +94,20 @@ def run_file(run: Path | str, output: Path | str | None = None, observers: list[
     if start is not None:
         cfg.start = start
     out = Path(output) if output else (cfg.output or Path(Path(run).stem + ".mcap"))
-    return run_config(cfg, out, observers, swap, extensions, strict, warn, stop)
+    return run_config(cfg, out, observers, swap, extensions, strict, warn, stop, fast_path)
 
 
 def run_config(cfg: RunConfig, out: Path, observers: list[Observer] = (), swap: dict[str, Path] | None = None,
                extensions: Extensions = Extensions(), strict: bool = False, warn=sys.stderr,
-               stop: list[str] | None = None) -> tuple[dict, Path]:
+               stop: list[str] | None = None, fast_path: bool = True) -> tuple[dict, Path]:
     """Run a checked run configuration and write its MCAP ``out``; returns (summary dict, MCAP path).
 
     Warnings (e.g. dropped bindings of a swapped-in FMU) go to ``warn`` (a text stream, or None)
     and onto the recording's event channel. The output path is checked before any FMU is
     loaded; SIGINT/SIGTERM stop the run at the next communication point with the recording
     finished (``summary["signal"]`` names the signal); ``stop`` is the list a caller's
-    :func:`deferred_signals` fills (else the handlers are installed here). A failing FMU raises :class:`FmuFailure`
+    :func:`deferred_signals` fills (else the handlers are installed here); ``fast_path`` False keeps
+    every point in the Python loop (:mod:`.fastpath`). A failing FMU raises :class:`FmuFailure`
     after the recording is finished; a recording that cannot be written (disk full) stops the run
     and raises :class:`OutputFailure`, the chunks written so far left for ``recover``.
     """
@@ -117,6 +118,7 @@ def run_config(cfg: RunConfig, out: Path, observers: list[Observer] = (), swap: 
     with deferred_signals(stop) if own else nullcontext():
         sim = load(cfg, swap=swap, extensions=extensions, strict=strict)
         sim.stop_requested = stop           # a signal during loading stops the run before its first step
+        sim.fast_path = fast_path
         try:
             if warn is not None:
                 for w in sim.warnings:
@@ -132,5 +134,6 @@ def run_config(cfg: RunConfig, out: Path, observers: list[Observer] = (), swap: 
     if result.status == "error":
         raise FmuFailure(f"run failed: {result.message} (partial recording in {out})")
     summary = summary_dict(cfg, result, stats.stats, sim.settle_time)
+    summary["loop"] = sim.loop
     summary["signal"] = stop[0] if stop and result.status == "interrupted" else None
     return summary, out

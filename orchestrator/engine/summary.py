@@ -87,6 +87,8 @@ def format_summary(info: dict) -> str:
     if info.get("wall_time") is not None:
         lines.append(f"wall time        {info['wall_time']:.3f} s   real-time factor {info['real_time_factor']:.3g} "
                      f"({'faster' if info['real_time_factor'] >= 1 else 'slower'} than real time)")
+    if info.get("loop"):
+        lines.append(f"stepping loop    {info['loop']}")
     if info.get("settle_time"):
         lines.append(f"settled          {info['settle_time']:.6g} s before the start (start = settle)")
     if info["peak"]:

@@ -1,0 +1,136 @@
+/* The engine's compiled stepping loop (fastpath.py builds it with the system C compiler).
+ *
+ * It runs communication points k0 .. k1-1 of a fixed-step plan exactly as the Python loop of
+ * master.py does, calling the FMUs' FMI 2.0 functions through their pointers: at each point
+ * t_k = t0 + k h, for every instance due (k % multiple == 0) in evaluation order its early inputs
+ * are set and its outputs read (a non-finite output stops), then every due instance's late inputs
+ * are set; the limits are checked; at a logged point (k % every == 0) every output buffer is
+ * copied into the next row of `rows`; then every due instance steps doStep(t_k + offset,
+ * multiple h). Inputs are dst[j] = a * (*src) + b (src NULL: b): copies, unit conversions, and
+ * event manipulations that are constant over the block (the caller ends a block where they change).
+ *
+ * Returns 0 when every point ran, else what stopped it at point *k: 1 a set failed, 2 a get
+ * failed, 3 a non-finite output, 4 a limit, 5 a doStep failed, 6 the rows are full (point *k not
+ * run); *who is the instance (or limit) index, *batch the input batch of a failed set (early ones
+ * first, then late ones) and *status the FMI status.
+ */
+#include <math.h>
+#include <stddef.h>
+#include <string.h>
+
+typedef int (*SetReal)(void *, const unsigned *, size_t, const double *);
+typedef int (*GetReal)(void *, const unsigned *, size_t, double *);
+typedef int (*DoStep)(void *, double, double, int);
+
+typedef struct {
+    int j;
+    const double *src;
+    double a, b;
+} Op;
+
+typedef struct {
+    const unsigned *vrs;
+    size_t n;
+    double *values;
+    const Op *ops;
+    int nops;
+} Batch;
+
+typedef struct {
+    void *comp;
+    SetReal set;
+    GetReal get;
+    DoStep step;
+    const unsigned *out_vrs;
+    size_t nout;
+    double *out;
+    const Batch *early;
+    int nearly;
+    const Batch *late;
+    int nlate;
+    long multiple;
+} Inst;
+
+typedef struct {
+    const double *x;
+    double bound;
+} Limit;
+
+typedef struct {
+    const Inst *inst;
+    int ninst;
+    const Limit *limits;
+    int nlimits;
+    double t0, h, offset;
+    long every;
+    double *rows;               /* logged points, each the concatenated output buffers */
+    long row_capacity;
+    long rowlen;
+} Plan;
+
+static int apply(const Inst *in, const Batch *b, int nb, int *batch, int *status) {
+    for (int i = 0; i < nb; i++) {
+        *batch = i;
+        const Batch *x = &b[i];
+        for (int o = 0; o < x->nops; o++) {
+            const Op *op = &x->ops[o];
+            x->values[op->j] = op->src ? op->a * *op->src + op->b : op->b;
+        }
+        if (x->n) {
+            int s = in->set(in->comp, x->vrs, x->n, x->values);
+            if (s > 1) { *status = s; return 0; }
+        }
+    }
+    return 1;
+}
+
+int fp_run(const Plan *p, long k0, long k1, long *k_out, int *who, int *batch, int *status, long *nrows) {
+    long rows = 0;
+    *status = 0;
+    for (long k = k0; k < k1; k++) {
+        double t = p->t0 + k * p->h;
+        int log = k % p->every == 0;
+        *k_out = k;
+        if (log && rows == p->row_capacity) { *nrows = rows; return 6; }
+        for (int i = 0; i < p->ninst; i++) {
+            const Inst *in = &p->inst[i];
+            if (k % in->multiple) continue;
+            *who = i;
+            if (!apply(in, in->early, in->nearly, batch, status)) { *nrows = rows; return 1; }
+            if (in->nout) {
+                int s = in->get(in->comp, in->out_vrs, in->nout, in->out);
+                double sum = 0.0;
+                if (s > 1) { *status = s; *nrows = rows; return 2; }
+                for (size_t j = 0; j < in->nout; j++) sum += in->out[j];
+                if (!isfinite(sum)) { *nrows = rows; return 3; }
+            }
+        }
+        for (int i = 0; i < p->ninst; i++) {
+            const Inst *in = &p->inst[i];
+            if (k % in->multiple) continue;
+            *who = i;
+            if (!apply(in, in->late, in->nlate, batch, status)) { *batch += in->nearly; *nrows = rows; return 1; }
+        }
+        for (int l = 0; l < p->nlimits; l++) {
+            double x = *p->limits[l].x;
+            if (x > p->limits[l].bound || x < -p->limits[l].bound) { *who = l; *nrows = rows; return 4; }
+        }
+        if (log) {
+            double *row = p->rows + rows * p->rowlen;
+            for (int i = 0; i < p->ninst; i++) {
+                memcpy(row, p->inst[i].out, p->inst[i].nout * sizeof(double));
+                row += p->inst[i].nout;
+            }
+            rows++;
+        }
+        for (int i = 0; i < p->ninst; i++) {
+            const Inst *in = &p->inst[i];
+            if (k % in->multiple) continue;
+            *who = i;
+            int s = in->step(in->comp, t + p->offset, in->multiple * p->h, 1);
+            if (s > 1) { *status = s; *nrows = rows; return 5; }
+        }
+    }
+    *nrows = rows;
+    return 0;
+}

@@ -1,0 +1,286 @@
+"""The compiled stepping loop: blocks of communication points run in C (``fastpath.c``).
+
+The Python loop of :class:`~.master.Simulation` costs some 20 us per macro step in FFI calls
+and bookkeeping, more than native FMUs need to compute a step. Where nothing needs Python
+between two points -- no scheduled event or parameter change, no input manipulation that varies,
+no algebraic loop to iterate -- :class:`FastPath` hands a block of points to ``fp_run``, which
+calls the FMUs' FMI 2.0 functions through their pointers with the same buffers, in the same
+order, with the same sample-and-hold and multirate rule, and checks the limits and finite outputs
+the same way. Logged points are copied into rows; after the block the observers sample each row
+in order, as they would have in the loop (observers only read the buffers). A failure stops the
+block at its point with the error the Python loop raises there. The recordings of both loops are
+the same bit for bit (tests/test_fastpath.py).
+
+Why a small C file compiled at first use (``cc``, cached per source hash in the user cache)
+rather than cffi or numba: it needs nothing but the compiler the native FMUs already need,
+ctypes calls it like the FMUs, and a machine without a compiler keeps the Python loop.
+"""
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from .plan import Diverged, StepPlan
+
+SOURCE = Path(__file__).with_name("fastpath.c")
+#: points per block at most (a signal is seen between blocks) and logged rows per call
+MAX_BLOCK = 4096
+ROWS = 1024
+
+_lib: ctypes.CDLL | None = None
+_error: str | None = None
+
+
+class Op(ctypes.Structure):
+    _fields_ = [("j", ctypes.c_int), ("src", ctypes.c_void_p), ("a", ctypes.c_double), ("b", ctypes.c_double)]
+
+
+class Batch(ctypes.Structure):
+    _fields_ = [("vrs", ctypes.c_void_p), ("n", ctypes.c_size_t), ("values", ctypes.c_void_p),
+                ("ops", ctypes.c_void_p), ("nops", ctypes.c_int)]
+
+
+class Inst(ctypes.Structure):
+    _fields_ = [("comp", ctypes.c_void_p), ("set", ctypes.c_void_p), ("get", ctypes.c_void_p),
+                ("step", ctypes.c_void_p), ("out_vrs", ctypes.c_void_p), ("nout", ctypes.c_size_t),
+                ("out", ctypes.c_void_p), ("early", ctypes.c_void_p), ("nearly", ctypes.c_int),
+                ("late", ctypes.c_void_p), ("nlate", ctypes.c_int), ("multiple", ctypes.c_long)]
+
+
+class Limit(ctypes.Structure):
+    _fields_ = [("x", ctypes.c_void_p), ("bound", ctypes.c_double)]
+
+
+class Plan(ctypes.Structure):
+    _fields_ = [("inst", ctypes.c_void_p), ("ninst", ctypes.c_int), ("limits", ctypes.c_void_p),
+                ("nlimits", ctypes.c_int), ("t0", ctypes.c_double), ("h", ctypes.c_double),
+                ("offset", ctypes.c_double), ("every", ctypes.c_long), ("rows", ctypes.c_void_p),
+                ("row_capacity", ctypes.c_long), ("rowlen", ctypes.c_long)]
+
+
+def cache_dir() -> Path:
+    from platformdirs import user_cache_dir
+    return Path(user_cache_dir("amb-cosim")) / "engine"
+
+
+def library() -> ctypes.CDLL | None:
+    """The compiled loop (built on first use); None when it cannot be built (see :func:`unavailable`)."""
+    global _lib, _error
+    if _lib is not None or _error is not None:
+        return _lib
+    src = SOURCE.read_bytes()
+    ext = {"darwin": ".dylib", "win32": ".dll"}.get(sys.platform, ".so")
+    lib = cache_dir() / f"fastpath-{hashlib.sha256(src).hexdigest()[:12]}{ext}"
+    try:
+        if not lib.is_file():
+            cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
+            if not cc:
+                raise OSError("no C compiler ($CC, cc, gcc, clang)")
+            lib.parent.mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
+                out = Path(tmp) / lib.name
+                r = subprocess.run([cc, "-std=c99", "-O2", "-fPIC", "-shared", str(SOURCE), "-o", str(out), "-lm"],
+                                   capture_output=True, text=True, check=False)
+                if r.returncode != 0:
+                    raise OSError(f"{cc} failed: {r.stderr.strip()[:300]}")
+                os.replace(out, lib)
+        _lib = ctypes.CDLL(str(lib))
+        _lib.fp_run.restype = ctypes.c_int
+        _lib.fp_run.argtypes = [ctypes.POINTER(Plan), ctypes.c_long, ctypes.c_long, ctypes.POINTER(ctypes.c_long),
+                                ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_int),
+                                ctypes.POINTER(ctypes.c_long)]
+    except OSError as e:
+        _error = str(e)
+    return _lib
+
+
+def unavailable() -> str | None:
+    """Why the compiled loop could not be built (None if it was, or was not tried yet)."""
+    return _error
+
+
+def _address(buf, i: int) -> int:
+    return ctypes.addressof(buf) + i * ctypes.sizeof(ctypes.c_double)
+
+
+def first_point_at(T: float, t0: float, h: float, k0: int) -> int:
+    """The first point k >= k0 with t0 + k h >= T (the loop's own float comparison)."""
+    if T == float("inf"):
+        return sys.maxsize
+    k = max(k0, int((T - t0) / h) - 1)
+    while k > k0 and t0 + (k - 1) * h >= T:
+        k -= 1
+    while t0 + k * h < T:
+        k += 1
+    return k
+
+
+class FastPath:
+    """Blocks of points of one :class:`~.master.Simulation` run in C. Build with :meth:`of`."""
+
+    def __init__(self, plan: StepPlan, limits, t0: float, h: float, offset: float, every: int, lib: ctypes.CDLL):
+        self.lib, self.plan, self.limits = lib, plan, limits
+        self.t0, self.h, self.every = t0, h, every
+        self._keep = []                 # every ctypes array the C structures point into
+        self._manipulated = []          # (ops array, index, source address or None, base, manipulator)
+        insts = (Inst * len(plan.instances))()
+        self.rowlen = 0
+        for i, p in enumerate(plan.instances):
+            fmu = p.fmu
+            getter, setter = fmu.accessors("Real")
+            (early, nearly), (late, nlate) = self._batches(p.early), self._batches(p.late)
+            out = p.outputs
+            insts[i] = Inst(fmu.slave.component, ctypes.cast(setter, ctypes.c_void_p), ctypes.cast(getter, ctypes.c_void_p),
+                            ctypes.cast(fmu.slave._functions["fmi2DoStep"], ctypes.c_void_p),
+                            ctypes.addressof(out.vrs), out.n, ctypes.addressof(out.values),
+                            early, nearly, late, nlate, p.multiple)
+            self.rowlen += out.n
+        checks = limits.checks if limits else []
+        lims = (Limit * max(len(checks), 1))()
+        for i, (buf, j, bound, _) in enumerate(checks):
+            lims[i] = Limit(_address(buf, j), bound)
+        self.rows = (ctypes.c_double * (ROWS * max(self.rowlen, 1)))()
+        self._keep += [insts, lims, self.rows]
+        self.c_plan = Plan(ctypes.addressof(insts), len(insts), ctypes.addressof(lims), len(checks),
+                           t0, h, offset, every, ctypes.addressof(self.rows), ROWS, self.rowlen)
+        self._k, self._who, self._batch = ctypes.c_long(), ctypes.c_int(), ctypes.c_int()
+        self._status, self._nrows = ctypes.c_int(), ctypes.c_long()
+        self._outs = [(p.outputs.values, p.outputs.n) for p in plan.instances]
+        self.points = 0                 # points handed to the compiled loop
+
+    @classmethod
+    def of(cls, sim) -> tuple[FastPath | None, str]:
+        """The fast path of an initialized simulation, or (None, why not)."""
+        from .algorithms import GaussSeidel, Jacobi
+        plan = sim._plan
+        if type(sim.algorithm) not in (GaussSeidel, Jacobi):
+            return None, "algebraic loops are iterated in Python"
+        for p in plan.instances:
+            if p.fmu.fmi != 2:
+                return None, f"{p.name} is an FMI {p.fmu.fmi} FMU (the compiled loop calls FMI 2.0)"
+            if p.typed_outputs.n or any(not hasattr(b.batch, "vrs") for b in p.early + p.late):
+                return None, f"{p.name} exchanges non-Real values"
+        lib = library()
+        if lib is None:
+            return None, f"the compiled loop is unavailable ({unavailable()})"
+        return cls(plan, sim.limits, sim.t0, sim.h, sim.settle_time, sim.cfg.log_every, lib), ""
+
+    def _batches(self, batches) -> tuple[int | None, int]:
+        """(address of a C array of ``batches``, their number); the manipulated inputs' ops are
+        remembered for :meth:`block_end`."""
+        if not batches:
+            return None, 0
+        arr = (Batch * len(batches))()
+        for i, b in enumerate(batches):
+            ops = [Op(j, _address(src, si), 1.0, 0.0) for j, src, si in b._copies]
+            ops += [Op(j, _address(src, si), a, c) for j, src, si, a, c in b._converted]
+            manipulated = []
+            for j, src, si, base, m in b._manipulated:
+                manipulated.append((len(ops), _address(src, si) if src is not None else None, base, m))
+                ops.append(Op(j, None, 1.0, 0.0))
+            ops_arr = (Op * max(len(ops), 1))(*ops)
+            self._manipulated += [(ops_arr, *x) for x in manipulated]
+            arr[i] = Batch(ctypes.addressof(b.batch.vrs), b.batch.n, ctypes.addressof(b.batch.values),
+                           ctypes.addressof(ops_arr), len(ops))
+            self._keep.append(ops_arr)
+        self._keep.append(arr)
+        return ctypes.addressof(arr), len(batches)
+
+    # ---- blocks -------------------------------------------------------------------------
+    def block_end(self, k: int, stop: int, next_event: float) -> int:
+        """The end (exclusive) of the block that may start at point k: before ``stop``, before the
+        first point at or after ``next_event`` (a scheduled event), within :data:`MAX_BLOCK`, and
+        while every manipulated input is constant; k when no block can start here."""
+        k1 = min(stop, k + MAX_BLOCK, first_point_at(next_event, self.t0, self.h, k))
+        if k1 <= k:
+            return k
+        t0, h = self.t0, self.h
+        for ops, idx, src, base, m in self._manipulated:
+            end = min(k1, first_point_at(m.next_change(t0 + k * h), t0, h, k + 1))
+            form = None
+            while end > k:
+                form = m.constant_over(t0 + k * h, t0 + (end - 1) * h)
+                if form is not None:
+                    break
+                end -= 1
+            if form is None:
+                return k
+            a, b = form                 # the input is a * (its unmanipulated value) + b over the block
+            op = ops[idx]
+            if a == 1.0 and src is not None:
+                op.src, op.a, op.b = src, 1.0, b
+            else:                       # a constant, or an unconnected input: its base plus the offset
+                op.src, op.a, op.b = None, 0.0, (base + b if a == 1.0 else b)
+            k1 = end
+        return k1
+
+    def run(self, k0: int, k1: int, samplers) -> None:
+        """Run points k0 .. k1-1 and let ``samplers`` see their logged points; raise the Python loop's
+        error at a failing point (its index in the exception's ``step``)."""
+        lib, plan = self.lib, self.c_plan
+        self.points += k1 - k0
+        k = k0
+        while k < k1:
+            code = lib.fp_run(ctypes.byref(plan), k, k1, ctypes.byref(self._k), ctypes.byref(self._who),
+                              ctypes.byref(self._batch), ctypes.byref(self._status), ctypes.byref(self._nrows))
+            reached = self._k.value
+            self._replay(k, reached + (1 if code in (0, 5) else 0), self._nrows.value, samplers)
+            if code == 0:
+                return
+            if code != 6:
+                self._raise(code, reached)
+            k = reached
+
+    def _replay(self, k0: int, k1: int, nrows: int, samplers) -> None:
+        if not nrows or not samplers:
+            return
+        saved = [bytes(v) for v, _ in self._outs]
+        every, t0, h = self.every, self.t0, self.h
+        first = k0 + (-k0) % every
+        row = ctypes.addressof(self.rows)
+        size = ctypes.sizeof(ctypes.c_double)
+        for r in range(nrows):
+            k = first + r * every
+            off = row + r * self.rowlen * size
+            for v, n in self._outs:
+                ctypes.memmove(v, off, n * size)
+                off += n * size
+            t = t0 + k * h
+            try:
+                for sample in samplers:
+                    sample(t, k)
+            except BaseException as e:      # e.g. the recording cannot be written: the loop stops at k
+                e.step = k
+                raise
+        for (v, _), b in zip(self._outs, saved):
+            ctypes.memmove(v, b, len(b))
+
+    def _raise(self, code: int, k: int) -> None:
+        t = self.t0 + k * self.h
+        p = self.plan.instances[self._who.value] if code != 4 else None
+        s = self._status.value
+        if code == 1:
+            batch = (p.early + p.late)[self._batch.value].batch
+            e = p.fmu.failure(s, f"set of {', '.join(batch.names)}")
+        elif code == 2:
+            e = p.fmu.failure(s, f"get of {', '.join(p.outputs.names)}")
+        elif code == 3:
+            try:
+                p.check_finite(t)
+            except Diverged as d:       # (always raised)
+                e = d
+        elif code == 4:
+            try:
+                self.limits.check(t)
+            except Diverged as d:
+                e = d
+        else:
+            e = p.fmu.failure(s, "fmi2DoStep", f" at t = {t + self.c_plan.offset:.9g} s")
+        e.step = k
+        raise e
