@@ -24,6 +24,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 from mcap.writer import Writer
 
 from amb_cosim import models
@@ -74,6 +75,9 @@ class PeakY(Observer):
 
     def sample(self, t, k):
         self.value = max(self.value, abs(self.buf[self.i]))
+
+    def sample_rows(self, ts, ks, rows, column):
+        self.value = max(self.value, float(np.max(np.abs(rows[:, column(self.buf) + self.i]))))
 
 
 def writer_cost(n: int = 30000) -> float:

@@ -97,6 +97,25 @@ def _benchmark(a) -> int:
     return 0
 
 
+def _sweep(a) -> int:
+    from .sweeps.execute import run_sweep
+    from .sweeps.spec import read_sweep
+    sw = read_sweep(a.sweep)
+    out = Path(a.output or Path(a.sweep).stem)
+    res = run_sweep(sw, out, scheduler=a.scheduler, workers=a.workers, progress=not a.quiet and sys.stderr.isatty())
+    st = res["status"]
+    print(f"points           {res['points']} ({res['resumed']} from an earlier run, {res['run']} run now)")
+    print(f"finished         {res['finished']}: {st['ok']} ok, {st['diverged']} diverged, {st['failed']} failed")
+    print(f"results          {res['parquet']}, {res['csv']}")
+    if res["picture"]:
+        print(f"picture          {res['picture']}")
+    if res["interrupted"]:
+        print(f"amb-cosim: sweep interrupted: {res['finished']} of {res['points']} points finished; run the same "
+              f"command again to resume", file=sys.stderr)
+        return EXIT_SIGINT
+    return EXIT_OK
+
+
 def _swaps(items) -> dict[str, Path]:
     swap = {}
     for s in items or []:
@@ -320,6 +339,14 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--python-loop", action="store_true",
                    help="step every point in Python (default: blocks of points in the compiled loop where the system allows)")
     r.set_defaults(func=_run)
+    sw = sub.add_parser("sweep", help="run a base run over a parameter set on Dask (local processes by default)",
+                        epilog=EXIT_CODES)
+    sw.add_argument("sweep", help="sweep file (TOML), e.g. models/lantto/sweeps/gain.toml")
+    sw.add_argument("-o", "--output", help="results folder (default: the sweep file's name); a re-run resumes")
+    sw.add_argument("--scheduler", help="address of an existing Dask scheduler (default: a local cluster)")
+    sw.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
+    sw.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    sw.set_defaults(func=_sweep)
     ex = sub.add_parser("export-ssp", help="write a run's system as an SSP archive (.ssd + FMUs + SSV parameter sets)")
     ex.add_argument("run", help="run file, e.g. models/lantto/hammer.toml")
     ex.add_argument("-o", "--output", required=True, help=".ssp file to write")

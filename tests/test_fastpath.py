@@ -160,3 +160,31 @@ def test_what_stays_in_the_python_loop(tmp_path, fmu_cache):
     hz = models.DATA / "wie_bernstein" / "impulse.toml"
     a, b = run_both(hz)
     assert_same(a, b, 0.9)
+
+
+def test_recordings_and_summaries_are_the_same_in_both_loops(tmp_path, fmu_cache):
+    """A saturating hammer (Fig 33's medium impulse at 75 V, +120 % gain) recorded as a user runs
+    it (the MCAP recorder and the statistics take the compiled loop's blocks at once, the flag
+    events point by point): the same decoded signals, the same events, the same summary figures;
+    the json recording (point by point) too."""
+    from amb_cosim.orchestrator.engine.readback import read_events, read_signals
+    from amb_cosim.orchestrator.engine.run import run_config
+    out = {}
+    for enc in ("cdr", "json"):
+        for fast in (False, True):
+            cfg = read_run(LANTTO / "fig33_medium.toml")
+            cfg.stop_time, cfg.log_encoding = 0.05, enc
+            mcap = tmp_path / f"{enc}_{fast}.mcap"
+            summary, _ = run_config(cfg, mcap, extensions=amb_extensions(native=True), warn=None, fast_path=fast)
+            out[enc, fast] = (summary, read_signals(mcap), read_events(mcap))
+    for enc in ("cdr", "json"):
+        (sa, ga, ea), (sb, gb, eb) = out[enc, False], out[enc, True]
+        assert sa["loop"].startswith("python") and sb["loop"] == "compiled"
+        assert sa["peak"] == sb["peak"] and sa["sat_time"] == sb["sat_time"] and sa["steps"] == sb["steps"]
+        assert any(v > 0 for v in sa["sat_time"].values())
+        assert [(e["level"], e["message"], e["timestamp"]) for e in ea] == [(e["level"], e["message"], e["timestamp"]) for e in eb]
+        assert any("limit reached" in e["message"] for e in ea)
+        assert ga.keys() == gb.keys()
+        for topic in ga:
+            for k in ga[topic]:
+                np.testing.assert_array_equal(ga[topic][k], gb[topic][k], err_msg=f"{enc} {topic}.{k}")

@@ -7,7 +7,8 @@ no algebraic loop to iterate -- :class:`FastPath` hands a block of points to ``f
 calls the FMUs' FMI 2.0 functions through their pointers with the same buffers, in the same
 order, with the same sample-and-hold and multirate rule, and checks the limits and finite outputs
 the same way. Logged points are copied into rows; after the block the observers sample each row
-in order, as they would have in the loop (observers only read the buffers). A failure stops the
+in order, as they would have in the loop (observers only read the buffers), or take the rows at once
+(``Observer.sample_rows``: the MCAP recorder packs a block's messages with numpy). A failure stops the
 block at its point with the error the Python loop raises there. The recordings of both loops are
 the same bit for bit (tests/test_fastpath.py).
 
@@ -25,6 +26,8 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+import numpy as np
 
 from .plan import Diverged, StepPlan
 
@@ -152,6 +155,10 @@ class FastPath:
         self._k, self._who, self._batch = ctypes.c_long(), ctypes.c_int(), ctypes.c_int()
         self._status, self._nrows = ctypes.c_int(), ctypes.c_long()
         self._outs = [(p.outputs.values, p.outputs.n) for p in plan.instances]
+        self._columns, col = {}, 0
+        for v, n in self._outs:
+            self._columns[id(v)] = col
+            col += n
         self.points = 0                 # points handed to the compiled loop
 
     @classmethod
@@ -201,16 +208,24 @@ class FastPath:
         if k1 <= k:
             return k
         t0, h = self.t0, self.h
+        tk = t0 + k * h
         for ops, idx, src, base, m in self._manipulated:
-            end = min(k1, first_point_at(m.next_change(t0 + k * h), t0, h, k + 1))
-            form = None
-            while end > k:
-                form = m.constant_over(t0 + k * h, t0 + (end - 1) * h)
-                if form is not None:
-                    break
-                end -= 1
-            if form is None:
-                return k
+            if m.constant_over(tk, tk) is None:
+                return k                # varying at this very point (a ramp or a sine runs)
+            # the longest block [k, end) over which the manipulation keeps one form: up to the next
+            # change (an estimate), by bisection where that estimate is too long (the property is
+            # monotone: a sub-interval of a constant interval is constant)
+            good, end = k + 1, min(k1, max(k + 1, first_point_at(m.next_change(tk), t0, h, k + 1)))
+            if m.constant_over(tk, t0 + (end - 1) * h) is None:
+                bad = end
+                while bad - good > 1:
+                    mid = (good + bad) // 2
+                    if m.constant_over(tk, t0 + (mid - 1) * h) is None:
+                        bad = mid
+                    else:
+                        good = mid
+                end = good
+            form = m.constant_over(tk, t0 + (end - 1) * h)
             a, b = form                 # the input is a * (its unmanipulated value) + b over the block
             op = ops[idx]
             if a == 1.0 and src is not None:
@@ -220,9 +235,9 @@ class FastPath:
             k1 = end
         return k1
 
-    def run(self, k0: int, k1: int, samplers) -> None:
-        """Run points k0 .. k1-1 and let ``samplers`` see their logged points; raise the Python loop's
-        error at a failing point (its index in the exception's ``step``)."""
+    def run(self, k0: int, k1: int, observers) -> None:
+        """Run points k0 .. k1-1 and let ``observers`` sample their logged points; raise the Python
+        loop's error at a failing point (its index in the exception's ``step``)."""
         lib, plan = self.lib, self.c_plan
         self.points += k1 - k0
         k = k0
@@ -230,36 +245,54 @@ class FastPath:
             code = lib.fp_run(ctypes.byref(plan), k, k1, ctypes.byref(self._k), ctypes.byref(self._who),
                               ctypes.byref(self._batch), ctypes.byref(self._status), ctypes.byref(self._nrows))
             reached = self._k.value
-            self._replay(k, reached + (1 if code in (0, 5) else 0), self._nrows.value, samplers)
+            self._replay(k, self._nrows.value, observers)
             if code == 0:
                 return
             if code != 6:
                 self._raise(code, reached)
             k = reached
 
-    def _replay(self, k0: int, k1: int, nrows: int, samplers) -> None:
-        if not nrows or not samplers:
+    def _replay(self, k0: int, nrows: int, observers) -> None:
+        """The block's logged points to the observers: point by point through the output buffers
+        (restored afterwards) for ``sample``, the rows at once for ``sample_rows``."""
+        if not nrows or not observers:
             return
-        saved = [bytes(v) for v, _ in self._outs]
         every, t0, h = self.every, self.t0, self.h
         first = k0 + (-k0) % every
-        row = ctypes.addressof(self.rows)
-        size = ctypes.sizeof(ctypes.c_double)
-        for r in range(nrows):
-            k = first + r * every
-            off = row + r * self.rowlen * size
-            for v, n in self._outs:
-                ctypes.memmove(v, off, n * size)
-                off += n * size
-            t = t0 + k * h
-            try:
-                for sample in samplers:
-                    sample(t, k)
-            except BaseException as e:      # e.g. the recording cannot be written: the loop stops at k
-                e.step = k
-                raise
-        for (v, _), b in zip(self._outs, saved):
-            ctypes.memmove(v, b, len(b))
+        ks = [first + r * every for r in range(nrows)]
+        ts = [t0 + k * h for k in ks]
+        per_point = [o.sample for o in observers if not getattr(o, "sample_rows", None)]
+        blocks = [o.sample_rows for o in observers if getattr(o, "sample_rows", None)]
+        if per_point:
+            saved = [bytes(v) for v, _ in self._outs]
+            row = ctypes.addressof(self.rows)
+            size = ctypes.sizeof(ctypes.c_double)
+            for r, (k, t) in enumerate(zip(ks, ts)):
+                off = row + r * self.rowlen * size
+                for v, n in self._outs:
+                    ctypes.memmove(v, off, n * size)
+                    off += n * size
+                try:
+                    for sample in per_point:
+                        sample(t, k)
+                except BaseException as e:  # e.g. the recording cannot be written: the loop stops at k
+                    e.step = k
+                    raise
+            for (v, _), b in zip(self._outs, saved):
+                ctypes.memmove(v, b, len(b))
+        if blocks:
+            rows = np.ctypeslib.as_array(self.rows)[:nrows * self.rowlen].reshape(nrows, self.rowlen)
+            for take in blocks:
+                try:
+                    take(ts, ks, rows, self._column)
+                except BaseException as e:
+                    if not hasattr(e, "step"):
+                        e.step = ks[-1]
+                    raise
+
+    def _column(self, buffer) -> int:
+        """The row column where an instance's output buffer starts."""
+        return self._columns[id(buffer)]
 
     def _raise(self, code: int, k: int) -> None:
         t = self.t0 + k * self.h

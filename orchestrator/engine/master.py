@@ -300,7 +300,7 @@ class Simulation:
                 if fast is not None and k < N and not stop:
                     k1 = fast.block_end(k, N, scheduled.next_time)
                     if k1 > k:              # points k .. k1-1 in the compiled loop
-                        fast.run(k, k1, samplers)
+                        fast.run(k, k1, observers)
                         k = k1
                         continue
                 t = t0 + k * h

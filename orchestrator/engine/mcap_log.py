@@ -35,6 +35,7 @@ import time as _time
 from datetime import datetime, timezone
 from pathlib import Path
 
+import numpy as np
 from mcap.writer import Writer
 
 from . import __version__
@@ -102,6 +103,8 @@ class McapRecorder(Observer):
         if encoding not in ENCODINGS:
             raise ValueError(f"encoding must be one of {', '.join(ENCODINGS)}, got {encoding!r}")
         self.encoding = encoding
+        if encoding == "cdr":               # blocks of the compiled loop at once (json: point by point)
+            self.sample_rows = self._sample_rows
         self.path = Path(path)
         self.chunk_size = chunk_size
         self.attachments = attachments or {}
@@ -214,6 +217,41 @@ class McapRecorder(Observer):
         except OSError as e:
             self._t = t
             self._failed(e)
+
+    def _sample_rows(self, ts: list[float], ks: list[int], rows: np.ndarray, column) -> None:
+        """The cdr messages of a block of points (see :class:`.observer.Observer`), packed per
+        channel with numpy, written in :meth:`sample`'s order."""
+        if self._w is None:
+            raise OutputFailure(self.error)
+        n = len(ts)
+        tcol = np.asarray(ts, "<f8")
+        blocks = []
+        for cid, _, buf, idx, _, _ in self._chans:
+            cols = column(buf) + (np.arange(idx) if idx.__class__ is int else np.asarray(idx, int))
+            vals = np.empty((n, 1 + cols.size), "<f8")
+            vals[:, 0] = tcol
+            vals[:, 1:] = rows[:, cols]
+            msg = np.empty((n, 4 + 8 * vals.shape[1]), np.uint8)
+            msg[:, :4] = np.frombuffer(CDR_HEADER, np.uint8)
+            msg[:, 4:] = vals.view(np.uint8)
+            blocks.append((cid, msg.tobytes(), msg.shape[1]))
+        add = self._w.add_message
+        r, t = 0, ts[0] if ts else 0.0
+        try:
+            for r, t in enumerate(ts):
+                lt = ns(t)
+                for cid, data, size in blocks:
+                    add(cid, lt, data[r * size:(r + 1) * size], lt, self._seq)
+                self._seq += 1
+                if not self._seq & 1023:
+                    self._f.flush()
+        except OSError as e:
+            self._t = t
+            try:
+                self._failed(e)
+            except OutputFailure as f:
+                f.step = ks[r]              # where the loop stops
+                raise
 
     def event(self, t: float, level: str, message: str) -> None:
         if self._w is None:                 # writing failed: the event is reported, not recorded

@@ -69,7 +69,16 @@ class RunInfo:
 
 
 class Observer:
-    """Records or reports a run. Every hook is optional (see the module docstring)."""
+    """Records or reports a run. Every hook is optional (see the module docstring).
+
+    ``sample_rows(ts, ks, rows, column)``, where an observer defines it, takes a block of logged
+    points of the compiled loop at once instead of one ``sample`` per point: ``ts``, ``ks`` their
+    times [s] and indices, ``rows`` (points x values) every instance's output buffer side by side,
+    ``column(buffer)`` the column where a channel's buffer starts. It must leave what ``sample``
+    per point would (the same messages in the same order, the same statistics).
+    """
+
+    sample_rows = None
 
     def start(self, run: RunInfo) -> None: ...
     def sample(self, t: float, k: int) -> None: ...

@@ -3,14 +3,27 @@
 Both encodings of :mod:`.mcap_log`: a ``cdr`` channel's messages are joined and read as one
 float64 array (the payload after the 4-byte header, ``1 + n`` doubles per message) and named by
 the channel's ``fields`` metadata; a ``json`` channel is decoded message by message.
+
+Where every signal channel read is ``cdr`` and the file is chunked (ours always are), the
+messages are not decoded one by one through the mcap reader (some 10 us each): each chunk listed
+in the summary's chunk index is read, decompressed and CRC-checked, its records are walked by
+their (opcode, length) framing -- the MCAP specification's record layout -- and each channel's
+payloads are gathered with one numpy index per chunk (:func:`_cdr_by_chunk`). The mcap library
+still reads the file's structure (summary, channels, chunk index).
 """
 from __future__ import annotations
 
+import io
 import json
+import struct
+import zlib
 from pathlib import Path
 
 import numpy as np
+import zstandard
+from mcap.data_stream import ReadDataStream
 from mcap.reader import make_reader
+from mcap.records import Chunk
 
 from .errors import UserError
 from .mcap_log import CDR_HEADER
@@ -72,11 +85,89 @@ def _cdr_arrays(channel, payloads: list[bytes]) -> dict[str, np.ndarray]:
     return {n: arr[:, i].copy() for i, n in enumerate(fields)}
 
 
+_FRAME = struct.Struct("<BQ")             # record opcode, content length
+_CHANNEL_ID = struct.Struct("<H")
+MESSAGE = 0x05                            # the opcode of a Message record
+MESSAGE_HEAD = 2 + 4 + 8 + 8              # channel id, sequence, log time, publish time
+
+
+def _chunk_data(raw: bytes) -> bytes:
+    """The uncompressed records of one Chunk record (``raw``: opcode, length, content), CRC-checked."""
+    chunk = Chunk.read(ReadDataStream(io.BytesIO(raw[9:])))
+    if chunk.compression == "zstd":
+        data = zstandard.ZstdDecompressor().decompress(chunk.data, max_output_size=chunk.uncompressed_size)
+    elif chunk.compression == "":
+        data = chunk.data
+    else:
+        raise ValueError(f"chunk compression {chunk.compression!r} (ours write zstd)")
+    if chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
+        raise ValueError("chunk CRC mismatch")
+    return data
+
+
+def _cdr_by_chunk(f, summary, channels: dict) -> dict[str, dict[str, np.ndarray]]:
+    """{topic: {field: array}} of the cdr ``channels`` (id -> channel), chunk by chunk in file order."""
+    size = {cid: 4 + 8 * len(_cdr_fields(ch)) for cid, ch in channels.items()}
+    parts: dict[int, list[np.ndarray]] = {cid: [] for cid in channels}
+    header = np.frombuffer(CDR_HEADER, np.uint8)
+    for ci in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
+        if not any(cid in channels for cid in ci.message_index_offsets):
+            continue
+        f.seek(ci.chunk_start_offset)
+        data = _chunk_data(f.read(ci.chunk_length))
+        starts: dict[int, list[int]] = {cid: [] for cid in channels}
+        pos, end = 0, len(data)
+        frame, chan = _FRAME.unpack_from, _CHANNEL_ID.unpack_from
+        while pos < end:
+            op, n = frame(data, pos)
+            if op == MESSAGE:
+                cid = chan(data, pos + 9)[0]
+                st = starts.get(cid)
+                if st is not None:
+                    if n != MESSAGE_HEAD + size[cid]:
+                        raise ValueError(f"channel {channels[cid].topic}: a message is not {size[cid]} bytes of CDR")
+                    st.append(pos + 9 + MESSAGE_HEAD)
+            pos += 9 + n
+        if pos != end:
+            raise ValueError("a chunk's records overrun it")
+        buf = np.frombuffer(data, np.uint8)
+        for cid, st in starts.items():
+            if st:
+                rows = buf[np.asarray(st)[:, None] + np.arange(size[cid])]
+                if np.any(rows[:, :4] != header):
+                    raise ValueError(f"channel {channels[cid].topic}: a message is not little-endian CDR")
+                parts[cid].append(rows[:, 4:].copy().view("<f8"))
+    out = {}
+    for cid, ch in channels.items():
+        if parts[cid]:                  # (a channel without messages is absent, as in the message path)
+            arr = np.concatenate(parts[cid])
+            out[ch.topic] = {n: arr[:, i].copy() for i, n in enumerate(_cdr_fields(ch))}
+    return out
+
+
+def _read_by_chunk(path: Path, topics: list[str] | None) -> dict[str, dict[str, np.ndarray]] | None:
+    """The signals through :func:`_cdr_by_chunk`, or None where it does not apply (a json channel,
+    an unchunked file)."""
+    with open(path, "rb") as f:
+        summary = _reader(f, path).get_summary()
+        chans = {cid: ch for cid, ch in summary.channels.items()
+                 if ch.topic != "/events" and (topics is None or ch.topic in topics)}
+        if not summary.chunk_indexes or any(ch.message_encoding != "cdr" for ch in chans.values()):
+            return None
+        try:
+            return _cdr_by_chunk(f, summary, chans)
+        except Exception as e:          # any record that does not parse: a damaged file, one line
+            raise _damaged(path, e) from None
+
+
 def read_signals(path: Path | str, topics: list[str] | None = None) -> dict[str, dict[str, np.ndarray]]:
     """{topic: {field: array}} of every signal channel except /events ("t" included), or of ``topics``."""
     path = Path(path)
     if not path.is_file():
         raise UserError(f"MCAP file not found: {path}")
+    out = _read_by_chunk(path, topics)
+    if out is not None:
+        return _time_ordered(out)
     data: dict[str, dict[str, list]] = {}
     cdr: dict[str, tuple] = {}
     for channel, msg in _messages(path, topics, ordered=False):
@@ -96,6 +187,10 @@ def read_signals(path: Path | str, topics: list[str] | None = None) -> dict[str,
         out.update({t: _cdr_arrays(channel, payloads) for t, (channel, payloads) in cdr.items()})
     except ValueError as e:
         raise _damaged(path, e) from None
+    return _time_ordered(out)
+
+
+def _time_ordered(out: dict[str, dict[str, np.ndarray]]) -> dict[str, dict[str, np.ndarray]]:
     for sig in out.values():            # read in file order: our files are in time order, others may not be
         t = sig.get("t")
         if t is not None and np.any(np.diff(t) < 0):

@@ -100,17 +100,22 @@ class RunConfig:
     limits: dict[str, float] = field(default_factory=dict)      # pattern -> bound on |value|
 
 
+def read_toml(file: Path, what: str) -> dict:
+    """The TOML document ``file`` (a ``what`` file: "run", "sweep"); a missing file or malformed
+    TOML is one :class:`UserError` line."""
+    if not file.is_file():
+        raise UserError(f"{what} file not found: {file}")
+    try:
+        return tomllib.loads(file.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise UserError(f"{file}: malformed TOML ({e})") from None
+
+
 def read_run(file: Path | str) -> RunConfig:
     """Parse and check ``file`` (see :mod:`.runfile_schema`); every problem is one
     :class:`UserError` line naming the file and the key."""
     file = Path(file)
-    if not file.is_file():
-        raise UserError(f"run file not found: {file}")
-    try:
-        d = tomllib.loads(file.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise UserError(f"{file}: malformed TOML ({e})") from None
-    doc = validate(d, str(file))
+    doc = validate(read_toml(file, "run"), str(file))
     events = []
     for e in doc.events:
         inst, var = e.target.split(".", 1)

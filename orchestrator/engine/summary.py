@@ -9,6 +9,8 @@ from __future__ import annotations
 import sys
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from .observer import Observer, RunInfo, RunResult
 
 
@@ -56,6 +58,20 @@ class StatsObserver(Observer):
         for buf, tr in self._tracked:
             self.stats.update(tr, buf)
         self.stats.samples += 1
+
+    def sample_rows(self, ts, ks, rows, column) -> None:
+        """A block of points at once: the same peaks, and the same sums of the logging interval."""
+        st = self.stats
+        for buf, tr in self._tracked:
+            c0 = column(buf)
+            for i, kind, key in tr:
+                col = rows[:, c0 + i]
+                if kind == "peak":
+                    st.peak[key] = max(st.peak[key], float(np.max(np.abs(col))))
+                else:
+                    for _ in range(int(np.count_nonzero(col >= 0.5))):
+                        st.sat_time[key] += st.dt_log        # added one by one, as per point
+        st.samples += len(ts)
 
 
 class Progress(Observer):

@@ -1,0 +1,115 @@
+"""Run a sweep on Dask: a LocalCluster of processes by default, or an existing scheduler.
+
+The client loads the base system once (building our FMUs into the cache as a run would) and
+ships the FMU files' bytes to every worker once (``Client.scatter(..., broadcast=True)``); each
+point then runs in a worker process with fresh FMU instances of those files (worker reuse with
+clean instances: no rebuild, no process start per point; measured in benchmarks/sweep_speed.py).
+Finished rows go to the journal as they arrive, with a progress bar and ETA; Ctrl-C cancels the
+rest, and the table of the finished points is written either way. A re-run resumes.
+"""
+from __future__ import annotations
+
+import os
+import sys
+import time
+from pathlib import Path
+
+from ..amb.extensions import amb_extensions
+from ..engine.run import load
+from .pictures import GAIN, axes_of, gain_boundary, stability_map
+from .point import configure, run_point
+from .spec import Sweep
+from .table import Results
+
+
+def system_fmus(sweep: Sweep) -> dict[str, tuple[str, bytes]]:
+    """{instance: (file name, bytes)} of the FMUs the base run's system uses (ours built if needed)."""
+    cfg = configure(sweep.run, sweep.points[0] if sweep.points else {})
+    cfg.native = cfg.native or sweep.native
+    sim = load(cfg, extensions=amb_extensions(quiet=False))
+    try:
+        return {n: (i.path.name, i.path.read_bytes()) for n, i in sim.system.instances.items()}
+    finally:
+        sim.system.close()
+
+
+def run_sweep(sweep: Sweep, out: Path | str, scheduler: str | None = None, workers: int | None = None,
+              progress: bool = True) -> dict:
+    """Run the points of ``sweep`` not yet in ``out``'s journal; returns counts and the table's paths."""
+    from dask.distributed import Client, LocalCluster, as_completed
+    results = Results(out, sweep)
+    done = results.finished()
+    todo = [i for i in range(len(sweep.points)) if i not in done]
+    summary = {"points": len(sweep.points), "resumed": len(done), "run": 0, "interrupted": False}
+    if todo:
+        fmus = system_fmus(sweep)
+        mcap_dir = None
+        if sweep.keep_mcap != "none":
+            mcap_dir = results.folder / "mcap"
+            mcap_dir.mkdir(exist_ok=True)
+        cluster = None
+        t0 = time.perf_counter()
+        if scheduler:
+            client = Client(scheduler)
+        else:
+            n = workers or len(os.sched_getaffinity(0))
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
+            client = Client(cluster)
+        futures = []
+        try:
+            shipped = client.scatter(fmus, broadcast=True)
+            t1 = time.perf_counter()
+            futures = [client.submit(run_point, str(sweep.run), i, sweep.points[i], sweep.peak, sweep.saturation_time,
+                                     shipped, str(mcap_dir) if mcap_dir and sweep.may_keep(i) else None,
+                                     key=f"point-{sweep.digest}-{i}", pure=False)
+                       for i in todo]
+            bar = None
+            if progress:
+                from tqdm import tqdm
+                bar = tqdm(total=len(sweep.points), initial=len(done), unit="point", file=sys.stderr,
+                           dynamic_ncols=True)
+            try:
+                for fut in as_completed(futures):
+                    try:
+                        row = fut.result()
+                    except Exception as e:          # the worker process died (KilledWorker) or the task broke
+                        i = int(fut.key.rsplit("-", 1)[1])
+                        row = {"index": i, **sweep.points[i], "status": "failed",
+                               "reason": f"{type(e).__name__}: {' '.join(str(e).split())}", "wall_time": 0.0}
+                    _keep_or_drop(sweep, row, mcap_dir)
+                    results.append(row)
+                    summary["run"] += 1
+                    if bar is not None:
+                        bar.update(1)
+            finally:
+                if bar is not None:
+                    bar.close()
+                summary["start_seconds"], summary["points_seconds"] = t1 - t0, time.perf_counter() - t1
+        except KeyboardInterrupt:
+            summary["interrupted"] = True
+            client.cancel(futures)
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    rows = results.finished()
+    summary["status"] = {s: sum(1 for r in rows.values() if r["status"] == s) for s in ("ok", "diverged", "failed")}
+    summary["finished"] = len(rows)
+    summary["parquet"], summary["csv"] = (str(p) for p in results.write_table())
+    summary["picture"] = None
+    table = [r for _, r in sorted(rows.items())]
+    axes = axes_of(sweep.names, table)
+    if axes:
+        boundary = gain_boundary(sweep.run) if GAIN in axes else None
+        summary["picture"] = str(stability_map(table, *axes, results.folder / "stability_map.png",
+                                               title=f"{sweep.file.stem}: {len(table)} points", boundary=boundary))
+    return summary
+
+
+def _keep_or_drop(sweep: Sweep, row: dict, mcap_dir: Path | None) -> None:
+    if mcap_dir is None:
+        return
+    f = mcap_dir / f"point_{row['index']}.mcap"
+    if f.exists() and not sweep.keep(row["index"], row["status"]):
+        f.unlink()
+    row["mcap"] = str(f) if f.exists() else ""

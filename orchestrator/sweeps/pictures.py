@@ -1,0 +1,74 @@
+"""The stability map of a sweep over two parameters: each point coloured by its verdict.
+
+Recovered (``ok``) green, ``diverged`` red, ``failed`` grey (a sweep over one parameter: its
+verdicts over the largest peak displacement of each point); where one axis is the loop gain
+(``controller.gain``) and the base run's loop can be analysed, the analysis' gain range at zero
+speed (the linear stability boundary, :func:`components.analysis.margins.gain_range`) is drawn
+over it as dashed lines.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+COLOURS = {"ok": "tab:green", "diverged": "tab:red", "failed": "tab:grey"}
+GAIN = "controller.gain"
+
+
+PEAK = "largest peak"
+
+
+def axes_of(names: list[str], rows: list[dict]) -> tuple[str, str] | None:
+    """(x, y) of the map: the two swept names that take more than one value; with one, that name
+    and the largest of the point's ``peak.*`` figures (:data:`PEAK`, added to the rows); else None."""
+    varied = [n for n in names if len({r.get(n) for r in rows}) > 1]
+    if len(varied) == 2:
+        return varied[0], varied[1]
+    peaks = sorted({k for r in rows for k in r if k.startswith("peak.")})
+    if len(varied) == 1 and peaks:
+        for r in rows:
+            vals = [r[k] for k in peaks if r.get(k) is not None]
+            r[PEAK] = max(vals) if vals else None
+        return varied[0], PEAK
+    return None
+
+
+def gain_boundary(run: Path) -> tuple[float, float] | None:
+    """The analysis' gain range of the base run's loop at zero speed, or None if it has no such loop."""
+    from ...components.analysis.margins import gain_range
+    from ..amb.analyze import loop_from_run
+    from ..engine.errors import UserError
+    try:
+        loop, _, _ = loop_from_run(run)
+    except (UserError, ValueError, KeyError):
+        return None
+    return gain_range(loop, 0.0)
+
+
+def stability_map(rows: list[dict], x: str, y: str, out: Path | str, title: str = "",
+                  boundary: tuple[float, float] | None = None) -> Path:
+    """Draw the verdicts of ``rows`` over (x, y) into the PNG ``out``."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(7, 5))
+    for status, colour in COLOURS.items():
+        pts = [(r[x], r[y]) for r in rows if r["status"] == status and r.get(y) is not None]
+        if pts:
+            ax.scatter(*zip(*pts), s=60, c=colour, label=f"{status} ({len(pts)})", edgecolors="k", linewidths=0.5)
+    if boundary is not None and GAIN in (x, y):
+        draw = ax.axvline if x == GAIN else ax.axhline
+        for g in boundary:
+            draw(g, ls="--", c="k", lw=1)
+        ax.plot([], [], ls="--", c="k", lw=1, label=f"linear stability: gain {boundary[0]:.3g}-{boundary[1]:.3g}")
+    ax.set_xlabel(x)
+    ax.set_ylabel(y + (" [m], over the logged points" if y == PEAK else ""))
+    if y == PEAK:
+        ax.set_yscale("log")
+    ax.set_title(title or "stability map")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    out = Path(out)
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out

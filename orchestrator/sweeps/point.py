@@ -1,0 +1,134 @@
+"""One point of a sweep, as a Dask worker runs it: the base run with the point's values, the FMUs
+the client built (materialized once per worker process), the requested figures, one row.
+
+A point never raises: a run that stops on a limit or a non-finite output is ``diverged``, one
+whose FMU or input fails is ``failed`` with the one-line reason; the sweep goes on either way.
+"""
+from __future__ import annotations
+
+import fnmatch
+import hashlib
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..amb.extensions import amb_extensions
+from ..engine.errors import FmuFailure, OutputFailure, UserError
+from ..engine.mcap_log import McapRecorder
+from ..engine.observer import Observer
+from ..engine.run import load
+from ..engine.runfile import read_run
+from .spec import RUN_KEYS
+
+#: the FMU files of a sweep on this worker: digest -> {instance: path}
+_MATERIALIZED: dict[str, dict[str, Path]] = {}
+
+
+def materialize(fmus: dict[str, tuple[str, bytes]]) -> dict[str, Path]:
+    """{instance: local path} of the sweep's FMUs ({instance: (file name, bytes)} from the client),
+    written once per process into a temporary folder."""
+    h = hashlib.sha256()
+    for inst in sorted(fmus):
+        h.update(inst.encode() + fmus[inst][0].encode() + hashlib.sha256(fmus[inst][1]).digest())
+    key = h.hexdigest()[:16]
+    if key not in _MATERIALIZED:
+        d = Path(tempfile.mkdtemp(prefix=f"amb-cosim-sweep-{key}-"))
+        paths = {}
+        for inst, (name, data) in fmus.items():
+            p = d / inst / name
+            p.parent.mkdir(parents=True, exist_ok=True)
+            p.write_bytes(data)
+            paths[inst] = p
+        _MATERIALIZED[key] = paths
+    return _MATERIALIZED[key]
+
+
+def configure(run: Path, values: dict):
+    """The base run's configuration with a point's values set (run-file keys or instance.parameter)."""
+    cfg = read_run(run)
+    for name, v in values.items():
+        if name in RUN_KEYS:
+            setattr(cfg, name, RUN_KEYS[name](v))
+        else:
+            inst, par = name.split(".", 1)
+            cfg.parameters.setdefault(inst, {})[par] = v
+    return cfg
+
+
+class Figures(Observer):
+    """Peak |x| and saturation time of the outputs matching the sweep's patterns, over the logged points."""
+
+    def __init__(self, peak: list[str], saturation: list[str]):
+        self.patterns = {"peak": peak, "saturation_time": saturation}
+
+    def start(self, run) -> None:
+        self.dt = run.log_interval
+        self.cols = []                      # (kind, column name, buffer, index)
+        for ch in run.channels:
+            for name, idx in zip(ch.names, ch.index):
+                full = f"{ch.instance}.{name}"
+                for kind, pats in self.patterns.items():
+                    if any(fnmatch.fnmatchcase(full, p) for p in pats):
+                        self.cols.append((kind, f"{kind}.{full}", ch.buffer, idx))
+        self.values = {c: 0.0 for _, c, _, _ in self.cols}
+
+    def sample(self, t, k) -> None:
+        v = self.values
+        for kind, c, buf, i in self.cols:
+            x = buf[i]
+            if kind == "peak":
+                v[c] = max(v[c], abs(x))
+            elif x >= 0.5:
+                v[c] += self.dt
+
+    def sample_rows(self, ts, ks, rows, column) -> None:
+        v = self.values
+        for kind, c, buf, i in self.cols:
+            col = rows[:, column(buf) + i]
+            if kind == "peak":
+                v[c] = max(v[c], float(np.max(np.abs(col))))
+            else:
+                for _ in range(int(np.count_nonzero(col >= 0.5))):
+                    v[c] += self.dt         # one by one, as per point
+
+
+def log_patterns(patterns: list[str]) -> dict[str, list[str]]:
+    """{instance: [variable patterns]} of ``instance.variable`` patterns (the run logs only these)."""
+    out: dict[str, list[str]] = {}
+    for p in patterns:
+        inst, _, var = p.partition(".")
+        out.setdefault(inst, []).append(var or "*")
+    return out
+
+
+def run_point(run: str, index: int, values: dict, peak: list[str], saturation: list[str],
+              fmus: dict[str, tuple[str, bytes]], mcap_dir: str | None) -> dict:
+    """The row of one point: index, values, status, reason, wall time [s], the figures, and the
+    MCAP file (if ``mcap_dir``: written there as ``point_<index>.mcap``)."""
+    row = {"index": index, **values, "status": "ok", "reason": "", "wall_time": 0.0}
+    t0 = time.perf_counter()
+    mcap = Path(mcap_dir) / f"point_{index}.mcap" if mcap_dir else None
+    try:
+        cfg = configure(Path(run), values)
+        if peak or saturation:
+            cfg.log_variables = log_patterns(peak + saturation)
+        figures = Figures(peak, saturation)
+        sim = load(cfg, swap=materialize(fmus), extensions=amb_extensions())
+        try:
+            observers = [figures] + ([McapRecorder(mcap, encoding=cfg.log_encoding)] if mcap else [])
+            res = sim.run(observers)
+        finally:
+            sim.system.close()
+        row.update(figures.values)
+        if res.status == "diverged":
+            row["status"], row["reason"] = "diverged", res.message
+        elif res.status != "ok":
+            row["status"], row["reason"] = "failed", res.message
+    except (UserError, FmuFailure, OutputFailure, RuntimeError, ValueError, OSError) as e:
+        row["status"], row["reason"] = "failed", " ".join(str(e).split())
+    row["wall_time"] = time.perf_counter() - t0
+    row["worker_pid"] = os.getpid()
+    return row

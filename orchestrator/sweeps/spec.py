@@ -1,0 +1,181 @@
+"""A sweep file (TOML): the base run, how the points are drawn, what each point reports.
+
+::
+
+    run = "hammer.toml"                  # the base run file, relative to this file
+    mode = "grid"                        # grid | random | latin (random and latin: n and seed)
+    native = false                       # true: our native (C) FMUs where they exist
+    n = 200
+    seed = 1
+    [parameters]                         # FMU parameters (instance.parameter) or run-file values
+    "controller.gain" = [0.3, 0.45, 1.0, 2.5, 3.4]          # values
+    "actuator.V_max" = { from = 75.0, to = 150.0, n = 4 }   # grid: n values from..to; else uniform
+    "stop_time" = [0.05]
+    [outputs]
+    peak = ["rotor.y_*"]                 # max |x| over the logged points of each matching output
+    saturation_time = ["actuator.sat_*"] # logged time with the flag >= 0.5 [s]
+    [record]
+    keep_mcap = "failed"                 # none | failed | all | a list of point indices
+
+Grid points are the Cartesian product in the order the parameters are listed (the last varies
+fastest); random points draw each parameter uniformly (a range) or uniformly among its values
+(a list) with numpy's generator of ``seed``; latin points are a Latin hypercube (scipy's
+``qmc.LatinHypercube`` of ``seed``) over the ranges, values lists taken by equal-width strata.
+Every problem is one :class:`UserError` line naming the file and the key.
+"""
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from ..engine.errors import UserError
+from ..engine.runfile import read_toml
+
+#: run-file values a sweep may set by name (the rest are instance.parameter)
+RUN_KEYS = {"stop_time": float, "step": float, "start_time": float, "start": str, "coupling": str}
+
+
+class _Table(BaseModel):
+    model_config = ConfigDict(strict=True, extra="forbid", frozen=True, populate_by_name=True)
+
+
+class Range(_Table):
+    from_: float = Field(alias="from", allow_inf_nan=False)
+    to: float = Field(allow_inf_nan=False)
+    n: int | None = Field(default=None, ge=1)
+
+
+Values = Annotated[list[bool | int | float | str], Field(min_length=1)]
+
+
+class Outputs(_Table):
+    peak: list[str] = []
+    saturation_time: list[str] = []
+
+
+class Record(_Table):
+    keep_mcap: Literal["none", "failed", "all"] | list[Annotated[int, Field(ge=0)]] = "none"
+
+
+class SweepDoc(_Table):
+    run: Annotated[str, Field(min_length=1)]
+    mode: Literal["grid", "random", "latin"] = "grid"
+    native: bool = False
+    n: int | None = Field(default=None, ge=1)
+    seed: int = 0
+    parameters: Annotated[dict[str, Values | Range], Field(min_length=1)]
+    outputs: Outputs = Outputs()
+    record: Record = Record()
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        for name in self.parameters:
+            if name not in RUN_KEYS and "." not in name:
+                raise ValueError(f"parameters: {name!r} is neither instance.parameter nor a run-file value "
+                                 f"({', '.join(RUN_KEYS)})")
+        if self.mode == "grid":
+            for name, p in self.parameters.items():
+                if isinstance(p, Range) and p.n is None:
+                    raise ValueError(f"parameters.{name}: a grid range needs n")
+            if self.n is not None:
+                raise ValueError("n is for mode = 'random' or 'latin' (a grid has as many points as its product)")
+        elif self.n is None:
+            raise ValueError(f"mode = {self.mode!r} needs n (the number of points)")
+        return self
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A checked sweep file: the base run file, the points (index -> {name: value}), the outputs."""
+
+    file: Path
+    run: Path
+    names: list[str]
+    points: list[dict]
+    peak: list[str]
+    saturation_time: list[str]
+    keep_mcap: str | frozenset
+    native: bool = False
+
+    @property
+    def digest(self) -> str:
+        """12 hex digits over what decides the results: the base run file and the points."""
+        h = hashlib.sha256(self.run.read_bytes())
+        h.update(json.dumps([self.points, self.peak, self.saturation_time, self.native], sort_keys=True).encode())
+        return h.hexdigest()[:12]
+
+    def may_keep(self, index: int) -> bool:
+        """Whether point ``index`` records an MCAP at all (kept or not after its status is known)."""
+        return self.keep_mcap in ("all", "failed") or (isinstance(self.keep_mcap, frozenset) and index in self.keep_mcap)
+
+    def keep(self, index: int, status: str) -> bool:
+        """Whether point ``index``'s MCAP is kept."""
+        if isinstance(self.keep_mcap, frozenset):
+            return index in self.keep_mcap
+        return self.keep_mcap == "all" or (self.keep_mcap == "failed" and status != "ok")
+
+
+def _grid(doc: SweepDoc) -> list[dict]:
+    axes = []
+    for p in doc.parameters.values():
+        axes.append(list(np.linspace(p.from_, p.to, p.n)) if isinstance(p, Range) else list(p))
+    names = list(doc.parameters)
+    return [{n: _plain(v) for n, v in zip(names, combo)} for combo in itertools.product(*axes)]
+
+
+def _sampled(doc: SweepDoc) -> list[dict]:
+    """random: independent uniform draws; latin: a Latin hypercube, one stratum per point."""
+    names = list(doc.parameters)
+    if doc.mode == "random":
+        u = np.random.default_rng(doc.seed).random((doc.n, len(names)))
+    else:
+        from scipy.stats import qmc
+        u = qmc.LatinHypercube(d=len(names), seed=doc.seed).random(doc.n)
+    points = []
+    for row in u:
+        pt = {}
+        for name, x in zip(names, row):
+            p = doc.parameters[name]
+            pt[name] = _plain(p.from_ + (p.to - p.from_) * x) if isinstance(p, Range) else \
+                _plain(p[min(int(x * len(p)), len(p) - 1)])
+        points.append(pt)
+    return points
+
+
+def _plain(v):
+    """A JSON/TOML-friendly Python scalar (numpy floats become floats)."""
+    return float(v) if isinstance(v, (float, np.floating)) else v
+
+
+def read_sweep(file: Path | str) -> Sweep:
+    """Parse and check a sweep file; its points drawn."""
+    file = Path(file)
+    d = read_toml(file, "sweep")
+    try:
+        doc = SweepDoc.model_validate(d)
+    except ValidationError as e:
+        err = e.errors()[0]
+        where = ".".join(str(x) for x in err["loc"])
+        raise UserError(f"{file}: {where}: {err['msg']}") from None
+    run = (file.parent / doc.run).resolve()
+    if not run.is_file():
+        raise UserError(f"{file}: run = {doc.run!r}: {run} does not exist")
+    for name, p in doc.parameters.items():
+        kind = RUN_KEYS.get(name)
+        vals = [p.from_, p.to] if isinstance(p, Range) else p
+        if kind is float and not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                                     for v in vals):
+            raise UserError(f"{file}: parameters.{name}: must be numbers")
+    points = _grid(doc) if doc.mode == "grid" else _sampled(doc)
+    keep = doc.record.keep_mcap
+    return Sweep(file=file, run=run, names=list(doc.parameters), points=points, peak=list(doc.outputs.peak),
+                 saturation_time=list(doc.outputs.saturation_time),
+                 keep_mcap=frozenset(keep) if isinstance(keep, list) else keep, native=doc.native)

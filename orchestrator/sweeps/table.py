@@ -1,0 +1,68 @@
+"""A sweep's results folder: the journal of finished points and the results table.
+
+``points.jsonl`` gets one line per finished point as it arrives (flushed and synced), so a
+killed sweep loses no finished point; ``sweep.json`` names the sweep (its digest) so a re-run
+with the same file resumes from the journal and a different sweep is refused. ``results.parquet``
+and ``results.csv`` are written from the journal, one row per point in index order (pyarrow).
+"""
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+from ..engine.errors import UserError
+from .spec import Sweep
+
+STATUS_COLUMNS = ("index", "status", "reason", "wall_time")
+
+
+class Results:
+    """The results folder of one sweep."""
+
+    def __init__(self, folder: Path | str, sweep: Sweep):
+        self.folder = Path(folder)
+        self.sweep = sweep
+        self.journal = self.folder / "points.jsonl"
+        self.folder.mkdir(parents=True, exist_ok=True)
+        ident = self.folder / "sweep.json"
+        me = {"sweep": str(sweep.file), "digest": sweep.digest, "points": len(sweep.points)}
+        if ident.is_file():
+            other = json.loads(ident.read_text())
+            if other.get("digest") != sweep.digest:
+                raise UserError(f"{self.folder} holds the results of another sweep ({other.get('sweep')}, digest "
+                                f"{other.get('digest')}; this one: {sweep.digest}): choose another -o folder")
+        else:
+            ident.write_text(json.dumps(me, indent=1) + "\n")
+
+    def finished(self) -> dict[int, dict]:
+        """The rows already in the journal, by point index (a torn last line is ignored)."""
+        rows = {}
+        if self.journal.is_file():
+            for line in self.journal.read_text().splitlines():
+                try:
+                    row = json.loads(line)
+                except json.JSONDecodeError:
+                    continue                    # the line a killed sweep was writing
+                rows[int(row["index"])] = row
+        return rows
+
+    def append(self, row: dict) -> None:
+        with open(self.journal, "a") as f:
+            f.write(json.dumps(row) + "\n")
+            f.flush()
+            os.fsync(f.fileno())
+
+    def write_table(self) -> tuple[Path, Path]:
+        """results.parquet and results.csv of every finished point, in index order."""
+        import pyarrow as pa
+        import pyarrow.csv as pacsv
+        import pyarrow.parquet as pq
+        rows = [r for _, r in sorted(self.finished().items())]
+        names = [n for n in self.sweep.names]
+        figures = sorted({k for r in rows for k in r} - set(STATUS_COLUMNS) - set(names) - {"worker_pid"})
+        columns = ["index", *names, "status", "reason", "wall_time", *figures]
+        table = pa.table({c: [r.get(c) for r in rows] for c in columns})
+        pq.write_table(table, self.folder / "results.parquet")
+        pacsv.write_csv(table, self.folder / "results.csv")
+        return self.folder / "results.parquet", self.folder / "results.csv"

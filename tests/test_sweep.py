@@ -1,0 +1,144 @@
+"""Robustness sweeps on Dask (`amb-cosim sweep`): the shipped gain sweep's verdicts against the
+analysis' gain range, its rows against single runs of the same points, a killed sweep that
+resumes to the same table, a failing point that is one row, the point generators."""
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+from amb_cosim.models import SHIPPED
+from amb_cosim.orchestrator.engine.readback import read_signals
+from amb_cosim.orchestrator.sweeps.spec import read_sweep
+from conftest import cli
+
+GAIN = SHIPPED / "sweeps" / "gain.toml"
+VOLATILE = ("wall_time", "mcap")            # what differs between two runs of the same point
+
+
+def table(folder: Path) -> list[dict]:
+    return pq.read_table(folder / "results.parquet").to_pylist()
+
+
+@pytest.fixture(scope="module")
+def gain_sweep(tmp_path_factory, fmu_cache):
+    out = tmp_path_factory.mktemp("gain")
+    r = cli("sweep", str(GAIN), "-o", str(out), "--workers", "2", "-q")
+    assert r.returncode == 0, r.stderr
+    return out, table(out)
+
+
+@pytest.mark.slow
+def test_gain_sweep_verdicts_agree_with_the_gain_range(gain_sweep):
+    """Linear actuator, hammer of 2.5 N s, 0.1 s: a point recovers exactly when its gain lies in
+    the analysis' gain range at zero speed (0.35-3.11 for Eq 34): 0.30 and 3.4 diverge (the
+    clearance-multiple limit), 0.45, 1.0 and 2.5 recover."""
+    from amb_cosim.components.analysis.margins import gain_range
+    from amb_cosim.orchestrator.amb.analyze import loop_from_run
+    loop, _, _ = loop_from_run(SHIPPED / "hammer.toml")
+    lo, hi = gain_range(loop, 0.0)
+    _, rows = gain_sweep
+    assert [r["controller.gain"] for r in rows] == [0.3, 0.45, 1.0, 2.5, 3.4]
+    for r in rows:
+        assert (r["status"] == "ok") == (lo < r["controller.gain"] < hi), (r, lo, hi)
+    assert [r["status"] for r in rows] == ["diverged", "ok", "ok", "ok", "diverged"]
+    assert all("limit reached: rotor.y_" in r["reason"] for r in rows if r["status"] == "diverged")
+    assert all(r["mcap"] for r in rows if r["status"] != "ok") and not any(r["mcap"] for r in rows if r["status"] == "ok")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("index", [1, 4])
+def test_rows_equal_single_runs(gain_sweep, tmp_path, index):
+    """A recovering and a diverging point run alone through `amb-cosim run`: the same status and
+    message, and peaks equal to the row's bit for bit."""
+    _, rows = gain_sweep
+    row = rows[index]
+    run = tmp_path / "single.toml"
+    base = (SHIPPED / "hammer.toml").read_text().replace('system = "system.ssd"', f'system = "{(SHIPPED / "system.ssd").as_posix()}"')
+    base = base.replace("stop_time = 0.3 ", "stop_time = 0.1 ").replace("linear = false", "linear = true")
+    base = base.replace("[parameters.actuator]", f"[parameters.controller]\ngain = {row['controller.gain']!r}\n\n[parameters.actuator]")
+    run.write_text(base)
+    out = tmp_path / "single.mcap"
+    r = cli("run", str(run), "-o", str(out), "-q")
+    assert r.returncode == (0 if row["status"] == "ok" else 1), r.stderr
+    if row["status"] != "ok":
+        assert row["reason"] in r.stderr
+    sig = read_signals(out)["/rotor"]
+    for c in ("1x", "2x", "1y", "2y"):
+        assert row[f"peak.rotor.y_{c}"] == float(np.max(np.abs(sig[f"y_{c}"])))
+
+
+@pytest.mark.slow
+def test_a_killed_sweep_resumes_to_the_same_table(gain_sweep, tmp_path):
+    """The gain sweep on one worker, killed (SIGKILL to the whole process group) after its first
+    finished point: the re-run runs only the rest, and the table equals the uninterrupted one's."""
+    out = tmp_path / "killed"
+    exe = Path(sys.executable).with_name("amb-cosim")
+    p = subprocess.Popen([str(exe), "sweep", str(GAIN), "-o", str(out), "--workers", "1", "-q"],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    journal = out / "points.jsonl"
+    deadline = time.time() + 300
+    while time.time() < deadline and not (journal.is_file() and journal.read_text().count("\n") >= 1):
+        time.sleep(0.05)
+    os.killpg(p.pid, signal.SIGKILL)
+    p.wait()
+    before = journal.read_text().count("\n")
+    assert 1 <= before < 5 and not (out / "results.parquet").exists()
+    r = cli("sweep", str(GAIN), "-o", str(out), "--workers", "1", "-q")
+    assert r.returncode == 0, r.stderr
+    assert f"({before} from an earlier run, {5 - before} run now)" in r.stdout
+    def strip(rows):
+        return [{k: v for k, v in x.items() if k not in VOLATILE} for x in rows]
+    assert strip(table(out)) == strip(gain_sweep[1])
+
+
+@pytest.mark.slow
+def test_a_failing_point_is_a_row_and_the_rest_complete(tmp_path, fmu_cache):
+    """An unknown controller design at one point: that row is `failed` with the FMU's reason; the
+    other points run; a second sweep into the same folder is refused in one line."""
+    sweep = tmp_path / "designs.toml"
+    sweep.write_text(f'run = "{(SHIPPED / "hammer.toml").as_posix()}"\n[parameters]\n"stop_time" = [0.02]\n'
+                     '"controller.design" = ["eq34", "nope", "eq34"]\n"controller.gain" = [1.0]\n')
+    out = tmp_path / "res"
+    r = cli("sweep", str(sweep), "-o", str(out), "--workers", "2", "-q")
+    assert r.returncode == 0, r.stderr
+    rows = table(out)
+    assert [x["status"] for x in rows] == ["ok", "failed", "ok"]
+    assert "unknown controller design 'nope'" in rows[1]["reason"] and "\n" not in rows[1]["reason"]
+    csv = (out / "results.csv").read_text().splitlines()
+    assert len(csv) == 4 and csv[0].startswith('"index","stop_time","controller.design","controller.gain","status"')
+    other = tmp_path / "other.toml"
+    other.write_text(sweep.read_text().replace("[1.0]", "[1.5]"))
+    r = cli("sweep", str(other), "-o", str(out), "-q")
+    assert r.returncode == 2 and "holds the results of another sweep" in r.stderr
+
+
+def test_point_generators(tmp_path):
+    """grid: the product in the order given (the last fastest), ranges as linspace; random: the
+    seed's draws inside the ranges; latin: one point per stratum of every range; bad files: one line."""
+    f = tmp_path / "s.toml"
+    f.write_text(f'run = "{(SHIPPED / "hammer.toml").as_posix()}"\n[parameters]\n"a.x" = [1, 2]\n'
+                 '"b.y" = { from = 0.0, to = 1.0, n = 3 }\n')
+    sw = read_sweep(f)
+    assert [(p["a.x"], p["b.y"]) for p in sw.points] == [(1, 0.0), (1, 0.5), (1, 1.0), (2, 0.0), (2, 0.5), (2, 1.0)]
+    f.write_text(f'run = "{(SHIPPED / "hammer.toml").as_posix()}"\nmode = "latin"\nn = 8\nseed = 3\n[parameters]\n'
+                 '"b.y" = { from = 10.0, to = 20.0 }\n"c.z" = ["p", "q"]\n')
+    sw = read_sweep(f)
+    y = sorted(p["b.y"] for p in sw.points)
+    assert len(y) == 8 and all(10 + 10 * k / 8 <= v < 10 + 10 * (k + 1) / 8 for k, v in enumerate(y))
+    assert sorted(p["c.z"] for p in sw.points) == ["p"] * 4 + ["q"] * 4
+    assert read_sweep(f).points == sw.points                               # the seed decides
+    f.write_text(f.read_text().replace('mode = "latin"', 'mode = "random"'))
+    r1 = read_sweep(f).points
+    assert all(10.0 <= p["b.y"] <= 20.0 for p in r1) and r1 != sw.points
+    from amb_cosim.orchestrator.engine.errors import UserError
+    for body, msg in (('[parameters]\n"x" = [1]\n', "neither instance.parameter"),
+                      ('mode = "random"\n[parameters]\n"a.b" = [1]\n', "needs n"),
+                      ('[parameters]\n"a.b" = { from = 0.0, to = 1.0 }\n', "needs n")):
+        f.write_text(f'run = "{(SHIPPED / "hammer.toml").as_posix()}"\n' + body)
+        with pytest.raises(UserError, match=msg):
+            read_sweep(f)
