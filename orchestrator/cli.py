@@ -107,8 +107,9 @@ def _sweep(a) -> int:
     print(f"points           {res['points']} ({res['resumed']} from an earlier run, {res['run']} run now)")
     print(f"finished         {res['finished']}: {st['ok']} ok, {st['diverged']} diverged, {st['failed']} failed")
     print(f"results          {res['parquet']}, {res['csv']}")
-    if res["picture"]:
-        print(f"picture          {res['picture']}")
+    for key in ("picture", "envelope"):
+        if res[key]:
+            print(f"picture          {res[key]}")
     if res["interrupted"]:
         print(f"amb-cosim: sweep interrupted: {res['finished']} of {res['points']} points finished; run the same "
               f"command again to resume", file=sys.stderr)

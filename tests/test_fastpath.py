@@ -109,8 +109,20 @@ def test_hammer_with_every_event_kind_is_the_same_in_both_loops(tmp_path, fmu_ca
                         "[log]\nevery = 3\n" + EVENTS)
     a, b = run_both(f, native=native)
     assert a[0].status == "ok"
-    assert_same(a, b, 0.45)         # the ramp (1-5 ms) and the sine (5-6.2 ms) vary: Python there
+    assert_same(a, b, 0.5)          # the ramp (1-5 ms) changes form at every point: Python there
     assert np.max(np.abs(b[1]["rotor"]["y_1x"])) > 1e-6
+
+
+def test_sines_that_never_end_run_compiled(tmp_path, fmu_cache):
+    """Fig 35's growing 500 Hz current disturbance (sines on both x channels without end, each
+    stage added on top of the ones before): the compiled loop evaluates the sines itself, in the
+    Python loop's order of operations, for every point after the first stage starts; the recordings
+    are the same bit for bit."""
+    a, b = run_both(LANTTO / "fig35_both_x.toml", native=True, stop_time=0.4)     # the first stages
+    assert a[0].status == "ok" and a[0].steps == 40000
+    assert_same(a, b, 0.95)
+    y = b[1]["rotor"]["p_1x"]
+    assert np.max(np.abs(y - y[0])) > 5e-6                       # the sines shake the rotor
 
 
 def test_multirate_and_jacobi(tmp_path, fmu_cache):
@@ -166,9 +178,10 @@ def test_recordings_and_summaries_are_the_same_in_both_loops(tmp_path, fmu_cache
     """A saturating hammer (Fig 33's medium impulse at 75 V, +120 % gain) recorded as a user runs
     it (the MCAP recorder and the statistics take the compiled loop's blocks at once, the flag
     events point by point): the same decoded signals, the same events, the same summary figures;
-    the json recording (point by point) too."""
+    the json recording (point by point) too; both files are in log-time order."""
     from amb_cosim.orchestrator.engine.readback import read_events, read_signals
     from amb_cosim.orchestrator.engine.run import run_config
+    from mcap.reader import make_reader
     out = {}
     for enc in ("cdr", "json"):
         for fast in (False, True):
@@ -177,6 +190,9 @@ def test_recordings_and_summaries_are_the_same_in_both_loops(tmp_path, fmu_cache
             mcap = tmp_path / f"{enc}_{fast}.mcap"
             summary, _ = run_config(cfg, mcap, extensions=amb_extensions(native=True), warn=None, fast_path=fast)
             out[enc, fast] = (summary, read_signals(mcap), read_events(mcap))
+            with open(mcap, "rb") as fh:            # events and data in log-time order in the file too
+                times = [m.log_time for _, _, m in make_reader(fh).iter_messages(log_time_order=False)]
+            assert times == sorted(times), (enc, fast)
     for enc in ("cdr", "json"):
         (sa, ga, ea), (sb, gb, eb) = out[enc, False], out[enc, True]
         assert sa["loop"].startswith("python") and sb["loop"] == "compiled"

@@ -36,7 +36,8 @@ def gain_sweep(tmp_path_factory, fmu_cache):
 def test_gain_sweep_verdicts_agree_with_the_gain_range(gain_sweep):
     """Linear actuator, hammer of 2.5 N s, 0.1 s: a point recovers exactly when its gain lies in
     the analysis' gain range at zero speed (0.35-3.11 for Eq 34): 0.30 and 3.4 diverge (the
-    clearance-multiple limit), 0.45, 1.0 and 2.5 recover."""
+    clearance-multiple limit), 0.45, 1.0 and 2.5 recover; the sweep's per-point analysis says the
+    same; the stability map and the sensitivity envelope are drawn."""
     from amb_cosim.components.analysis.margins import gain_range
     from amb_cosim.orchestrator.amb.analyze import loop_from_run
     loop, _, _ = loop_from_run(SHIPPED / "hammer.toml")
@@ -45,9 +46,18 @@ def test_gain_sweep_verdicts_agree_with_the_gain_range(gain_sweep):
     assert [r["controller.gain"] for r in rows] == [0.3, 0.45, 1.0, 2.5, 3.4]
     for r in rows:
         assert (r["status"] == "ok") == (lo < r["controller.gain"] < hi), (r, lo, hi)
+        # the sweep's own analysis of the point (its loop from the point's FMUs and values) agrees
+        assert r["analysis.stable_0Hz"] == (r["status"] == "ok")
+        assert (r["analysis.gain_min_0Hz"], r["analysis.gain_max_0Hz"]) == pytest.approx((lo, hi), rel=1e-9)
+        assert (r["analysis.zone_0Hz"] == "unstable") == (r["status"] != "ok")
+        if r["status"] == "ok":
+            assert 1.0 < r["analysis.S_peak_0Hz"] < 10.0
     assert [r["status"] for r in rows] == ["diverged", "ok", "ok", "ok", "diverged"]
     assert all("limit reached: rotor.y_" in r["reason"] for r in rows if r["status"] == "diverged")
     assert all(r["mcap"] for r in rows if r["status"] != "ok") and not any(r["mcap"] for r in rows if r["status"] == "ok")
+    folder, _ = gain_sweep
+    assert (folder / "stability_map.png").stat().st_size > 10_000
+    assert (folder / "sensitivity_envelope.png").stat().st_size > 10_000
 
 
 @pytest.mark.slow
@@ -94,6 +104,41 @@ def test_a_killed_sweep_resumes_to_the_same_table(gain_sweep, tmp_path):
     def strip(rows):
         return [{k: v for k, v in x.items() if k not in VOLATILE} for x in rows]
     assert strip(table(out)) == strip(gain_sweep[1])
+
+
+@pytest.mark.slow
+def test_ctrl_c_keeps_the_finished_rows_and_an_existing_scheduler_finishes(tmp_path, fmu_cache):
+    """SIGINT to the sweep's process group (a terminal's Ctrl-C) after the first row: exit 130,
+    the finished rows in the table, no worker left running, one line saying how to resume; the
+    rest then runs on an existing Dask scheduler (`--scheduler`) and completes the table."""
+    from dask.distributed import LocalCluster
+    out = tmp_path / "int"
+    exe = Path(sys.executable).with_name("amb-cosim")
+    p = subprocess.Popen([str(exe), "sweep", str(GAIN), "-o", str(out), "--workers", "1", "-q"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    journal = out / "points.jsonl"
+    deadline = time.time() + 300
+    while time.time() < deadline and not (journal.is_file() and journal.read_text().count("\n") >= 1):
+        time.sleep(0.05)
+    os.killpg(p.pid, signal.SIGINT)
+    _, stderr = p.communicate(timeout=120)
+    assert p.returncode == 130, stderr
+    assert "sweep interrupted" in stderr and "again to resume" in stderr and "Traceback" not in stderr
+    done = len(table(out))
+    assert 1 <= done < 5
+    def alive():                    # processes of that session still running (zombies are only unreaped)
+        ps = subprocess.run(["ps", "-o", "stat=", "-s", str(p.pid)], capture_output=True, text=True,
+                            check=False).stdout.split()
+        return [x for x in ps if not x.startswith("Z")]
+    deadline = time.time() + 15
+    while alive() and time.time() < deadline:
+        time.sleep(0.2)
+    assert alive() == []                                        # no worker process of that session left
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        r = cli("sweep", str(GAIN), "-o", str(out), "--scheduler", cluster.scheduler_address, "-q")
+    assert r.returncode == 0, r.stderr
+    assert f"({done} from an earlier run, {5 - done} run now)" in r.stdout
+    assert [x["status"] for x in table(out)] == ["diverged", "ok", "ok", "ok", "diverged"]
 
 
 @pytest.mark.slow

@@ -78,20 +78,23 @@ def _exported_design(ctl, dname: str) -> ControllerDesign:
     return ControllerDesign(name=dname, structure="ss", blocks=(), matrices=(A.reshape(n, n), B, -C, -D[np.ix_(po, pi)]))
 
 
-def loop_from_run(run: Path | str, fmi: int = 2, swap: dict[str, Path] | None = None) -> tuple[LinearLoop, float, dict]:
+def loop_from_run(run: Path | str, fmi: int = 2, swap: dict[str, Path] | None = None,
+                  parameters: dict[str, dict] | None = None) -> tuple[LinearLoop, float, dict]:
     """(loop, controller gain, description) for the system of a run file (or an ``.ssd``).
 
     The loop is built from what our rotor, actuator and controller FMUs of the system carry and
     the parameter values they run with (the ``.ssd`` bindings and the run file's
-    ``[parameters]`` applied to the real instances), so the analysis and the co-simulation
-    share every number.
+    ``[parameters]`` applied to the real instances, then ``parameters``: {instance: {name:
+    value}}, e.g. a sweep point's), so the analysis and the co-simulation share every number.
     """
     run = Path(run)
     if run.suffix in (".ssd", ".ssp"):             # a system file: its bindings only
         structure, overrides = read_ssd(run), {}
     else:
         cfg = read_run(run)
-        structure, overrides = read_ssd(cfg.system), cfg.parameters
+        structure, overrides = read_ssd(cfg.system), {k: dict(v) for k, v in cfg.parameters.items()}
+    for inst, vals in (parameters or {}).items():
+        overrides.setdefault(inst, {}).update(vals)
     system = System(structure, resolve=OurFmus(fmi), allow_loops=True, swap=swap)
     try:
         inst = system.instances

@@ -64,7 +64,7 @@ class InputManipulator:
 
     def next_change(self, t: float) -> float:
         """The first time after ``t`` where this input's manipulation may change form (an event
-        starting or ending); inf when none. An estimate: :meth:`constant_over` decides."""
+        starting or ending); inf when none. An estimate: :meth:`terms_over` decides."""
         times = []
         for e in self.events:
             a = e.args
@@ -77,11 +77,13 @@ class InputManipulator:
                 times.append(a["until"] - self.eps)
         return min((x for x in times if x > t), default=math.inf)
 
-    def constant_over(self, t0: float, t1: float) -> tuple[float, float] | None:
-        """(a, b) such that ``self(t, base) == a * base + b`` exactly for every t0 <= t <= t1 (a is 1
-        or 0), or None where the value varies in time there (an event starts or ends, a ramp or a
-        sine runs) or is not that form in floating point (two offsets on one input)."""
-        a, b, offsets = 1.0, 0.0, 0
+    def terms_over(self, t0: float, t1: float) -> list[tuple] | None:
+        """The manipulation as one program for every t0 <= t <= t1, or None where it changes form
+        there (an event starts or ends, a ramp runs). The program, applied in order to the base
+        value v, gives ``self(t, base)`` exactly (the same operations in the same order):
+        ("set", c): v = c; ("add", c): v += c; ("sine", amplitude, 2 pi f, time, phase [rad]):
+        v += amplitude * sin(2 pi f * (t - time) + phase)."""
+        terms = []
         for i, e in enumerate(self.events):
             x = e.args
             if t1 < e.time - self.eps:
@@ -94,23 +96,22 @@ class InputManipulator:
                     continue                            # over
                 if dt1 >= x["duration"] - self.eps:
                     return None                         # ends inside
-                if a == 1.0:
-                    if offsets:
-                        return None
-                    b, offsets = x["amplitude"], 1
-                else:
-                    b += x["amplitude"]
+                terms.append(("add", x["amplitude"]))
             elif e.kind == "step":
-                a, b, offsets = 0.0, x["value"], 0
+                terms = [("set", x["value"])]
             elif e.kind == "ramp":
                 v0 = x.get("from", self._ramp_from.get(i))
                 if v0 is None or dt0 / x["duration"] < 1.0:
                     return None                         # running (or never evaluated)
-                a, b, offsets = 0.0, v0 + (x["value"] - v0) * 1.0, 0
+                terms = [("set", v0 + (x["value"] - v0) * 1.0)]
             elif e.kind == "sine":
-                if "until" not in x or t0 < x["until"] - self.eps:
-                    return None
-        return a, b
+                if "until" in x and t0 >= x["until"] - self.eps:
+                    continue                            # over
+                if "until" in x and t1 >= x["until"] - self.eps:
+                    return None                         # ends inside
+                terms.append(("sine", x["amplitude"], 2 * math.pi * x["frequency"], e.time,
+                              math.radians(x.get("phase_deg", 0.0))))
+        return terms
 
 
 def active_at(e: Event, t: float, eps: float) -> bool:

@@ -6,8 +6,10 @@
  * are set and its outputs read (a non-finite output stops), then every due instance's late inputs
  * are set; the limits are checked; at a logged point (k % every == 0) every output buffer is
  * copied into the next row of `rows`; then every due instance steps doStep(t_k + offset,
- * multiple h). Inputs are dst[j] = a * (*src) + b (src NULL: b): copies, unit conversions, and
- * event manipulations that are constant over the block (the caller ends a block where they change).
+ * multiple h). Inputs are copies, unit conversions (a * src + b) and event manipulations: a program
+ * of terms (set, add, sine) applied to the unmanipulated value in the order and with the operations
+ * of events.py, so the values are the Python loop's bit for bit (the caller ends a block where a
+ * manipulation changes form).
  *
  * Returns 0 when every point ran, else what stopped it at point *k: 1 a set failed, 2 a get
  * failed, 3 a non-finite output, 4 a limit, 5 a doStep failed, 6 the rows are full (point *k not
@@ -22,10 +24,18 @@ typedef int (*SetReal)(void *, const unsigned *, size_t, const double *);
 typedef int (*GetReal)(void *, const unsigned *, size_t, double *);
 typedef int (*DoStep)(void *, double, double, int);
 
+typedef struct {                /* an event's term on a manipulated input (events.py terms_over) */
+    int kind;                   /* 0 set: v = c; 1 add: v += c; 2 sine: v += c sin(w (t - te) + ph) */
+    double c, w, te, ph;
+} Term;
+
 typedef struct {
     int j;
+    int mode;                   /* 0 copy: v = *src; 1 affine: v = a *src + b; 2 constant: v = b */
     const double *src;
     double a, b;
+    const Term *terms;          /* then these, in order (manipulated inputs) */
+    int nterms;
 } Op;
 
 typedef struct {
@@ -68,13 +78,20 @@ typedef struct {
     long rowlen;
 } Plan;
 
-static int apply(const Inst *in, const Batch *b, int nb, int *batch, int *status) {
+static int apply(const Inst *in, const Batch *b, int nb, double t, int *batch, int *status) {
     for (int i = 0; i < nb; i++) {
         *batch = i;
         const Batch *x = &b[i];
         for (int o = 0; o < x->nops; o++) {
             const Op *op = &x->ops[o];
-            x->values[op->j] = op->src ? op->a * *op->src + op->b : op->b;
+            double v = op->mode == 0 ? *op->src : op->mode == 1 ? op->a * *op->src + op->b : op->b;
+            for (int k = 0; k < op->nterms; k++) {
+                const Term *e = &op->terms[k];
+                if (e->kind == 0) v = e->c;
+                else if (e->kind == 1) v += e->c;
+                else v += e->c * sin(e->w * (t - e->te) + e->ph);
+            }
+            x->values[op->j] = v;
         }
         if (x->n) {
             int s = in->set(in->comp, x->vrs, x->n, x->values);
@@ -96,7 +113,7 @@ int fp_run(const Plan *p, long k0, long k1, long *k_out, int *who, int *batch, i
             const Inst *in = &p->inst[i];
             if (k % in->multiple) continue;
             *who = i;
-            if (!apply(in, in->early, in->nearly, batch, status)) { *nrows = rows; return 1; }
+            if (!apply(in, in->early, in->nearly, t, batch, status)) { *nrows = rows; return 1; }
             if (in->nout) {
                 int s = in->get(in->comp, in->out_vrs, in->nout, in->out);
                 double sum = 0.0;
@@ -109,7 +126,7 @@ int fp_run(const Plan *p, long k0, long k1, long *k_out, int *who, int *batch, i
             const Inst *in = &p->inst[i];
             if (k % in->multiple) continue;
             *who = i;
-            if (!apply(in, in->late, in->nlate, batch, status)) { *batch += in->nearly; *nrows = rows; return 1; }
+            if (!apply(in, in->late, in->nlate, t, batch, status)) { *batch += in->nearly; *nrows = rows; return 1; }
         }
         for (int l = 0; l < p->nlimits; l++) {
             double x = *p->limits[l].x;

@@ -3,7 +3,8 @@
 The Python loop of :class:`~.master.Simulation` costs some 20 us per macro step in FFI calls
 and bookkeeping, more than native FMUs need to compute a step. Where nothing needs Python
 between two points -- no scheduled event or parameter change, no input manipulation that varies,
-no algebraic loop to iterate -- :class:`FastPath` hands a block of points to ``fp_run``, which
+no algebraic loop to iterate; events may add impulses and sines -- :class:`FastPath` hands a
+block of points to ``fp_run``, which
 calls the FMUs' FMI 2.0 functions through their pointers with the same buffers, in the same
 order, with the same sample-and-hold and multirate rule, and checks the limits and finite outputs
 the same way. Logged points are copied into rows; after the block the observers sample each row
@@ -40,8 +41,18 @@ _lib: ctypes.CDLL | None = None
 _error: str | None = None
 
 
+class Term(ctypes.Structure):
+    _fields_ = [("kind", ctypes.c_int), ("c", ctypes.c_double), ("w", ctypes.c_double), ("te", ctypes.c_double),
+                ("ph", ctypes.c_double)]
+
+
 class Op(ctypes.Structure):
-    _fields_ = [("j", ctypes.c_int), ("src", ctypes.c_void_p), ("a", ctypes.c_double), ("b", ctypes.c_double)]
+    _fields_ = [("j", ctypes.c_int), ("mode", ctypes.c_int), ("src", ctypes.c_void_p), ("a", ctypes.c_double),
+                ("b", ctypes.c_double), ("terms", ctypes.c_void_p), ("nterms", ctypes.c_int)]
+
+
+COPY, AFFINE, CONSTANT = 0, 1, 2
+TERM_KINDS = {"set": 0, "add": 1, "sine": 2}
 
 
 class Batch(ctypes.Structure):
@@ -132,6 +143,7 @@ class FastPath:
         self.t0, self.h, self.every = t0, h, every
         self._keep = []                 # every ctypes array the C structures point into
         self._manipulated = []          # (ops array, index, source address or None, base, manipulator)
+        self._terms = {}                # (id of an ops array, index) -> the op's current Term array
         insts = (Inst * len(plan.instances))()
         self.rowlen = 0
         for i, p in enumerate(plan.instances):
@@ -185,12 +197,12 @@ class FastPath:
             return None, 0
         arr = (Batch * len(batches))()
         for i, b in enumerate(batches):
-            ops = [Op(j, _address(src, si), 1.0, 0.0) for j, src, si in b._copies]
-            ops += [Op(j, _address(src, si), a, c) for j, src, si, a, c in b._converted]
+            ops = [Op(j, COPY, _address(src, si), 1.0, 0.0, None, 0) for j, src, si in b._copies]
+            ops += [Op(j, AFFINE, _address(src, si), a, c, None, 0) for j, src, si, a, c in b._converted]
             manipulated = []
             for j, src, si, base, m in b._manipulated:
                 manipulated.append((len(ops), _address(src, si) if src is not None else None, base, m))
-                ops.append(Op(j, None, 1.0, 0.0))
+                ops.append(Op(j, CONSTANT, None, 0.0, base, None, 0))
             ops_arr = (Op * max(len(ops), 1))(*ops)
             self._manipulated += [(ops_arr, *x) for x in manipulated]
             arr[i] = Batch(ctypes.addressof(b.batch.vrs), b.batch.n, ctypes.addressof(b.batch.values),
@@ -203,37 +215,40 @@ class FastPath:
     def block_end(self, k: int, stop: int, next_event: float) -> int:
         """The end (exclusive) of the block that may start at point k: before ``stop``, before the
         first point at or after ``next_event`` (a scheduled event), within :data:`MAX_BLOCK`, and
-        while every manipulated input is constant; k when no block can start here."""
+        while every manipulated input keeps one program of terms; k when no block can start here."""
         k1 = min(stop, k + MAX_BLOCK, first_point_at(next_event, self.t0, self.h, k))
         if k1 <= k:
             return k
         t0, h = self.t0, self.h
         tk = t0 + k * h
         for ops, idx, src, base, m in self._manipulated:
-            if m.constant_over(tk, tk) is None:
-                return k                # varying at this very point (a ramp or a sine runs)
-            # the longest block [k, end) over which the manipulation keeps one form: up to the next
-            # change (an estimate), by bisection where that estimate is too long (the property is
-            # monotone: a sub-interval of a constant interval is constant)
+            if m.terms_over(tk, tk) is None:
+                return k                # changing form at this very point (a ramp runs)
+            # the longest block [k, end) over which the manipulation keeps one program: up to the
+            # next change (an estimate), by bisection where that estimate is too long (the property
+            # is monotone: a sub-interval of an interval with one program has that program)
             good, end = k + 1, min(k1, max(k + 1, first_point_at(m.next_change(tk), t0, h, k + 1)))
-            if m.constant_over(tk, t0 + (end - 1) * h) is None:
+            if m.terms_over(tk, t0 + (end - 1) * h) is None:
                 bad = end
                 while bad - good > 1:
                     mid = (good + bad) // 2
-                    if m.constant_over(tk, t0 + (mid - 1) * h) is None:
+                    if m.terms_over(tk, t0 + (mid - 1) * h) is None:
                         bad = mid
                     else:
                         good = mid
                 end = good
-            form = m.constant_over(tk, t0 + (end - 1) * h)
-            a, b = form                 # the input is a * (its unmanipulated value) + b over the block
-            op = ops[idx]
-            if a == 1.0 and src is not None:
-                op.src, op.a, op.b = src, 1.0, b
-            else:                       # a constant, or an unconnected input: its base plus the offset
-                op.src, op.a, op.b = None, 0.0, (base + b if a == 1.0 else b)
+            self._program(ops, idx, src, base, m.terms_over(tk, t0 + (end - 1) * h))
             k1 = end
         return k1
+
+    def _program(self, ops, idx: int, src, base: float, terms: list[tuple]) -> None:
+        """Set a manipulated input's op: its unmanipulated value (the connection, or the base),
+        then the terms."""
+        op = ops[idx]
+        op.mode, op.src, op.b = (COPY, src, 0.0) if src is not None else (CONSTANT, None, base)
+        arr = (Term * max(len(terms), 1))(*[Term(TERM_KINDS[t[0]], *t[1:]) for t in terms])
+        self._terms[id(ops), idx] = arr     # kept alive while the op points into it
+        op.terms, op.nterms = ctypes.addressof(arr), len(terms)
 
     def run(self, k0: int, k1: int, observers) -> None:
         """Run points k0 .. k1-1 and let ``observers`` sample their logged points; raise the Python

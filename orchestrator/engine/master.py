@@ -9,8 +9,8 @@ At every communication point t_k = t0 + k h:
 3. *observe*: observers record t_k (every ``log.every``-th point);
 4. *step*: every due instance does ``doStep(t_k, multiple h)`` with its inputs held.
 
-Blocks of points where nothing needs Python (no scheduled event, no varying input manipulation,
-no algebraic loop; FMI 2.0 FMUs exchanging Reals) run in the compiled loop of :mod:`.fastpath`,
+Blocks of points where nothing needs Python (no scheduled event, no input manipulation changing
+form -- a running ramp, an event starting or ending --, no algebraic loop; FMI 2.0 FMUs exchanging Reals) run in the compiled loop of :mod:`.fastpath`,
 with the same calls in the same order; the observers then sample the block's logged points.
 
 Initialization (:meth:`Simulation.initialize`): set up every FMU, apply the ``.ssd`` bindings and

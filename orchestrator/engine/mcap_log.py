@@ -170,6 +170,7 @@ class McapRecorder(Observer):
             media = {".ssd": "application/xml", ".ssp": "application/zip"}.get(Path(file).suffix, "application/toml")
             w.add_attachment(create_time=now, log_time=0, name=name, media_type=media, data=Path(file).read_bytes())
         self._seq = 0
+        self._pending: list[tuple[int, bytes]] = []      # events not written yet: (log time [ns], JSON)
 
     @staticmethod
     def _cdr_channel(w: Writer, ch, names, units, descriptions):
@@ -204,6 +205,8 @@ class McapRecorder(Observer):
         lt = ns(t)
         add = self._w.add_message
         try:
+            if self._pending:               # events reported since the last point, this one's included
+                self._write_events(lt, inclusive=True)
             for cid, pack, buf, idx, xbuf, xidx in self._chans:
                 vals = buf[:idx] if idx.__class__ is int else [buf[i] for i in idx]
                 if xidx:
@@ -240,6 +243,8 @@ class McapRecorder(Observer):
         try:
             for r, t in enumerate(ts):
                 lt = ns(t)
+                if self._pending:           # the block's events, each after the point it came from
+                    self._write_events(lt)
                 for cid, data, size in blocks:
                     add(cid, lt, data[r * size:(r + 1) * size], lt, self._seq)
                 self._seq += 1
@@ -254,24 +259,32 @@ class McapRecorder(Observer):
                 raise
 
     def event(self, t: float, level: str, message: str) -> None:
+        """Queue an event for the /events channel; it is written before the next logged point
+        after it (so the file stays in log-time order, also when the compiled loop's observers
+        report a block's events before its rows are written), or at the end."""
         if self._w is None:                 # writing failed: the event is reported, not recorded
             return
         lt = ns(t)
         sec, nsec = divmod(lt, 1_000_000_000)
         msg = {"timestamp": {"sec": sec, "nsec": nsec}, "level": LEVELS[level], "message": message,
                "name": "amb-cosim", "file": "", "line": 0}
-        try:
-            self._w.add_message(self._log, lt, json.dumps(msg).encode(), lt, 0)
-        except OSError as e:
-            try:
-                self._failed(e)
-            except OutputFailure:
-                pass                        # raised again by the next sample, reported by the run
+        self._pending.append((lt, json.dumps(msg).encode()))
+
+    def _write_events(self, before: int | None = None, inclusive: bool = False) -> None:
+        """Write the queued events logged before ``before`` [ns] (all if None; ``inclusive``: at it too)."""
+        pending, n = self._pending, 0
+        while n < len(pending) and (before is None or pending[n][0] < before or (inclusive and pending[n][0] == before)):
+            lt, data = pending[n]
+            self._w.add_message(self._log, lt, data, lt, 0)
+            n += 1
+        if n:
+            del pending[:n]
 
     def finish(self, result: RunResult) -> None:
         if self._w is None:
             return
         try:
+            self._write_events()
             self._w.add_metadata("summary", {
                 "status": result.status, "message": result.message, "steps": str(result.steps),
                 "sim_time": repr(result.sim_time), "wall_time": repr(result.wall_time),

@@ -9,14 +9,16 @@ rest, and the table of the finished points is written either way. A re-run resum
 """
 from __future__ import annotations
 
+import logging
 import os
+import signal
 import sys
 import time
 from pathlib import Path
 
 from ..amb.extensions import amb_extensions
 from ..engine.run import load
-from .pictures import GAIN, axes_of, gain_boundary, stability_map
+from .pictures import GAIN, axes_of, envelope_picture, gain_boundary, stability_map
 from .point import configure, run_point
 from .spec import Sweep
 from .table import Results
@@ -53,7 +55,14 @@ def run_sweep(sweep: Sweep, out: Path | str, scheduler: str | None = None, worke
             client = Client(scheduler)
         else:
             n = workers or len(os.sched_getaffinity(0))
-            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
+            # the worker processes start with SIGINT ignored (Python keeps an inherited SIG_IGN): a
+            # Ctrl-C reaches the whole process group, and only this client should handle it
+            previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+            try:
+                cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                                       silence_logs=logging.ERROR)
+            finally:
+                signal.signal(signal.SIGINT, previous)
             client = Client(cluster)
         futures = []
         try:
@@ -61,7 +70,7 @@ def run_sweep(sweep: Sweep, out: Path | str, scheduler: str | None = None, worke
             t1 = time.perf_counter()
             futures = [client.submit(run_point, str(sweep.run), i, sweep.points[i], sweep.peak, sweep.saturation_time,
                                      shipped, str(mcap_dir) if mcap_dir and sweep.may_keep(i) else None,
-                                     key=f"point-{sweep.digest}-{i}", pure=False)
+                                     sweep.analysis, key=f"point-{sweep.digest}-{i}", pure=False)
                        for i in todo]
             bar = None
             if progress:
@@ -103,6 +112,10 @@ def run_sweep(sweep: Sweep, out: Path | str, scheduler: str | None = None, worke
         boundary = gain_boundary(sweep.run) if GAIN in axes else None
         summary["picture"] = str(stability_map(table, *axes, results.folder / "stability_map.png",
                                                title=f"{sweep.file.stem}: {len(table)} points", boundary=boundary))
+    summary["envelope"] = None
+    if any("_sigma" in r for r in table):
+        summary["envelope"] = str(envelope_picture(table, results.folder / "sensitivity_envelope.png",
+                                                   title=sweep.file.stem))
     return summary
 
 

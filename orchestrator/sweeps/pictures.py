@@ -1,4 +1,5 @@
-"""The stability map of a sweep over two parameters: each point coloured by its verdict.
+"""The pictures of a sweep: the stability map (each point coloured by its verdict) and the
+worst-case envelope of the sensitivity over the points.
 
 Recovered (``ok``) green, ``diverged`` red, ``failed`` grey (a sweep over one parameter: its
 verdicts over the largest peak displacement of each point); where one axis is the loop gain
@@ -9,6 +10,11 @@ over it as dashed lines.
 from __future__ import annotations
 
 from pathlib import Path
+
+import numpy as np
+
+from ...components.analysis.margins import ISO_14839_3
+from .analysis import FREQUENCIES
 
 COLOURS = {"ok": "tab:green", "diverged": "tab:red", "failed": "tab:grey"}
 GAIN = "controller.gain"
@@ -67,8 +73,41 @@ def stability_map(rows: list[dict], x: str, y: str, out: Path | str, title: str 
     ax.set_title(title or "stability map")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8)
+    return _save(fig, out, 120)
+
+
+def _save(fig, out: Path | str, dpi: int) -> Path:
+    import matplotlib.pyplot as plt
     fig.tight_layout()
     out = Path(out)
-    fig.savefig(out, dpi=120)
+    fig.savefig(out, dpi=dpi)
     plt.close(fig)
     return out
+
+
+def envelope_picture(rows: list[dict], out: Path | str, title: str = "") -> Path:
+    """The worst-case envelope of sigma_max(S(jw)) over the points (each point's curve faint) per
+    speed, with the ISO 14839-3 zone limits."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    speeds = sorted({k for r in rows for k in r.get("_sigma", {})}, key=lambda s: float(s[:-2]))
+    fig, axes = plt.subplots(1, len(speeds), figsize=(6 * len(speeds), 4.5), squeeze=False)
+    for ax, tag in zip(axes[0], speeds):
+        curves = np.array([r["_sigma"][tag] for r in rows if tag in r.get("_sigma", {})
+                           and r.get(f"analysis.stable_{tag}")])
+        if curves.size:
+            db = 20 * np.log10(curves)
+            for c in db:
+                ax.semilogx(FREQUENCIES, c, c="tab:blue", alpha=0.15, lw=0.7)
+            ax.semilogx(FREQUENCIES, db.max(axis=0), c="k", lw=1.8, label=f"envelope of {len(curves)} stable points")
+        for zone, limit in ISO_14839_3:
+            ax.axhline(20 * np.log10(limit), ls="--", lw=1, c="tab:red")
+            ax.text(FREQUENCIES[0], 20 * np.log10(limit) + 0.2, f"zone {zone} / {chr(ord(zone) + 1)}", fontsize=7, c="tab:red")
+        ax.set_xlabel("frequency [Hz]")
+        ax.set_ylabel("sigma_max(S) [dB]")
+        ax.set_title(f"{title} at {tag[:-2]} Hz".strip())
+        ax.grid(True, which="both", alpha=0.3)
+        if curves.size:
+            ax.legend(loc="lower right", fontsize=8)
+    return _save(fig, out, 110)

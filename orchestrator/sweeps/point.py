@@ -105,9 +105,10 @@ def log_patterns(patterns: list[str]) -> dict[str, list[str]]:
 
 
 def run_point(run: str, index: int, values: dict, peak: list[str], saturation: list[str],
-              fmus: dict[str, tuple[str, bytes]], mcap_dir: str | None) -> dict:
+              fmus: dict[str, tuple[str, bytes]], mcap_dir: str | None, analysis: bool = False) -> dict:
     """The row of one point: index, values, status, reason, wall time [s], the figures, and the
-    MCAP file (if ``mcap_dir``: written there as ``point_<index>.mcap``)."""
+    MCAP file (if ``mcap_dir``: written there as ``point_<index>.mcap``); with ``analysis`` the
+    point's linear analysis (:mod:`.analysis`; its sensitivity curves under ``_sigma``)."""
     row = {"index": index, **values, "status": "ok", "reason": "", "wall_time": 0.0}
     t0 = time.perf_counter()
     mcap = Path(mcap_dir) / f"point_{index}.mcap" if mcap_dir else None
@@ -130,5 +131,12 @@ def run_point(run: str, index: int, values: dict, peak: list[str], saturation: l
     except (UserError, FmuFailure, OutputFailure, RuntimeError, ValueError, OSError) as e:
         row["status"], row["reason"] = "failed", " ".join(str(e).split())
     row["wall_time"] = time.perf_counter() - t0
+    if analysis:
+        from .analysis import point_analysis
+        try:
+            figures, row["_sigma"] = point_analysis(run, values)
+            row.update(figures)
+        except (UserError, RuntimeError, ValueError, OSError, np.linalg.LinAlgError) as e:
+            row["analysis.error"] = " ".join(str(e).split())
     row["worker_pid"] = os.getpid()
     return row

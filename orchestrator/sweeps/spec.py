@@ -14,6 +14,7 @@
     [outputs]
     peak = ["rotor.y_*"]                 # max |x| over the logged points of each matching output
     saturation_time = ["actuator.sat_*"] # logged time with the flag >= 0.5 [s]
+    analysis = true                      # the linear analysis at this point (see analysis.py)
     [record]
     keep_mcap = "failed"                 # none | failed | all | a list of point indices
 
@@ -59,6 +60,7 @@ Values = Annotated[list[bool | int | float | str], Field(min_length=1)]
 class Outputs(_Table):
     peak: list[str] = []
     saturation_time: list[str] = []
+    analysis: bool = False
 
 
 class Record(_Table):
@@ -104,12 +106,14 @@ class Sweep:
     saturation_time: list[str]
     keep_mcap: str | frozenset
     native: bool = False
+    analysis: bool = False
 
     @property
     def digest(self) -> str:
         """12 hex digits over what decides the results: the base run file and the points."""
         h = hashlib.sha256(self.run.read_bytes())
-        h.update(json.dumps([self.points, self.peak, self.saturation_time, self.native], sort_keys=True).encode())
+        h.update(json.dumps([self.points, self.peak, self.saturation_time, self.native, self.analysis],
+                            sort_keys=True).encode())
         return h.hexdigest()[:12]
 
     def may_keep(self, index: int) -> bool:
@@ -178,4 +182,5 @@ def read_sweep(file: Path | str) -> Sweep:
     keep = doc.record.keep_mcap
     return Sweep(file=file, run=run, names=list(doc.parameters), points=points, peak=list(doc.outputs.peak),
                  saturation_time=list(doc.outputs.saturation_time),
-                 keep_mcap=frozenset(keep) if isinstance(keep, list) else keep, native=doc.native)
+                 keep_mcap=frozenset(keep) if isinstance(keep, list) else keep, native=doc.native,
+                 analysis=doc.outputs.analysis)

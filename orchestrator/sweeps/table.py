@@ -3,7 +3,8 @@
 ``points.jsonl`` gets one line per finished point as it arrives (flushed and synced), so a
 killed sweep loses no finished point; ``sweep.json`` names the sweep (its digest) so a re-run
 with the same file resumes from the journal and a different sweep is refused. ``results.parquet``
-and ``results.csv`` are written from the journal, one row per point in index order (pyarrow).
+and ``results.csv`` are written from the journal, one row per point in index order (pyarrow);
+entries starting with ``_`` (the analysis' sensitivity curves) stay in the journal only.
 """
 from __future__ import annotations
 
@@ -60,7 +61,8 @@ class Results:
         import pyarrow.parquet as pq
         rows = [r for _, r in sorted(self.finished().items())]
         names = [n for n in self.sweep.names]
-        figures = sorted({k for r in rows for k in r} - set(STATUS_COLUMNS) - set(names) - {"worker_pid"})
+        figures = sorted({k for r in rows for k in r if not k.startswith("_")} - set(STATUS_COLUMNS) - set(names)
+                         - {"worker_pid"})
         columns = ["index", *names, "status", "reason", "wall_time", *figures]
         table = pa.table({c: [r.get(c) for r in rows] for c in columns})
         pq.write_table(table, self.folder / "results.parquet")
