@@ -39,6 +39,7 @@ import pythonfmu
 import pythonfmu3
 
 from ..models import Machine
+from .native_fmu import frame_sources
 
 HERE = Path(__file__).resolve().parent
 COMPONENTS = HERE.parent / "components"
@@ -60,8 +61,7 @@ FMUS = {
 #: the FMUs of ours with a native (C, FMI 2.0) build: ``build --native``, ``run --native``
 NATIVE = ("AmbRotor", "AmbActuator", "AmbController", "AmbCompensator", "AmbDesignController")
 #: what the native builds are made of besides the slave and component code (their cache hash)
-NATIVE_SOURCES = tuple(sorted((HERE / "native").glob("*.[ch]"))) + (
-    HERE / "native_fmu.py", HERE / "native_machine.py", HERE / "native_controller.py")
+NATIVE_SOURCES = (*frame_sources(), HERE / "native_machine.py", HERE / "native_controller.py")
 
 # SI base-unit exponents (kg, m, s, A, rad) and factor of each unit we use
 UNITS = {

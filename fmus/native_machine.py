@@ -37,7 +37,9 @@ from .native_fmu import c_array, c_string, consecutive, write_native_fmu
 
 def _rotor(data: dict, md: bytes) -> str:
     m = RotorModel.from_dict(data["rotor"])
-    planes = [str(p) for p in data["rotor"].get("planes_balancing", range(1, m.B_bal.shape[1] + 1))]
+    # the balancing planes as the twin names them: its unbalance_<plane>_phase parameters, in order
+    names = [sv.get("name") for sv in ET.fromstring(md).find("ModelVariables")]
+    planes = [n[len("unbalance_"):-len("_phase")] for n in names if n.startswith("unbalance_") and n.endswith("_phase")]
     consecutive(md, *[[f"{p}_{c}" for c in CHANNELS] for p in ("F", "Fd", "y", "p", "v")])
     return (f"#define NM {m.n}\n#define NPL {m.B_bal.shape[1]}\n"
             + c_array("M_", m.M) + c_array("K_", m.K) + c_array("D_", m.D) + c_array("G_", m.G)

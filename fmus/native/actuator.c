@@ -27,6 +27,8 @@ typedef struct {
     double i_c[4];                      /* linear model state [A] */
     double i_coil[8], V_coil[8], L_step[8], i_force[8];
     double sat[4];
+    int cached;                         /* dF/di of the coil currents at cache_pos, from the last outputs */
+    double cache_pos[4], cache_dfdi[8];
 } Actuator;
 
 const size_t model_state_size = sizeof(Actuator);
@@ -139,6 +141,7 @@ int model_init(Instance *c) {
         a->V_coil[j] = a->k_cf * (ref[j] - a->i_coil[j]);
     }
     for (int k = 0; k < 4; k++) a->sat[k] = 0.0;
+    a->cached = 0;
     return 1;
 }
 
@@ -156,6 +159,11 @@ int model_outputs(Instance *c) {
         double Fa[4], dfdi[8];
         if (!forces(c, a, a->eddy_lag_deg != 0.0 ? a->i_force : a->i_coil, pos, Fa, dfdi)) return 0;
         couple(a, Fa, F);
+        if (a->eddy_lag_deg == 0.0) {   /* dF/di of the coil currents: the next step needs it (as the twin) */
+            memcpy(a->cache_pos, pos, sizeof a->cache_pos);
+            memcpy(a->cache_dfdi, dfdi, sizeof a->cache_dfdi);
+            a->cached = 1;
+        }
         for (int k = 0; k < 4; k++) {
             v[VR_i_up_1x + k] = a->i_coil[k];
             v[VR_i_dn_1x + k] = a->i_coil[4 + k];
@@ -211,7 +219,11 @@ int model_step(Instance *c, double t, double h) {
     double ref[8], Fa[4], dfdi[8], i_new[8], V_new[8];
     int hit[8];
     coil_reference(a, i_ref, ref);
-    if (!forces(c, a, a->i_coil, pos, Fa, dfdi)) return 0;
+    if (a->cached && !memcmp(a->cache_pos, pos, sizeof a->cache_pos))
+        memcpy(dfdi, a->cache_dfdi, sizeof dfdi);
+    else if (!forces(c, a, a->i_coil, pos, Fa, dfdi))
+        return 0;
+    a->cached = 0;                      /* the currents change */
     double k_cf = a->k_cf, r = a->r, Vm = a->V_max;
     for (int j = 0; j < 8; j++) {
         int k = j & 3;
@@ -252,5 +264,6 @@ int model_after_set(Instance *c, const fmi2ValueReference vr[], size_t n) {
     Actuator p = *a;
     if (!params(c, &p)) return 0;
     *a = p;
+    a->cached = 0;
     return 1;
 }

@@ -46,11 +46,16 @@ class Stats:
 class StatsObserver(Observer):
     """Keeps :class:`Stats` of the logged samples during a run."""
 
+    def track(self, instance: str, names: list[str]) -> list[tuple[int, str, str]]:
+        """Which of an instance's logged ``names`` get figures: [(index, "peak" | "sat", key)]
+        (here :meth:`Stats.track`'s y_* and sat_*)."""
+        return self.stats.track(instance, names)
+
     def start(self, run: RunInfo) -> None:
         self.stats = Stats(dt_log=run.log_interval)
         self._tracked = []
         for ch in run.channels:
-            tr = self.stats.track(ch.instance, ch.names)
+            tr = self.track(ch.instance, ch.names)
             if tr:
                 self._tracked.append((ch.buffer, [(ch.index[i], kind, key) for i, kind, key in tr]))
 

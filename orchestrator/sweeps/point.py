@@ -18,9 +18,9 @@ import numpy as np
 from ..amb.extensions import amb_extensions
 from ..engine.errors import FmuFailure, OutputFailure, UserError
 from ..engine.mcap_log import McapRecorder
-from ..engine.observer import Observer
 from ..engine.run import load
 from ..engine.runfile import read_run
+from ..engine.summary import StatsObserver
 from .spec import RUN_KEYS
 
 #: the FMU files of a sweep on this worker: digest -> {instance: path}
@@ -58,41 +58,28 @@ def configure(run: Path, values: dict):
     return cfg
 
 
-class Figures(Observer):
-    """Peak |x| and saturation time of the outputs matching the sweep's patterns, over the logged points."""
+class Figures(StatsObserver):
+    """Peak |x| and saturation time of the outputs matching the sweep's patterns, over the logged
+    points (the run statistics' arithmetic, on the sweep's choice of outputs)."""
 
     def __init__(self, peak: list[str], saturation: list[str]):
-        self.patterns = {"peak": peak, "saturation_time": saturation}
+        self.patterns = (("peak", peak), ("sat", saturation))
 
-    def start(self, run) -> None:
-        self.dt = run.log_interval
-        self.cols = []                      # (kind, column name, buffer, index)
-        for ch in run.channels:
-            for name, idx in zip(ch.names, ch.index):
-                full = f"{ch.instance}.{name}"
-                for kind, pats in self.patterns.items():
-                    if any(fnmatch.fnmatchcase(full, p) for p in pats):
-                        self.cols.append((kind, f"{kind}.{full}", ch.buffer, idx))
-        self.values = {c: 0.0 for _, c, _, _ in self.cols}
+    def track(self, instance: str, names: list[str]) -> list[tuple[int, str, str]]:
+        out = []
+        for i, n in enumerate(names):
+            full = f"{instance}.{n}"
+            for kind, pats in self.patterns:
+                if any(fnmatch.fnmatchcase(full, p) for p in pats):
+                    (self.stats.peak if kind == "peak" else self.stats.sat_time).setdefault(full, 0.0)
+                    out.append((i, kind, full))
+        return out
 
-    def sample(self, t, k) -> None:
-        v = self.values
-        for kind, c, buf, i in self.cols:
-            x = buf[i]
-            if kind == "peak":
-                v[c] = max(v[c], abs(x))
-            elif x >= 0.5:
-                v[c] += self.dt
-
-    def sample_rows(self, ts, ks, rows, column) -> None:
-        v = self.values
-        for kind, c, buf, i in self.cols:
-            col = rows[:, column(buf) + i]
-            if kind == "peak":
-                v[c] = max(v[c], float(np.max(np.abs(col))))
-            else:
-                for _ in range(int(np.count_nonzero(col >= 0.5))):
-                    v[c] += self.dt         # one by one, as per point
+    @property
+    def values(self) -> dict[str, float]:
+        """{"peak.<instance.output>": [unit], "saturation_time.<instance.output>": [s]}."""
+        return {**{f"peak.{k}": v for k, v in self.stats.peak.items()},
+                **{f"saturation_time.{k}": v for k, v in self.stats.sat_time.items()}}
 
 
 def log_patterns(patterns: list[str]) -> dict[str, list[str]]:
