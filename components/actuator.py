@@ -8,8 +8,9 @@ magnet). Output: total magnet force F [N] on the rotor, positive along +x/+y.
 Two models (Lantto 1999, Sec 2.1-2.2):
 
 ``linear`` -- exactly Eq 2-3: one fictitious control current i_c per axis,
-    L_dyn0 di_c/dt = k_cf (i_ref - i_c),   F = c0 p + h_f0 i_c,
-no saturation, no resistance, no motion voltage. Reported coil currents are i_bias +/- i_c and
+    L_dyn0 di_c/dt = k_cf (i_ref - i_c),   F = c0 p + h_f0 K_act i_c,
+no saturation, no resistance, no motion voltage (K_act = I unless the unidealities below are set;
+with the eddy-current lag the lagged current takes the place of i_c). Reported coil currents are i_bias +/- i_c and
 coil voltages +/- k_cf (i_ref - i_c).
 
 ``nonlinear`` -- two real coils per axis. Amplifier reference per coil clip(i_bias +/- i_ref,
@@ -31,10 +32,16 @@ Eq 4, 2 V_max / int_0^i_fmax L_dyn(i) di, is 177 Hz (Table C2); with a constant 
 be 165 Hz. Within a step the coil inductance is taken at an estimate of the step's mid-current
 (half an explicit Euler step, limited by the current the coil is heading for).
 
-Two unidealities of Sec 2.1, off by default: ``eddy_lag_deg`` delays the force-producing current
-behind the coil current by a first-order lag with that phase at ``eddy_lag_frequency`` (eddy
-currents and hysteresis, about 5 deg; the motion voltage still uses the coil current), and
-``xy_coupling`` adds that fraction of one axis's force to the other axis of the same end.
+The uncertain input gain of Sec 3.3 (Fig 20, Appendix A: Lantto's K_in), off by default, in both
+models: ``eddy_lag_deg`` delays the force-producing current behind the coil current by a
+first-order lag with that phase at ``eddy_lag_frequency`` (eddy currents and hysteresis, about
+5 deg; the motion voltage still uses the coil current); ``force_factor`` scales each axis's force
+(the diagonal of K_in, 0.5-1.5 in Sec 3.3): in the linear model the current term h_f0 i only
+(the position stiffness is part of the rotor model and is not uncertain, Sec 3.3), in the
+nonlinear model the force law of both magnets of the axis (k_m, a stronger or weaker magnet:
+current and position stiffness alike); ``xy_coupling`` adds that fraction of one axis's force to
+the other axis of the same end (the off-diagonal elements (1,3), (2,4) of K_in, below 10 %). In
+the linear model K_act = X diag(force_factor), X the coupling matrix, acts on h_f0 i only.
 
 Within a step the inputs are held (zero-order hold). Each coil is integrated exactly: in the
 linear and the voltage-saturated regime the coil equation is a first-order linear ODE with a
@@ -72,6 +79,21 @@ class ActuatorParams:
     eddy_lag_deg: float = 0.0          # [deg] current-to-force phase lag at eddy_lag_frequency (0 = off)
     eddy_lag_frequency: float = 0.0    # [Hz]  where that lag is reached (needed when the lag is on)
     xy_coupling: float = 0.0           # [-]  force cross-coupling between the x and y axes of one end (0 = off)
+    force_factor: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)   # [-] per axis 1x, 2x, 1y, 2y
+
+    def input_gain(self) -> np.ndarray:
+        """K_act (4x4): X diag(force_factor), the static part of Lantto's K_in the actuator
+        applies to its current force (X: 1 on the diagonal, xy_coupling at (1x,1y), (2x,2y))."""
+        k = self.xy_coupling
+        X = np.eye(4)
+        X[0, 2] = X[2, 0] = X[1, 3] = X[3, 1] = k
+        return X * np.asarray(self.force_factor, float)[None, :]
+
+    def lag_tau(self) -> float:
+        """Time constant [s] of the eddy-current lag (0 = no lag): tan(lag) / (2 pi f_lag)."""
+        if not self.eddy_lag_deg:
+            return 0.0
+        return math.tan(math.radians(self.eddy_lag_deg)) / (2 * math.pi * self.eddy_lag_frequency)
 
     @classmethod
     def from_dict(cls, d: dict) -> "ActuatorParams":
@@ -95,10 +117,14 @@ def check(p: ActuatorParams) -> None:
     for name, v in {"r": p.r, "c0": p.c0, "eddy_lag_deg": p.eddy_lag_deg, "xy_coupling": abs(p.xy_coupling)}.items():
         if not (math.isfinite(v) and v >= 0):
             raise ValueError(f"actuator: {name} must be a finite number >= 0, got {v!r}")
+    if len(p.force_factor) != 4 or not all(math.isfinite(f) and f > 0 for f in p.force_factor):
+        raise ValueError(f"actuator: force_factor must be four positive finite numbers, got {p.force_factor!r}")
     if not 0 < p.i_bias < p.i_max:
         raise ValueError(f"actuator: i_bias must lie in (0, i_max = {p.i_max}), got {p.i_bias!r}")
     if p.eddy_lag_deg and not p.eddy_lag_frequency > 0.0:
         raise ValueError("actuator: eddy_lag_deg is set but eddy_lag_frequency is not (a positive frequency [Hz])")
+    if not p.eddy_lag_deg < 90.0:
+        raise ValueError(f"actuator: eddy_lag_deg must be below 90 deg (a first-order lag), got {p.eddy_lag_deg!r}")
 
 
 def nonlinear_constants(p: ActuatorParams) -> tuple[float, float, float]:
@@ -132,6 +158,7 @@ class Actuator:
         self.linear = linear
         self.s0, self.k_m, self.x_s = nonlinear_constants(params)
         self.i_c = np.zeros(4)                       # linear model state [A]
+        self.i_f = np.zeros(4)                       # linear model: force-producing (lagged) current [A]
         self.i_coil = [params.i_bias] * 8            # nonlinear state [A]
         self.V_coil = [0.0] * 8                      # last coil voltages [V]
         self.sat = [0.0] * 4                         # 1 where an axis hit a voltage/current limit in the last step
@@ -174,7 +201,13 @@ class Actuator:
         s0, cf = self.s0, self.coil_force
         up = [cf(currents[k], s0 - pos[k]) for k in range(4)]
         dn = [cf(currents[4 + k], s0 + pos[k]) for k in range(4)]
-        return [up[k][0] - dn[k][0] for k in range(4)], [u[1] for u in up] + [d[1] for d in dn]
+        F = [up[k][0] - dn[k][0] for k in range(4)]
+        dfdi = [u[1] for u in up] + [d[1] for d in dn]
+        f = self.p.force_factor
+        if f != (1.0, 1.0, 1.0, 1.0):                 # k_m per axis: both magnets of the axis
+            F = [F[k] * f[k] for k in range(4)]
+            dfdi = [dfdi[c] * f[c & 3] for c in range(8)]
+        return F, dfdi
 
     def _couple(self, F: list[float]) -> list[float]:
         """X-Y cross-coupling per end: F_x += k F_y, F_y += k F_x (channels 1x, 2x, 1y, 2y)."""
@@ -183,10 +216,18 @@ class Actuator:
             return F
         return [F[0] + k * F[2], F[1] + k * F[3], F[2] + k * F[0], F[3] + k * F[1]]
 
+    def _linear_force(self, pos, i) -> np.ndarray:
+        """Eq 2-3 with K_act: c0 p + h_f0 K_act i [N]."""
+        p = self.p
+        if p.xy_coupling == 0.0 and p.force_factor == (1.0, 1.0, 1.0, 1.0):
+            return p.c0 * np.asarray(pos, float) + p.h_f0 * np.asarray(i, float)
+        return p.c0 * np.asarray(pos, float) + p.h_f0 * np.array(self._couple(
+            [float(x) * f for x, f in zip(i, p.force_factor)]))
+
     def force(self, pos) -> np.ndarray:
         """Total force per axis [N] at the present currents and displacements ``pos`` [m]."""
         if self.linear:
-            return self.p.c0 * np.asarray(pos) + self.p.h_f0 * self.i_c
+            return self._linear_force(pos, self.i_f if self.p.eddy_lag_deg else self.i_c)
         pos = [float(x) for x in pos]
         F, dfdi = self._forces(self.i_force if self.p.eddy_lag_deg else self.i_coil, pos)
         if self.p.eddy_lag_deg:
@@ -216,6 +257,7 @@ class Actuator:
         """Initialize the current states at their steady state for the reference ``i_ref``."""
         i_ref = np.asarray(i_ref, float)
         self.i_c = i_ref.copy()
+        self.i_f = i_ref.copy()
         self.i_coil = self.steady_currents(i_ref)
         self._L_step = [self.inductance(i) for i in self.i_coil]
         self.i_force = list(self.i_coil)
@@ -226,7 +268,7 @@ class Actuator:
     def static_force(self, i_ref, pos) -> np.ndarray:
         """Steady-state force [N] for a held reference and a still rotor at ``pos`` [m]."""
         if self.linear:
-            return self.p.c0 * np.asarray(pos, float) + self.p.h_f0 * np.asarray(i_ref, float)
+            return self._linear_force(pos, i_ref)
         return np.array(self._couple(self._forces(self.steady_currents(i_ref), pos)[0]))
 
     # ---- stepping -------------------------------------------------------------------
@@ -236,7 +278,12 @@ class Actuator:
         if self.linear:
             a = math.exp(-h * p.k_cf / p.L)
             i_ref = np.asarray(i_ref, float)
-            self.i_c = i_ref + (self.i_c - i_ref) * a
+            i_c0 = self.i_c
+            self.i_c = i_ref + (i_c0 - i_ref) * a
+            if p.eddy_lag_deg:                       # the lag as in the nonlinear model below
+                ea = math.exp(-h / p.lag_tau())
+                eb = p.lag_tau() / h * (1.0 - ea)
+                self.i_f = self.i_c + (self.i_f - i_c0) * ea + (i_c0 - self.i_c) * eb
             dv = p.k_cf * (i_ref - self.i_c)
             self.V_coil = dv.tolist() + (-dv).tolist()
             return
@@ -295,7 +342,7 @@ class Actuator:
         if p.eddy_lag_deg:
             # first-order lag of the force-producing current: tau = tan(lag)/(2 pi f_lag), driven
             # by the coil current interpolated linearly over the step (exact for that input)
-            tau = math.tan(math.radians(p.eddy_lag_deg)) / (2 * math.pi * p.eddy_lag_frequency)
+            tau = p.lag_tau()
             a = math.exp(-h / tau)
             b = tau / h * (1.0 - a)
             self.i_force = [i1 + (f - i0) * a + (i0 - i1) * b

@@ -160,6 +160,7 @@ class Rotor:
     x: np.ndarray = field(default=None)               # [q_X, q_Y, q'_X, q'_Y]
     retainer: RetainerBearings | None = None          # touchdown bearings at the magnet locations
     omega_resolution: float = 0.0                     # [rad/s] speed grid of the discretization (0 = exact)
+    sensor_gain: tuple = (1.0, 1.0, 1.0, 1.0)         # [-] sensitivity factor per sensor (Lantto's K_out)
     _cache: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self):
@@ -247,8 +248,12 @@ class Rotor:
         self.beta += self.omega * h
 
     def outputs(self) -> np.ndarray:
-        """[y(4), p(4), v(4)] at the current state: sensors [m], magnets [m], magnet velocities [m/s]."""
-        return self._Cout @ self.x
+        """[y(4), p(4), v(4)] at the current state: sensors [m] (times ``sensor_gain``), magnets [m],
+        magnet velocities [m/s]."""
+        out = self._Cout @ self.x
+        if self.sensor_gain != (1.0, 1.0, 1.0, 1.0):
+            out[:4] *= self.sensor_gain
+        return out
 
     def contact(self) -> tuple[list[float], list[float]]:
         """(retainer contact force per channel [N], contact flag per end) at the current state."""

@@ -105,7 +105,7 @@ def _sweep(a) -> int:
     res = run_sweep(sw, out, scheduler=a.scheduler, workers=a.workers, progress=not a.quiet and sys.stderr.isatty())
     st = res["status"]
     print(f"points           {res['points']} ({res['resumed']} from an earlier run, {res['run']} run now)")
-    print(f"finished         {res['finished']}: {st['ok']} ok, {st['diverged']} diverged, {st['failed']} failed")
+    print(f"finished         {res['finished']}: " + ", ".join(f"{n} {s.replace('_', ' ')}" for s, n in st.items()))
     print(f"results          {res['parquet']}, {res['csv']}")
     for key in ("picture", "envelope"):
         if res[key]:

@@ -53,23 +53,28 @@ def rotor_ss(omega: float, c0: float):
     return control.ss(A, B, C, np.zeros((4, 4)))
 
 
-def closed_loop(omega: float, gain: float = 1.0, controller=None):
+def closed_loop(omega: float, gain: float = 1.0, controller=None, uncertainty=None):
     """Disturbance forces at the bearings (4) -> sensor displacements (4), Eq 3 actuator, Eq 34
-    controller (or ``controller``: a 4x4 system y -> i_ref, i_ref = -controller y, channels 1x, 2x, 1y, 2y)."""
+    controller (or ``controller``: a 4x4 system y -> i_ref, i_ref = -controller y, channels 1x, 2x, 1y, 2y).
+
+    ``uncertainty``: {"K_in": 4x4 real gain after the actuators, "lag_tau": [s] a first-order lag
+    of each actuator, "K_out": the 4 sensor gains} (Fig 20 of the seed); the outputs are then the
+    true displacements times K_out (what the sensors report)."""
     a = models.load("lantto", "actuator")
     h_f0, c0, k_cf, L = a["linear"]["h_f0"], a["linear"]["c0"], a["supply"]["k_cf"], a["supply"]["L_dyn0"]
-    Gb = control.ss(h_f0 * k_cf / (L * s + k_cf))
-    act = control.append(Gb, Gb, Gb, Gb)
+    u = uncertainty or {}
+    Gb = control.ss(h_f0 * k_cf / (L * s + k_cf) / (u.get("lag_tau", 0.0) * s + 1))
+    act = control.ss([], [], [], np.asarray(u.get("K_in", np.eye(4)))) * control.append(Gb, Gb, Gb, Gb)
     plane = eq34_plane()
     K = control.append(plane, plane) if controller is None else controller    # channels (1x, 2x) then (1y, 2y)
-    R = rotor_ss(omega, c0)
+    R = control.ss([], [], [], np.diag(u.get("K_out", np.ones(4)))) * rotor_ss(omega, c0)
     return control.feedback(R, gain * act * K, sign=-1)
 
 
 def pulse_response(omega: float, amplitude: float, duration: float, dt: float, t_end: float, gain: float = 1.0,
-                   controller=None):
+                   controller=None, uncertainty=None):
     """Exact response of the continuous loop to a rectangular force pulse on Fd_1x (ZOH-exact)."""
-    cl = closed_loop(omega, gain, controller)
+    cl = closed_loop(omega, gain, controller, uncertainty)
     # balance first: the tf -> ss conversion leaves entries spanning ~30 decades, and the
     # matrix exponential of the unbalanced 44-state loop is not accurate
     Ab, T = matrix_balance(cl.A, permute=False)

@@ -290,3 +290,18 @@ def test_analyze_cli_writes_figures_and_json(tmp_path):
     r = cli("analyze", str(LANTTO / "system.ssd"), "--speeds", "0", "-o", str(tmp_path / "an2"))
     assert r.returncode == 0, r.stderr
     assert "0Hz    yes" in r.stdout
+
+
+def test_refined_peak_finds_a_resonance_narrower_than_the_grid():
+    """A mode with 0.05 % damping near 650 Hz, midway between two points of the sweeps' 400-point
+    grid (1-2000 Hz: 1.9 % steps, 19 times the half-power bandwidth): the refined peak is the exact
+    1 / (2 zeta sqrt(1 - zeta^2)) at f0 sqrt(1 - 2 zeta^2), where the grid alone misses most of it."""
+    from amb_cosim.components.analysis.margins import refined_peak
+    grid = np.geomspace(1.0, 2000.0, 400)
+    k = int(np.searchsorted(grid, 650.0))
+    f0, z = float(np.sqrt(grid[k] * grid[k + 1])), 5e-4
+    g = lambda f: abs(1.0 / (1.0 - (f / f0) ** 2 + 2j * z * f / f0))
+    exact = 1.0 / (2 * z * np.sqrt(1 - z * z))
+    assert max(g(f) for f in grid) < 0.5 * exact
+    pk, at = refined_peak(g, grid)
+    assert pk == pytest.approx(exact, rel=1e-6) and at == pytest.approx(f0 * np.sqrt(1 - 2 * z * z), rel=1e-7)

@@ -1,6 +1,7 @@
 """Robustness sweeps on Dask (`amb-cosim sweep`): the shipped gain sweep's verdicts against the
-analysis' gain range, its rows against single runs of the same points, a killed sweep that
-resumes to the same table, a failing point that is one row, the point generators."""
+analysis' gain range, its rows against single runs of the same points, the Monte-Carlo over the
+uncertainty set against each point's analysis, limit cycles, a killed sweep that resumes to the
+same table, a failing point that is one row, the point generators."""
 import os
 import signal
 import subprocess
@@ -17,6 +18,7 @@ from amb_cosim.orchestrator.sweeps.spec import read_sweep
 from conftest import cli
 
 GAIN = SHIPPED / "sweeps" / "gain.toml"
+UNCERTAINTY = SHIPPED / "sweeps" / "uncertainty.toml"
 VOLATILE = ("wall_time", "mcap")            # what differs between two runs of the same point
 
 
@@ -47,11 +49,12 @@ def test_gain_sweep_verdicts_agree_with_the_gain_range(gain_sweep):
     for r in rows:
         assert (r["status"] == "ok") == (lo < r["controller.gain"] < hi), (r, lo, hi)
         # the sweep's own analysis of the point (its loop from the point's FMUs and values) agrees
-        assert r["analysis.stable_0Hz"] == (r["status"] == "ok")
-        assert (r["analysis.gain_min_0Hz"], r["analysis.gain_max_0Hz"]) == pytest.approx((lo, hi), rel=1e-9)
-        assert (r["analysis.zone_0Hz"] == "unstable") == (r["status"] != "ok")
+        assert r["analysis.speed_Hz"] == 0.0
+        assert r["analysis.stable"] == (r["status"] == "ok") == (r["analysis.pole_real"] < 0)
+        assert (r["analysis.gain_min"], r["analysis.gain_max"]) == pytest.approx((lo, hi), rel=1e-9)
+        assert (r["analysis.zone"] == "unstable") == (r["status"] != "ok")
         if r["status"] == "ok":
-            assert 1.0 < r["analysis.S_peak_0Hz"] < 10.0
+            assert 1.0 < r["analysis.S_peak"] < 10.0
     assert [r["status"] for r in rows] == ["diverged", "ok", "ok", "ok", "diverged"]
     assert all("limit reached: rotor.y_" in r["reason"] for r in rows if r["status"] == "diverged")
     assert all(r["mcap"] for r in rows if r["status"] != "ok") and not any(r["mcap"] for r in rows if r["status"] == "ok")
@@ -185,5 +188,116 @@ def test_point_generators(tmp_path):
                       ('mode = "random"\n[parameters]\n"a.b" = [1]\n', "needs n"),
                       ('[parameters]\n"a.b" = { from = 0.0, to = 1.0 }\n', "needs n")):
         f.write_text(f'run = "{(SHIPPED / "hammer.toml").as_posix()}"\n' + body)
+        with pytest.raises(UserError, match=msg):
+            read_sweep(f)
+
+
+def uncertainty_variant(tmp_path, n: int, factors: tuple[float, float] = (0.5, 1.5)) -> Path:
+    """The shipped Monte-Carlo with n draws and the force factors over ``factors``."""
+    text = UNCERTAINTY.read_text().replace("n = 100", f"n = {n}").replace(
+        'run = "../hammer.toml"', f'run = "{(SHIPPED / "hammer.toml").as_posix()}"').replace(
+        "from = 0.5, to = 1.5", f"from = {factors[0]}, to = {factors[1]}")
+    f = tmp_path / "uncertainty.toml"
+    f.write_text(text)
+    return f
+
+
+@pytest.mark.slow
+def test_the_uncertainty_set_is_stable_at_both_speeds(tmp_path, fmu_cache):
+    """Lantto Sec 3.3-3.4: the Eq 34 controller keeps the loop stable over the whole uncertainty
+    set of Appendix A (current stiffness 0.5-1.5 per channel, 10 % x-y coupling, 5 deg lag, sensors
+    +/-10 %) at 0 and 540 Hz. Each draw runs at both speeds; every point recovers in co-simulation
+    and its analysis (the same FMUs and values) finds it stable; the envelope is drawn."""
+    out = tmp_path / "mc"
+    r = cli("sweep", str(uncertainty_variant(tmp_path, 8)), "-o", str(out), "--workers", "2", "-q")
+    assert r.returncode == 0, r.stderr
+    rows = table(out)
+    assert len(rows) == 16 and [x["draw"] for x in rows] == [k // 2 for k in range(16)]
+    assert [x["analysis.speed_Hz"] for x in rows] == pytest.approx([0.0, 540.0] * 8)
+    for a, b in zip(rows[::2], rows[1::2]):                  # one draw, two speeds
+        assert {k: v for k, v in a.items() if k.startswith("actuator.")} == \
+            {k: v for k, v in b.items() if k.startswith("actuator.")}
+    for x in rows:
+        assert x["rotor.sensor_gain_1x"] == x["rotor.sensor_gain_1y"] and 0.9 <= x["rotor.sensor_gain_1x"] <= 1.1
+        assert x["rotor.sensor_gain_2x"] == x["rotor.sensor_gain_2y"]
+        assert x["status"] == "ok" and x["analysis.stable"] and x["analysis.pole_real"] < 0, x
+        assert x["analysis.gain_min"] < 1.0 < x["analysis.gain_max"]
+    assert len({x["actuator.force_factor_1x"] for x in rows}) == 8
+    assert (out / "sensitivity_envelope.png").stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_verdicts_over_a_wider_set_agree_with_each_points_analysis(tmp_path, fmu_cache):
+    """With force factors 0.25-3 some draws leave the stable set: a point recovers in co-simulation
+    exactly where its own linear analysis (force factors, coupling, lag and sensor gains of that
+    point) has all closed-loop poles in the left half plane."""
+    out = tmp_path / "wide"
+    r = cli("sweep", str(uncertainty_variant(tmp_path, 12, (0.25, 3.0))), "-o", str(out), "--workers", "2", "-q")
+    assert r.returncode == 0, r.stderr
+    rows = table(out)
+    for x in rows:
+        assert (x["status"] == "ok") == x["analysis.stable"], x
+        assert x["status"] in ("ok", "diverged")
+    verdicts = [x["status"] for x in rows]
+    assert verdicts.count("ok") >= 4 and verdicts.count("diverged") >= 2, verdicts
+
+
+@pytest.mark.slow
+def test_a_large_signal_limit_cycle_is_its_own_verdict(tmp_path, fmu_cache):
+    """Nonlinear actuator at 150 V: at gain 2.5 the hammer dies out; at 3.5 (beyond the linear
+    gain range) the voltage-saturated loop neither decays nor diverges but oscillates with a
+    constant swing: `limit_cycle`, orange on the map."""
+    sweep = tmp_path / "lc.toml"
+    sweep.write_text(f'run = "{(SHIPPED / "hammer.toml").as_posix()}"\nnative = true\n[parameters]\n'
+                     '"stop_time" = [0.3]\n"actuator.V_max" = [150.0]\n"controller.gain" = [2.5, 3.5]\n'
+                     '[outputs]\npeak = ["rotor.y_*"]\nanalysis = true\n')
+    out = tmp_path / "res"
+    r = cli("sweep", str(sweep), "-o", str(out), "--workers", "2", "-q")
+    assert r.returncode == 0, r.stderr
+    assert "1 ok, 1 limit cycle, 0 diverged, 0 failed" in r.stdout
+    ok, cycle = table(out)
+    assert ok["status"] == "ok" and cycle["status"] == "limit_cycle"
+    assert "reversals" in cycle["reason"] and not cycle["analysis.stable"]
+    assert (out / "stability_map.png").stat().st_size > 10_000
+
+
+def test_the_limit_cycle_rule_on_known_signals():
+    """A constant-amplitude sine is a cycle; a decaying one (-20 /s), a slow creep (an integrator's
+    mode, with a trace of oscillation) and a channel at numerical dust next to a moving one are not."""
+    from amb_cosim.orchestrator.sweeps.point import Swing, sustained
+    t = np.linspace(0.0, 0.2, 20001)
+
+    def swing(y):
+        s = Swing((0.1, 0.15))
+        for k in range(0, len(t), 4096):                       # in blocks, as the compiled loop hands them
+            s.add(t[k:k + 4096], y[k:k + 4096])
+        return s
+    sine = 1e-4 * np.sin(2 * np.pi * 150 * t)
+    assert sustained({"y": swing(sine)}) is not None
+    assert "reversals" in sustained({"y": swing(sine)})
+    assert sustained({"y": swing(sine * np.exp(-20 * t))}) is None
+    assert sustained({"y": swing(1e-5 * np.exp(-3.3 * t) + 1e-9 * np.sin(2 * np.pi * 150 * t))}) is None
+    assert sustained({"x": swing(sine * np.exp(-20 * t)), "y": swing(1e-19 * np.sin(2 * np.pi * 150 * t))}) is None
+    assert swing(sine).reversals == 15                         # the 15 extrema of 7.5 periods of 150 Hz in 50 ms
+
+
+def test_tied_and_crossed_parameters(tmp_path):
+    """A comma-separated key is one dimension (each name a column, one value); [cross] runs each
+    draw at every combination, draw-major, with its draw index; misuse is one line."""
+    f = tmp_path / "s.toml"
+    f.write_text(f'run = "{(SHIPPED / "hammer.toml").as_posix()}"\nmode = "random"\nn = 3\n[parameters]\n'
+                 '"a.x, a.y" = { from = 0.0, to = 1.0 }\n"b.z" = [5]\n[cross]\n"c.w" = [1.0, 2.0]\n')
+    sw = read_sweep(f)
+    assert sw.names == ["a.x", "a.y", "b.z", "c.w"]
+    assert [p["draw"] for p in sw.points] == [0, 0, 1, 1, 2, 2]
+    assert [p["c.w"] for p in sw.points] == [1.0, 2.0] * 3
+    assert all(p["a.x"] == p["a.y"] for p in sw.points) and len({p["a.x"] for p in sw.points}) == 3
+    assert sw.points[0]["a.x"] == sw.points[1]["a.x"]
+    from amb_cosim.orchestrator.engine.errors import UserError
+    base = f'run = "{(SHIPPED / "hammer.toml").as_posix()}"\n'
+    for body, msg in (('[parameters]\n"a.x" = [1]\n[cross]\n"c.w" = [1.0]\n', "cross is for mode"),
+                      ('mode = "latin"\nn = 2\n[parameters]\n"a.x, a.x" = [1]\n', "given twice"),
+                      ('mode = "latin"\nn = 2\n[parameters]\n"a.x" = [1]\n[cross]\n"a.x" = [2]\n', "given twice")):
+        f.write_text(base + body)
         with pytest.raises(UserError, match=msg):
             read_sweep(f)

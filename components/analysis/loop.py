@@ -6,13 +6,17 @@ Blocks, channel order 1x, 2x, 1y, 2y everywhere:
   :class:`RotorModel` with the position stiffness ``-c0 B_b B_b^T`` of the linear actuator inside
   (Eq 22);
 * actuator G_b(s) = h_f0 k_cf / (L_dyn0 s + k_cf) per channel (Eq 3), control-current reference
-  [A] -> controlled force [N];
+  [A] -> controlled force [N], times 1 / (tau s + 1) where the actuator has an eddy-current lag
+  (``ActuatorParams.lag_tau``), followed by the actuator's own static input gain K_act
+  (``ActuatorParams.input_gain``: force factors and x-y coupling), as the linear actuator FMU;
 * controller C(s) of :class:`ControllerDesign` (y [m] -> i_ref [A], used with a minus sign).
 
 Uncertain gains (Fig 20): ``K_in`` (4x4) multiplies the force at the plant input, ``K_out``
-(4x4) the measured displacement. The open loop cut at the plant input is
-``L_in = K_in G_b C K_out R``; cut at the plant output (sensor) ``L_out = K_out R K_in G_b C``.
-Closed loop: y = R (F_d + K_in F_cur), F_cur = -G_b C K_out y.
+(4x4) the measured displacement, on top of what the loop's actuator (K_act, the lag) and sensors
+(``sensor_gain``, the rotor FMU's parameters) already carry. The open loop cut at the plant input is
+``L_in = K_in K_act G_b C K_out R``; cut at the plant output (sensor)
+``L_out = K_out R K_in K_act G_b C``. Closed loop: y = R (F_d + K_in K_act F_cur), F_cur = -G_b C K_out y,
+R including the sensor gains.
 """
 from __future__ import annotations
 
@@ -30,6 +34,7 @@ class LinearLoop:
     rotor: RotorModel
     actuator: ActuatorParams
     controller: ControllerDesign
+    sensor_gain: tuple = (1.0, 1.0, 1.0, 1.0)     # [-] sensitivity factor per sensor (rotor FMU's sensor_gain_*)
 
     # ---- state-space blocks -------------------------------------------------------------
     def plant(self, omega: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -37,29 +42,35 @@ class LinearLoop:
         A, B = self.rotor.state_space(omega)
         out = self.rotor.output_matrices()
         A = A + B @ (self.actuator.c0 * out["p"])
-        return A, B, out["y"]
+        return A, B, np.asarray(self.sensor_gain, float)[:, None] * out["y"]
 
     def closed_loop_matrix(self, omega: float, gain: float = 1.0, K_in: np.ndarray | None = None,
                            K_out: np.ndarray | None = None) -> np.ndarray:
-        """State matrix of the closed loop (rotor, 4 current loops, controller)."""
+        """State matrix of the closed loop (rotor, 4 current loops, 4 lagged currents where the
+        actuator has an eddy-current lag, controller)."""
         Ap, Bp, Cp = self.plant(omega)
         Ac, Bc, Cc, Dc = self.controller.continuous()
         a = self.actuator
-        Kin = gain * (np.eye(4) if K_in is None else np.asarray(K_in))
+        Kin = gain * (np.eye(4) if K_in is None else np.asarray(K_in)) @ a.input_gain()
         Kout = np.eye(4) if K_out is None else np.asarray(K_out)
         k = a.k_cf / a.L
-        nr, nc = Ap.shape[0], Ac.shape[0]
-        # states: rotor x (nr), control currents i_c (4), controller x_c (nc)
-        # x' = Ap x + Bp Kin h_f0 i_c ; i_c' = k (i_ref - i_c) ; i_ref = -(Cc x_c + Dc Kout Cp x)
-        # x_c' = Ac x_c + Bc Kout Cp x
-        A = np.zeros((nr + 4 + nc, nr + 4 + nc))
+        tau = a.lag_tau()
+        nr, nc, nl = Ap.shape[0], Ac.shape[0], 4 if tau else 0
+        # states: rotor x (nr), control currents i_c (4), lagged currents i_f (nl), controller x_c (nc)
+        # x' = Ap x + Bp Kin h_f0 i_f ; i_c' = k (i_ref - i_c) ; i_f' = (i_c - i_f) / tau (i_f = i_c
+        # without lag) ; i_ref = -(Cc x_c + Dc Kout Cp x) ; x_c' = Ac x_c + Bc Kout Cp x
+        c = nr + 4 + nl                                  # first controller state
+        A = np.zeros((c + nc, c + nc), dtype=np.result_type(Kin, Kout, float))
         A[:nr, :nr] = Ap
-        A[:nr, nr:nr + 4] = Bp @ Kin * a.h_f0
+        A[:nr, nr + nl:nr + nl + 4] = Bp @ Kin * a.h_f0
         A[nr:nr + 4, :nr] = -k * Dc @ Kout @ Cp
         A[nr:nr + 4, nr:nr + 4] = -k * np.eye(4)
-        A[nr:nr + 4, nr + 4:] = -k * Cc
-        A[nr + 4:, :nr] = Bc @ Kout @ Cp
-        A[nr + 4:, nr + 4:] = Ac
+        A[nr:nr + 4, c:] = -k * Cc
+        if nl:
+            A[nr + 4:c, nr:nr + 4] = np.eye(4) / tau
+            A[nr + 4:c, nr + 4:c] = -np.eye(4) / tau
+        A[c:, :nr] = Bc @ Kout @ Cp
+        A[c:, c:] = Ac
         return A
 
     def poles(self, omega: float, gain: float = 1.0, **kw) -> np.ndarray:
@@ -78,11 +89,15 @@ class LinearLoop:
         return control.ss(A, B, C, np.zeros((4, 4)))
 
     def actuator_ss(self):
-        """G_b(s) I_4 as a ``StateSpace`` (i_ref [A] -> F_cur [N])."""
+        """K_act G_b(s) (with the lag) as a ``StateSpace`` (i_ref [A] -> F_cur [N])."""
         import control
         a = self.actuator
         k = a.k_cf / a.L
-        return control.ss(-k * np.eye(4), k * np.eye(4), a.h_f0 * np.eye(4), np.zeros((4, 4)))
+        G = control.ss(-k * np.eye(4), k * np.eye(4), a.h_f0 * a.input_gain(), np.zeros((4, 4)))
+        tau = a.lag_tau()
+        if tau:
+            G = G * control.ss(-np.eye(4) / tau, np.eye(4) / tau, np.eye(4), np.zeros((4, 4)))
+        return G
 
     def open_loop_ss(self, omega: float, cut: str = "input", K_in: np.ndarray | None = None,
                      K_out: np.ndarray | None = None):
@@ -113,9 +128,11 @@ class LinearLoop:
         return out
 
     def actuator_response(self, w: np.ndarray) -> np.ndarray:
-        """G_b(jw) per channel [N/A] (scalar, the same in all four channels)."""
+        """G_b(jw) per channel [N/A] with the lag (scalar, the same in all four channels; the
+        actuator's K_act is applied by :meth:`open_loop`)."""
         a = self.actuator
-        return a.h_f0 * a.k_cf / (a.L * 1j * np.asarray(w, float) + a.k_cf)
+        jw = 1j * np.asarray(w, float)
+        return a.h_f0 * a.k_cf / (a.L * jw + a.k_cf) / (a.lag_tau() * jw + 1.0)
 
     def open_loop(self, omega: float, w: np.ndarray, cut: str = "input", K_in: np.ndarray | None = None,
                   K_out: np.ndarray | None = None) -> np.ndarray:
@@ -123,7 +140,7 @@ class LinearLoop:
         R = self.plant_response(omega, w)
         C = self.controller.frequency_response(w)
         G = self.actuator_response(w)[:, None, None]
-        Kin = np.eye(4) if K_in is None else np.asarray(K_in)
+        Kin = (np.eye(4) if K_in is None else np.asarray(K_in)) @ self.actuator.input_gain()
         Kout = np.eye(4) if K_out is None else np.asarray(K_out)
         if cut == "input":
             return Kin @ (G * (C @ Kout @ R))

@@ -89,6 +89,25 @@ def sensitivity_peak(L: np.ndarray) -> tuple[float, int]:
     return float(sv[k]), k
 
 
+def refined_peak(sigma, f: np.ndarray, tops: int = 3) -> tuple[float, float]:
+    """(peak, frequency [Hz]) of a frequency response ``sigma(f)`` [f in Hz]: its largest value on
+    the grid ``f`` refined by a bounded search (scipy's ``minimize_scalar`` over log f) between the
+    neighbours of each of the ``tops`` largest local maxima of the grid (a lightly damped mode's
+    peak is far narrower than any grid)."""
+    from scipy.optimize import minimize_scalar
+    f = np.asarray(f, float)
+    v = np.array([sigma(x) for x in f])
+    inner = np.flatnonzero((v[1:-1] >= v[:-2]) & (v[1:-1] >= v[2:])) + 1
+    best = int(np.argmax(v))
+    peak, at = float(v[best]), float(f[best])
+    for k in inner[np.argsort(v[inner])[::-1][:tops]]:
+        res = minimize_scalar(lambda x: -sigma(np.exp(x)), bounds=(np.log(f[k - 1]), np.log(f[k + 1])),
+                              method="bounded", options={"xatol": 1e-7})
+        if -res.fun > peak:
+            peak, at = float(-res.fun), float(np.exp(res.x))
+    return peak, at
+
+
 def iso_zone(peak: float) -> str:
     """ISO 14839-3 zone of a peak sensitivity (see the module docstring for the boundaries)."""
     for zone, limit in ISO_14839_3:

@@ -1,7 +1,8 @@
 /* Native twin of the actuator FMU (fmus/slaves/actuator.py over components/actuator.py): power
  * amplifiers with current P-loop and UP/DOWN electromagnets, four axes 1x, 2x, 1y, 2y.
  *
- * linear (Eq 2-3): L_dyn0 di_c/dt = k_cf (i_ref - i_c), F = c0 p + h_f0 i_c, integrated exactly.
+ * linear (Eq 2-3): L_dyn0 di_c/dt = k_cf (i_ref - i_c), F = c0 p + h_f0 K_act i_c, integrated exactly
+ * (K_act = X diag(force_factor), X the x-y coupling; with the eddy-current lag the lagged current).
  * nonlinear: per coil the amplifier reference clip(i_bias +/- i_ref, 0, i_max), voltage
  * clip(k_cf (ref - i), +/-V_max), L di/dt = V - r i - e with the motion voltage e = dF/di dp/dt;
  * each coil integrated in closed form (linear and voltage-saturated regimes, the instant of
@@ -21,10 +22,10 @@
 
 typedef struct {
     double i_bias, i_max, V_max, k_cf, L, r, h_f0, c0, h_f00, c00, F_static, eddy_lag_deg, eddy_lag_frequency,
-           xy_coupling;
+           xy_coupling, ff[4];
     int linear, variable;
     double s0, k_m, x_s;
-    double i_c[4];                      /* linear model state [A] */
+    double i_c[4], i_f[4];              /* linear model state, its force-producing (lagged) current [A] */
     double i_coil[8], V_coil[8], L_step[8], i_force[8];
     double sat[4];
     int cached;                         /* dF/di of the coil currents at cache_pos, from the last outputs */
@@ -55,6 +56,19 @@ static int params(Instance *c, Actuator *a) {
             amb_log(c, fmi2Error, "%s: actuator: %s must be a finite number >= 0, got %s", c->name, nn_names[k], amb_repr(nn[k], b1));
             return 0;
         }
+    for (int k = 0; k < 4; k++) {
+        a->ff[k] = v[VR_force_factor_1x + k];
+        if (!(isfinite(a->ff[k]) && a->ff[k] > 0)) {
+            amb_log(c, fmi2Error, "%s: actuator: force_factor must be four positive finite numbers, got %s", c->name,
+                    amb_repr(a->ff[k], b1));
+            return 0;
+        }
+    }
+    if (!(a->eddy_lag_deg < 90.0)) {
+        amb_log(c, fmi2Error, "%s: actuator: eddy_lag_deg must be below 90 deg (a first-order lag), got %s", c->name,
+                amb_repr(a->eddy_lag_deg, b1));
+        return 0;
+    }
     if (!(0 < a->i_bias && a->i_bias < a->i_max)) {
         amb_log(c, fmi2Error, "%s: actuator: i_bias must lie in (0, i_max = %s), got %s", c->name, amb_repr(a->i_max, b1),
                 amb_repr(a->i_bias, b2));
@@ -106,7 +120,9 @@ static int forces(Instance *c, const Actuator *a, const double cur[8], const dou
         double fu, fd;
         if (!coil_force(c, a, cur[k], a->s0 - pos[k], &fu, &dfdi[k])) return 0;
         if (!coil_force(c, a, cur[4 + k], a->s0 + pos[k], &fd, &dfdi[4 + k])) return 0;
-        F[k] = fu - fd;
+        F[k] = (fu - fd) * a->ff[k];                    /* k_m per axis: both magnets of the axis */
+        dfdi[k] *= a->ff[k];
+        dfdi[4 + k] *= a->ff[k];
     }
     return 1;
 }
@@ -132,7 +148,7 @@ int model_init(Instance *c) {
     a->linear = c->v[VR_linear] != 0.0;
     a->variable = c->v[VR_variable_inductance] != 0.0;
     double i_ref[4], ref[8];
-    for (int k = 0; k < 4; k++) i_ref[k] = a->i_c[k] = c->v[VR_i_ref0_1x + k];
+    for (int k = 0; k < 4; k++) i_ref[k] = a->i_c[k] = a->i_f[k] = c->v[VR_i_ref0_1x + k];
     coil_reference(a, i_ref, ref);
     for (int j = 0; j < 8; j++) {
         a->i_coil[j] = clip(a->k_cf * ref[j] / (a->k_cf + a->r), 0.0, a->i_max);
@@ -150,8 +166,12 @@ int model_outputs(Instance *c) {
     double *v = c->v, F[4];
     const double *pos = v + VR_p_1x;
     if (a->linear) {
+        const double *i = a->eddy_lag_deg != 0.0 ? a->i_f : a->i_c;
+        double g[4], gc[4];
+        for (int k = 0; k < 4; k++) g[k] = i[k] * a->ff[k];
+        couple(a, g, gc);                                   /* F = c0 p + h_f0 K_act i */
         for (int k = 0; k < 4; k++) {
-            F[k] = a->c0 * pos[k] + a->h_f0 * a->i_c[k];
+            F[k] = a->c0 * pos[k] + a->h_f0 * gc[k];
             v[VR_i_up_1x + k] = a->i_bias + a->i_c[k];
             v[VR_i_dn_1x + k] = a->i_bias - a->i_c[k];
         }
@@ -207,9 +227,16 @@ int model_step(Instance *c, double t, double h) {
     const double *v = c->v, *i_ref = v + VR_i_ref_1x, *pos = v + VR_p_1x, *vel = v + VR_v_1x;
     (void)t;
     if (a->linear) {
-        double ex = exp(-h * a->k_cf / a->L);
+        double ex = exp(-h * a->k_cf / a->L), ea = 0.0, eb = 0.0;
+        if (a->eddy_lag_deg != 0.0) {       /* the lag as in the nonlinear model below */
+            double tau = tan(a->eddy_lag_deg * (AMB_PI / 180.0)) / (2 * AMB_PI * a->eddy_lag_frequency);
+            ea = exp(-h / tau);
+            eb = tau / h * (1.0 - ea);
+        }
         for (int k = 0; k < 4; k++) {
-            a->i_c[k] = i_ref[k] + (a->i_c[k] - i_ref[k]) * ex;
+            double i_c0 = a->i_c[k];
+            a->i_c[k] = i_ref[k] + (i_c0 - i_ref[k]) * ex;
+            if (a->eddy_lag_deg != 0.0) a->i_f[k] = a->i_c[k] + (a->i_f[k] - i_c0) * ea + (i_c0 - a->i_c[k]) * eb;
             double dv = a->k_cf * (i_ref[k] - a->i_c[k]);
             a->V_coil[k] = dv;
             a->V_coil[4 + k] = -dv;

@@ -223,7 +223,7 @@ int model_outputs(Instance *c) {
     rotor_outputs(r, out);
     contact(r, out, F, flags);
     for (int k = 0; k < 4; k++) {
-        c->v[VR_y_1x + k] = out[k];
+        c->v[VR_y_1x + k] = out[k] * c->v[VR_sensor_gain_1x + k];     /* sensitivity factor (K_out) */
         c->v[VR_p_1x + k] = out[4 + k];
         c->v[VR_v_1x + k] = out[8 + k];
     }

@@ -3,7 +3,9 @@
 Inputs i_ref_* [A], p_* [m], v_* [m/s]. Outputs F_* total force [N] (direct feedthrough from
 p_* through the position stiffness), i_up_*, i_dn_* coil currents [A], V_up_*, V_dn_* coil
 voltages [V], sat_* 1 where the axis hit a voltage or current limit during the last step.
-Parameter ``linear`` selects Eq 2-3 of Lantto (1999) instead of the saturating model. The
+Parameter ``linear`` selects Eq 2-3 of Lantto (1999) instead of the saturating model;
+``force_factor_*``, ``xy_coupling`` and ``eddy_lag_deg`` are the uncertain input gain K_in of
+Sec 3.3 (see components.actuator). The
 parameters start at the values of the machine the FMU was built for (its actuator.toml).
 """
 from __future__ import annotations
@@ -48,6 +50,9 @@ class ActuatorSlave(AmbSlave):
             "eddy_lag_frequency": P("eddy_lag_frequency", "Hz", d.eddy_lag_frequency, "frequency of the eddy-current lag"),
             "xy_coupling": P("xy_coupling", "", d.xy_coupling, "force cross-coupling x <-> y of one end (0 = off)"),
         }
+        self.par_ff = [P(f"force_factor_{c}", "", d.force_factor[k],
+                         f"force factor of axis {c} (a diagonal element of K_in, Lantto Sec 3.3: 0.5-1.5)")
+                       for k, c in enumerate(CHANNELS)]
         self.in_i0 = [P(f"i_ref0_{c}", "A", 0.0, f"reference the currents start in steady state for, {c}") for c in CHANNELS]
         self.linear = False
         self.register_variable(Boolean("linear", causality=Causality.parameter, variability=Variability.fixed,
@@ -66,7 +71,8 @@ class ActuatorSlave(AmbSlave):
         v = self.values
         kw = {k: v[vr] for k, vr in self.par.items()}
         return ActuatorParams(saturation_order=self.defaults.saturation_order, i_fmax=self.defaults.i_fmax,
-                              variable_inductance=bool(self.variable_inductance), **kw)
+                              variable_inductance=bool(self.variable_inductance),
+                              force_factor=tuple(float(v[vr]) for vr in self.par_ff), **kw)
 
     def build(self):
         self.act = Actuator(self._params(), linear=bool(self.linear))

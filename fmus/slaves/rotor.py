@@ -1,7 +1,8 @@
 """Rotor FMU slave: the modal rotor of components.rotor behind FMI ports (SI units).
 
 Inputs F_1x..F_2y bearing forces [N], Fd_1x..Fd_2y disturbance forces at the bearings [N],
-Omega speed [rad/s]. Outputs y_* sensor displacements [m], p_* magnet displacements [m],
+Omega speed [rad/s]. Outputs y_* sensor displacements [m] (the true ones times the parameters
+``sensor_gain_*``, Lantto's K_out), p_* magnet displacements [m],
 v_* magnet velocities [m/s], beta rotation angle [rad], contact_1/2 retainer contact flags.
 No direct feedthrough. The retainer bearings (components.retainer) sit at the magnet locations;
 their contact force is simulated when ``retainer_stiffness`` > 0 (off by default).
@@ -62,6 +63,9 @@ class RotorSlave(AmbSlave):
         }
         self.par_wres = self.real("omega_resolution", "parameter", "rad/s", 0.0,
                                   "speed grid of the discretization during speed changes (0 = exact)")
+        self.par_sg = [self.real(f"sensor_gain_{c}", "parameter", "", 1.0,
+                                 f"sensitivity factor of displacement sensor {c} (K_out, Lantto Sec 3.3: 0.9-1.1)")
+                       for c in CHANNELS]
         self.start_levitated = False
         self.register_variable(Boolean("start_levitated", causality=Causality.parameter,
                                        variability=Variability.fixed,
@@ -78,7 +82,7 @@ class RotorSlave(AmbSlave):
         unb = np.array([v[m] * np.exp(1j * math.radians(v[ph])) for m, ph in self.par_u])
         retainer = RetainerBearings(**{k: v[vr] for k, vr in self.par_ret.items()})
         self.rotor = Rotor(model, gravity=grav, unbalance=unb, omega=v[self.in_Omega], retainer=retainer,
-                           omega_resolution=v[self.par_wres])
+                           omega_resolution=v[self.par_wres], sensor_gain=tuple(float(v[vr]) for vr in self.par_sg))
         if self.start_levitated:
             self.rotor.set_levitated()
 

@@ -86,6 +86,7 @@ def loop_from_run(run: Path | str, fmi: int = 2, swap: dict[str, Path] | None = 
     the parameter values they run with (the ``.ssd`` bindings and the run file's
     ``[parameters]`` applied to the real instances, then ``parameters``: {instance: {name:
     value}}, e.g. a sweep point's), so the analysis and the co-simulation share every number.
+    The description holds the rotor's start speed ``omega`` [rad/s] among others.
     """
     run = Path(run)
     if run.suffix in (".ssd", ".ssp"):             # a system file: its bindings only
@@ -116,6 +117,8 @@ def loop_from_run(run: Path | str, fmi: int = 2, swap: dict[str, Path] | None = 
         rotor_data = carried_data(rot.path, "rotor")
         settings = carried_data(rot.path, "machine")
         params = actuator_params(act)
+        sensor_gain = tuple(float(rot.get_value(f"sensor_gain_{c}")) for c in CHANNELS)
+        omega = float(rot.get_value("Omega"))
         gain = float(ctl.get_value("gain"))
         if ctl.model_name == "AmbController":
             designs = carried_data(ctl.path, "controllers")
@@ -128,10 +131,10 @@ def loop_from_run(run: Path | str, fmi: int = 2, swap: dict[str, Path] | None = 
             design = _exported_design(ctl, dname)
     finally:
         system.close()
-    loop = LinearLoop(RotorModel.from_dict(rotor_data), params, design)
+    loop = LinearLoop(RotorModel.from_dict(rotor_data), params, design, sensor_gain=sensor_gain)
     an = AnalysisSettings.from_dict(settings.get("analysis", {}))
     desc = {"system": str(structure.file), "machine": settings.get("name", ""), "controller": dname,
-            "max_speed": an.max_speed, "settings": an}
+            "max_speed": an.max_speed, "settings": an, "omega": omega}
     return loop, gain, desc
 
 

@@ -41,6 +41,7 @@ def actuator_params(act: FmuInstance) -> ActuatorParams:
     nl = carried_data(act.path, "actuator")["nonlinear"]
     return ActuatorParams(saturation_order=nl["saturation_order"], i_fmax=nl["i_fmax"],
                           variable_inductance=bool(act.get_value("variable_inductance")),
+                          force_factor=tuple(float(act.get_value(f"force_factor_{c}")) for c in CHANNELS),
                           **{k: act.get_value(v) for k, v in ACTUATOR_PARAMS.items()})
 
 

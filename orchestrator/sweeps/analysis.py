@@ -1,9 +1,12 @@
 """The linear analysis of a sweep point (``[outputs] analysis = true``): the point's loop from the
-same FMUs and parameter values as its run (:func:`..amb.analyze.loop_from_run`), at zero speed and
-at the machine's maximum speed: linear stability at the point's loop gain, the stable gain range
-of the design, the peak of the output sensitivity sigma_max(S(jw)) and its ISO 14839-3 zone (both
-only where the loop is stable: zone "unstable" otherwise), and the sigma_max(S(jw)) curve for the
-envelope over the sweep (drawn by :func:`.pictures.envelope_picture`).
+same FMUs and parameter values as its run (:func:`..amb.analyze.loop_from_run`: the actuator's
+force factors, x-y coupling and eddy-current lag, the rotor's sensor gains and speed included), at
+the speed the point's rotor runs at (its ``Omega`` start value [rad/s], reported in Hz): linear
+stability at the point's loop gain, the real part of the least damped closed-loop pole [1/s], the
+stable range of the common gain factor, the peak of the output sensitivity sigma_max(S(jw)) (the
+grid's largest local maxima refined by a bounded search: a lightly damped mode's peak is narrower
+than any grid) with its frequency [Hz] and its ISO 14839-3 zone (both only where the loop is stable: zone "unstable" otherwise), and the
+sigma_max(S(jw)) curve for the envelope over the sweep (drawn by :func:`.pictures.envelope_picture`).
 """
 from __future__ import annotations
 
@@ -11,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...components.analysis.margins import gain_range, iso_zone
+from ...components.analysis.margins import gain_range, iso_zone, refined_peak
 from ..amb.analyze import loop_from_run
 
 HZ = 2 * np.pi
@@ -29,21 +32,27 @@ def instance_parameters(values: dict) -> dict[str, dict]:
     return out
 
 
+def speed_tag(speed_hz: float) -> str:
+    """The key of a speed's sensitivity curve, e.g. "540Hz"."""
+    return f"{speed_hz:.4g}Hz"
+
+
 def point_analysis(run: Path | str, values: dict) -> tuple[dict, dict]:
-    """(figures, {"<speed>Hz": sigma_max(S) at :data:`FREQUENCIES`}) of one point."""
+    """(figures, {speed tag: sigma_max(S) at :data:`FREQUENCIES`}) of one point."""
     loop, gain, desc = loop_from_run(run, parameters=instance_parameters(values))
-    figures, curves = {}, {}
+    om = desc["omega"]
     w = HZ * FREQUENCIES
-    for f in sorted({0.0, float(desc["max_speed"] or 0.0)}):
-        om = HZ * f
-        tag = f"{f:g}Hz"
-        lo, hi = gain_range(loop, om)
-        L = gain * loop.open_loop(om, w, "output")
-        sigma = np.linalg.svd(np.linalg.inv(np.eye(4) + L), compute_uv=False)[:, 0]
-        pk = float(np.max(sigma))
-        stable = bool(loop.is_stable(om, gain))
-        figures.update({f"analysis.stable_{tag}": stable, f"analysis.gain_min_{tag}": float(lo),
-                        f"analysis.gain_max_{tag}": float(hi), f"analysis.S_peak_{tag}": pk if stable else None,
-                        f"analysis.zone_{tag}": iso_zone(pk) if stable else "unstable"})
-        curves[tag] = sigma.tolist()
-    return figures, curves
+    lo, hi = gain_range(loop, om)
+
+    def sigma_max(w_rad):
+        L = gain * loop.open_loop(om, np.atleast_1d(w_rad), "output")
+        return np.linalg.svd(np.linalg.inv(np.eye(4) + L), compute_uv=False)[:, 0]
+    sigma = sigma_max(w)
+    pk, f_pk = refined_peak(lambda f: float(sigma_max(HZ * f)[0]), FREQUENCIES)
+    pole = float(loop.poles(om, gain)[-1].real)
+    stable = pole < 0.0
+    figures = {"analysis.speed_Hz": om / HZ, "analysis.stable": stable, "analysis.pole_real": pole,
+               "analysis.gain_min": float(lo), "analysis.gain_max": float(hi),
+               "analysis.S_peak": pk if stable else None, "analysis.S_peak_Hz": f_pk if stable else None,
+               "analysis.zone": iso_zone(pk) if stable else "unstable"}
+    return figures, {speed_tag(om / HZ): sigma.tolist()}

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from ..amb.extensions import amb_extensions
 from ..engine.run import load
-from .pictures import GAIN, axes_of, envelope_picture, gain_boundary, stability_map
+from .pictures import COLOURS, GAIN, axes_of, envelope_picture, gain_boundary, stability_map
 from .point import configure, run_point
 from .spec import Sweep
 from .table import Results
@@ -102,7 +102,7 @@ def run_sweep(sweep: Sweep, out: Path | str, scheduler: str | None = None, worke
             if cluster is not None:
                 cluster.close()
     rows = results.finished()
-    summary["status"] = {s: sum(1 for r in rows.values() if r["status"] == s) for s in ("ok", "diverged", "failed")}
+    summary["status"] = {s: sum(1 for r in rows.values() if r["status"] == s) for s in COLOURS}
     summary["finished"] = len(rows)
     summary["parquet"], summary["csv"] = (str(p) for p in results.write_table())
     summary["picture"] = None

@@ -1,7 +1,7 @@
 """The pictures of a sweep: the stability map (each point coloured by its verdict) and the
 worst-case envelope of the sensitivity over the points.
 
-Recovered (``ok``) green, ``diverged`` red, ``failed`` grey (a sweep over one parameter: its
+Recovered (``ok``) green, ``limit_cycle`` orange, ``diverged`` red, ``failed`` grey (a sweep over one parameter: its
 verdicts over the largest peak displacement of each point); where one axis is the loop gain
 (``controller.gain``) and the base run's loop can be analysed, the analysis' gain range at zero
 speed (the linear stability boundary, :func:`components.analysis.margins.gain_range`) is drawn
@@ -16,7 +16,7 @@ import numpy as np
 from ...components.analysis.margins import ISO_14839_3
 from .analysis import FREQUENCIES
 
-COLOURS = {"ok": "tab:green", "diverged": "tab:red", "failed": "tab:grey"}
+COLOURS = {"ok": "tab:green", "limit_cycle": "tab:orange", "diverged": "tab:red", "failed": "tab:grey"}
 GAIN = "controller.gain"
 
 
@@ -94,8 +94,7 @@ def envelope_picture(rows: list[dict], out: Path | str, title: str = "") -> Path
     speeds = sorted({k for r in rows for k in r.get("_sigma", {})}, key=lambda s: float(s[:-2]))
     fig, axes = plt.subplots(1, len(speeds), figsize=(6 * len(speeds), 4.5), squeeze=False)
     for ax, tag in zip(axes[0], speeds):
-        curves = np.array([r["_sigma"][tag] for r in rows if tag in r.get("_sigma", {})
-                           and r.get(f"analysis.stable_{tag}")])
+        curves = np.array([r["_sigma"][tag] for r in rows if tag in r.get("_sigma", {}) and r.get("analysis.stable")])
         if curves.size:
             db = 20 * np.log10(curves)
             for c in db:

@@ -11,6 +11,9 @@
     "controller.gain" = [0.3, 0.45, 1.0, 2.5, 3.4]          # values
     "actuator.V_max" = { from = 75.0, to = 150.0, n = 4 }   # grid: n values from..to; else uniform
     "stop_time" = [0.05]
+    "rotor.sensor_gain_1x, rotor.sensor_gain_1y" = { from = 0.9, to = 1.1 }   # one value for both
+    [cross]                              # random/latin: every drawn point at each combination
+    "rotor.Omega" = [0.0, 3392.92]       # of these values (a grid, the last varying fastest)
     [outputs]
     peak = ["rotor.y_*"]                 # max |x| over the logged points of each matching output
     saturation_time = ["actuator.sat_*"] # logged time with the flag >= 0.5 [s]
@@ -22,6 +25,11 @@ Grid points are the Cartesian product in the order the parameters are listed (th
 fastest); random points draw each parameter uniformly (a range) or uniformly among its values
 (a list) with numpy's generator of ``seed``; latin points are a Latin hypercube (scipy's
 ``qmc.LatinHypercube`` of ``seed``) over the ranges, values lists taken by equal-width strata.
+A key naming several parameters (comma-separated) is one dimension: every name takes the same
+value (the x and y sensors of one end share their sensitivity, Lantto Sec 3.3); each name is a
+column of the results. ``[cross]`` (random and latin only) runs every drawn point at each
+combination of its values, so draws can be compared between, e.g., speeds: the points are
+draw-major, and the row's ``draw`` is the index of its draw.
 Every problem is one :class:`UserError` line naming the file and the key.
 """
 from __future__ import annotations
@@ -40,6 +48,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from ..engine.errors import UserError
 from ..engine.runfile import read_toml
 
+#: the point key of a [cross] sweep's draw index (not a parameter)
+DRAW = "draw"
 #: run-file values a sweep may set by name (the rest are instance.parameter)
 RUN_KEYS = {"stop_time": float, "step": float, "start_time": float, "start": str, "coupling": str}
 
@@ -74,15 +84,23 @@ class SweepDoc(_Table):
     n: int | None = Field(default=None, ge=1)
     seed: int = 0
     parameters: Annotated[dict[str, Values | Range], Field(min_length=1)]
+    cross: dict[str, Values] = {}
     outputs: Outputs = Outputs()
     record: Record = Record()
 
     @model_validator(mode="after")
     def _consistent(self):
-        for name in self.parameters:
-            if name not in RUN_KEYS and "." not in name:
-                raise ValueError(f"parameters: {name!r} is neither instance.parameter nor a run-file value "
-                                 f"({', '.join(RUN_KEYS)})")
+        seen = set()
+        for key in [*self.parameters, *self.cross]:
+            for name in names_of(key):
+                if name not in RUN_KEYS and "." not in name:
+                    raise ValueError(f"parameters: {name!r} is neither instance.parameter nor a run-file value "
+                                     f"({', '.join(RUN_KEYS)})")
+                if name in seen:
+                    raise ValueError(f"parameters: {name!r} is given twice")
+                seen.add(name)
+        if self.cross and self.mode == "grid":
+            raise ValueError("cross is for mode = 'random' or 'latin' (in a grid, list the values under parameters)")
         if self.mode == "grid":
             for name, p in self.parameters.items():
                 if isinstance(p, Range) and p.n is None:
@@ -127,12 +145,24 @@ class Sweep:
         return self.keep_mcap == "all" or (self.keep_mcap == "failed" and status != "ok")
 
 
+def names_of(key: str) -> list[str]:
+    """The parameter names of a ``[parameters]`` key (several, comma-separated, share one value)."""
+    return [n.strip() for n in key.split(",") if n.strip()]
+
+
+def _expand(key_values: dict) -> dict:
+    """{name: value} of {key: value}, a key's value given to each of its names."""
+    return {n: v for k, v in key_values.items() for n in names_of(k)}
+
+
+def _product(table: dict) -> list[dict]:
+    """The Cartesian product of {key: values or Range}, the last key varying fastest."""
+    axes = [list(np.linspace(p.from_, p.to, p.n)) if isinstance(p, Range) else list(p) for p in table.values()]
+    return [_expand({k: _plain(v) for k, v in zip(table, combo)}) for combo in itertools.product(*axes)]
+
+
 def _grid(doc: SweepDoc) -> list[dict]:
-    axes = []
-    for p in doc.parameters.values():
-        axes.append(list(np.linspace(p.from_, p.to, p.n)) if isinstance(p, Range) else list(p))
-    names = list(doc.parameters)
-    return [{n: _plain(v) for n, v in zip(names, combo)} for combo in itertools.product(*axes)]
+    return _product(doc.parameters)
 
 
 def _sampled(doc: SweepDoc) -> list[dict]:
@@ -150,7 +180,10 @@ def _sampled(doc: SweepDoc) -> list[dict]:
             p = doc.parameters[name]
             pt[name] = _plain(p.from_ + (p.to - p.from_) * x) if isinstance(p, Range) else \
                 _plain(p[min(int(x * len(p)), len(p) - 1)])
-        points.append(pt)
+        points.append(_expand(pt))
+    if doc.cross:
+        combos = _product(doc.cross)
+        points = [{DRAW: d, **pt, **c} for d, pt in enumerate(points) for c in combos]
     return points
 
 
@@ -172,15 +205,16 @@ def read_sweep(file: Path | str) -> Sweep:
     run = (file.parent / doc.run).resolve()
     if not run.is_file():
         raise UserError(f"{file}: run = {doc.run!r}: {run} does not exist")
-    for name, p in doc.parameters.items():
-        kind = RUN_KEYS.get(name)
+    for key, p in [*doc.parameters.items(), *doc.cross.items()]:
         vals = [p.from_, p.to] if isinstance(p, Range) else p
-        if kind is float and not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-                                     for v in vals):
-            raise UserError(f"{file}: parameters.{name}: must be numbers")
+        for name in names_of(key):
+            if RUN_KEYS.get(name) is float and not all(
+                    isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in vals):
+                raise UserError(f"{file}: parameters.{name}: must be numbers")
     points = _grid(doc) if doc.mode == "grid" else _sampled(doc)
     keep = doc.record.keep_mcap
-    return Sweep(file=file, run=run, names=list(doc.parameters), points=points, peak=list(doc.outputs.peak),
+    names = [n for k in [*doc.parameters, *doc.cross] for n in names_of(k)]
+    return Sweep(file=file, run=run, names=names, points=points, peak=list(doc.outputs.peak),
                  saturation_time=list(doc.outputs.saturation_time),
                  keep_mcap=frozenset(keep) if isinstance(keep, list) else keep, native=doc.native,
                  analysis=doc.outputs.analysis)

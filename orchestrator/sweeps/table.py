@@ -13,7 +13,7 @@ import os
 from pathlib import Path
 
 from ..engine.errors import UserError
-from .spec import Sweep
+from .spec import DRAW, Sweep
 
 STATUS_COLUMNS = ("index", "status", "reason", "wall_time")
 
@@ -60,7 +60,7 @@ class Results:
         import pyarrow.csv as pacsv
         import pyarrow.parquet as pq
         rows = [r for _, r in sorted(self.finished().items())]
-        names = [n for n in self.sweep.names]
+        names = ([DRAW] if any(DRAW in p for p in self.sweep.points) else []) + list(self.sweep.names)
         figures = sorted({k for r in rows for k in r if not k.startswith("_")} - set(STATUS_COLUMNS) - set(names)
                          - {"worker_pid"})
         columns = ["index", *names, "status", "reason", "wall_time", *figures]
