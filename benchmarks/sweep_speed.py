@@ -6,7 +6,8 @@ of actuator.sat_* per point, no MCAP kept. Measured, in one run:
 
 * loop      : the 200 points one after another in this process (``run_point``, no Dask);
 * 1 worker  : ``run_sweep`` on a LocalCluster of one worker process (cluster start included);
-* 2 workers : the same on two.
+* 2 workers : the same on two;
+* 2 workers, batch 10: the same with 10 points per Dask task (``--batch 10``).
 
 Prints wall times, points per second, the speed-up, the Dask overhead per point (1 worker against
 the loop), and checks that all three give the same rows. Usage:
@@ -49,27 +50,26 @@ def main() -> None:
         walls = {"loop": time.perf_counter() - t0}
         tables = {"loop": {r["index"]: r for r in loop}}
         phases = {}
-        for n in (1, 2):
-            key = f"{n} worker{'s' if n > 1 else ''}"
+        for n, batch in ((1, 1), (2, 1), (2, 10)):
+            key = f"{n} worker{'s' if n > 1 else ''}" + (f" x{batch}" if batch > 1 else "")
             t0 = time.perf_counter()
-            res = run_sweep(sw, tmp / f"w{n}", workers=n, progress=False)
+            res = run_sweep(sw, tmp / f"w{n}b{batch}", workers=n, progress=False, batch=batch)
             walls[key] = time.perf_counter() - t0
-            phases[key] = (res["start_seconds"], res["points_seconds"])
-            tables[key] = Results(tmp / f"w{n}", sw).finished()
+            phases[key] = (n, res["start_seconds"], res["points_seconds"])
+            tables[key] = Results(tmp / f"w{n}b{batch}", sw).finished()
     in_point = float(np.mean([r["wall_time"] for r in loop]))
     print(f"{a.points} hammer points of 0.05 s (5000 steps of 10 us), native FMUs, linear actuator")
     print(f"mean time inside a point (load, initialize, run, close): {in_point * 1e3:.1f} ms")
-    print(f"{'variant':<12}{'wall [s]':>10}{'points/s':>10}{'speed-up':>10}")
+    print(f"{'variant':<16}{'wall [s]':>10}{'points/s':>10}{'speed-up':>10}")
     for k, w in walls.items():
-        print(f"{k:<12}{w:>10.2f}{a.points / w:>10.1f}{walls['1 worker'] / w:>10.2f}")
-    for k, (start, pts) in phases.items():
-        n = int(k[0])
+        print(f"{k:<16}{w:>10.2f}{a.points / w:>10.1f}{walls['1 worker'] / w:>10.2f}")
+    for k, (n, start, pts) in phases.items():
         print(f"{k}: cluster start and FMU shipping {start:.2f} s, points {pts:.2f} s: "
               f"{(pts * n / a.points - in_point) * 1e3:.1f} ms of Dask overhead per point and worker")
     ref = tables["loop"]
     for k, t in tables.items():
         same = all(all(t[i].get(c) == ref[i].get(c) for c in FIGURES) for i in ref)
-        print(f"rows of {k:<10} equal the loop's: {same}")
+        print(f"rows of {k:<14} equal the loop's: {same}")
         assert same, k
 
 

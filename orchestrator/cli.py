@@ -102,7 +102,10 @@ def _sweep(a) -> int:
     from .sweeps.spec import read_sweep
     sw = read_sweep(a.sweep)
     out = Path(a.output or Path(a.sweep).stem)
-    res = run_sweep(sw, out, scheduler=a.scheduler, workers=a.workers, progress=not a.quiet and sys.stderr.isatty())
+    if a.batch < 1:
+        raise UserError(f"--batch must be a positive number of points per task, got {a.batch}")
+    res = run_sweep(sw, out, scheduler=a.scheduler, workers=a.workers, progress=not a.quiet and sys.stderr.isatty(),
+                    batch=a.batch)
     st = res["status"]
     print(f"points           {res['points']} ({res['resumed']} from an earlier run, {res['run']} run now)")
     print(f"finished         {res['finished']}: " + ", ".join(f"{n} {s.replace('_', ' ')}" for s, n in st.items()))
@@ -346,6 +349,7 @@ def parser() -> argparse.ArgumentParser:
     sw.add_argument("-o", "--output", help="results folder (default: the sweep file's name); a re-run resumes")
     sw.add_argument("--scheduler", help="address of an existing Dask scheduler (default: a local cluster)")
     sw.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
+    sw.add_argument("--batch", type=int, default=1, help="points per Dask task (default 1; more for many short points)")
     sw.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     sw.set_defaults(func=_sweep)
     ex = sub.add_parser("export-ssp", help="write a run's system as an SSP archive (.ssd + FMUs + SSV parameter sets)")

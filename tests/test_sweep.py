@@ -86,6 +86,20 @@ def test_rows_equal_single_runs(gain_sweep, tmp_path, index):
 
 
 @pytest.mark.slow
+def test_a_batched_sweep_gives_the_same_table(gain_sweep, tmp_path):
+    """--batch 2: three tasks for the five points, the same rows; --batch 0 is refused in one line."""
+    out = tmp_path / "batched"
+    r = cli("sweep", str(GAIN), "-o", str(out), "--workers", "2", "--batch", "2", "-q")
+    assert r.returncode == 0, r.stderr
+
+    def strip(rows):
+        return [{k: v for k, v in x.items() if k not in VOLATILE} for x in rows]
+    assert strip(table(out)) == strip(gain_sweep[1])
+    r = cli("sweep", str(GAIN), "-o", str(tmp_path / "none"), "--batch", "0", "-q")
+    assert r.returncode == 2 and "--batch must be a positive number" in r.stderr
+
+
+@pytest.mark.slow
 def test_a_killed_sweep_resumes_to_the_same_table(gain_sweep, tmp_path):
     """The gain sweep on one worker, killed (SIGKILL to the whole process group) after its first
     finished point: the re-run runs only the rest, and the table equals the uninterrupted one's."""

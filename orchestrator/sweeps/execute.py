@@ -4,8 +4,10 @@ The client loads the base system once (building our FMUs into the cache as a run
 ships the FMU files' bytes to every worker once (``Client.scatter(..., broadcast=True)``); each
 point then runs in a worker process with fresh FMU instances of those files (worker reuse with
 clean instances: no rebuild, no process start per point; measured in benchmarks/sweep_speed.py).
-Finished rows go to the journal as they arrive, with a progress bar and ETA; Ctrl-C cancels the
-rest, and the table of the finished points is written either way. A re-run resumes.
+A task runs ``batch`` points one after another (default 1; more where points are so short that
+the scheduler's per-task cost matters, see benchmarks/sweep_speed.py). Finished rows go to the
+journal as their task returns, with a progress bar and ETA; Ctrl-C cancels the rest, and the
+table of the finished points is written either way. A re-run resumes.
 """
 from __future__ import annotations
 
@@ -35,9 +37,19 @@ def system_fmus(sweep: Sweep) -> dict[str, tuple[str, bytes]]:
         sim.system.close()
 
 
+def run_batch(run: str, points: list[tuple[int, dict, str | None]], peak: list[str], saturation: list[str],
+              fmus: dict[str, tuple[str, bytes]], analysis: bool) -> list[dict]:
+    """The rows of several points (index, values, MCAP folder or None) run one after another in
+    one task: fewer tasks for the scheduler where points are short."""
+    return [run_point(run, i, values, peak, saturation, fmus, mcap, analysis) for i, values, mcap in points]
+
+
 def run_sweep(sweep: Sweep, out: Path | str, scheduler: str | None = None, workers: int | None = None,
-              progress: bool = True) -> dict:
-    """Run the points of ``sweep`` not yet in ``out``'s journal; returns counts and the table's paths."""
+              progress: bool = True, batch: int = 1) -> dict:
+    """Run the points of ``sweep`` not yet in ``out``'s journal, ``batch`` points per Dask task;
+    returns counts and the table's paths."""
+    if batch < 1:
+        raise ValueError(f"batch must be a positive number of points per task, got {batch}")
     from dask.distributed import Client, LocalCluster, as_completed
     results = Results(out, sweep)
     done = results.finished()
@@ -68,10 +80,12 @@ def run_sweep(sweep: Sweep, out: Path | str, scheduler: str | None = None, worke
         try:
             shipped = client.scatter(fmus, broadcast=True)
             t1 = time.perf_counter()
-            futures = [client.submit(run_point, str(sweep.run), i, sweep.points[i], sweep.peak, sweep.saturation_time,
-                                     shipped, str(mcap_dir) if mcap_dir and sweep.may_keep(i) else None,
-                                     sweep.analysis, key=f"point-{sweep.digest}-{i}", pure=False)
-                       for i in todo]
+            batches = [[(i, sweep.points[i], str(mcap_dir) if mcap_dir and sweep.may_keep(i) else None)
+                        for i in todo[k:k + batch]] for k in range(0, len(todo), batch)]
+            futures = [client.submit(run_batch, str(sweep.run), b, sweep.peak, sweep.saturation_time, shipped,
+                                     sweep.analysis, key=f"points-{sweep.digest}-{b[0][0]}-{len(b)}", pure=False)
+                       for b in batches]
+            members = {f.key: [i for i, _, _ in b] for f, b in zip(futures, batches)}
             bar = None
             if progress:
                 from tqdm import tqdm
@@ -80,16 +94,17 @@ def run_sweep(sweep: Sweep, out: Path | str, scheduler: str | None = None, worke
             try:
                 for fut in as_completed(futures):
                     try:
-                        row = fut.result()
+                        rows = fut.result()
                     except Exception as e:          # the worker process died (KilledWorker) or the task broke
-                        i = int(fut.key.rsplit("-", 1)[1])
-                        row = {"index": i, **sweep.points[i], "status": "failed",
-                               "reason": f"{type(e).__name__}: {' '.join(str(e).split())}", "wall_time": 0.0}
-                    _keep_or_drop(sweep, row, mcap_dir)
-                    results.append(row)
-                    summary["run"] += 1
+                        reason = f"{type(e).__name__}: {' '.join(str(e).split())}"
+                        rows = [{"index": i, **sweep.points[i], "status": "failed", "reason": reason, "wall_time": 0.0}
+                                for i in members[fut.key]]
+                    for row in rows:
+                        _keep_or_drop(sweep, row, mcap_dir)
+                        results.append(row)
+                    summary["run"] += len(rows)
                     if bar is not None:
-                        bar.update(1)
+                        bar.update(len(rows))
             finally:
                 if bar is not None:
                     bar.close()
