@@ -230,6 +230,16 @@ def _analyze(a) -> int:
     return 0 if all(s["stable"] for s in res["speeds"].values()) else 1
 
 
+def _rotor_fem(a) -> int:
+    from .amb.rotor_fem import format_figures, rotor_fem
+    fig = rotor_fem(a.shaft, a.output, bending=a.modes, like=a.like, speed_hz=a.speed, residual=a.residual)
+    print(format_figures(fig))
+    if a.json:
+        Path(a.json).write_text(json.dumps(fig, indent=1))
+        print(f"results          {a.json}")
+    return 0
+
+
 def _describe(a) -> int:
     import numpy as np
     from .amb.describe import describe, write
@@ -382,6 +392,17 @@ def parser() -> argparse.ArgumentParser:
                     help="analyse with an instance's FMU replaced, e.g. controller=MyController.fmu "
                          "(an export-controller FMU of a continuous design)")
     an.set_defaults(func=_analyze)
+    rf = sub.add_parser("rotor-fem", help="a shaft drawing (TOML) to a machine's modal rotor data (Timoshenko FEM, "
+                        "free-free modes, modal reduction), with its frequencies, mode shapes and Campbell diagram")
+    rf.add_argument("shaft", help="shaft file (TOML: [material], [[section]], [[disk]], [[station]])")
+    rf.add_argument("-o", "--output", required=True, help="machine folder to write rotor.toml (and pictures) into")
+    rf.add_argument("--modes", type=int, default=2, help="bending modes kept (default 2; the two rigid modes always)")
+    rf.add_argument("--residual", action="store_true", help="add two residual modes of the bearing forces (modal "
+                    "truncation augmentation: the truncated modes' static flexibility, for accurate FRFs below the band)")
+    rf.add_argument("--like", help="machine folder whose other data, systems and run files a new machine copies")
+    rf.add_argument("--speed", type=float, help="speed [Hz] of the forward/backward split (default: --like's max_speed)")
+    rf.add_argument("--json", help="write the figures as JSON")
+    rf.set_defaults(func=_rotor_fem)
     de = sub.add_parser("describe", help="describing functions of the saturating actuator (Fig 9, Fig 10)")
     de.add_argument("--vmax", default="150,75", help="amplifier voltage limits [V], comma-separated (default 150,75)")
     de.add_argument("-o", "--output", default="describe", help="folder for the figures (default: describe)")
