@@ -43,6 +43,13 @@ current and position stiffness alike); ``xy_coupling`` adds that fraction of one
 the other axis of the same end (the off-diagonal elements (1,3), (2,4) of K_in, below 10 %). In
 the linear model K_act = X diag(force_factor), X the coupling matrix, acts on h_f0 i only.
 
+The stator is a hard stop (``air_gap``, the mechanical air gap): where the radial displacement
+of an end reaches it, the poles push back with ``stator_stiffness`` and ``stator_damping``
+(:meth:`Actuator.stator_contact`; flagged only where the stiffness is 0), in both models. The
+reluctance law itself has a finite limit as its effective gap closes (the flux saturates:
+F -> k_m x_s^2, dF/di -> 0), used where the rotor is within s0 of a pole face (s0 = 0.519 mm may
+be below the mechanical gap, 0.55 mm for the Lantto magnets).
+
 Within a step the inputs are held (zero-order hold). Each coil is integrated exactly: in the
 linear and the voltage-saturated regime the coil equation is a first-order linear ODE with a
 closed-form solution, and the instant of leaving voltage saturation is solved for in closed
@@ -80,6 +87,9 @@ class ActuatorParams:
     eddy_lag_frequency: float = 0.0    # [Hz]  where that lag is reached (needed when the lag is on)
     xy_coupling: float = 0.0           # [-]  force cross-coupling between the x and y axes of one end (0 = off)
     force_factor: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)   # [-] per axis 1x, 2x, 1y, 2y
+    air_gap: float = 0.0               # [m]   mechanical air gap: the stator poles (0 = no stator stop)
+    stator_stiffness: float = 0.0      # [N/m] contact stiffness of the poles (0 = contact flagged, not simulated)
+    stator_damping: float = 0.0        # [N s/m] contact damping (while the rotor moves into the poles)
 
     def input_gain(self) -> np.ndarray:
         """K_act (4x4): X diag(force_factor), the static part of Lantto's K_in the actuator
@@ -104,7 +114,9 @@ class ActuatorParams:
                    h_f00=nl["h_f00"], c00=nl["c00"], F_static=nl["F_static"],
                    saturation_order=nl["saturation_order"], variable_inductance=nl["variable_inductance"],
                    i_fmax=nl["i_fmax"], eddy_lag_deg=nl.get("eddy_lag_deg", 0.0),
-                   eddy_lag_frequency=nl.get("eddy_lag_frequency", 0.0), xy_coupling=nl.get("xy_coupling", 0.0))
+                   eddy_lag_frequency=nl.get("eddy_lag_frequency", 0.0), xy_coupling=nl.get("xy_coupling", 0.0),
+                   air_gap=nl.get("gap", 0.0), stator_stiffness=d.get("stator", {}).get("stiffness", 0.0),
+                   stator_damping=d.get("stator", {}).get("damping", 0.0))
 
 
 def check(p: ActuatorParams) -> None:
@@ -114,7 +126,8 @@ def check(p: ActuatorParams) -> None:
     for name, v in positive.items():
         if not (math.isfinite(v) and v > 0):
             raise ValueError(f"actuator: {name} must be a positive finite number, got {v!r}")
-    for name, v in {"r": p.r, "c0": p.c0, "eddy_lag_deg": p.eddy_lag_deg, "xy_coupling": abs(p.xy_coupling)}.items():
+    for name, v in {"r": p.r, "c0": p.c0, "eddy_lag_deg": p.eddy_lag_deg, "xy_coupling": abs(p.xy_coupling),
+                    "air_gap": p.air_gap, "stator_stiffness": p.stator_stiffness, "stator_damping": p.stator_damping}.items():
         if not (math.isfinite(v) and v >= 0):
             raise ValueError(f"actuator: {name} must be a finite number >= 0, got {v!r}")
     if len(p.force_factor) != 4 or not all(math.isfinite(f) and f > 0 for f in p.force_factor):
@@ -165,12 +178,13 @@ class Actuator:
         self._dfdi_at = None                         # (pos, dF/di per coil) of the last force() call
         self._L_step = [params.L] * 8                # inductance each coil used in the last step [H]
         self.i_force = list(self.i_coil)             # force-producing currents (eddy-current lag) [A]
+        self.stator_flags = [0.0, 0.0]               # 1 while an end is at or beyond the air gap
 
     # ---- force law ------------------------------------------------------------------
     def coil_force(self, i: float, gap: float) -> tuple[float, float]:
         """Force of one magnet [N] at coil current ``i`` [A] and air gap ``gap`` [m], and dF/di [N/A]."""
-        if gap <= 0.0:
-            raise ValueError(f"the rotor closes the magnet air gap (effective gap {self.s0:.3g} m)")
+        if gap <= 0.0:                   # the limit gap -> 0+: the flux saturated, F = k_m x_s^2, dF/di = 0
+            return (self.k_m * self.x_s * self.x_s if i > 0.0 else 0.0), 0.0
         n = self.p.saturation_order
         x = i / gap
         rx = (x / self.x_s) ** n
@@ -224,16 +238,42 @@ class Actuator:
         return p.c0 * np.asarray(pos, float) + p.h_f0 * np.array(self._couple(
             [float(x) * f for x, f in zip(i, p.force_factor)]))
 
-    def force(self, pos) -> np.ndarray:
-        """Total force per axis [N] at the present currents and displacements ``pos`` [m]."""
+    def stator_contact(self, pos, vel) -> tuple[list[float], list[float]]:
+        """(contact force of the stator poles per axis [N], contact flag per end): where the radial
+        displacement r of an end reaches the air gap, F = -(k (r - gap) + c max(v_r, 0)) p / r
+        (``stator_stiffness``, ``stator_damping``; flagged only when the stiffness is 0)."""
+        p = self.p
+        F, flags = [0.0] * 4, [0.0, 0.0]
+        if p.air_gap <= 0.0:
+            return F, flags
+        for e in (0, 1):                          # end 1: axes 1x, 1y; end 2: 2x, 2y
+            x, y = float(pos[e]), float(pos[e + 2])
+            r = math.hypot(x, y)
+            if r >= p.air_gap:
+                flags[e] = 1.0
+                if p.stator_stiffness > 0.0:
+                    vr = (x * float(vel[e]) + y * float(vel[e + 2])) / r
+                    fn = p.stator_stiffness * (r - p.air_gap) + p.stator_damping * max(vr, 0.0)
+                    F[e], F[e + 2] = -fn * x / r, -fn * y / r
+        return F, flags
+
+    def force(self, pos, vel=None) -> np.ndarray:
+        """Total force per axis [N] at the present currents, displacements ``pos`` [m] and (for the
+        stator contact's damping) velocities ``vel`` [m/s]: the magnets' and the stator poles'."""
         if self.linear:
-            return self._linear_force(pos, self.i_f if self.p.eddy_lag_deg else self.i_c)
-        pos = [float(x) for x in pos]
-        F, dfdi = self._forces(self.i_force if self.p.eddy_lag_deg else self.i_coil, pos)
-        if self.p.eddy_lag_deg:
-            dfdi = self._forces(self.i_coil, pos)[1]
-        self._dfdi_at = (pos, dfdi)            # reused by step() for the same state and position
-        return np.array(self._couple(F))
+            F = self._linear_force(pos, self.i_f if self.p.eddy_lag_deg else self.i_c)
+        else:
+            pos = [float(x) for x in pos]
+            Fm, dfdi = self._forces(self.i_force if self.p.eddy_lag_deg else self.i_coil, pos)
+            if self.p.eddy_lag_deg:
+                dfdi = self._forces(self.i_coil, pos)[1]
+            self._dfdi_at = (pos, dfdi)            # reused by step() for the same state and position
+            F = np.array(self._couple(Fm))
+        if self.p.air_gap > 0.0:
+            Fs, self.stator_flags = self.stator_contact(pos, vel if vel is not None else [0.0] * 4)
+            if self.stator_flags != [0.0, 0.0]:
+                F = F + np.array(Fs)
+        return F
 
     def coil_currents(self) -> np.ndarray:
         """[i_up(4), i_dn(4)] [A]."""

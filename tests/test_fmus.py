@@ -28,7 +28,7 @@ def test_every_port_has_an_si_unit(fmu_dir, ident):
         real = sv.find("Real")
         if real is None or sv.get("causality") not in ("input", "output"):
             continue
-        if sv.get("name").startswith(("sat_", "contact_")) or sv.get("name") in ("enable", "freeze", "reset", "updates"):
+        if sv.get("name").startswith(("sat_", "contact_", "stator_contact_")) or sv.get("name") in ("enable", "freeze", "reset", "updates"):
             assert real.get("unit") is None          # flags and counts: dimensionless
         else:
             assert real.get("unit") in units, sv.get("name")

@@ -22,12 +22,12 @@
 
 typedef struct {
     double i_bias, i_max, V_max, k_cf, L, r, h_f0, c0, h_f00, c00, F_static, eddy_lag_deg, eddy_lag_frequency,
-           xy_coupling, ff[4];
+           xy_coupling, ff[4], air_gap, stator_k, stator_c;
     int linear, variable;
     double s0, k_m, x_s;
     double i_c[4], i_f[4];              /* linear model state, its force-producing (lagged) current [A] */
     double i_coil[8], V_coil[8], L_step[8], i_force[8];
-    double sat[4];
+    double sat[4], stator[2];           /* flags: voltage/current limit per axis, stator contact per end */
     int cached;                         /* dF/di of the coil currents at cache_pos, from the last outputs */
     double cache_pos[4], cache_dfdi[8];
 } Actuator;
@@ -42,6 +42,7 @@ static int params(Instance *c, Actuator *a) {
     a->L = v[VR_L_dyn]; a->r = v[VR_r]; a->h_f0 = v[VR_h_f0]; a->c0 = v[VR_c0]; a->h_f00 = v[VR_h_f00];
     a->c00 = v[VR_c00]; a->F_static = v[VR_F_static]; a->eddy_lag_deg = v[VR_eddy_lag_deg];
     a->eddy_lag_frequency = v[VR_eddy_lag_frequency]; a->xy_coupling = v[VR_xy_coupling];
+    a->air_gap = v[VR_air_gap]; a->stator_k = v[VR_stator_stiffness]; a->stator_c = v[VR_stator_damping];
     const char *pos_names[] = {"i_max", "V_max", "k_cf", "L_dyn", "h_f0", "h_f00", "c00", "F_static", "saturation_order"};
     const double pos[] = {a->i_max, a->V_max, a->k_cf, a->L, a->h_f0, a->h_f00, a->c00, a->F_static, SATURATION_ORDER};
     for (int k = 0; k < 9; k++)
@@ -49,9 +50,9 @@ static int params(Instance *c, Actuator *a) {
             amb_log(c, fmi2Error, "%s: actuator: %s must be a positive finite number, got %s", c->name, pos_names[k], amb_repr(pos[k], b1));
             return 0;
         }
-    const char *nn_names[] = {"r", "c0", "eddy_lag_deg", "xy_coupling"};
-    const double nn[] = {a->r, a->c0, a->eddy_lag_deg, fabs(a->xy_coupling)};
-    for (int k = 0; k < 4; k++)
+    const char *nn_names[] = {"r", "c0", "eddy_lag_deg", "xy_coupling", "air_gap", "stator_stiffness", "stator_damping"};
+    const double nn[] = {a->r, a->c0, a->eddy_lag_deg, fabs(a->xy_coupling), a->air_gap, a->stator_k, a->stator_c};
+    for (int k = 0; k < 7; k++)
         if (!(isfinite(nn[k]) && nn[k] >= 0)) {
             amb_log(c, fmi2Error, "%s: actuator: %s must be a finite number >= 0, got %s", c->name, nn_names[k], amb_repr(nn[k], b1));
             return 0;
@@ -96,11 +97,14 @@ static int constants(Instance *c, Actuator *a) {
     return 1;
 }
 
-/* force of one magnet [N] and dF/di [N/A] at current i [A] and gap [m]; 0 when the gap closes */
+/* force of one magnet [N] and dF/di [N/A] at current i [A] and gap [m]; at a closed gap the limit
+ * gap -> 0+ (the flux saturated: F = k_m x_s^2, dF/di = 0) */
 static int coil_force(Instance *c, const Actuator *a, double i, double gap, double *F, double *dFdi) {
+    (void)c;
     if (gap <= 0.0) {
-        amb_log(c, fmi2Error, "%s: the rotor closes the magnet air gap (effective gap %.3g m)", c->name, a->s0);
-        return 0;
+        *F = i > 0.0 ? a->k_m * a->x_s * a->x_s : 0.0;
+        *dFdi = 0.0;
+        return 1;
     }
     double n = SATURATION_ORDER, x = i / gap, rx = pow(x / a->x_s, n), den = pow(1.0 + rx, 1.0 / n), xe = x / den;
     *F = a->k_m * xe * xe;
@@ -157,8 +161,27 @@ int model_init(Instance *c) {
         a->V_coil[j] = a->k_cf * (ref[j] - a->i_coil[j]);
     }
     for (int k = 0; k < 4; k++) a->sat[k] = 0.0;
+    a->stator[0] = a->stator[1] = 0.0;
     a->cached = 0;
     return 1;
+}
+
+/* the stator poles as a radial stop per end at the air gap (Actuator.stator_contact): adds the
+ * contact force to F, sets the flags */
+static void stator_contact(Actuator *a, const double pos[4], const double vel[4], double F[4]) {
+    a->stator[0] = a->stator[1] = 0.0;
+    if (!(a->air_gap > 0.0)) return;
+    for (int e = 0; e < 2; e++) {
+        double x = pos[e], y = pos[e + 2], r = hypot(x, y);
+        if (r < a->air_gap) continue;
+        a->stator[e] = 1.0;
+        if (a->stator_k > 0.0) {
+            double vr = (x * vel[e] + y * vel[e + 2]) / r;
+            double fn = a->stator_k * (r - a->air_gap) + a->stator_c * (vr > 0.0 ? vr : 0.0);
+            F[e] = F[e] + -fn * x / r;
+            F[e + 2] = F[e + 2] + -fn * y / r;
+        }
+    }
 }
 
 int model_outputs(Instance *c) {
@@ -189,6 +212,9 @@ int model_outputs(Instance *c) {
             v[VR_i_dn_1x + k] = a->i_coil[4 + k];
         }
     }
+    stator_contact(a, pos, v + VR_v_1x, F);
+    v[VR_stator_contact_1] = a->stator[0];
+    v[VR_stator_contact_2] = a->stator[1];
     for (int k = 0; k < 4; k++) {
         v[VR_F_1x + k] = F[k];
         v[VR_V_up_1x + k] = a->V_coil[k];

@@ -2,7 +2,8 @@
 
 Inputs i_ref_* [A], p_* [m], v_* [m/s]. Outputs F_* total force [N] (direct feedthrough from
 p_* through the position stiffness), i_up_*, i_dn_* coil currents [A], V_up_*, V_dn_* coil
-voltages [V], sat_* 1 where the axis hit a voltage or current limit during the last step.
+voltages [V], sat_* 1 where the axis hit a voltage or current limit during the last step,
+stator_contact_1/2 1 while an end is on the stator poles (the air gap closed: a hard stop).
 Parameter ``linear`` selects Eq 2-3 of Lantto (1999) instead of the saturating model;
 ``force_factor_*``, ``xy_coupling`` and ``eddy_lag_deg`` are the uncertain input gain K_in of
 Sec 3.3 (see components.actuator). The
@@ -19,7 +20,9 @@ from .fmi import Boolean, Causality, Status, Variability
 
 class ActuatorSlave(AmbSlave):
     description = "AMB power amplifier + electromagnets, 4 axes, voltage/current saturation (Lantto 1999 Sec 2.1-2.2)"
-    DEPENDS = {f"F_{c}": (f"p_{c}",) for c in CHANNELS}
+    #: the force of an axis feeds through from both axes of its end: the position stiffness (the
+    #: x-y coupling mixes the axes) and the stator contact (radial displacement, its velocity)
+    DEPENDS = {f"F_{c}": tuple(f"{q}_{c[0]}{a}" for q in ("p", "v") for a in ("x", "y")) for c in CHANNELS}
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -33,6 +36,8 @@ class ActuatorSlave(AmbSlave):
         self.out_Vu = [self.real(f"V_up_{c}", "output", "V", 0.0, f"UP coil voltage {c}") for c in CHANNELS]
         self.out_Vd = [self.real(f"V_dn_{c}", "output", "V", 0.0, f"DOWN coil voltage {c}") for c in CHANNELS]
         self.out_sat = [self.real(f"sat_{c}", "output", "", 0.0, f"1 if axis {c} hit a voltage/current limit in the last step") for c in CHANNELS]
+        self.out_stator = [self.real(f"stator_contact_{k}", "output", "", 0.0,
+                                     f"1 while end {k} is at or beyond the air gap (on the stator poles)") for k in (1, 2)]
         P = lambda name, unit, val, desc, tunable=False: self.real(name, "parameter", unit, val, desc, tunable)
         self.par = {
             "i_bias": P("i_bias", "A", d.i_bias, "bias current"),
@@ -49,6 +54,10 @@ class ActuatorSlave(AmbSlave):
             "eddy_lag_deg": P("eddy_lag_deg", "deg", d.eddy_lag_deg, "current-to-force phase lag at eddy_lag_frequency (0 = off)"),
             "eddy_lag_frequency": P("eddy_lag_frequency", "Hz", d.eddy_lag_frequency, "frequency of the eddy-current lag"),
             "xy_coupling": P("xy_coupling", "", d.xy_coupling, "force cross-coupling x <-> y of one end (0 = off)"),
+            "air_gap": P("air_gap", "m", d.air_gap, "mechanical air gap: radial stop at the stator poles (0 = none)"),
+            "stator_stiffness": P("stator_stiffness", "N/m", d.stator_stiffness,
+                                  "contact stiffness of the stator poles (0 = contact flagged, not simulated)"),
+            "stator_damping": P("stator_damping", "N.s/m", d.stator_damping, "contact damping of the stator poles"),
         }
         self.par_ff = [P(f"force_factor_{c}", "", d.force_factor[k],
                          f"force factor of axis {c} (a diagonal element of K_in, Lantto Sec 3.3: 0.5-1.5)")
@@ -65,7 +74,8 @@ class ActuatorSlave(AmbSlave):
         self._tunable = {self.par["i_max"], self.par["V_max"], self.par["k_cf"]}
         self._in = self.block(self.in_i, self.in_p, self.in_v)
         self._p = self.block(self.in_p)
-        self._out = self.block(self.out_F, self.out_iu, self.out_id, self.out_Vu, self.out_Vd, self.out_sat)
+        self._v = self.block(self.in_v)
+        self._out = self.block(self.out_F, self.out_iu, self.out_id, self.out_Vu, self.out_Vd, self.out_sat, self.out_stator)
 
     def _params(self) -> ActuatorParams:
         v = self.values
@@ -90,8 +100,8 @@ class ActuatorSlave(AmbSlave):
 
     def refresh_outputs(self):
         a = self.act
-        self.values[self._out] = (a.force(self.values[self._p]).tolist() + a.coil_currents().tolist()
-                                  + list(a.V_coil) + list(a.sat))
+        self.values[self._out] = (a.force(self.values[self._p], self.values[self._v]).tolist()
+                                  + a.coil_currents().tolist() + list(a.V_coil) + list(a.sat) + list(a.stator_flags))
         self._dirty = False
 
     def step(self, current_time, step_size):

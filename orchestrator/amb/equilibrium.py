@@ -25,7 +25,8 @@ from ..engine.fmu import FmuInstance
 ACTUATOR_PARAMS = {"i_bias": "i_bias", "i_max": "i_max", "V_max": "V_max", "k_cf": "k_cf", "L": "L_dyn", "r": "r",
                    "h_f0": "h_f0", "c0": "c0", "h_f00": "h_f00", "c00": "c00", "F_static": "F_static",
                    "eddy_lag_deg": "eddy_lag_deg", "eddy_lag_frequency": "eddy_lag_frequency",
-                   "xy_coupling": "xy_coupling"}
+                   "xy_coupling": "xy_coupling", "air_gap": "air_gap", "stator_stiffness": "stator_stiffness",
+                   "stator_damping": "stator_damping"}
 
 
 def find(instances: Mapping[str, FmuInstance], model: str, what: str) -> FmuInstance | None:

@@ -2,8 +2,9 @@
 
 A run file's ``[limits]`` table maps ``instance.variable`` glob patterns to bounds on the absolute
 value, in the variable's own unit; an application may add defaults (the AMB layer: a multiple of
-the retainer clearance on our rotor's displacements), which the run file's entries override
-(a bound of ``inf`` switches a default off). Checked at every communication point, on the
+the retainer clearance on our rotor's displacements; a default may be a (bound, meaning) pair,
+the meaning then quoted in the message), which the run file's entries override (a bound of
+``inf`` switches a default off). Checked at every communication point, on the
 double outputs the run reads (logged or connected)::
 
     [limits]
@@ -23,7 +24,8 @@ class Limits:
 
     def __init__(self, plan: StepPlan, bounds: dict[str, float], required: set[str]):
         """``required``: patterns that must match something (the run file's own; defaults may not)."""
-        self.checks = []               # (buffer, index, bound, name, unit)
+        self.checks = []               # (buffer, index, bound, name)
+        self.meaning: dict[str, str] = {}
         matched = set()
         for p in plan.instances:
             for j, n in enumerate(p.outputs.names):
@@ -33,8 +35,10 @@ class Limits:
                     continue
                 matched.update(hits)
                 bound = bounds[max(hits, key=len)]          # the most specific pattern wins
+                bound, meaning = bound if isinstance(bound, tuple) else (bound, "")
                 if math.isfinite(bound):
                     self.checks.append((p.outputs.values, j, bound, full))
+                    self.meaning[full] = meaning
         for pat in sorted(required - matched):
             raise UserError(f"limits: {pat!r} matches no double output read by the run (instance.variable; "
                             f"logged or connected outputs only)")
@@ -49,4 +53,9 @@ class Limits:
         for buf, j, bound, name in self.checks:
             x = buf[j]
             if x > bound or x < -bound:
-                raise Diverged(f"limit reached: {name} = {x:.6g} beyond +/-{bound:g} at t = {t:.9g} s")
+                raise Diverged(self.message(name, x, bound, t))
+
+    def message(self, name: str, x: float, bound: float, t: float) -> str:
+        """The one line of a crossed limit (with its meaning, where the application gave one)."""
+        what = f" ({self.meaning[name]})" if self.meaning.get(name) else ""
+        return f"limit reached: {name} = {x:.6g} beyond +/-{bound:g}{what} at t = {t:.9g} s"

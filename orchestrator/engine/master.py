@@ -22,6 +22,7 @@ outputs settle (:mod:`.settle`), and the run's clock starts at ``start_time`` fr
 from __future__ import annotations
 
 import fnmatch
+import math
 import time as _time
 from typing import Callable, Mapping
 
@@ -48,8 +49,11 @@ from .system import System
 
 #: a start initializer: called in initialization mode, returns {instance: {variable: value}} to set
 Initializer = Callable[[Mapping[str, FmuInstance]], dict[str, dict[str, object]]]
-#: default limits of an application: called after initialization, returns {pattern: bound}
+#: default limits of an application: called after initialization, returns {pattern: bound or
+#: (bound, what crossing it means)}
 DefaultLimits = Callable[[Mapping[str, FmuInstance]], dict[str, float]]
+#: an application's checks of the initialized system: warnings (one line each) for the run's events
+Checks = Callable[[Mapping[str, FmuInstance]], list[str]]
 
 BUILT_IN_STARTS = ("rest", "settle")
 
@@ -58,9 +62,10 @@ class Simulation:
     """A configured run of a loaded system."""
 
     def __init__(self, system: System, cfg: RunConfig, initializers: Mapping[str, Initializer] | None = None,
-                 default_limits: DefaultLimits | None = None):
+                 default_limits: DefaultLimits | None = None, checks: Checks | None = None):
         self.system = system
         self.default_limits = default_limits
+        self.checks = checks
         #: set (to a signal name) by a signal handler: the run stops at the next communication point
         self.stop_requested: list[str] = []
         self.cfg = cfg
@@ -146,13 +151,30 @@ class Simulation:
         fmu = self.system.instances[n]
         return [v for v in names if fmu.var(v).is_double], [v for v in names if not fmu.var(v).is_double]
 
-    def _build_outputs(self) -> None:
-        """Output buffers: logged outputs first, in channel order, then those only links need."""
+    def _read_for_limits(self, bounds: dict[str, float]) -> None:
+        """Read (besides the logged and connected ones) every double output a finite limit names,
+        so a limit holds whatever the run logs."""
+        patterns = [p for p, b in bounds.items() if math.isfinite(b[0] if isinstance(b, tuple) else b)]
+        extra = {}
+        for n, fmu in self.system.instances.items():
+            have = set(self.out[n].names)
+            add = [v for v in fmu.names("output") if v not in have and fmu.var(v).is_double
+                   and any(fnmatch.fnmatchcase(f"{n}.{v}", p) for p in patterns)]
+            if add:
+                extra[n] = add
+        if extra:
+            self._build_outputs(extra)
+
+    def _build_outputs(self, extra: dict[str, list[str]] | None = None) -> None:
+        """Output buffers: logged outputs first, in channel order, then those only links need (and
+        ``extra``: {instance: outputs} only limits need)."""
         inst = self.system.instances
         needed = {n: list(self.channels.get(n, [])) for n in inst}
         for l in self.system.links:
             if l.src_var not in needed[l.src]:
                 needed[l.src].append(l.src_var)
+        for n, names in (extra or {}).items():
+            needed[n] += [v for v in names if v not in needed[n]]
         self.out, self.out_typed = {}, {}
         for n in inst:
             doubles, others = self._split(n, needed[n])
@@ -245,9 +267,13 @@ class Simulation:
         for fmu in inst.values():
             fmu.exit_init()
         self.start_values = applied
-        self._plan = self._build_plan()
         defaults = self.default_limits(inst) if self.default_limits else {}
-        self.limits = Limits(self._plan, {**defaults, **self.cfg.limits}, set(self.cfg.limits))
+        if self.checks:
+            self.warnings += self.checks(inst)
+        bounds = {**defaults, **self.cfg.limits}
+        self._read_for_limits(bounds)
+        self._plan = self._build_plan()
+        self.limits = Limits(self._plan, bounds, set(self.cfg.limits))
         if self.cfg.start == "settle":
             self.settle_time = settle(self._plan, self.algorithm, self.cfg.settle, self.t0, self.h)
         return applied

@@ -14,7 +14,7 @@ from typing import Callable, Mapping
 
 from .errors import FmuFailure, OutputFailure, UserError
 from .signals import deferred_signals
-from .master import DefaultLimits, Initializer, Simulation
+from .master import Checks, DefaultLimits, Initializer, Simulation
 from .mcap_log import McapRecorder
 from .observer import Observer, RunResult
 from .runfile import RunConfig, read_run
@@ -32,6 +32,7 @@ class Extensions:
     initializers: Mapping[str, Initializer] = field(default_factory=dict)   # start = "<name>"
     observers: Callable[[], list[Observer]] = list                   # extra observers of every run
     limits: DefaultLimits | None = None                              # default [limits] of a system
+    checks: Checks | None = None                                     # warnings about a loaded system
 
 
 def summary_dict(cfg: RunConfig, result: RunResult, stats, settle_time: float = 0.0) -> dict:
@@ -53,7 +54,7 @@ def load(cfg: RunConfig, swap: dict[str, Path] | None = None, extensions: Extens
     system = System(structure, resolve=resolve, swap={**cfg.swap, **(swap or {})},
                     allow_loops=cfg.coupling == "jacobi" or cfg.algebraic_loops == "iterate", strict=strict)
     try:
-        sim = Simulation(system, cfg, extensions.initializers, extensions.limits)
+        sim = Simulation(system, cfg, extensions.initializers, extensions.limits, extensions.checks)
         sim.initialize()
     except RuntimeError as e:           # an FMU call failed while initializing
         system.close()

@@ -116,8 +116,9 @@ def test_a_value_of_the_wrong_type_for_the_fmu_is_refused(run_file, fmu_dir):
 
 def test_a_recording_too_large_is_refused_with_its_estimated_size(run_file, fmu_dir):
     r = cli("run", str(run_file("stop_time = 30.0\nstep = 1e-5\n[output]\nmax_gigabytes = 0.5\n")), "-q")
-    # 3,000,001 samples x (16 + 25 + 5) values: time and outputs of rotor, actuator and controller
-    assert r.returncode == 2 and "3,000,001 samples x 46 values = 1.38e+08 values, an estimated 0.842 GB" in r.stderr \
+    # 3,000,001 samples x (16 + 27 + 5) values: time and outputs of rotor, actuator and controller
+    # (the actuator's 26 outputs and the time); at the 6.1 bytes per value of the size estimate
+    assert r.returncode == 2 and "3,000,001 samples x 48 values = 1.44e+08 values, an estimated 0.878 GB" in r.stderr \
         and "above [output] max_gigabytes = 0.5;" in r.stderr, r.stderr
 
 
