@@ -280,10 +280,13 @@ def _sync(a) -> int:
 
 def _balance(a) -> int:
     from .amb.unbalance import balance, recorded_machine
-    m = machine(a.machine) if a.machine else recorded_machine(Path(a.mcap))
-    d = balance(Path(a.mcap), m, a.from_hz, a.to_hz, a.noise, a.modes)
-    print(f"balancing from {d['speeds']} speeds ({d['from_hz']:g}-{d['to_hz']:g} Hz, {d['modes']} modes, "
-          f"sensor noise {a.noise * 1e6:g} um, position stiffness {d['position_stiffness']:.3g} N/m)")
+    mcaps = [Path(x) for x in a.mcap]
+    m = machine(a.machine) if a.machine else recorded_machine(mcaps[0])
+    d = balance(mcaps, m, a.from_hz, a.to_hz, a.noise, a.modes, skip=a.skip)
+    print(f"balancing from {d['speeds']} windows of {d['recordings']} recording(s) ({d['from_hz']:g}-{d['to_hz']:g} Hz, "
+          f"{d['modes']} modes, sensor noise {a.noise * 1e6:g} um, position stiffness {d['position_stiffness']:.3g} N/m; "
+          + ("residual synchronous control force accounted for" if d["force_corrected"] else
+             "control currents not logged: the synchronous control force taken as zero") + ")")
     print(f"{'plane':>5} {'unbalance':>12} {'phase':>8}   {'correction':>12} {'at':>8}")
     for p in d["planes"]:
         print(f"{p['plane']:>5} {p['unbalance_gmm']:>9.1f} gmm {p['phase_deg']:>7.1f}d   "
@@ -416,13 +419,15 @@ def parser() -> argparse.ArgumentParser:
     sy.add_argument("-o", "--output", default="sync.png", help="PNG file (default sync.png)")
     sy.add_argument("--csv", help="CSV file of the amplitudes")
     sy.set_defaults(func=_sync)
-    ba = sub.add_parser("balance", help="balancing-plane unbalances from a compensated run-up (Eq 47-50)")
-    ba.add_argument("mcap")
+    ba = sub.add_parser("balance", help="balancing-plane unbalances from a compensated run-up, or runs at several "
+                        "constant speeds (Eq 47-50)")
+    ba.add_argument("mcap", nargs="+", help="the recording(s): one run-up, or runs at several speeds")
     ba.add_argument("--machine", help="machine folder (default: the machine of the recorded system)")
     ba.add_argument("--from", dest="from_hz", type=float, help="lowest speed used [Hz] (default: the machine's [balance])")
     ba.add_argument("--to", dest="to_hz", type=float, help="highest speed used [Hz] (default: the machine's [balance])")
     ba.add_argument("--noise", type=float, default=0.0, help="sensor noise added before estimation, RMS [m]")
-    ba.add_argument("--modes", type=int, help="modes in the model matrix T (default: the machine's [balance])")
+    ba.add_argument("--modes", type=int, help="modes in the model matrix T (default: the machine's [balance], else all)")
+    ba.add_argument("--skip", type=float, default=0.0, help="leave out the first seconds of each recording [s]")
     ba.set_defaults(func=_balance)
     return p
 

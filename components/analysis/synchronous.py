@@ -4,8 +4,11 @@
   of each signal (its first harmonic at the rotation frequency) and the mean speed.
 * :func:`balancing_matrix`, :func:`estimate_unbalance`: Eq 48-50. With the synchronous bearing
   force compensated away, the rotor position in the rotating frame at the sensors is
-  p'_S = C_S [K - W^2 (M - G)]^-1 W^2 B_bal U_bp (reduced to the first ``modes`` modes); stacking
-  the measurements of a run-up gives y = T U_bp, solved in the least-squares sense.
+  p'_S = C_S [K - W^2 (M - G)]^-1 W^2 B_bal U_bp (with the first ``modes`` modes: all of the
+  rotor model's for a model-consistent estimate); stacking the measurements of a run-up gives
+  y = T U_bp, solved in the least-squares sense. Where the compensation has not removed the
+  synchronous controlled force F (its residual, while it converges or tracks a run-up), the
+  known part C_S [K - W^2 (M - G)]^-1 B_b F (:func:`force_receptance`) is subtracted first.
 """
 from __future__ import annotations
 
@@ -50,14 +53,26 @@ def balancing_matrix(model: RotorModel, speeds_hz: np.ndarray, modes: int = 3,
     return np.vstack(rows)
 
 
+def force_receptance(model: RotorModel, speed_hz: float, modes: int, position_stiffness: float = 0.0) -> np.ndarray:
+    """(2, 2): forward synchronous sensor positions per forward synchronous bearing force [m/N] at
+    ``speed_hz``, C_S [K - c B_b B_b^T - W^2 (M - G)]^-1 B_b (the same model as :func:`balancing_matrix`)."""
+    n = modes
+    K = np.diag(model.K[:n]) - position_stiffness * model.B_b[:n] @ model.B_b[:n].T
+    W2 = (2 * np.pi * speed_hz) ** 2
+    return model.C_S[:, :n] @ np.linalg.solve(K - W2 * (np.diag(model.M[:n]) - model.G[:n, :n]), model.B_b[:n])
+
+
 def estimate_unbalance(model: RotorModel, speeds_hz: np.ndarray, p_rot: np.ndarray, modes: int = 3,
-                       position_stiffness: float = 0.0) -> np.ndarray:
+                       position_stiffness: float = 0.0, forces: np.ndarray | None = None) -> np.ndarray:
     """Least-squares balancing-plane unbalances U_bp [kg m, complex] from rotating-frame positions.
 
     ``p_rot`` (N, 2): forward synchronous sensor positions (x + j y in the rotating frame) [m] at
-    the sensor ends 1, 2 for each speed.
+    the sensor ends 1, 2 for each speed; ``forces`` (N, 2): the forward synchronous controlled
+    bearing forces [N] where they are not zero (their response is subtracted).
     """
     T = balancing_matrix(model, speeds_hz, modes, position_stiffness)
-    y = np.asarray(p_rot).reshape(-1)
-    U, *_ = np.linalg.lstsq(T, y, rcond=None)
+    p = np.array(p_rot, complex)
+    if forces is not None:
+        p = p - np.array([force_receptance(model, f, modes, position_stiffness) @ F for f, F in zip(speeds_hz, forces)])
+    U, *_ = np.linalg.lstsq(T, p.reshape(-1), rcond=None)
     return U

@@ -84,39 +84,67 @@ def recorded_machine(mcap: Path) -> Machine:
     return m
 
 
-def balance(mcap: Path, machine: Machine, f_from: float | None = None, f_to: float | None = None, noise: float = 0.0,
-            modes: int | None = None, seed: int = 1, position_stiffness: float | None = None) -> dict:
-    """Balancing-plane unbalances [kg m] from a compensated run-up (Eq 47-50).
+def balance(mcaps: Path | list[Path], machine: Machine, f_from: float | None = None, f_to: float | None = None,
+            noise: float = 0.0, modes: int | None = None, seed: int = 1, position_stiffness: float | None = None,
+            skip: float = 0.0) -> dict:
+    """Balancing-plane unbalances [kg m] from compensated runs (Eq 47-50): one run-up, or several
+    runs (e.g. at constant speeds) whose windows are pooled.
 
-    The speed band and the number of modes default to the machine's ``[balance]`` table; the
-    position stiffness to the zero-load linearization of its actuator.
+    The speed band defaults to the machine's ``[balance]`` table, the modes to its ``modes`` or
+    else all of the rotor model's (a T with fewer modes than the simulated rotor leaves out the
+    higher modes' response: a biased estimate), the position and current stiffness to the
+    zero-load linearization of its actuator. ``skip`` [s]: the first seconds of each recording
+    are left out (a compensator still converging). Where the controller's ``i_ref_*`` are logged,
+    the synchronous controlled force the compensation has not yet removed (h_f k_cf / (L_dyn jW +
+    k_cf) times the synchronous reference, Eq 3) is accounted for.
     """
+    mcaps = [mcaps] if isinstance(mcaps, (str, Path)) else list(mcaps)
     b = machine.section("balance")
     f_from = b.get("from", 0.0) if f_from is None else f_from
     f_to = b.get("to", float("inf")) if f_to is None else f_to
-    modes = b.get("modes", 2) if modes is None else modes
-    _, rot = _load(mcap, ("/rotor",))
-    rng = np.random.default_rng(seed)
-    sig = {f"y_{c}": rot[f"y_{c}"] + (rng.normal(0.0, noise, rot["t"].size) if noise else 0.0) for c in CH}
-    _, speed, ph = synchronous_amplitudes(rot["t"], rot["beta"], sig, 0.1)
-    m = (speed >= f_from) & (speed <= f_to)
-    if m.sum() < 3:
-        raise UserError(f"{mcap}: fewer than 3 windows between {f_from} and {f_to} Hz")
-    # forward component in the rotating frame, per sensor end: (P_x + j P_y) / 2
-    p_rot = np.column_stack([(ph["y_1x"] + 1j * ph["y_1y"]) / 2, (ph["y_2x"] + 1j * ph["y_2y"]) / 2])[m]
     model = RotorModel.from_dict(machine.load("rotor"))
+    modes = b.get("modes", model.n) if modes is None else modes
     if not 1 <= modes <= model.n:
         raise UserError(f"--modes must be between 1 and the rotor's {model.n} modes, got {modes}")
-    if position_stiffness is None:
-        position_stiffness = Actuator(ActuatorParams.from_dict(machine.load("actuator"))).linearization()[1]
-    cond = np.linalg.cond(balancing_matrix(model, speed[m], modes, position_stiffness))
+    act = ActuatorParams.from_dict(machine.load("actuator"))
+    h_f, c = Actuator(act).linearization()
+    position_stiffness = c if position_stiffness is None else position_stiffness
+    rng = np.random.default_rng(seed)
+    speeds, p_rot, forces = [], [], []
+    corrected = True
+    for mcap in mcaps:
+        s, rot = _load(Path(mcap))
+        sig = {f"y_{c}": rot[f"y_{c}"] + (rng.normal(0.0, noise, rot["t"].size) if noise else 0.0) for c in CH}
+        ctl = next((v for v in s.values() if "i_ref_1x" in v), None)
+        has_current = ctl is not None and len(ctl["t"]) == len(rot["t"])
+        corrected &= has_current
+        if has_current:
+            sig.update({f"i_ref_{c}": ctl[f"i_ref_{c}"] for c in CH})
+        tc, speed, ph = synchronous_amplitudes(rot["t"], rot["beta"], sig, 0.1)
+        # the band's edges with a relative 1e-6: a run at constant speed on an edge stays in
+        m = (speed >= f_from * (1 - 1e-6)) & (speed <= f_to * (1 + 1e-6)) & (tc - rot["t"][0] >= skip)
+        speeds.append(speed[m])
+        # forward component in the rotating frame, per end: (P_x + j P_y) / 2
+        p_rot.append(np.column_stack([(ph["y_1x"] + 1j * ph["y_1y"]) / 2, (ph["y_2x"] + 1j * ph["y_2y"]) / 2])[m])
+        if has_current:
+            i_rot = np.column_stack([(ph["i_ref_1x"] + 1j * ph["i_ref_1y"]) / 2,
+                                     (ph["i_ref_2x"] + 1j * ph["i_ref_2y"]) / 2])[m]
+            jw = 2j * np.pi * speed[m][:, None]
+            forces.append(h_f * act.k_cf / (act.L * jw + act.k_cf) * i_rot)
+    speed, p_rot = np.concatenate(speeds), np.vstack(p_rot)
+    names = ", ".join(Path(x).name for x in mcaps)
+    if speed.size < 3:
+        raise UserError(f"{names}: fewer than 3 windows between {f_from} and {f_to} Hz (after {skip} s)")
+    cond = np.linalg.cond(balancing_matrix(model, speed, modes, position_stiffness))
     if not cond < MAX_CONDITION:
-        raise UserError(f"{mcap}: the {int(m.sum())} speeds used ({speed[m].min():.1f}-{speed[m].max():.1f} Hz) do not "
+        raise UserError(f"{names}: the {speed.size} windows used ({speed.min():.1f}-{speed.max():.1f} Hz) do not "
                         f"separate {model.B_bal.shape[1]} balancing planes with {modes} modes (condition number of T "
-                        f"{cond:.3g}); balance needs a run-up over a speed band, or fewer modes")
-    U = estimate_unbalance(model, speed[m], p_rot, modes, position_stiffness)
+                        f"{cond:.3g}); balance needs a run-up over a speed band or runs at several speeds, or fewer modes")
+    U = estimate_unbalance(model, speed, p_rot, modes, position_stiffness,
+                           forces=np.vstack(forces) if corrected else None)
     return {"planes": [{"plane": k + 1, "unbalance_gmm": abs(u) * 1e6, "phase_deg": float(np.degrees(np.angle(u))),
                         "correction_gmm": abs(u) * 1e6, "correction_phase_deg": float(np.degrees(np.angle(-u)))}
                        for k, u in enumerate(U)],
-            "U_bp": U, "speeds": int(m.sum()), "position_stiffness": position_stiffness,
-            "from_hz": f_from, "to_hz": f_to, "modes": modes}
+            "U_bp": U, "speeds": int(speed.size), "position_stiffness": position_stiffness,
+            "current_stiffness": h_f, "force_corrected": bool(corrected),
+            "from_hz": f_from, "to_hz": f_to, "modes": modes, "recordings": len(mcaps)}
