@@ -255,6 +255,11 @@ def _describe(a) -> int:
     print(f"force bandwidth (Eq 4)   {res['force_bandwidth_hz']:.1f} Hz")
     print(f"static load capacity     {res['static_load_capacity_n']:.0f} N (one magnet at i_max, nominal gap)")
     print(f"zero-load linearization  h_f = {res['linearization']['h_f']:.1f} N/A, c = {res['linearization']['c']:.3g} N/m")
+    ind = res["inductance"]
+    print(f"inductance models        Eq 4 with the falling L(i) {ind['bandwidth_falling_hz']:.1f} Hz, with a constant "
+          f"L_dyn0 = {ind['L0_h'] * 1e3:g} mH {ind['bandwidth_constant_hz']:.1f} Hz (this system: "
+          f"{'falling' if ind['variable_inductance'] else 'constant'}); a constant "
+          f"{ind['constant_for_falling_bandwidth_h'] * 1e3:.1f} mH has the falling one's bandwidth")
     from .amb.describe import FIG9_AMPS
     k3 = FIG9_AMPS.index(3.0)
     for V, tab in res["fig9"].items():

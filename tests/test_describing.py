@@ -90,8 +90,14 @@ def test_describe_cli(tmp_path):
     assert ls["75"]["limit_cycle_before_small_signal_instability"]
     rows = (out / "g.csv").read_text().splitlines()
     assert rows[0].startswith("V_max,frequency_hz") and len(rows) == 1 + 2 * 7 * 16
-    for name in ("describing_fig9.png", "describing_fig10.png", "large_signal_fig32.png"):
+    for name in ("describing_fig9.png", "describing_fig10.png", "large_signal_fig32.png", "describing_inductance.png"):
         assert (out / name).read_bytes()[:4] == b"\x89PNG"
+    # the two inductance models (Eq 4 against Fig 33): with a constant L_dyn0 Eq 4 is 2 V_max / (L0 i_fmax)
+    ind = d["inductance"]
+    assert ind["bandwidth_constant_hz"] == pytest.approx(2 * 150.0 / (0.042 * 6.9) / (2 * np.pi), rel=1e-12)
+    assert ind["bandwidth_falling_hz"] == pytest.approx(d["force_bandwidth_hz"]) and ind["variable_inductance"]
+    assert 2 * 150.0 / (ind["constant_for_falling_bandwidth_h"] * 6.9) / (2 * np.pi) == pytest.approx(ind["bandwidth_falling_hz"])
+    assert "inductance models        Eq 4 with the falling L(i) 176.8 Hz, with a constant L_dyn0 = 42 mH 164.8 Hz" in r.stdout
     assert cli("describe", "--vmax", "abc").returncode == 2
 
 

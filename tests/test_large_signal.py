@@ -1,4 +1,6 @@
 """Amplifier saturation at large amplitude: analysis (Fig 32) and co-simulation (Fig 33)."""
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -49,26 +51,50 @@ def test_limit_cycle_prediction_fig32():
 
 @pytest.fixture(scope="module")
 def fig33(tmp_path_factory, fmu_dir):
+    """The shipped Fig 33 runs at 75 V, and the same at 150 V: {(size, V_max): (exit code, stdout, mcap)}."""
     out = {}
     d = tmp_path_factory.mktemp("fig33")
     for size in ("medium", "large"):
-        mcap = d / f"{size}.mcap"
-        r = cli("run", str(LANTTO / f"fig33_{size}.toml"), "-o", str(mcap))
-        assert r.returncode == 0, r.stderr
-        out[size] = mcap
+        for V in (75.0, 150.0):
+            run = d / f"{size}_{V:g}.toml"
+            run.write_text((LANTTO / f"fig33_{size}.toml").read_text().replace("V_max = 75.0", f"V_max = {V}").replace(
+                'system = "system.ssd"', f'system = "{(LANTTO / "system.ssd").as_posix()}"'))
+            mcap = d / f"{size}_{V:g}.mcap"
+            r = cli("run", str(run), "-o", str(mcap), "--native")
+            out[size, V] = (r.returncode, r.stdout + r.stderr, mcap)
     return out
 
 
 @pytest.mark.slow
-def test_fig33_medium_recovers_large_limit_cycles(fig33):
-    m, l = read_signals(fig33["medium"])["/rotor"], read_signals(fig33["large"])["/rotor"]
-    late_m = np.abs(m["p_1x"][m["t"] > 0.17]).max()
-    late_l = np.abs(l["p_1x"][l["t"] > 0.17]).max()
-    assert late_m < 0.1 * np.abs(m["p_1x"]).max()            # medium impulse: recovers
-    assert late_l > 100e-6                                    # large one: sustained oscillation
-    assert np.max(l["contact_1"]) == 1.0 and np.max(m["contact_1"]) == 0.0
-    events = [e["message"] for e in read_events(fig33["large"])]
+def test_fig33_medium_recovers_large_goes_unstable_both_recover_at_150_v(fig33):
+    """Sec 3.5 / Fig 33 at the thesis' +50 % gain (constant L_dyn0, the run files' stated choice):
+    at 75 V the medium impulse recovers, the large one drives the rotor through the retainer onto
+    the stator poles (retainer contact first, then the run's clean stop); at 150 V both recover."""
+    for key in (("medium", 75.0), ("medium", 150.0), ("large", 150.0)):
+        code, text, mcap = fig33[key]
+        assert code == 0, (key, text)
+        p = read_signals(mcap)["/rotor"]["p_1x"]
+        t = read_signals(mcap)["/rotor"]["t"]
+        assert np.abs(p[t > 0.17]).max() < 0.1 * np.abs(p).max(), key       # recovered
+    code, text, mcap = fig33["large", 75.0]
+    assert code == 1 and "(the rotor on the stator poles)" in text, text
+    events = [e["message"] for e in read_events(mcap)]
     assert any("retainer bearing contact at rotor end 1" in e for e in events)
+    assert np.max(read_signals(mcap)["/rotor"]["contact_1"]) == 1.0
+
+
+@pytest.mark.slow
+def test_the_falling_inductance_recovers_where_fig33_does_not(tmp_path, fmu_dir):
+    """The documented conflict: with the default falling L(i) (Eq 4: 177 Hz, Table C2) the large
+    impulse at 75 V and +50 % recovers; the constant 42 mH (Eq 4: 165 Hz) is what reproduces Fig 33."""
+    from amb_cosim.components.actuator import Actuator
+    run = tmp_path / "li.toml"
+    run.write_text((LANTTO / "fig33_large.toml").read_text().replace("variable_inductance = false", "variable_inductance = true")
+                   .replace('system = "system.ssd"', f'system = "{(LANTTO / "system.ssd").as_posix()}"'))
+    r = cli("run", str(run), "-o", str(tmp_path / "li.mcap"), "--native")
+    assert r.returncode == 0 and "status           ok" in r.stdout, r.stdout + r.stderr
+    assert Actuator(P).force_bandwidth() == pytest.approx(176.8, abs=0.1)
+    assert Actuator(dataclasses.replace(P, variable_inductance=False)).force_bandwidth() == pytest.approx(164.8, abs=0.1)
 
 
 @pytest.mark.slow

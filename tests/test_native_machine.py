@@ -54,23 +54,24 @@ def assert_twins(a_path, b_path, rel=1e-9):
     return worst
 
 
-def run_both(tmp_path, run_file, *extra):
+def run_both(tmp_path, run_file, *extra, code: int = 0):
     a, b = tmp_path / "py.mcap", tmp_path / "native.mcap"
     r = cli("run", str(run_file), "-o", str(a), "-q", *extra)
-    assert r.returncode == 0, r.stderr
+    assert r.returncode == code, r.stderr
     r = cli("run", str(run_file), "-o", str(b), "-q", "--native", *extra)
-    assert r.returncode == 0, r.stderr
+    assert r.returncode == code, r.stderr
     return a, b
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("run", ["hammer.toml", "fig33_large.toml"])
-def test_native_system_equals_the_pythonfmu_system(tmp_path, native_dir, run):
+@pytest.mark.parametrize("run,code", [("hammer.toml", 0), ("fig33_large.toml", 1)])
+def test_native_system_equals_the_pythonfmu_system(tmp_path, native_dir, run, code):
     """The shipped hammer (nonlinear actuator, 0.3 s at 10 us) and Fig 33's large impulse (75 V,
-    +120 % gain: voltage saturation, retainer contact simulated at 5e7 N/m) with every FMU native
-    and with every FMU pythonfmu: every logged signal within 1e-9 of its port's peak; the rotor
-    moved (a peak above 100 um) and the run saturated, so the comparison is not of rest states."""
-    a, b = run_both(tmp_path, LANTTO / run)
+    +50 % gain, constant inductance: voltage saturation, retainer contact simulated at 5e7 N/m,
+    the run stopped where the rotor reaches the stator: exit 1) with every FMU native and with
+    every FMU pythonfmu: every logged signal within 1e-9 of its port's peak, the same stop; the
+    rotor moved (a peak above 100 um) and the run saturated, so the comparison is not of rest states."""
+    a, b = run_both(tmp_path, LANTTO / run, code=code)
     assert_twins(a, b)
     s = read_signals(b)
     assert np.max(np.abs(s["/rotor"]["y_1x"])) > 1e-4

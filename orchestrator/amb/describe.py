@@ -4,6 +4,9 @@ Fig 9: g_rel(a, w) for 50 ... 300 Hz as the reference amplitude grows, for each 
 complex plane with sector lines every 10 deg. Fig 10: g_relA for a small signal (0.2 A) versus
 frequency at saturation levels a_rel of the 500 Hz disturbance, and at 75 Hz versus amplitude.
 Also the force bandwidth (Eq 4) and the static load capacity (one magnet at i_max, nominal gap),
+the two dynamic-inductance models side by side (falling L(i) and constant L_dyn0, their Eq 4
+bandwidths; for the Lantto machine Eq 4's 177 Hz needs the first and Fig 33's outcome the
+second, see the README; :func:`inductance_models`),
 and, for a loop, the large-signal verdict of Sec 3.5 / Fig 32 (components.analysis.large_signal):
 the common gain factor (relative to the nominal Eq 3 loop) at which the numerical ranges scaled
 by g_rel(a, w) reach -1, against the small-signal limit.
@@ -11,6 +14,7 @@ by g_rel(a, w) reach -1, against the small-signal limit.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 from pathlib import Path
 
@@ -28,7 +32,7 @@ FIG10_FREQS = [20, 40, 75, 100, 150, 200, 300]
 def describe(params: ActuatorParams, vmax: list[float], loop=None) -> dict:
     """Describing-function tables; with a :class:`LinearLoop`, also the large-signal verdict (Fig 32)."""
     act = Actuator(params)
-    out = {"force_bandwidth_hz": act.force_bandwidth(),
+    out = {"force_bandwidth_hz": act.force_bandwidth(), "inductance": inductance_models(params),
            "static_load_capacity_n": act.coil_force(params.i_max, act.s0)[0],
            "linearization": dict(zip(("h_f", "c"), map(float, act.linearization()))),
            "fig9": {}, "fig10_small": {}, "fig10_75hz": {}}
@@ -53,6 +57,20 @@ def describe(params: ActuatorParams, vmax: list[float], loop=None) -> dict:
         out["fig10_small"][f"{lvl:g}"] = [complex(relative_response(p, [0.2], f, a_rel=lvl)[1][0]) for f in FIG10_FREQS]
         out["fig10_75hz"][f"{lvl:g}"] = relative_response(p, FIG9_AMPS[:12], 75.0, a_rel=lvl)[1].tolist()
     return out
+
+
+def inductance_models(params: ActuatorParams) -> dict:
+    """The two dynamic-inductance models side by side (the conflict of Eq 4 and Fig 33): the Eq 4
+    force bandwidth [Hz] with the falling L(i) and with the constant L_dyn0, the constant
+    inductance [H] that has the falling one's bandwidth, and L(i) [H] over 0 .. i_max [A]."""
+    falling = Actuator(dataclasses.replace(params, variable_inductance=True))
+    const = Actuator(dataclasses.replace(params, variable_inductance=False))
+    i = np.linspace(0.0, params.i_max, 101)
+    f_falling = falling.force_bandwidth()
+    return {"bandwidth_falling_hz": f_falling, "bandwidth_constant_hz": const.force_bandwidth(),
+            "constant_for_falling_bandwidth_h": 2.0 * params.V_max / (2 * np.pi * f_falling * params.i_fmax),
+            "i_fmax_a": params.i_fmax, "current_a": i.tolist(), "L_h": [falling.inductance(x) for x in i],
+            "L0_h": params.L, "variable_inductance": bool(params.variable_inductance)}
 
 
 def _cplx(z) -> dict:
@@ -97,6 +115,23 @@ def write(res: dict, out: Path, csv_path: Path | None, json_path: Path | None) -
     files.append(out / "describing_fig10.png")
     fig.savefig(files[-1], dpi=110)
     plt.close(fig)
+    ind = res["inductance"]
+    fig, ax = plt.subplots(figsize=(7, 4.5), constrained_layout=True)
+    i, L = np.array(ind["current_a"]), np.array(ind["L_h"]) * 1e3
+    ax.plot(i, L, label=f"falling L(i): Eq 4 {ind['bandwidth_falling_hz']:.1f} Hz")
+    ax.axhline(ind["L0_h"] * 1e3, ls="--", c="tab:red",
+               label=f"constant L_dyn0: Eq 4 {ind['bandwidth_constant_hz']:.1f} Hz")
+    ax.axhline(ind["constant_for_falling_bandwidth_h"] * 1e3, ls=":", c="k",
+               label=f"constant with the falling one's Eq 4 bandwidth ({ind['constant_for_falling_bandwidth_h'] * 1e3:.1f} mH)")
+    ax.axvline(ind["i_fmax_a"], c="0.6", lw=0.8)
+    ax.annotate("i_fmax (Eq 4 integrates to here)", (ind["i_fmax_a"], L.min()), fontsize=7, rotation=90, va="bottom")
+    ax.set(xlabel="coil current [A]", ylabel="dynamic inductance [mH]",
+           title="the two dynamic-inductance models and their Eq 4 force bandwidths")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    files.append(out / "describing_inductance.png")
+    fig.savefig(files[-1], dpi=110)
+    plt.close(fig)
     if "_loop" in res:
         from ...components.analysis.numerical_range import symmetric_hull
         loop = res["_loop"]
@@ -131,8 +166,8 @@ def write(res: dict, out: Path, csv_path: Path | None, json_path: Path | None) -
                         wr.writerow([V, f, a, c["re"], c["im"], c["abs"], c["deg"]])
         files.append(Path(csv_path))
     if json_path:
-        js = {k: res[k] for k in ("force_bandwidth_hz", "static_load_capacity_n", "linearization", "large_signal")
-              if k in res}
+        js = {k: res[k] for k in ("force_bandwidth_hz", "static_load_capacity_n", "linearization", "large_signal",
+                                  "inductance") if k in res}
         js["amplitudes_a"] = FIG9_AMPS
         js["g_rel"] = {V: {f: [_cplx(z) for z in g] for f, g in tab.items()} for V, tab in res["fig9"].items()}
         js["g_relA_small_signal"] = {lvl: {str(f): _cplx(z) for f, z in zip(FIG10_FREQS, g)} for lvl, g in res["fig10_small"].items()}
