@@ -141,11 +141,11 @@ def _run(a) -> int:
                             fast_path=not a.python_loop)
     print(format_summary(summary))
     print(f"recording        {out}")
-    if summary["status"] != "ok":
+    if summary["status"] not in ("ok", "terminated"):     # an FMU asking to end the run is a normal end
         print(f"amb-cosim: {summary['status']}: {summary['message']} (recording finished: {out})", file=sys.stderr)
     if summary["signal"]:
         return EXIT_SIGTERM if summary["signal"] == "SIGTERM" else EXIT_SIGINT
-    return EXIT_OK if summary["status"] == "ok" else EXIT_DIVERGED
+    return EXIT_OK if summary["status"] in ("ok", "terminated") else EXIT_DIVERGED
 
 
 def _export_ssp(a) -> int:

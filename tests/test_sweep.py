@@ -38,7 +38,7 @@ def gain_sweep(tmp_path_factory, fmu_cache):
 def test_gain_sweep_verdicts_agree_with_the_gain_range(gain_sweep):
     """Linear actuator, hammer of 2.5 N s, 0.1 s: a point recovers exactly when its gain lies in
     the analysis' gain range at zero speed (0.35-3.11 for Eq 34): 0.30 and 3.4 diverge (the
-    clearance-multiple limit), 0.45, 1.0 and 2.5 recover; the sweep's per-point analysis says the
+    stator poles or the clearance-multiple limit), 0.45, 1.0 and 2.5 recover; the sweep's per-point analysis says the
     same; the stability map and the sensitivity envelope are drawn."""
     from amb_cosim.components.analysis.margins import gain_range
     from amb_cosim.orchestrator.amb.analyze import loop_from_run
@@ -56,7 +56,8 @@ def test_gain_sweep_verdicts_agree_with_the_gain_range(gain_sweep):
         if r["status"] == "ok":
             assert 1.0 < r["analysis.S_peak"] < 10.0
     assert [r["status"] for r in rows] == ["diverged", "ok", "ok", "ok", "diverged"]
-    assert all("limit reached: rotor.y_" in r["reason"] for r in rows if r["status"] == "diverged")
+    assert all("limit reached: rotor.y_" in r["reason"] or "(the rotor on the stator poles)" in r["reason"]
+               for r in rows if r["status"] == "diverged")
     assert all(r["mcap"] for r in rows if r["status"] != "ok") and not any(r["mcap"] for r in rows if r["status"] == "ok")
     folder, _ = gain_sweep
     assert (folder / "stability_map.png").stat().st_size > 10_000

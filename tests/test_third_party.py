@@ -201,3 +201,24 @@ def test_feedthrough_in_the_loop_leaves_the_hammer_unchanged(tmp_path, refs, fmu
     for c in ("y_1x", "y_2x", "y_1y", "y_2y"):
         np.testing.assert_array_equal(rec_ft["rotor"][c], rec["rotor"][c])
     assert np.max(np.abs(rec["rotor"]["y_1x"])) > 50e-6
+
+
+def test_stair_asking_to_terminate_ends_the_run_normally(tmp_path, refs, fmu_dir):
+    """Stair 2.0 at a 0.2 s step: its fmi2DoStep from 8.8 s returns Discard with the Terminated
+    status. The run ends there as fmpy ends it: status terminated, exit 0, the point the step
+    reached (9 s) logged, the event on /events, and the time grid and counter equal
+    fmpy.simulate_fmu's."""
+    from amb_cosim.orchestrator.engine.readback import read_events
+    small_system(tmp_path, "s", {"stair": refs["Stair_2.0"]})
+    (tmp_path / "s.toml").write_text('system = "s.ssd"\nstop_time = 10.0\nstep = 0.2\n')
+    out = tmp_path / "s.mcap"
+    r = cli("run", str(tmp_path / "s.toml"), "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    assert "status           terminated  (terminated by stair at t = 9 s)" in r.stdout and "failed" not in r.stderr
+    ch = read_signals(out)["/stair"]
+    ref = simulate_fmu(str(refs["Stair_2.0"]), stop_time=10.0, step_size=0.2, output_interval=0.2, output=["counter"])
+    np.testing.assert_array_equal(ch["t"], ref["time"])
+    np.testing.assert_array_equal(ch["counter"], ref["counter"])
+    assert ch["t"][-1] == pytest.approx(9.0) and ch["counter"][-1] == 10
+    assert any(e["message"] == "terminated by stair at t = 9 s" for e in read_events(out))
+    assert cli("info", str(out)).returncode == 0

@@ -113,6 +113,7 @@ def hammer_runs(m: Machine, d: dict, C, out: Path, fmi: int, progress=None) -> d
         t, y = sig["/rotor"]["t"], sig["/rotor"]["y_1x"]
         window = h["growth_window"]
         end_t = t[-1]
+        window = min(window, (end_t - t[0]) / 2)      # a run stopped early (at a limit) has less to compare
         last = np.max(np.abs(y[t >= end_t - window]))
         before = np.max(np.abs(y[(t >= end_t - 2 * window) & (t < end_t - window)]))
         rows.append({"label": f"gain {gain:.4g} ({label})", "gain": float(gain), "linear": linear, "mcap": str(mcap),

@@ -18,3 +18,12 @@ class OutputFailure(Exception):
 #: exit codes of the CLI, documented in the README and ``amb-cosim --help``
 EXIT_OK, EXIT_DIVERGED, EXIT_BAD_INPUT, EXIT_FMU_FAILURE, EXIT_OUTPUT_FAILURE = 0, 1, 2, 3, 4
 EXIT_SIGINT, EXIT_SIGTERM = 130, 143
+
+
+class Terminated(Exception):
+    """An FMU asked to end the simulation (FMI 2.0: doStep returned Discard with the Terminated
+    status; FMI 3.0: terminateSimulation or earlyReturn): a normal end of the run."""
+
+    def __init__(self, instance: str, time: float, detail: str = ""):
+        super().__init__(f"terminated by {instance} at t = {time:.9g} s{detail}")
+        self.instance, self.time = instance, time

@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import Terminated
 from .plan import Diverged, StepPlan
 
 SOURCE = Path(__file__).with_name("fastpath.c")
@@ -329,6 +330,15 @@ class FastPath:
             except Diverged as d:
                 e = d
         else:
-            e = p.fmu.failure(s, "fmi2DoStep", f" at t = {t + self.c_plan.offset:.9g} s")
+            tt, hh = t + self.c_plan.offset, p.multiple * self.h
+            try:
+                p.fmu.step_failed(s, tt, hh)
+            except Terminated as ended:         # the instances after it still finish the point's step
+                for q in self.plan.instances[self._who.value + 1:]:
+                    if k % q.multiple == 0:
+                        q.do_step(tt, q.multiple * self.h)
+                e = ended
+            except RuntimeError as failed:
+                e = failed
         e.step = k
         raise e

@@ -29,7 +29,7 @@ from fmpy.fmi2 import (
 from fmpy.fmi3 import FMU3Slave
 
 from .archives import check_archive
-from .errors import UserError
+from .errors import Terminated, UserError
 
 KIND = {"Real": "real", "Float64": "real", "Float32": "real",
         "Integer": "integer", "Enumeration": "integer", "Int8": "integer", "UInt8": "integer",
@@ -208,6 +208,7 @@ class FmuInstance:
         self.model_name = self.md.modelName
         self.feedthrough = self._read_dependencies()
         self.messages: deque[str] = deque(maxlen=20)     # the FMU's warnings and errors
+        self.errors_logged = 0                           # messages of status Error or Fatal so far
         self._unzipdir = extract(str(self.path))
         ident = self.md.coSimulation.modelIdentifier
         try:
@@ -259,6 +260,8 @@ class FmuInstance:
     def _log2(self, env, instance, status, category, message) -> None:
         if status >= 1:                       # warning and worse
             self.messages.append(" ".join((message.decode(errors="replace") if message else "").split()))
+        if status >= 3:                       # error, fatal: a Discard after one is a failure, not an end
+            self.errors_logged += 1
 
     def _log3(self, env, status, category, message) -> None:
         self._log2(env, None, status, category, message)
@@ -357,16 +360,38 @@ class FmuInstance:
         self._call("exitInitializationMode", self.slave.exitInitializationMode)
 
     def do_step(self, t: float, h: float) -> None:
+        """One doStep from ``t`` over ``h``; raises :class:`Terminated` where the FMU asks to end the
+        simulation, a one-line RuntimeError where the step failed."""
         if self.fmi == 2:
             status = self._do_step(self.slave.component, ctypes.c_double(t), ctypes.c_double(h), 1)
         else:
             status = self._do_step(self.slave.component, ctypes.c_double(t), ctypes.c_double(h), True,
                                    *self._step_args)
-            if self._flags[1].value:
-                raise RuntimeError(f"component {self.name!r} asked to terminate the simulation at t = {t:.9g} s"
-                                   f"{self.last_message()}")
+            if status <= 2 and (self._flags[1].value or self._flags[2].value):     # terminateSimulation, earlyReturn
+                what = "asked to terminate" if self._flags[1].value else "returned early"
+                raise Terminated(self.name, self._last_t.value, f" (it {what}){self.last_message()}")
         if status > 1:
-            raise self.failure(status, f"fmi{self.fmi}DoStep", f" at t = {t:.9g} s")
+            self.step_failed(status, t, h)
+
+    def step_failed(self, status: int, t: float, h: float) -> None:
+        """Raise for a doStep from ``t`` over ``h`` that returned ``status`` > OK (FMI 2.0):
+        :class:`Terminated` for Discard with the Terminated status (at the last successful time,
+        else t + h) where the FMU logged no error (pythonfmu FMUs report Terminated with every
+        refused step: their error message tells a refusal from an end), else the failure, Discard
+        named as such."""
+        if self.fmi == 2 and status == 2:
+            try:
+                ended = self.slave.getBooleanStatus(3) and not self.errors_logged     # fmi2Terminated
+            except Exception:
+                ended = False
+            if ended:
+                try:
+                    reached = self.slave.getRealStatus(2)          # fmi2LastSuccessfulTime
+                except Exception:
+                    reached = t + h
+                raise Terminated(self.name, reached, self.last_message())
+            raise self.failure(status, "fmi2DoStep", f" at t = {t:.9g} s (Discard: the step could not be completed)")
+        raise self.failure(status, f"fmi{self.fmi}DoStep", f" at t = {t:.9g} s")
 
     def close(self) -> None:
         """Terminate and free the instance as its state allows, and remove its extracted folder.

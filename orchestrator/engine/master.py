@@ -27,7 +27,7 @@ import time as _time
 from typing import Callable, Mapping
 
 from .algorithms import algorithm_for
-from .errors import OutputFailure, UserError
+from .errors import OutputFailure, Terminated, UserError
 from .events import InputManipulator, Manipulator, ScheduledEvents
 from .fastpath import FastPath
 from .fmu import FmuInstance, RealBatch, accepts
@@ -343,9 +343,24 @@ class Simulation:
                         sample(t, k)
                 if k == N:
                     break
+                ended = None
                 for p in due:
-                    p.do_step(t + offset, p.multiple * h)
+                    try:
+                        p.do_step(t + offset, p.multiple * h)
+                    except Terminated as e:         # the others still finish the step
+                        ended = ended or e
                 k += 1
+                if ended is not None:
+                    raise ended
+        except Terminated as e:             # a normal end: the point the step reached is logged
+            k = getattr(e, "step", k - 1) + 1
+            status, message = "terminated", str(e)
+            t_end = t0 + k * h
+            for p in instances:
+                p.read(t_end)
+            if k % every == 0:
+                for sample in samplers:
+                    sample(t_end, k)
         except Diverged as e:
             k = getattr(e, "step", k)
             status, message = "diverged", str(e)
@@ -362,7 +377,7 @@ class Simulation:
         result = RunResult(status, message, k, k * h, _time.perf_counter() - wall0)
         self.compiled_points = fast.points if fast is not None else 0
         if status != "ok":
-            self.emit(t0 + k * h, "ERROR", message)
+            self.emit(t0 + k * h, "INFO" if status == "terminated" else "ERROR", message)
         for o in observers:
             o.finish(result)
         return result

@@ -37,7 +37,7 @@ class Channel:
 
 @dataclass
 class RunResult:
-    status: str             # "ok", "diverged", "error", "interrupted"
+    status: str             # "ok", "terminated" (an FMU ended it), "diverged", "error", "interrupted"
     message: str
     steps: int
     sim_time: float         # simulated duration [s]

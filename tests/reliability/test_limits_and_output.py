@@ -27,15 +27,22 @@ duration = 1e-3
 @pytest.mark.slow
 def test_a_diverging_run_stops_at_the_default_limit(run_file, tmp_path, fmu_dir):
     """Gain 10 with the linear actuator (it reached 6e278 m, reported ok): the machine's default
-    limit, 10 x the 250 um retainer clearance, stops it."""
+    limits stop it, first where the rotor reaches the stator poles (the 0.55 mm air gap); with the
+    poles neither simulated nor a limit, at 10 x the 250 um retainer clearance."""
     out = tmp_path / "div.mcap"
     r = cli("run", str(run_file(DIVERGING)), "-o", str(out), "-q")
     assert r.returncode == 1, r.stderr
-    assert "limit reached: rotor." in r.stderr and "beyond +/-0.0025 at t = " in r.stderr, r.stderr
+    assert "limit reached: actuator.stator_contact_" in r.stderr and "(the rotor on the stator poles)" in r.stderr, r.stderr
     d = info(out)
     assert d["status"] == "diverged" and d["end"] < 0.3
-    assert max(d["peak"].values()) < 0.0025 * 1.5              # stopped right at the bound, not at 1e278
+    assert max(d["peak"].values()) < 0.55e-3 * 1.5             # stopped at the poles, not at 1e278
     assert any("limit reached" in e["message"] for e in read_events(out))
+    no_poles = DIVERGING.replace("linear = true", "linear = true\nstator_stiffness = 0.0") + \
+        '[limits]\n"actuator.stator_contact_*" = inf\n'
+    r = cli("run", str(run_file(no_poles)), "-o", str(out), "-q")
+    assert r.returncode == 1, r.stderr
+    assert "limit reached: rotor." in r.stderr and "beyond +/-0.0025 at t = " in r.stderr, r.stderr
+    assert max(info(out)["peak"].values()) < 0.0025 * 1.5
 
 
 def test_run_file_limits_override_and_must_match(run_file, tmp_path, fmu_dir):
