@@ -222,3 +222,15 @@ def test_stair_asking_to_terminate_ends_the_run_normally(tmp_path, refs, fmu_dir
     assert ch["t"][-1] == pytest.approx(9.0) and ch["counter"][-1] == 10
     assert any(e["message"] == "terminated by stair at t = 9 s" for e in read_events(out))
     assert cli("info", str(out)).returncode == 0
+
+
+@pytest.mark.parametrize("fmi", ["2.0", "3.0"])
+def test_a_failing_initialization_is_one_line_with_the_fmus_message(tmp_path, refs, fmu_dir, fmi):
+    """Resource as shipped in the fmpy wheel has no resources/ folder: its exitInitializationMode
+    fails (fmpy fails on it too). Exit 3 and one line naming the component, the call and the FMU's
+    own message; no traceback."""
+    small_system(tmp_path, "r", {"resource": refs[f"Resource_{fmi}"]})
+    (tmp_path / "r.toml").write_text('system = "r.ssd"\nstop_time = 1.0\nstep = 0.1\n')
+    r = cli("run", str(tmp_path / "r.toml"), "-o", str(tmp_path / "r.mcap"))
+    assert r.returncode == 3 and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert "component 'resource': exitInitializationMode failed: Failed to open resource file" in r.stderr
