@@ -353,14 +353,16 @@ class Simulation:
                 if ended is not None:
                     raise ended
         except Terminated as e:             # a normal end: the point the step reached is logged
-            k = getattr(e, "step", k - 1) + 1
+            k = getattr(e, "step", k - 1)
             status, message = "terminated", str(e)
-            t_end = t0 + k * h
-            for p in instances:
-                p.read(t_end)
-            if k % every == 0:
-                for sample in samplers:
-                    sample(t_end, k)
+            if e.time >= t0 + (k + 1) * h + offset - 1e-6 * h:      # the step was completed
+                k += 1
+                t_end = t0 + k * h
+                for p in instances:
+                    p.read(t_end)
+                if k % every == 0:
+                    for sample in samplers:
+                        sample(t_end, k)
         except Diverged as e:
             k = getattr(e, "step", k)
             status, message = "diverged", str(e)

@@ -1,5 +1,6 @@
 """``Fault``: a pythonfmu FMU that misbehaves on purpose from ``t_fault`` on, by ``mode``:
-1 raises in do_step, 2 returns False from do_step (fmi2Error), 3 outputs NaN, 4 calls os._exit(7).
+1 raises in do_step, 2 returns False from do_step (pythonfmu: fmi2Discard with the Terminated
+status, the FMU ending the run), 3 outputs NaN, 4 calls os._exit(7).
 Output y = amplitude (a force fed to our rotor), input u is read and ignored."""
 import textwrap
 from pathlib import Path

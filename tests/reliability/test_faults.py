@@ -49,7 +49,7 @@ def run_isolated(tmp_path: Path, run: Path, out: Path):
 @pytest.mark.slow
 @pytest.mark.parametrize("mode,code,needle", [
     (1, 3, "fmi2DoStep failed at t = 0.005"),
-    (2, 3, "fmi2DoStep failed at t = 0.005"),
+    (2, 0, "terminated by fault at t = 0.005 s"),      # pythonfmu: Discard with the Terminated status
     (3, 1, "fault output(s) y not finite at t = 0.0051"),
 ])
 def test_fault_ends_the_run_cleanly(tmp_path, fault_fmu, fmu_dir, mode, code, needle):
@@ -58,9 +58,9 @@ def test_fault_ends_the_run_cleanly(tmp_path, fault_fmu, fmu_dir, mode, code, ne
         out = tmp_path / f"m{mode}_{i}.mcap"
         r, tmp = run_isolated(tmp_path, run, out)
         assert r.returncode == code, (i, r.returncode, r.stderr)
-        assert needle in r.stderr and "Traceback" not in r.stderr, r.stderr
+        assert needle in r.stdout + r.stderr and "Traceback" not in r.stderr, r.stderr
         d = info(out)                                   # finished: summary present
-        assert d["status"] == ("diverged" if code == 1 else "error")
+        assert d["status"] == {0: "terminated", 1: "diverged", 3: "error"}[code]
         rot = read_signals(out)["/rotor"]
         assert rot["t"][-1] >= 0.005 - 1e-9           # everything up to the fault is kept
         assert any(needle.split(" at ")[0] in e["message"] for e in read_events(out))
