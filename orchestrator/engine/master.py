@@ -315,11 +315,15 @@ class Simulation:
         check = self.limits.check if self.limits else None
         stop = self.stop_requested
         fast = None
-        if self.fast_path:
+        if self.cfg.realtime:               # paced point by point: the Python loop
+            self.loop = f"python (real-time pacing x{self.cfg.realtime:g})"
+        elif self.fast_path:
             fast, why = FastPath.of(self)
             self.loop = "compiled" if fast is not None else f"python ({why})"
         scheduled = manipulators[0]
         status, message, k = "ok", "", 0
+        pacer = Pacer(self.cfg.realtime, t0, h, lambda t, m: self.emit(t, "WARNING", m)) if self.cfg.realtime else None
+        pace = pacer.wait if pacer is not None else None
         wall0 = _time.perf_counter()
         try:
             while True:
@@ -330,6 +334,8 @@ class Simulation:
                         k = k1
                         continue
                 t = t0 + k * h
+                if pace is not None:
+                    pace(t)
                 if stop:                    # a signal arrived: stop at this step boundary
                     raise _Stopped(f"stopped by {stop[0]} at t = {t:.9g} s")
                 for manipulate in before:
@@ -376,7 +382,8 @@ class Simulation:
         except Exception as e:  # a failing FMU: report, finish the recording
             k = getattr(e, "step", k)
             status, message = "error", f"{type(e).__name__}: {e}"
-        result = RunResult(status, message, k, k * h, _time.perf_counter() - wall0)
+        result = RunResult(status, message, k, k * h, _time.perf_counter() - wall0,
+                           *((pacer.overruns, pacer.worst) if pacer is not None else ()))
         self.compiled_points = fast.points if fast is not None else 0
         if status != "ok":
             self.emit(t0 + k * h, "INFO" if status == "terminated" else "ERROR", message)
@@ -388,6 +395,34 @@ class Simulation:
         """Report an event to every observer of the current run."""
         for o in getattr(self, "_observers", ()):
             o.event(t, level, message)
+
+
+class Pacer:
+    """Real-time pacing: point k of a run waits until wall-clock ``start + (t_k - t0) / factor``.
+    A point reached later than that by more than one macro step (and at least :data:`JITTER`, the
+    operating system's scheduling jitter) is an overrun; the first is reported (``warn``), all are
+    counted with the worst lateness [s]."""
+
+    #: lateness below this is the scheduler's, not the loop's [s]
+    JITTER = 5e-3
+
+    def __init__(self, factor: float, t0: float, h: float, warn: Callable[[float, str], None]):
+        self.factor, self.t0, self.warn = factor, t0, warn
+        self.tolerance = max(h / factor, self.JITTER)
+        self.start = _time.perf_counter()
+        self.overruns, self.worst = 0, 0.0
+
+    def wait(self, t: float) -> None:
+        target = self.start + (t - self.t0) / self.factor
+        late = _time.perf_counter() - target
+        if late < 0.0:
+            _time.sleep(-late)
+        elif late > self.tolerance:
+            if not self.overruns:
+                self.warn(t, f"real time x{self.factor:g}: the run cannot keep up (t = {t:.6g} s reached "
+                             f"{late * 1e3:.3g} ms late); it goes on as fast as it can, overruns are counted")
+            self.overruns += 1
+            self.worst = max(self.worst, late)
 
 
 class _Stopped(Exception):

@@ -119,6 +119,7 @@ class McapRecorder(Observer):
             raise UserError(f"output {self.path}: cannot write ({e.strerror})") from None
         self.error: str | None = None         # why writing failed (the file is then left as it is)
         self._t = run.t0
+        self._realtime = getattr(run.config, "realtime", None)   # pacing factor, for the summary
         try:
             self._start(run)
         except OSError as e:
@@ -289,6 +290,8 @@ class McapRecorder(Observer):
                 "status": result.status, "message": result.message, "steps": str(result.steps),
                 "sim_time": repr(result.sim_time), "wall_time": repr(result.wall_time),
                 "real_time_factor": repr(result.real_time_factor) if math.isfinite(result.real_time_factor) else "inf",
+                **({"realtime": repr(self._realtime), "overruns": str(result.overruns),
+                    "worst_lateness": repr(result.worst_lateness)} if self._realtime else {}),
             })
             self._w.finish()
             self._f.close()

@@ -42,6 +42,8 @@ class RunResult:
     steps: int
     sim_time: float         # simulated duration [s]
     wall_time: float        # [s]
+    overruns: int = 0       # real-time pacing: communication points reached late (see master.Pacer)
+    worst_lateness: float = 0.0   # [s] the latest of them
 
     @property
     def real_time_factor(self) -> float:

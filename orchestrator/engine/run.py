@@ -39,7 +39,8 @@ def summary_dict(cfg: RunConfig, result: RunResult, stats, settle_time: float = 
     return {"status": result.status, "message": result.message, "steps": result.steps,
             "step": cfg.step, "sim_time": result.sim_time, "wall_time": result.wall_time,
             "real_time_factor": result.real_time_factor, "peak": dict(stats.peak),
-            "sat_time": dict(stats.sat_time), "settle_time": settle_time}
+            "sat_time": dict(stats.sat_time), "settle_time": settle_time, "realtime": cfg.realtime,
+            "overruns": result.overruns, "worst_lateness": result.worst_lateness}
 
 
 def load(cfg: RunConfig, swap: dict[str, Path] | None = None, extensions: Extensions = Extensions(),
@@ -85,15 +86,18 @@ def check_output(path: Path) -> None:
 def run_file(run: Path | str, output: Path | str | None = None, observers: list[Observer] = (),
              swap: dict[str, Path] | None = None, extensions: Extensions = Extensions(),
              strict: bool = False, start: str | None = None, warn=sys.stderr,
-             stop: list[str] | None = None, fast_path: bool = True) -> tuple[dict, Path]:
+             stop: list[str] | None = None, fast_path: bool = True,
+             realtime: float | None = None) -> tuple[dict, Path]:
     """Run ``run`` (a run TOML) and write its MCAP; returns (summary dict, MCAP path).
 
-    ``start`` overrides the run file's ``start`` (e.g. ``"settle"`` for a swapped-in FMU).
-    The rest is :func:`run_config`.
+    ``start`` overrides the run file's ``start`` (e.g. ``"settle"`` for a swapped-in FMU),
+    ``realtime`` its real-time pacing factor. The rest is :func:`run_config`.
     """
     cfg = read_run(run)
     if start is not None:
         cfg.start = start
+    if realtime is not None:
+        cfg.realtime = realtime
     out = Path(output) if output else (cfg.output or Path(Path(run).stem + ".mcap"))
     return run_config(cfg, out, observers, swap, extensions, strict, warn, stop, fast_path)
 

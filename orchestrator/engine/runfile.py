@@ -14,6 +14,7 @@ Example (see ``models/lantto/hammer.toml``)::
     loop_max_iterations = 100
     native = false                 # true: the application's native (compiled) builds of the FMUs its
                                    # resolver provides, where they exist (the AMB layer: run --native)
+    realtime = 1.0                 # optional: pace the run to wall-clock time, x this factor (run --realtime)
     [settle]                       # optional, for start = "settle" (see settle.py)
     outputs = ["rotor.y_*"]
     tolerance = 1e-8
@@ -96,6 +97,7 @@ class RunConfig:
     max_gigabytes: float = 10.0         # estimated recording size above which the run is refused
     swap: dict[str, Path] = field(default_factory=dict)
     native: bool = False                # resolve FMUs with the application's native resolver
+    realtime: float | None = None       # pace to wall-clock time x this factor (None: as fast as it goes)
     settle: SettleConfig = field(default_factory=SettleConfig)
     limits: dict[str, float] = field(default_factory=dict)      # pattern -> bound on |value|
 
@@ -129,6 +131,6 @@ def read_run(file: Path | str) -> RunConfig:
         parameters={k: dict(v) for k, v in doc.parameters.items()}, events=events,
         log_every=doc.log.every, log_variables=doc.log.variables, log_encoding=doc.log.encoding,
         output=Path(doc.output.file) if doc.output.file else None, max_gigabytes=doc.output.max_gigabytes,
-        swap={k: (file.parent / f).resolve() for k, f in doc.swap.items()}, native=doc.native,
+        swap={k: (file.parent / f).resolve() for k, f in doc.swap.items()}, native=doc.native, realtime=doc.realtime,
         settle=SettleConfig(doc.settle.outputs, doc.settle.tolerance, doc.settle.window, doc.settle.time_limit),
         limits=dict(doc.limits))

@@ -157,6 +157,7 @@ class RunDoc(Table):
     steps: dict[str, PositiveInt] = {}
     swap: dict[str, Annotated[str, Field(min_length=1)]] = {}
     native: bool = False
+    realtime: Positive | None = None
     parameters: dict[str, dict[str, Scalar]] = {}
     events: list[EventDoc] = []
     log: LogDoc = LogDoc()

@@ -110,6 +110,9 @@ def format_summary(info: dict) -> str:
                      f"({'faster' if info['real_time_factor'] >= 1 else 'slower'} than real time)")
     if info.get("loop"):
         lines.append(f"stepping loop    {info['loop']}")
+    if info.get("realtime"):
+        lines.append(f"real time        paced x{info['realtime']:g}: {info['overruns']} overrun(s)"
+                     + (f", worst {info['worst_lateness'] * 1e3:.3g} ms late" if info["overruns"] else ""))
     if info.get("settle_time"):
         lines.append(f"settled          {info['settle_time']:.6g} s before the start (start = settle)")
     if info["peak"]:
