@@ -362,13 +362,15 @@ class Simulation:
             k = getattr(e, "step", k - 1)
             status, message = "terminated", str(e)
             if e.time >= t0 + (k + 1) * h + offset - 1e-6 * h:      # the step was completed
-                k += 1
-                t_end = t0 + k * h
-                for p in instances:
-                    p.read(t_end)
-                if k % every == 0:
-                    for sample in samplers:
-                        sample(t_end, k)
+                try:
+                    for p in instances:
+                        p.read(t0 + (k + 1) * h)
+                    if (k + 1) % every == 0:
+                        for sample in samplers:
+                            sample(t0 + (k + 1) * h, k + 1)
+                    k += 1
+                except (Diverged, RuntimeError):  # the end point cannot be read: the run ends at the last one
+                    pass
         except Diverged as e:
             k = getattr(e, "step", k)
             status, message = "diverged", str(e)
