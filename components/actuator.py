@@ -321,8 +321,9 @@ class Actuator:
             i_c0 = self.i_c
             self.i_c = i_ref + (i_c0 - i_ref) * a
             if p.eddy_lag_deg:                       # the lag as in the nonlinear model below
-                ea = math.exp(-h / p.lag_tau())
-                eb = p.lag_tau() / h * (1.0 - ea)
+                tau = p.lag_tau()
+                ea = math.exp(-h / tau)
+                eb = tau / h * (1.0 - ea)
                 self.i_f = self.i_c + (self.i_f - i_c0) * ea + (i_c0 - self.i_c) * eb
             dv = p.k_cf * (i_ref - self.i_c)
             self.V_coil = dv.tolist() + (-dv).tolist()

@@ -89,22 +89,18 @@ class RotorFem:
         if count > self.dofs - 2:
             raise ValueError(f"{count} bending modes asked for, the FEM has {self.dofs - 2} (use more elements)")
         w2, V = eigh(self.K, self.M, subset_by_index=[2, 1 + count])
-        w = V[0::2]                                    # nodal displacements
-        first = w[np.argmax(np.abs(w) > 1e-9 * np.max(np.abs(w), axis=0), axis=0), np.arange(count)]
-        V = V * (np.sign(first) / np.max(np.abs(w), axis=0))[None, :]
-        return np.sqrt(np.maximum(w2, 0.0)) / HZ, V
+        return np.sqrt(np.maximum(w2, 0.0)) / HZ, _scaled(V)
 
-    def whirl(self, omega: float, count: int | None = None) -> np.ndarray:
+    def modal_basis(self, count: int) -> np.ndarray:
+        """(dofs, 2 + count): the rigid modes and the lowest ``count`` bending modes at rest."""
+        return np.hstack([self.rigid_modes(), self.bending_modes(count)[1]])
+
+    def whirl(self, omega: float) -> np.ndarray:
         """Whirl frequencies [Hz] of the free-free rotor at speed ``omega`` [rad/s], sorted by
         |w|: forward > 0, backward < 0 (the rigid modes' zeros and, at speed, the rigid
         conical nutation Omega Ip / It among them)."""
-        n = self.dofs
-        A = np.block([[np.zeros((n, n)), np.eye(n)],
-                      [-np.linalg.solve(self.M, self.K), 1j * omega * np.linalg.solve(self.M, self.G)]])
-        s = eig(A, right=False)
-        w = (s / 1j).real                              # s = j w, undamped: w real
-        w = w[np.argsort(np.abs(w))] / HZ
-        return w if count is None else w[:count]
+        w = whirl_modes(self.M, self.K, self.G, omega)[0]
+        return w[np.argsort(np.abs(w))]
 
     def critical_speeds(self, count: int, backward: bool = False) -> np.ndarray:
         """The lowest unsupported (free-free) critical speeds [Hz]: forward K R = W^2 (M - G) R
@@ -131,10 +127,7 @@ class RotorFem:
         B = np.array([self.displacement_row(s.node) for s in self.shaft.stations_of("bearing")]).T
         X = drop @ (V[:, 2 + bending:].T @ B)
         _, Y = eigh(X.T @ self.K @ X, X.T @ self.M @ X)
-        R = X @ Y
-        w = R[0::2]
-        first = w[np.argmax(np.abs(w) > 1e-9 * np.max(np.abs(w), axis=0), axis=0), np.arange(R.shape[1])]
-        return R * (np.sign(first) / np.max(np.abs(w), axis=0))[None, :]
+        return _scaled(X @ Y)
 
     def reduce(self, bending: int, residual: bool = False) -> "ModalRotor":
         """The modal model with the two rigid modes and the lowest ``bending`` bending modes, and
@@ -168,6 +161,26 @@ class RotorFem:
                                    np.max(np.abs(Km - np.diag(np.diag(Km)))) / max(np.max(np.abs(Km)), 1e-300))),
             bearings=[s.name for s in sh.stations_of("bearing")], sensors=[s.name for s in sh.stations_of("sensor")],
             planes=[s.name for s in bal], shapes=Phi)
+
+
+def whirl_modes(M: np.ndarray, K: np.ndarray, G: np.ndarray, omega: float,
+                vectors: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+    """(whirl frequencies [Hz], their displacement vectors or None) of M r'' - j Omega G r' + K r = 0
+    at ``omega`` [rad/s] (the module docstring): r = R e^(j w t), w > 0 forward, w < 0 backward."""
+    n = M.shape[0]
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(M, K), 1j * omega * np.linalg.solve(M, G)]])
+    if vectors:
+        s, V = eig(A)
+        return (s / 1j).real / HZ, V[:n]
+    return (eig(A, right=False) / 1j).real / HZ, None      # s = j w, undamped: w real
+
+
+def _scaled(V: np.ndarray) -> np.ndarray:
+    """Mode shapes (dofs, k) scaled to a largest nodal displacement of 1, positive at the first
+    node that moves (the 1-end)."""
+    w = V[0::2]
+    first = w[np.argmax(np.abs(w) > 1e-9 * np.max(np.abs(w), axis=0), axis=0), np.arange(V.shape[1])]
+    return V * (np.sign(first) / np.max(np.abs(w), axis=0))[None, :]
 
 
 def _rounding_to_zero(a: np.ndarray, rel: float = 1e-10) -> np.ndarray:

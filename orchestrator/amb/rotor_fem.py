@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...components.fem.model import HZ, ModalRotor, RotorFem
+from ...components.fem.model import HZ, ModalRotor, RotorFem, whirl_modes
 from ...components.fem.shaft import shaft_from_dict
 from ...components.rotor import RotorModel
 from ...models import MANIFEST, machine
@@ -35,16 +35,9 @@ def whirl_table(fem: RotorFem, modal: ModalRotor, omega: float) -> list[dict]:
     FEM), each labelled by the retained mode it projects on most: [{mode, forward_Hz,
     backward_Hz}]; a rigid mode's zero frequency is its backward whirl (and, at rest or for the
     translation, its forward one too)."""
-    from scipy.linalg import eig
-    count = min(fem.dofs - 2, WHIRL_BASIS - 2)
-    _, Vb = fem.bending_modes(count)
-    Phi = np.hstack([fem.rigid_modes(), Vb])
+    Phi = fem.modal_basis(min(fem.dofs - 2, WHIRL_BASIS - 2))
     M, K, G = (Phi.T @ X @ Phi for X in (fem.M, fem.K, fem.G))
-    n = Phi.shape[1]
-    Mi = np.linalg.inv(M)
-    A = np.block([[np.zeros((n, n)), np.eye(n)], [-Mi @ K, 1j * omega * Mi @ G]])
-    s, V = eig(A)
-    w = (s / 1j).real / HZ
+    w, V = whirl_modes(M, K, G, omega, vectors=True)
     m = len(modal.names)
     weight = np.abs(V[:m]) * np.sqrt(np.diag(M)[:m])[:, None]     # the retained modes are the basis' first m
     zero = 1e-6 * max(1.0, float(np.max(np.abs(w))))

@@ -84,6 +84,12 @@ def recorded_machine(mcap: Path) -> Machine:
     return m
 
 
+def _forward(ph: dict, name: str) -> np.ndarray:
+    """(windows, 2): the forward component in the rotating frame per end, (P_x + j P_y) / 2, of the
+    phasors ``<name>_1x`` .. ``<name>_2y``."""
+    return np.column_stack([(ph[f"{name}_1x"] + 1j * ph[f"{name}_1y"]) / 2, (ph[f"{name}_2x"] + 1j * ph[f"{name}_2y"]) / 2])
+
+
 def balance(mcaps: Path | list[Path], machine: Machine, f_from: float | None = None, f_to: float | None = None,
             noise: float = 0.0, modes: int | None = None, seed: int = 1, position_stiffness: float | None = None,
             skip: float = 0.0) -> dict:
@@ -124,11 +130,9 @@ def balance(mcaps: Path | list[Path], machine: Machine, f_from: float | None = N
         # the band's edges with a relative 1e-6: a run at constant speed on an edge stays in
         m = (speed >= f_from * (1 - 1e-6)) & (speed <= f_to * (1 + 1e-6)) & (tc - rot["t"][0] >= skip)
         speeds.append(speed[m])
-        # forward component in the rotating frame, per end: (P_x + j P_y) / 2
-        p_rot.append(np.column_stack([(ph["y_1x"] + 1j * ph["y_1y"]) / 2, (ph["y_2x"] + 1j * ph["y_2y"]) / 2])[m])
+        p_rot.append(_forward(ph, "y")[m])
         if has_current:
-            i_rot = np.column_stack([(ph["i_ref_1x"] + 1j * ph["i_ref_1y"]) / 2,
-                                     (ph["i_ref_2x"] + 1j * ph["i_ref_2y"]) / 2])[m]
+            i_rot = _forward(ph, "i_ref")[m]
             jw = 2j * np.pi * speed[m][:, None]
             forces.append(h_f * act.k_cf / (act.L * jw + act.k_cf) * i_rot)
     speed, p_rot = np.concatenate(speeds), np.vstack(p_rot)

@@ -19,6 +19,11 @@ from .errors import UserError
 from .plan import Diverged, StepPlan
 
 
+def bound_of(entry: float | tuple[float, str]) -> tuple[float, str]:
+    """(bound, meaning) of a limit entry: a bound, or an application's (bound, meaning) pair."""
+    return entry if isinstance(entry, tuple) else (entry, "")
+
+
 class Limits:
     """Bounds on outputs of a :class:`StepPlan`; :meth:`check` raises :class:`Diverged`."""
 
@@ -34,8 +39,7 @@ class Limits:
                 if not hits:
                     continue
                 matched.update(hits)
-                bound = bounds[max(hits, key=len)]          # the most specific pattern wins
-                bound, meaning = bound if isinstance(bound, tuple) else (bound, "")
+                bound, meaning = bound_of(bounds[max(hits, key=len)])     # the most specific pattern wins
                 if math.isfinite(bound):
                     self.checks.append((p.outputs.values, j, bound, full))
                     self.meaning[full] = meaning

@@ -31,7 +31,7 @@ from .errors import OutputFailure, Terminated, UserError
 from .events import InputManipulator, Manipulator, ScheduledEvents
 from .fastpath import FastPath
 from .fmu import FmuInstance, RealBatch, accepts
-from .limits import Limits
+from .limits import Limits, bound_of
 from .observer import Channel, Observer, RunInfo, RunResult
 from .plan import (
     Converted,
@@ -154,7 +154,7 @@ class Simulation:
     def _read_for_limits(self, bounds: dict[str, float]) -> None:
         """Read (besides the logged and connected ones) every double output a finite limit names,
         so a limit holds whatever the run logs."""
-        patterns = [p for p, b in bounds.items() if math.isfinite(b[0] if isinstance(b, tuple) else b)]
+        patterns = [p for p, b in bounds.items() if math.isfinite(bound_of(b)[0])]
         extra = {}
         for n, fmu in self.system.instances.items():
             have = set(self.out[n].names)

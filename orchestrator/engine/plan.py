@@ -11,7 +11,6 @@ from dataclasses import dataclass
 from math import isfinite
 from typing import Callable
 
-
 from .fmu import FmuInstance, RealBatch, TypedBatch
 
 
