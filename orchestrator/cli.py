@@ -135,12 +135,12 @@ def _run(a) -> int:
     from .engine.run import run_file
     from .engine.summary import Progress, format_summary
     swap = _swaps(a.swap)
-    obs = [Progress()] if sys.stderr.isatty() and not a.quiet else []
+    obs = [Progress()] if sys.stderr.isatty() and not a.quiet and not a.fmu_log else []
     if a.realtime is not None and not a.realtime > 0:
         raise UserError(f"--realtime takes a positive factor (1 = real time), got {a.realtime}")
     summary, out = run_file(a.run, a.output, observers=obs, swap=swap, strict=a.strict, start=a.start,
                             extensions=amb_extensions(a.fmi, quiet=False, native=a.native), stop=a.stop,
-                            fast_path=not a.python_loop, realtime=a.realtime)
+                            fast_path=not a.python_loop, realtime=a.realtime, fmu_log=a.fmu_log)
     print(format_summary(summary))
     print(f"recording        {out}")
     if summary["status"] not in ("ok", "terminated"):     # an FMU asking to end the run is a normal end
@@ -364,6 +364,9 @@ def parser() -> argparse.ArgumentParser:
                    help="step every point in Python (default: blocks of points in the compiled loop where the system allows)")
     r.add_argument("--realtime", nargs="?", type=float, const=1.0, metavar="FACTOR",
                    help="pace the run to wall-clock time x FACTOR (default 1 = real time); overruns are counted")
+    r.add_argument("--fmu-log", action="store_true",
+                   help="switch the FMUs' debug logging on (all categories): every log line to stderr and /events "
+                        "(default: their warnings and errors, on /events)")
     r.set_defaults(func=_run)
     sw = sub.add_parser("sweep", help="run a base run over a parameter set on Dask (local processes by default)",
                         epilog=EXIT_CODES)

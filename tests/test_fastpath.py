@@ -22,7 +22,7 @@ class Log(Observer):
     def sample(self, t, k):
         self.points.append((t, k))
 
-    def event(self, t, level, message):
+    def event(self, t, level, message, origin=None):
         self.events.append((t, level, message))
 
 

@@ -139,7 +139,8 @@ def first_point_at(T: float, t0: float, h: float, k0: int) -> int:
 class FastPath:
     """Blocks of points of one :class:`~.master.Simulation` run in C. Build with :meth:`of`."""
 
-    def __init__(self, plan: StepPlan, limits, t0: float, h: float, offset: float, every: int, lib: ctypes.CDLL):
+    def __init__(self, plan: StepPlan, limits, t0: float, h: float, offset: float, every: int, lib: ctypes.CDLL,
+                 point: ctypes.c_long | None = None):
         self.lib, self.plan, self.limits = lib, plan, limits
         self.t0, self.h, self.every = t0, h, every
         self._keep = []                 # every ctypes array the C structures point into
@@ -165,7 +166,9 @@ class FastPath:
         self._keep += [insts, lims, self.rows]
         self.c_plan = Plan(ctypes.addressof(insts), len(insts), ctypes.addressof(lims), len(checks),
                            t0, h, offset, every, ctypes.addressof(self.rows), ROWS, self.rowlen)
-        self._k, self._who, self._batch = ctypes.c_long(), ctypes.c_int(), ctypes.c_int()
+        #: the point being stepped, written by the C loop at every point (``point``: the caller's)
+        self._k = point if point is not None else ctypes.c_long()
+        self._who, self._batch = ctypes.c_int(), ctypes.c_int()
         self._status, self._nrows = ctypes.c_int(), ctypes.c_long()
         self._outs = [(p.outputs.values, p.outputs.n) for p in plan.instances]
         self._columns, col = {}, 0
@@ -175,8 +178,9 @@ class FastPath:
         self.points = 0                 # points handed to the compiled loop
 
     @classmethod
-    def of(cls, sim) -> tuple[FastPath | None, str]:
-        """The fast path of an initialized simulation, or (None, why not)."""
+    def of(cls, sim, point: ctypes.c_long | None = None) -> tuple[FastPath | None, str]:
+        """The fast path of an initialized simulation, or (None, why not); ``point`` receives the
+        point being stepped (for the time of an FMU's log line)."""
         from .algorithms import GaussSeidel, Jacobi
         plan = sim._plan
         if type(sim.algorithm) not in (GaussSeidel, Jacobi):
@@ -189,7 +193,7 @@ class FastPath:
         lib = library()
         if lib is None:
             return None, f"the compiled loop is unavailable ({unavailable()})"
-        return cls(plan, sim.limits, sim.t0, sim.h, sim.settle_time, sim.cfg.log_every, lib), ""
+        return cls(plan, sim.limits, sim.t0, sim.h, sim.settle_time, sim.cfg.log_every, lib, point), ""
 
     def _batches(self, batches) -> tuple[int | None, int]:
         """(address of a C array of ``batches``, their number); the manipulated inputs' ops are

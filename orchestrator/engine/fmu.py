@@ -15,6 +15,7 @@ import shutil
 from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import (
@@ -207,8 +208,15 @@ class FmuInstance:
                                               unit, v.start, v.description or "", units.get(unit))
         self.model_name = self.md.modelName
         self.feedthrough = self._read_dependencies()
-        self.messages: deque[str] = deque(maxlen=20)     # the FMU's warnings and errors
+        self.messages: deque[str] = deque(maxlen=20)     # the FMU's warnings and errors (all lines: log_all)
         self.errors_logged = 0                           # messages of status Error or Fatal so far
+        #: log lines of every status are kept and passed on, not only warnings and worse
+        #: (:meth:`debug_logging` sets it)
+        self.log_all = False
+        #: where the log lines go: ``on_log(status, category, message)``; until one is set they
+        #: wait in ``log_lines`` (those of instantiation)
+        self.on_log: Callable[[int, str, str], None] | None = None
+        self.log_lines: list[tuple[int, str, str]] = []
         self._unzipdir = extract(str(self.path))
         ident = self.md.coSimulation.modelIdentifier
         try:
@@ -258,17 +266,32 @@ class FmuInstance:
             raise self.failure(getattr(e, "status", 4), what) from None
 
     def _log2(self, env, instance, status, category, message) -> None:
-        if status >= 1:                       # warning and worse
-            self.messages.append(" ".join((message.decode(errors="replace") if message else "").split()))
+        """The FMU's logger callback: status 0 OK, 1 Warning, 2 Discard, 3 Error, 4 Fatal, 5 Pending."""
         if status >= 3:                       # error, fatal: a Discard after one is a failure, not an end
             self.errors_logged += 1
+        if not (self.log_all or 1 <= status <= 4):
+            return
+        text = " ".join((message.decode(errors="replace") if message else "").split())
+        self.messages.append(text)
+        line = (status, category.decode(errors="replace") if category else "", text)
+        if self.on_log is None:
+            self.log_lines.append(line)
+        else:
+            self.on_log(*line)
+
+    def debug_logging(self) -> None:
+        """Switch the FMU's debug logging on for all its log categories (FMI: no categories named)
+        and keep its log lines of every status."""
+        self.log_all = True
+        self._call("setDebugLogging", self.slave.setDebugLogging, True, [])
 
     def _log3(self, env, status, category, message) -> None:
         self._log2(env, None, status, category, message)
 
     def last_message(self) -> str:
-        """': <the FMU's last two warnings or errors>' or '' (for error messages): a failing call
-        often logs its reason first and a generic status line after it."""
+        """': <the FMU's last two warnings or errors>' (its last two lines of any status with
+        :attr:`log_all`) or '' (for error messages): a failing call often logs its reason first
+        and a generic status line after it."""
         return f": {' | '.join(list(self.messages)[-2:])}" if self.messages else ""
 
     def _read_dependencies(self) -> dict[str, set[str] | None]:

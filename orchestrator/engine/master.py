@@ -21,6 +21,7 @@ outputs settle (:mod:`.settle`), and the run's clock starts at ``start_time`` fr
 """
 from __future__ import annotations
 
+import ctypes
 import fnmatch
 import math
 import time as _time
@@ -56,6 +57,9 @@ DefaultLimits = Callable[[Mapping[str, FmuInstance]], dict[str, float]]
 Checks = Callable[[Mapping[str, FmuInstance]], list[str]]
 
 BUILT_IN_STARTS = ("rest", "settle")
+#: FMI status codes (2.0 and 3.0 share 0-4) of a log line and the event level they are reported at
+FMI_STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
+FMI_LEVEL = {0: "INFO", 1: "WARNING", 2: "WARNING", 3: "ERROR", 4: "FATAL", 5: "INFO"}
 
 
 class Simulation:
@@ -100,11 +104,37 @@ class Simulation:
         self._plan: StepPlan | None = None
         #: run blocks of points in the compiled loop (:mod:`.fastpath`) where the system allows it
         self.fast_path = True
+        #: the communication point being stepped (the compiled loop writes it too): the time of an FMU's log line
+        self._point = ctypes.c_long(0)
+        #: FMU log lines not reported yet: (t, instance, FMI status, category, message)
+        self._fmu_lines: list[tuple[float, str, int, str, str]] = []
+        self.fmu_lines = 0              # FMU log lines reported in the last run
+        for n, fmu in system.instances.items():
+            if cfg.fmu_log:
+                fmu.debug_logging()
+            self._fmu_lines += [(self.t0, n, *line) for line in fmu.log_lines]
+            fmu.log_lines.clear()
+            fmu.on_log = self._fmu_logger(n)
         #: which loop stepped the last run: "compiled" or "python (<why>)", and the points it compiled
         self.loop = "python"
         self.compiled_points = 0
 
     # ---- set-up -----------------------------------------------------------------------
+    def _fmu_logger(self, name: str) -> Callable[[int, str, str], None]:
+        """The log sink of instance ``name``: its lines are stamped with the point being stepped
+        (before the run: the start time) and reported at the next communication point."""
+        def log(status: int, category: str, message: str) -> None:
+            self._fmu_lines.append((self.t0 + self._point.value * self.h, name, status, category, message))
+        return log
+
+    def _report_fmu_lines(self) -> None:
+        """The FMU log lines so far onto the event channel, with their instance, category and status."""
+        lines, self._fmu_lines = self._fmu_lines, []
+        self.fmu_lines += len(lines)
+        for t, name, status, category, message in lines:
+            self.emit(t, FMI_LEVEL.get(status, "INFO"), message,
+                      {"name": name, "category": category, "status": FMI_STATUS.get(status, str(status))})
+
     def _run_parameters(self) -> dict[str, dict]:
         """The run file's [parameters]; those a swapped-in FMU lacks are dropped (or refused)."""
         out, dropped = {}, []
@@ -299,6 +329,8 @@ class Simulation:
             return result
         for w in self.warnings:
             self.emit(self.t0, "WARNING", w)
+        self.fmu_lines = 0
+        self._report_fmu_lines()            # those of instantiation and initialization
         if self.cfg.start == "settle":
             self.emit(self.t0, "INFO", f"start = settle: settled after {self.settle_time:.6g} s with events held off "
                                        f"(FMU time = run time + {self.settle_time:.6g} s)")
@@ -314,11 +346,12 @@ class Simulation:
         before = [m.before_step for m in manipulators]
         check = self.limits.check if self.limits else None
         stop = self.stop_requested
+        point = self._point
         fast = None
         if self.cfg.realtime:               # paced point by point: the Python loop
             self.loop = f"python (real-time pacing x{self.cfg.realtime:g})"
         elif self.fast_path:
-            fast, why = FastPath.of(self)
+            fast, why = FastPath.of(self, self._point)
             self.loop = "compiled" if fast is not None else f"python ({why})"
         scheduled = manipulators[0]
         status, message, k = "ok", "", 0
@@ -332,8 +365,11 @@ class Simulation:
                     if k1 > k:              # points k .. k1-1 in the compiled loop
                         fast.run(k, k1, observers)
                         k = k1
+                        if self._fmu_lines:
+                            self._report_fmu_lines()
                         continue
                 t = t0 + k * h
+                point.value = k
                 if pace is not None:
                     pace(t)
                 if stop:                    # a signal arrived: stop at this step boundary
@@ -356,6 +392,8 @@ class Simulation:
                     except Terminated as e:         # the others still finish the step
                         ended = ended or e
                 k += 1
+                if self._fmu_lines:
+                    self._report_fmu_lines()
                 if ended is not None:
                     raise ended
         except Terminated as e:             # a normal end: the point the step reached is logged
@@ -387,16 +425,18 @@ class Simulation:
         result = RunResult(status, message, k, k * h, _time.perf_counter() - wall0,
                            *((pacer.overruns, pacer.worst) if pacer is not None else ()))
         self.compiled_points = fast.points if fast is not None else 0
+        self._report_fmu_lines()            # those of the failing call or the last block
         if status != "ok":
             self.emit(t0 + k * h, "INFO" if status == "terminated" else "ERROR", message)
         for o in observers:
             o.finish(result)
         return result
 
-    def emit(self, t: float, level: str, message: str) -> None:
-        """Report an event to every observer of the current run."""
+    def emit(self, t: float, level: str, message: str, origin: dict[str, str] | None = None) -> None:
+        """Report an event to every observer of the current run (``origin``: an FMU's log line,
+        see :meth:`.observer.Observer.event`)."""
         for o in getattr(self, "_observers", ()):
-            o.event(t, level, message)
+            o.event(t, level, message, origin)
 
 
 class Pacer:

@@ -57,6 +57,9 @@ FOXGLOVE_LOG_SCHEMA = {
         "name": {"type": "string", "description": "Process or node name"},
         "file": {"type": "string"},
         "line": {"type": "integer", "minimum": 0},
+        # ours, on an FMU's own log lines (name: the instance)
+        "category": {"type": "string", "description": "the FMU's log category"},
+        "status": {"type": "string", "description": "FMI status of the log line: OK, Warning, Discard, Error, Fatal"},
     },
 }
 
@@ -259,16 +262,17 @@ class McapRecorder(Observer):
                 f.step = ks[r]              # where the loop stops
                 raise
 
-    def event(self, t: float, level: str, message: str) -> None:
+    def event(self, t: float, level: str, message: str, origin: dict[str, str] | None = None) -> None:
         """Queue an event for the /events channel; it is written before the next logged point
         after it (so the file stays in log-time order, also when the compiled loop's observers
-        report a block's events before its rows are written), or at the end."""
+        report a block's events before its rows are written), or at the end. An FMU's log line
+        (``origin``) is named by its instance and carries its category and FMI status."""
         if self._w is None:                 # writing failed: the event is reported, not recorded
             return
         lt = ns(t)
         sec, nsec = divmod(lt, 1_000_000_000)
         msg = {"timestamp": {"sec": sec, "nsec": nsec}, "level": LEVELS[level], "message": message,
-               "name": "amb-cosim", "file": "", "line": 0}
+               "name": "amb-cosim", "file": "", "line": 0, **(origin or {})}
         self._pending.append((lt, json.dumps(msg).encode()))
 
     def _write_events(self, before: int | None = None, inclusive: bool = False) -> None:

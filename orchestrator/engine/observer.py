@@ -62,7 +62,7 @@ class RunInfo:
     t0: float                           # start time [s]
     nsteps: int
     multiples: dict[str, int]           # instance -> step multiple
-    emit: Callable[[float, str, str], None]   # report (t, level, message) to every observer
+    emit: Callable[..., None]           # report (t, level, message[, origin]) to every observer
 
     @property
     def log_interval(self) -> float:
@@ -84,5 +84,8 @@ class Observer:
 
     def start(self, run: RunInfo) -> None: ...
     def sample(self, t: float, k: int) -> None: ...
-    def event(self, t: float, level: str, message: str) -> None: ...
+    def event(self, t: float, level: str, message: str, origin: dict[str, str] | None = None) -> None:
+        """An event at ``t``; ``origin`` is set for an FMU's own log line: {"name": instance,
+        "category": its log category, "status": the FMI status (OK, Warning, Discard, Error,
+        Fatal)}."""
     def finish(self, result: RunResult) -> None: ...

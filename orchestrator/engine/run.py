@@ -19,7 +19,7 @@ from .mcap_log import McapRecorder
 from .observer import Observer, RunResult
 from .runfile import RunConfig, read_run
 from .ssp import read_ssd
-from .summary import StatsObserver
+from .summary import FmuLogPrinter, StatsObserver
 from .system import Resolver, System
 
 
@@ -87,17 +87,19 @@ def run_file(run: Path | str, output: Path | str | None = None, observers: list[
              swap: dict[str, Path] | None = None, extensions: Extensions = Extensions(),
              strict: bool = False, start: str | None = None, warn=sys.stderr,
              stop: list[str] | None = None, fast_path: bool = True,
-             realtime: float | None = None) -> tuple[dict, Path]:
+             realtime: float | None = None, fmu_log: bool = False) -> tuple[dict, Path]:
     """Run ``run`` (a run TOML) and write its MCAP; returns (summary dict, MCAP path).
 
     ``start`` overrides the run file's ``start`` (e.g. ``"settle"`` for a swapped-in FMU),
-    ``realtime`` its real-time pacing factor. The rest is :func:`run_config`.
+    ``realtime`` its real-time pacing factor, ``fmu_log`` switches the FMUs' debug logging on
+    (as the run-file key). The rest is :func:`run_config`.
     """
     cfg = read_run(run)
     if start is not None:
         cfg.start = start
     if realtime is not None:
         cfg.realtime = realtime
+    cfg.fmu_log = cfg.fmu_log or fmu_log
     out = Path(output) if output else (cfg.output or Path(Path(run).stem + ".mcap"))
     return run_config(cfg, out, observers, swap, extensions, strict, warn, stop, fast_path)
 
@@ -108,7 +110,8 @@ def run_config(cfg: RunConfig, out: Path, observers: list[Observer] = (), swap: 
     """Run a checked run configuration and write its MCAP ``out``; returns (summary dict, MCAP path).
 
     Warnings (e.g. dropped bindings of a swapped-in FMU) go to ``warn`` (a text stream, or None)
-    and onto the recording's event channel. The output path is checked before any FMU is
+    and onto the recording's event channel; so do the FMUs' log lines with ``cfg.fmu_log``
+    (without it their warnings and errors go onto the event channel only). The output path is checked before any FMU is
     loaded; SIGINT/SIGTERM stop the run at the next communication point with the recording
     finished (``summary["signal"]`` names the signal); ``stop`` is the list a caller's
     :func:`deferred_signals` fills (else the handlers are installed here); ``fast_path`` False keeps
@@ -129,7 +132,8 @@ def run_config(cfg: RunConfig, out: Path, observers: list[Observer] = (), swap: 
                 for w in sim.warnings:
                     print(f"amb-cosim: warning: {w}", file=warn)
             stats, recorder = StatsObserver(), McapRecorder(out, encoding=cfg.log_encoding)
-            result = sim.run([recorder, stats, *extensions.observers(), *observers])
+            printer = [FmuLogPrinter(warn)] if cfg.fmu_log and warn is not None else []
+            result = sim.run([recorder, stats, *extensions.observers(), *observers, *printer])
         finally:
             sim.system.close()
     if recorder.error:
@@ -140,5 +144,6 @@ def run_config(cfg: RunConfig, out: Path, observers: list[Observer] = (), swap: 
         raise FmuFailure(f"run failed: {result.message} (partial recording in {out})")
     summary = summary_dict(cfg, result, stats.stats, sim.settle_time)
     summary["loop"] = sim.loop
+    summary["fmu_log_lines"], summary["fmu_log"] = sim.fmu_lines, cfg.fmu_log    # FMU log lines on /events
     summary["signal"] = stop[0] if stop and result.status == "interrupted" else None
     return summary, out

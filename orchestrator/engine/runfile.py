@@ -15,6 +15,7 @@ Example (see ``models/lantto/hammer.toml``)::
     native = false                 # true: the application's native (compiled) builds of the FMUs its
                                    # resolver provides, where they exist (the AMB layer: run --native)
     realtime = 1.0                 # optional: pace the run to wall-clock time, x this factor (run --realtime)
+    fmu_log = true                 # optional: the FMUs' debug logging on, all their log lines on /events (run --fmu-log)
     [settle]                       # optional, for start = "settle" (see settle.py)
     outputs = ["rotor.y_*"]
     tolerance = 1e-8
@@ -98,6 +99,7 @@ class RunConfig:
     swap: dict[str, Path] = field(default_factory=dict)
     native: bool = False                # resolve FMUs with the application's native resolver
     realtime: float | None = None       # pace to wall-clock time x this factor (None: as fast as it goes)
+    fmu_log: bool = False               # the FMUs' debug logging on, every log line on /events (run --fmu-log)
     settle: SettleConfig = field(default_factory=SettleConfig)
     limits: dict[str, float] = field(default_factory=dict)      # pattern -> bound on |value|
 
@@ -131,6 +133,6 @@ def read_run(file: Path | str) -> RunConfig:
         parameters={k: dict(v) for k, v in doc.parameters.items()}, events=events,
         log_every=doc.log.every, log_variables=doc.log.variables, log_encoding=doc.log.encoding,
         output=Path(doc.output.file) if doc.output.file else None, max_gigabytes=doc.output.max_gigabytes,
-        swap={k: (file.parent / f).resolve() for k, f in doc.swap.items()}, native=doc.native, realtime=doc.realtime,
+        swap={k: (file.parent / f).resolve() for k, f in doc.swap.items()}, native=doc.native, realtime=doc.realtime, fmu_log=doc.fmu_log,
         settle=SettleConfig(doc.settle.outputs, doc.settle.tolerance, doc.settle.window, doc.settle.time_limit),
         limits=dict(doc.limits))

@@ -158,6 +158,7 @@ class RunDoc(Table):
     swap: dict[str, Annotated[str, Field(min_length=1)]] = {}
     native: bool = False
     realtime: Positive | None = None
+    fmu_log: bool = False
     parameters: dict[str, dict[str, Scalar]] = {}
     events: list[EventDoc] = []
     log: LogDoc = LogDoc()

@@ -99,6 +99,18 @@ class Progress(Observer):
         self._bar.close()
 
 
+class FmuLogPrinter(Observer):
+    """Prints every FMU log line as it is reported: ``[t] instance category status: message``."""
+
+    def __init__(self, stream=sys.stderr):
+        self.stream = stream
+
+    def event(self, t: float, level: str, message: str, origin: dict[str, str] | None = None) -> None:
+        if origin is not None:
+            print(f"[{t:.9g} s] {origin['name']} {origin['category'] or '-'} {origin['status']}: {message}",
+                  file=self.stream)
+
+
 def format_summary(info: dict) -> str:
     """One screen of text from a summary dict (see :func:`.run.summary_dict`)."""
     lines = [
@@ -113,6 +125,9 @@ def format_summary(info: dict) -> str:
     if info.get("realtime"):
         lines.append(f"real time        paced x{info['realtime']:g}: {info['overruns']} overrun(s)"
                      + (f", worst {info['worst_lateness'] * 1e3:.3g} ms late" if info["overruns"] else ""))
+    if info.get("fmu_log_lines") or info.get("fmu_log"):
+        lines.append(f"FMU log          {info.get('fmu_log_lines', 0)} line(s) on /events"
+                     + (" (debug logging on)" if info.get("fmu_log") else " (warnings and errors)"))
     if info.get("settle_time"):
         lines.append(f"settled          {info['settle_time']:.6g} s before the start (start = settle)")
     if info["peak"]:

@@ -1,6 +1,7 @@
 """``Fault``: a pythonfmu FMU that misbehaves on purpose from ``t_fault`` on, by ``mode``:
 1 raises in do_step, 2 returns False from do_step (pythonfmu: fmi2Discard with the Terminated
-status, the FMU ending the run), 3 outputs NaN, 4 calls os._exit(7).
+status, the FMU ending the run), 3 outputs NaN, 4 calls os._exit(7), 5 logs: a line of status OK
+("step from <t>") at every step, from ``t_fault`` on a Warning ("above the limit at <t>") too.
 Output y = amplitude (a force fed to our rotor), input u is read and ignored."""
 import textwrap
 from pathlib import Path
@@ -12,6 +13,7 @@ SOURCE = textwrap.dedent('''
     import os
 
     from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+    from pythonfmu.enums import Fmi2Status
 
     _PINS = []
 
@@ -29,6 +31,11 @@ SOURCE = textwrap.dedent('''
 
         def do_step(self, t, h):
             self.y = self.amplitude
+            if self.mode == 5:
+                self.log(f"step from {t:.6g}")
+                if t >= self.t_fault:
+                    self.log(f"above the limit at {t:.6g}", Fmi2Status.warning)
+                return True
             if t < self.t_fault or self.mode == 0:
                 return True
             if self.mode == 1:
