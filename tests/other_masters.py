@@ -42,12 +42,14 @@ def _drive(n: int, step, pulse_step: float, pulse, set_pulse, read, record, fina
 
 
 def run_libcosim(ssp, step: float, n: int, record: list[tuple[str, str]], pulse=None,
-                 final: list[tuple[str, str]] = ()) -> dict:
+                 final: list[tuple[str, str]] = (), kinds: dict | None = None) -> dict:
     """{(instance, variable): array of n values after steps 1..n, "wall": seconds stepping,
     "final": {(instance, variable): value after step n} for ``final``}.
 
-    Without ``record`` the steps between pulse edges go in one call (for timing).
+    Without ``record`` the steps between pulse edges go in one call (for timing). ``kinds``:
+    {(instance, variable): "integer" or "boolean"} for the values that are not reals.
     """
+    kinds = kinds or {}
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimManipulator import CosimManipulator
@@ -72,7 +74,9 @@ def run_libcosim(ssp, step: float, n: int, record: list[tuple[str, str]], pulse=
 
     def read(r):
         i, vr = ref(r)
-        return obs.last_real_values(i, [vr])[0]
+        get = {"integer": obs.last_integer_values, "boolean": obs.last_boolean_values}.get(kinds.get(r),
+                                                                                          obs.last_real_values)
+        return get(i, [vr])[0]
 
     out = _drive(n, ex.step, step, pulse, set_pulse, read, record, final)
     ex.stop()
@@ -89,12 +93,18 @@ def load_ecospy():
 
 
 def run_ecos(ssp, step: float, n: int, record: list[tuple[str, str]], pulse=None, parameter_set="run",
-             final: list[tuple[str, str]] = ()) -> dict:
+             final: list[tuple[str, str]] = (), kinds: dict | None = None) -> dict:
     """As :func:`run_libcosim`, in ecos; applies the exported parameter set by name."""
     ecospy = load_ecospy()
+    kinds = kinds or {}
     sim = ecospy.EcosSimulation(ssp_path=str(ssp), step_size=step)
     sim.init(parameter_set=parameter_set)
+
+    def read(r):
+        get = {"integer": sim.get_integer, "boolean": sim.get_bool}.get(kinds.get(r), sim.get_real)
+        return get(f"{r[0]}::{r[1]}")
+
     out = _drive(n, sim.step, step, pulse, lambda v: sim.set_real(f"{pulse[0]}::{pulse[1]}", v),
-                 lambda r: sim.get_real(f"{r[0]}::{r[1]}"), record, final)
+                 read, record, final)
     sim.terminate()
     return out

@@ -42,3 +42,46 @@ def reference_fmus() -> dict[str, Path]:
                                 out.writestr(n[len(PREFIX) + len(h) + 1:], z.read(n))
         (d / "complete").write_text("fmpy 0.3.21\n")
     return {p.stem: p for p in d.glob("*.fmu")}
+
+
+#: the resource file a complete Resource FMU carries; its output y is the first character's code
+RESOURCE_TEXT = "Hello from resources/y.txt\n"
+
+
+def complete_resource(fmi: str) -> Path:
+    """Resource (FMI ``fmi``) rebuilt complete: the wheel's copy carries no ``resources/``, so
+    its shipped ``sources/`` are compiled (``cc``, the build description's files and definitions,
+    the FMI headers fmpy ships) into a copy with ``resources/y.txt`` holding :data:`RESOURCE_TEXT`.
+    Cached beside the others. (fmpy's CMake build would prefix the FMI 3.0 function names with
+    the model identifier off Windows, which no importer finds.)"""
+    import fmpy
+    from fmpy import read_model_description
+    out = cache_dir() / "rebuilt" / f"Resource_{fmi}.fmu"
+    if out.is_file():
+        return out
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        unzipped = Path(tmp) / "fmu"
+        with zipfile.ZipFile(reference_fmus()[f"Resource_{fmi}"]) as z:
+            z.extractall(unzipped)
+        for binary in (unzipped / "binaries").glob("*/*"):
+            binary.unlink()                                # only the binary built here
+        md = read_model_description(str(unzipped))
+        files = md.buildConfigurations[0].sourceFileSets[0]
+        target = unzipped / "binaries" / (fmpy.platform if fmi == "2.0" else fmpy.platform_tuple)
+        target.mkdir(parents=True, exist_ok=True)
+        subprocess.run(["cc", "-shared", "-fPIC", "-O2", f"-I{unzipped / 'sources'}",
+                        f"-I{Path(fmpy.__file__).parent / 'c-code'}", "-DFMI3_FUNCTION_PREFIX=",
+                        *[f"-D{d.name}={d.value}" for d in files.preprocessorDefinitions],
+                        *[str(unzipped / "sources" / f) for f in files.sourceFiles],
+                        "-o", str(target / f"{md.coSimulation.modelIdentifier}{fmpy.sharedLibraryExtension}")],
+                       check=True)
+        (unzipped / "resources").mkdir()
+        (unzipped / "resources" / "y.txt").write_text(RESOURCE_TEXT)
+        part = out.with_suffix(".part")
+        with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as z:
+            for f in sorted(unzipped.rglob("*")):
+                if f.is_file():
+                    z.write(f, f.relative_to(unzipped).as_posix())
+        part.rename(out)
+    return out

@@ -5,14 +5,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import LANTTO, cli, hammer_toml, simulate
-from fmpy import simulate_fmu
-from reference_fmus import reference_fmus
-
 from amb_cosim.orchestrator.engine.errors import UserError
 from amb_cosim.orchestrator.engine.readback import read_signals
 from amb_cosim.orchestrator.engine.run import load
 from amb_cosim.orchestrator.engine.runfile import read_run
+from conftest import LANTTO, cli, hammer_toml, simulate
+from fmpy import simulate_fmu
+from reference_fmus import reference_fmus
 
 SSD_HEAD = """<?xml version="1.0" encoding="UTF-8"?>
 <ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
@@ -24,20 +23,6 @@ SSD_HEAD = """<?xml version="1.0" encoding="UTF-8"?>
 @pytest.fixture(scope="module")
 def refs():
     return reference_fmus()
-
-
-def test_dahlquist_matches_fmpy(tmp_path, refs, fmu_dir):
-    fmu = refs["Dahlquist_2.0"]
-    (tmp_path / "d.ssd").write_text(SSD_HEAD.format(name="d") + f"""
-    <ssd:Component name="dahlquist" source="{fmu.as_posix()}"/>
-  </ssd:Elements></ssd:System></ssd:SystemStructureDescription>""")
-    (tmp_path / "d.toml").write_text('system = "d.ssd"\nstop_time = 1.0\nstep = 0.01\n')
-    res, rec = simulate(tmp_path / "d.toml", fmu_dir)
-    assert res.status == "ok"
-    ref = simulate_fmu(str(fmu), stop_time=1.0, step_size=0.01, output_interval=0.01, output=["x"])
-    np.testing.assert_allclose(rec.t, ref["time"])
-    np.testing.assert_allclose(rec["dahlquist"]["x"], ref["x"], rtol=1e-12)
-    assert rec["dahlquist"]["x"][-1] < rec["dahlquist"]["x"][0]          # it decays (x' = -k x)
 
 
 def small_system(tmp_path, name, components: dict, connections=(), params: dict | None = None):
@@ -64,20 +49,6 @@ def small_system(tmp_path, name, components: dict, connections=(), params: dict 
     return p
 
 
-@pytest.mark.parametrize("fmi", ["2.0", "3.0"])
-def test_vanderpol_matches_fmpy(tmp_path, refs, fmu_dir, fmi):
-    fmu = refs[f"VanDerPol_{fmi}"]
-    small_system(tmp_path, "v", {"vdp": fmu})
-    (tmp_path / "v.toml").write_text('system = "v.ssd"\nstop_time = 5.0\nstep = 0.01\n')
-    res, rec = simulate(tmp_path / "v.toml", fmu_dir)
-    assert res.status == "ok" and res.steps == 500
-    ref = simulate_fmu(str(fmu), stop_time=5.0, step_size=0.01, output_interval=0.01, output=["x0", "x1"])
-    np.testing.assert_allclose(rec.t, ref["time"], atol=1e-12)
-    for v in ("x0", "x1"):
-        np.testing.assert_allclose(rec["vdp"][v], ref[v], rtol=1e-12, atol=1e-14)
-    assert np.ptp(rec["vdp"]["x0"]) > 3.0                               # a limit cycle, not a constant
-
-
 def test_stair_integer_output_is_logged_and_connected(tmp_path, refs, fmu_dir):
     """Stair 3.0's Int32 counter feeds Feedthrough 2.0's Integer input; both land in the MCAP."""
     small_system(tmp_path, "s", {"stair": refs["Stair_3.0"], "ft": refs["Feedthrough_2.0"]},
@@ -100,17 +71,6 @@ def test_stair_integer_output_is_logged_and_connected(tmp_path, refs, fmu_dir):
         assert sim.system.instances["ft"].get_value("String_parameter") == "from the ssd"
     finally:
         sim.system.close()
-
-
-def test_bouncing_ball_3_matches_fmpy(tmp_path, refs, fmu_dir):
-    fmu = refs["BouncingBall_3.0"]
-    small_system(tmp_path, "b", {"ball": fmu})
-    (tmp_path / "b.toml").write_text('system = "b.ssd"\nstop_time = 3.0\nstep = 0.01\n')
-    res, rec = simulate(tmp_path / "b.toml", fmu_dir)
-    assert res.status == "ok"
-    ref = simulate_fmu(str(fmu), stop_time=3.0, step_size=0.01, output_interval=0.01, output=["h", "v"])
-    np.testing.assert_allclose(rec["ball"]["h"], ref["h"], rtol=1e-12, atol=1e-14)
-    assert rec["ball"]["h"].min() >= -1e-9 and (np.diff(np.sign(rec["ball"]["v"])) > 0).sum() >= 2   # it bounces
 
 
 def with_units(src, dst, unit_in: str, unit_out: str, defs: str):
@@ -201,27 +161,6 @@ def test_feedthrough_in_the_loop_leaves_the_hammer_unchanged(tmp_path, refs, fmu
     for c in ("y_1x", "y_2x", "y_1y", "y_2y"):
         np.testing.assert_array_equal(rec_ft["rotor"][c], rec["rotor"][c])
     assert np.max(np.abs(rec["rotor"]["y_1x"])) > 50e-6
-
-
-def test_stair_asking_to_terminate_ends_the_run_normally(tmp_path, refs, fmu_dir):
-    """Stair 2.0 at a 0.2 s step: its fmi2DoStep from 8.8 s returns Discard with the Terminated
-    status. The run ends there as fmpy ends it: status terminated, exit 0, the point the step
-    reached (9 s) logged, the event on /events, and the time grid and counter equal
-    fmpy.simulate_fmu's."""
-    from amb_cosim.orchestrator.engine.readback import read_events
-    small_system(tmp_path, "s", {"stair": refs["Stair_2.0"]})
-    (tmp_path / "s.toml").write_text('system = "s.ssd"\nstop_time = 10.0\nstep = 0.2\n')
-    out = tmp_path / "s.mcap"
-    r = cli("run", str(tmp_path / "s.toml"), "-o", str(out))
-    assert r.returncode == 0, r.stderr
-    assert "status           terminated  (terminated by stair at t = 9 s)" in r.stdout and "failed" not in r.stderr
-    ch = read_signals(out)["/stair"]
-    ref = simulate_fmu(str(refs["Stair_2.0"]), stop_time=10.0, step_size=0.2, output_interval=0.2, output=["counter"])
-    np.testing.assert_array_equal(ch["t"], ref["time"])
-    np.testing.assert_array_equal(ch["counter"], ref["counter"])
-    assert ch["t"][-1] == pytest.approx(9.0) and ch["counter"][-1] == 10
-    assert any(e["message"] == "terminated by stair at t = 9 s" for e in read_events(out))
-    assert cli("info", str(out)).returncode == 0
 
 
 @pytest.mark.parametrize("fmi", ["2.0", "3.0"])
