@@ -8,7 +8,7 @@ from the same equilibrium without knowing about it). ``DefaultExperiment`` carri
 start and stop time, and an Open Simulation Platform annotation its macro step.
 
 Not expressible in SSP and therefore not exported: the run's events (hammer impulses,
-ramps, ...) and per-instance step multiples; :func:`export_ssp` reports what it left out.
+ramps, ...), its input tables and per-instance step multiples; :func:`export_ssp` reports what it left out.
 """
 from __future__ import annotations
 
@@ -127,6 +127,7 @@ def export_ssp(run: Path | str, output: Path | str, swap: dict[str, Path] | None
             z.writestr(arc, data)
     tmp.replace(output)
     left_out = [e.describe() for e in cfg.events]
+    left_out += [f"input table {i.table.file.name} ({', '.join(i.table.columns)})" for i in cfg.inputs]
     if any(m != 1 for m in sim.mult.values()):
         left_out.append("step multiples " + ", ".join(f"{n}={m}" for n, m in sim.mult.items() if m != 1))
     return {"file": output, "components": list(system.structure.components), "fmus": sorted(files),

@@ -32,6 +32,7 @@ from .errors import OutputFailure, Terminated, UserError
 from .events import InputManipulator, Manipulator, ScheduledEvents
 from .fastpath import FastPath
 from .fmu import FmuInstance, RealBatch, accepts
+from .input_table import TableInput
 from .limits import Limits, bound_of
 from .observer import Channel, Observer, RunInfo, RunResult
 from .plan import (
@@ -96,6 +97,7 @@ class Simulation:
                     raise UserError(f"event {e.describe()}: {e.instance}.{e.variable} is not a tunable parameter")
             elif v.causality != "input" or v.kind != "real":
                 raise UserError(f"event {e.describe()}: {e.instance}.{e.variable} is not a Real/Float input")
+        self.tables = self._table_inputs()
         self.channels = self._log_spec()
         self._build_outputs()
         check_recording_size(cfg, self.nsteps, self.log_channels)
@@ -153,6 +155,33 @@ class Simulation:
                 out[n][p] = v
         if dropped:
             self.warnings.append(f"run-file parameters the swapped-in FMU does not have, dropped: {', '.join(dropped)}")
+        return out
+
+    def _table_inputs(self) -> dict[tuple[str, str], TableInput]:
+        """(instance, input) -> its column of a ``[[inputs]]`` table; an input a table drives is
+        an unconnected input of a supported type that no event manipulates."""
+        inst = self.system.instances
+        connected = {(l.dst, l.dst_var): l for l in self.system.links}
+        by_events = {(e.instance, e.variable) for e in self.cfg.events}
+        out: dict[tuple[str, str], TableInput] = {}
+        for spec in self.cfg.inputs:
+            f = spec.table.file
+            for col, (n, v) in spec.targets().items():
+                if n not in inst:
+                    raise UserError(f"{f}: column {col!r}: no instance named {n!r} (instances: {', '.join(inst)})")
+                var = inst[n].var(v)
+                if var.causality != "input" or var.kind not in ("real", "integer", "boolean"):
+                    raise UserError(f"{f}: column {col!r}: {n}.{v} is a {var.type} {var.causality}, "
+                                    f"not a Real, Integer or Boolean input")
+                if (n, v) in connected:
+                    l = connected[(n, v)]
+                    raise UserError(f"{f}: column {col!r}: {n}.{v} is connected from {l.src}.{l.src_var}; "
+                                    f"a table drives unconnected inputs only")
+                if (n, v) in by_events or (n, v) in out:
+                    raise UserError(f"{f}: column {col!r}: {n}.{v} is driven twice "
+                                    f"({'by events' if (n, v) in by_events else 'by two tables'})")
+                held = not (var.kind == "real" and var.variability == "continuous")
+                out[(n, v)] = TableInput(spec.table.times, spec.table.columns[col], held)
         return out
 
     def _log_spec(self) -> dict[str, list[str]]:
@@ -240,7 +269,8 @@ class Simulation:
         for n in order:
             ft = not all(d is not None and not d for d in inst[n].feedthrough.values())
             early, late = [], []
-            inputs = [v for (d, v) in src_of if d == n] + [v for (d, v) in manip if d == n and (d, v) not in src_of]
+            inputs = [v for (d, v) in src_of if d == n] + [v for (d, v) in manip if d == n and (d, v) not in src_of] \
+                + [v for (d, v) in self.tables if d == n]
             for v in inputs:
                 l = src_of.get((n, v))
                 (early if self.algorithm.early(pos[l.src] if l else -1, pos[n], ft) else late).append(v)
@@ -255,7 +285,9 @@ class Simulation:
                     for j, v in enumerate(batch.names):
                         l = src_of.get((n, v))
                         src, si = source(l) if l is not None else (None, None)
-                        if (n, v) in manip:
+                        if (n, v) in self.tables:
+                            manipulated.append(Manipulated(j, None, None, 0.0, self.tables[(n, v)]))
+                        elif (n, v) in manip:
                             base = 0.0 if l is not None else float(inst[n].get_value(v))
                             manipulated.append(Manipulated(j, src, si, base, InputManipulator(manip[(n, v)], eps)))
                         elif l.scale is not None:

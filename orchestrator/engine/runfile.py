@@ -31,6 +31,9 @@ Example (see ``models/lantto/hammer.toml``)::
     time = 0.01
     amplitude = 2000.0             # [unit of the target]
     duration = 1e-3
+    [[inputs]]                     # optional: inputs driven from a CSV table (see input_table.py)
+    file = "drive.csv"             # time, then one column per input; relative to this file
+    instance = "ft"                # optional: the columns are this instance's inputs (else "instance.variable")
     [log]
     every = 1                      # log every N-th macro step
     variables = { rotor = ["y_*"] }   # glob patterns per instance; default: all outputs
@@ -50,6 +53,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .errors import UserError
+from .input_table import Table, read_table
 from .runfile_schema import validate
 
 
@@ -64,6 +68,28 @@ class Event:
     def describe(self) -> str:
         a = ", ".join(f"{k}={v}" for k, v in self.args.items())
         return f"{self.kind} on {self.instance}.{self.variable} at t = {self.time:g} s ({a})"
+
+
+@dataclass(frozen=True)
+class TableInputs:
+    """``[[inputs]]``: a read table and the instance its columns name (None: "instance.variable")."""
+
+    table: Table
+    instance: str | None = None
+
+    def targets(self) -> dict[str, tuple[str, str]]:
+        """column -> (instance, variable)."""
+        out = {}
+        for c in self.table.columns:
+            inst, _, var = c.partition(".")
+            if self.instance is not None:
+                out[c] = (self.instance, c)
+            elif inst and var:
+                out[c] = (inst, var)
+            else:
+                raise UserError(f"{self.table.file}: column {c!r} must be 'instance.variable' "
+                                f"(or give the instance in the run file's [[inputs]])")
+        return out
 
 
 @dataclass(frozen=True)
@@ -91,6 +117,7 @@ class RunConfig:
     steps: dict[str, int] = field(default_factory=dict)
     parameters: dict[str, dict] = field(default_factory=dict)
     events: list[Event] = field(default_factory=list)
+    inputs: list[TableInputs] = field(default_factory=list)     # inputs driven from CSV tables
     log_every: int = 1
     log_variables: dict[str, list[str]] | None = None
     log_encoding: str = "cdr"           # MCAP message encoding of the logged channels: cdr or json
@@ -131,6 +158,7 @@ def read_run(file: Path | str) -> RunConfig:
         algebraic_loops=doc.algebraic_loops, loop_tolerance=doc.loop_tolerance,
         loop_max_iterations=doc.loop_max_iterations, steps=dict(doc.steps),
         parameters={k: dict(v) for k, v in doc.parameters.items()}, events=events,
+        inputs=[TableInputs(read_table(file.parent / i.file), i.instance) for i in doc.inputs],
         log_every=doc.log.every, log_variables=doc.log.variables, log_encoding=doc.log.encoding,
         output=Path(doc.output.file) if doc.output.file else None, max_gigabytes=doc.output.max_gigabytes,
         swap={k: (file.parent / f).resolve() for k, f in doc.swap.items()}, native=doc.native, realtime=doc.realtime, fmu_log=doc.fmu_log,

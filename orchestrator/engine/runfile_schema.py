@@ -142,6 +142,11 @@ class OutputDoc(Table):
     max_gigabytes: Positive = 10.0     # refuse a run whose recording is estimated larger [GB]
 
 
+class InputDoc(Table):
+    file: Annotated[str, Field(min_length=1)]          # CSV table, relative to the run file
+    instance: Annotated[str, Field(min_length=1)] | None = None   # the columns name this instance's inputs
+
+
 class RunDoc(Table):
     system: Annotated[str, Field(min_length=1)]
     description: str = ""
@@ -161,6 +166,7 @@ class RunDoc(Table):
     fmu_log: bool = False
     parameters: dict[str, dict[str, Scalar]] = {}
     events: list[EventDoc] = []
+    inputs: list[InputDoc] = []
     log: LogDoc = LogDoc()
     output: OutputDoc = OutputDoc()
     limits: dict[Target, Annotated[float, Field(gt=0)]] = {}   # inf switches a default off
