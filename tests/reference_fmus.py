@@ -48,24 +48,25 @@ def reference_fmus() -> dict[str, Path]:
 RESOURCE_TEXT = "Hello from resources/y.txt\n"
 
 
-def complete_resource(fmi: str) -> Path:
-    """Resource (FMI ``fmi``) rebuilt complete: the wheel's copy carries no ``resources/``, so
-    its shipped ``sources/`` are compiled (``cc``, the build description's files and definitions,
-    the FMI headers fmpy ships) into a copy with ``resources/y.txt`` holding :data:`RESOURCE_TEXT`.
-    Cached beside the others. (fmpy's CMake build would prefix the FMI 3.0 function names with
-    the model identifier off Windows, which no importer finds.)"""
+def rebuilt(name: str, fmi: str, kind: str, edit) -> Path:
+    """Reference FMU ``name`` (FMI ``fmi``) compiled from its shipped ``sources/`` after
+    ``edit(unzipped folder)`` (``cc``, the build description's files and definitions, the FMI
+    headers fmpy ships), cached as ``<cache>/<kind>/<name>_<fmi>.fmu``. (fmpy's CMake build would
+    prefix the FMI 3.0 function names with the model identifier off Windows, which no importer
+    finds.)"""
     import fmpy
     from fmpy import read_model_description
-    out = cache_dir() / "rebuilt" / f"Resource_{fmi}.fmu"
+    out = cache_dir() / kind / f"{name}_{fmi}.fmu"
     if out.is_file():
         return out
     out.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
         unzipped = Path(tmp) / "fmu"
-        with zipfile.ZipFile(reference_fmus()[f"Resource_{fmi}"]) as z:
+        with zipfile.ZipFile(reference_fmus()[f"{name}_{fmi}"]) as z:
             z.extractall(unzipped)
         for binary in (unzipped / "binaries").glob("*/*"):
             binary.unlink()                                # only the binary built here
+        edit(unzipped)
         md = read_model_description(str(unzipped))
         files = md.buildConfigurations[0].sourceFileSets[0]
         target = unzipped / "binaries" / (fmpy.platform if fmi == "2.0" else fmpy.platform_tuple)
@@ -76,8 +77,6 @@ def complete_resource(fmi: str) -> Path:
                         *[str(unzipped / "sources" / f) for f in files.sourceFiles],
                         "-o", str(target / f"{md.coSimulation.modelIdentifier}{fmpy.sharedLibraryExtension}")],
                        check=True)
-        (unzipped / "resources").mkdir()
-        (unzipped / "resources" / "y.txt").write_text(RESOURCE_TEXT)
         part = out.with_suffix(".part")
         with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as z:
             for f in sorted(unzipped.rglob("*")):
@@ -85,3 +84,26 @@ def complete_resource(fmi: str) -> Path:
                     z.write(f, f.relative_to(unzipped).as_posix())
         part.rename(out)
     return out
+
+
+def complete_resource(fmi: str) -> Path:
+    """Resource complete: the wheel's copy carries no ``resources/``; this one has
+    ``resources/y.txt`` holding :data:`RESOURCE_TEXT`."""
+    def add_resources(d: Path) -> None:
+        (d / "resources").mkdir()
+        (d / "resources" / "y.txt").write_text(RESOURCE_TEXT)
+    return rebuilt("Resource", fmi, "rebuilt", add_resources)
+
+
+def terminating_stair() -> Path:
+    """Stair 3.0 that asks to end the simulation from its 10th count on, as Stair 2.0 does: the
+    shipped ``fmi3DoStep`` always returns ``terminateSimulation = false`` although the model sets
+    its flag (model.c); this build passes the flag on."""
+    def pass_the_flag(d: Path) -> None:
+        src = d / "sources" / "fmi3Functions.c"
+        text = src.read_text()
+        old = "    *terminateSimulation = fmi3False;\n\n    *lastSuccessfulTime = S->time;"
+        assert text.count(old) == 1, "fmi3DoStep of the shipped Stair sources changed"
+        src.write_text(text.replace(old, "    *terminateSimulation = S->terminateSimulation;\n\n"
+                                         "    *lastSuccessfulTime = S->time;"))
+    return rebuilt("Stair", "3.0", "terminating", pass_the_flag)

@@ -13,7 +13,7 @@ from amb_cosim.orchestrator.engine.readback import read_events, read_signals
 from conftest import cli
 from fmpy import read_model_description, simulate_fmu
 from other_masters import run_ecos, run_libcosim
-from reference_fmus import RESOURCE_TEXT, complete_resource, reference_fmus
+from reference_fmus import RESOURCE_TEXT, complete_resource, reference_fmus, terminating_stair
 from test_third_party import small_system
 
 NAMES = ["BouncingBall", "Dahlquist", "Feedthrough", "Resource", "Stair", "VanDerPol"]
@@ -142,3 +142,21 @@ def test_libcosim_refuses_fmi_3(fmus, ours, tmp_path):
     assert cli("export-ssp", str(run), "-o", str(ssp)).returncode == 0
     with pytest.raises(Exception, match="Unable to create execution"):
         CosimExecution.from_ssp_file(str(ssp), step_size=100_000_000)
+
+
+@pytest.mark.slow
+def test_fmi3_terminate_simulation_ends_the_run_as_fmpy_ends_it(tmp_path):
+    """FMI 3.0's terminateSimulation from fmi3DoStep (Stair 3.0 built to pass its model's flag on,
+    as Stair 2.0 does with Discard and Terminated): status terminated at the FMU's
+    lastSuccessfulTime, exit 0, the same time grid and counter as fmpy.simulate_fmu."""
+    fmu = terminating_stair()
+    small_system(tmp_path, "s", {"stair": fmu})
+    (tmp_path / "s.toml").write_text('system = "s.ssd"\nstop_time = 10.0\nstep = 0.2\n')
+    r = cli("run", str(tmp_path / "s.toml"), "-o", str(tmp_path / "s.mcap"))
+    assert r.returncode == 0, r.stderr
+    assert "status           terminated  (terminated by stair at t = 9 s (it asked to terminate))" in r.stdout
+    got = read_signals(tmp_path / "s.mcap")["/stair"]
+    ref = simulate_fmu(str(fmu), stop_time=10.0, step_size=0.2, output_interval=0.2, output=["counter"])
+    np.testing.assert_array_equal(got["t"], ref["time"])
+    np.testing.assert_array_equal(got["counter"], ref["counter"])
+    assert got["t"][-1] == pytest.approx(9.0) and got["counter"][-1] == 10
