@@ -13,7 +13,12 @@ from amb_cosim.orchestrator.engine.readback import read_events, read_signals
 from conftest import cli
 from fmpy import read_model_description, simulate_fmu
 from other_masters import run_ecos, run_libcosim
-from reference_fmus import RESOURCE_TEXT, complete_resource, reference_fmus, terminating_stair
+from reference_fmus import (
+    RESOURCE_TEXT,
+    complete_resource,
+    reference_fmus,
+    terminating_stair,
+)
 from test_third_party import small_system
 
 NAMES = ["BouncingBall", "Dahlquist", "Feedthrough", "Resource", "Stair", "VanDerPol"]
