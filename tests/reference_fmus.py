@@ -107,3 +107,23 @@ def terminating_stair() -> Path:
         src.write_text(text.replace(old, "    *terminateSimulation = S->terminateSimulation;\n\n"
                                          "    *lastSuccessfulTime = S->time;"))
     return rebuilt("Stair", "3.0", "terminating", pass_the_flag)
+
+
+def discarding_stair() -> Path:
+    """Stair 2.0 that cannot complete the step from its 10th count on: its fmi2DoStep returns
+    Discard without the Terminated status (fmi2GetBooleanStatus answers false) and logs why as an
+    OK-status event (``logEvents``: seen with debug logging only)."""
+    def discard(d: Path) -> None:
+        src = d / "sources" / "fmi2Functions.c"
+        text = src.read_text()
+        edits = {"    return S->terminateSimulation ? fmi2Discard : fmi2OK;":
+                 "    if (S->terminateSimulation) {\n"
+                 "        logEvent(S, \"cannot step on from %g s after the 10th count\", currentCommunicationPoint);\n"
+                 "        return fmi2Discard;\n    }\n    return fmi2OK;",
+                 "        *value = S->terminateSimulation;\n        return fmi2OK;":
+                 "        *value = fmi2False;\n        return fmi2OK;"}
+        for old, new in edits.items():
+            assert text.count(old) == 1, "fmi2Functions.c of the shipped Stair sources changed"
+            text = text.replace(old, new)
+        src.write_text(text)
+    return rebuilt("Stair", "2.0", "discarding", discard)

@@ -16,6 +16,7 @@ from other_masters import run_ecos, run_libcosim
 from reference_fmus import (
     RESOURCE_TEXT,
     complete_resource,
+    discarding_stair,
     reference_fmus,
     terminating_stair,
 )
@@ -165,3 +166,23 @@ def test_fmi3_terminate_simulation_ends_the_run_as_fmpy_ends_it(tmp_path):
     np.testing.assert_array_equal(got["t"], ref["time"])
     np.testing.assert_array_equal(got["counter"], ref["counter"])
     assert got["t"][-1] == pytest.approx(9.0) and got["counter"][-1] == 10
+
+
+@pytest.mark.slow
+def test_a_discard_without_termination_is_a_failure_naming_fmu_time_and_message(tmp_path):
+    """Discard without the Terminated status: the step could not be completed and the FMU did not
+    ask to end, so the run fails (exit 3) naming the FMU and the time; with --fmu-log the FMU's
+    own OK-status explanation ends the line too and is on /events."""
+    small_system(tmp_path, "s", {"stair": discarding_stair()})
+    (tmp_path / "s.toml").write_text('system = "s.ssd"\nstop_time = 10.0\nstep = 0.2\n')
+    line = "component 'stair': fmi2DoStep failed at t = 8.8 s (Discard: the step could not be completed)"
+    r = cli("run", str(tmp_path / "s.toml"), "-o", str(tmp_path / "a.mcap"), "-q")
+    assert r.returncode == 3 and line in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert "cannot step on" not in r.stderr                 # an OK-status line: kept with --fmu-log only
+    assert read_signals(tmp_path / "a.mcap")["/stair"]["t"][-1] == pytest.approx(8.8)
+    r = cli("run", str(tmp_path / "s.toml"), "-o", str(tmp_path / "b.mcap"), "-q", "--fmu-log")
+    assert r.returncode == 3
+    assert f"{line}: cannot step on from 8.8 s after the 10th count" in r.stderr
+    logged = [e for e in read_events(tmp_path / "b.mcap") if e["name"] == "stair"]
+    assert [(e["message"], e["category"], e["status"]) for e in logged] == [
+        ("cannot step on from 8.8 s after the 10th count", "logEvents", "OK")]
