@@ -27,6 +27,7 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -255,9 +256,11 @@ class FastPath:
         self._terms[id(ops), idx] = arr     # kept alive while the op points into it
         op.terms, op.nterms = ctypes.addressof(arr), len(terms)
 
-    def run(self, k0: int, k1: int, observers) -> None:
+    def run(self, k0: int, k1: int, observers, before_replay: Callable[[], None] | None = None) -> None:
         """Run points k0 .. k1-1 and let ``observers`` sample their logged points; raise the Python
-        loop's error at a failing point (its index in the exception's ``step``)."""
+        loop's error at a failing point (its index in the exception's ``step``). ``before_replay``
+        is called before the observers see a stretch of points (to report what happened in it
+        first: the FMUs' log lines, which an MCAP recorder then writes in time order)."""
         lib, plan = self.lib, self.c_plan
         self.points += k1 - k0
         k = k0
@@ -265,6 +268,8 @@ class FastPath:
             code = lib.fp_run(ctypes.byref(plan), k, k1, ctypes.byref(self._k), ctypes.byref(self._who),
                               ctypes.byref(self._batch), ctypes.byref(self._status), ctypes.byref(self._nrows))
             reached = self._k.value
+            if before_replay is not None:
+                before_replay()
             self._replay(k, self._nrows.value, observers)
             if code == 0:
                 return

@@ -395,10 +395,8 @@ class Simulation:
                 if fast is not None and k < N and not stop:
                     k1 = fast.block_end(k, N, scheduled.next_time)
                     if k1 > k:              # points k .. k1-1 in the compiled loop
-                        fast.run(k, k1, observers)
+                        fast.run(k, k1, observers, self._report_fmu_lines)
                         k = k1
-                        if self._fmu_lines:
-                            self._report_fmu_lines()
                         continue
                 t = t0 + k * h
                 point.value = k

@@ -3,6 +3,7 @@
 category and FMI status at the communication point whose step logged it, in both stepping loops."""
 import numpy as np
 import pytest
+from mcap.reader import make_reader
 from amb_cosim.orchestrator.engine.readback import read_events
 from conftest import cli
 from fault_fmu import build
@@ -35,6 +36,9 @@ def test_warnings_reach_the_events_channel_by_default(tmp_path, fault_fmu, fmu_d
     assert all(e["message"] == f"above the limit at {x:.6g}" for e, x in zip(lines, t))
     assert "FMU log          50 line(s) on /events (warnings and errors)" in r.stdout
     assert "above the limit" not in r.stderr
+    with open(out, "rb") as f:                      # the file in log-time order, the rows and the lines
+        times = [m.log_time for _, _, m in make_reader(f).iter_messages(log_time_order=False)]
+    assert times == sorted(times) and len(times) > 150
 
 
 def test_fmu_log_switches_debug_logging_on_and_prints_every_line(tmp_path, fault_fmu, fmu_dir):
