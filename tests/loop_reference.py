@@ -72,8 +72,9 @@ def closed_loop(omega: float, gain: float = 1.0, controller=None, uncertainty=No
 
 
 def pulse_response(omega: float, amplitude: float, duration: float, dt: float, t_end: float, gain: float = 1.0,
-                   controller=None, uncertainty=None):
-    """Exact response of the continuous loop to a rectangular force pulse on Fd_1x (ZOH-exact)."""
+                   controller=None, uncertainty=None, force=None):
+    """Exact response of the continuous loop to a rectangular force pulse on Fd_1x (ZOH-exact);
+    ``force(t)`` [N] in its place: that force, sampled at the steps and held over each."""
     cl = closed_loop(omega, gain, controller, uncertainty)
     # balance first: the tf -> ss conversion leaves entries spanning ~30 decades, and the
     # matrix exponential of the unbalanced 44-state loop is not accurate
@@ -84,6 +85,9 @@ def pulse_response(omega: float, amplitude: float, duration: float, dt: float, t
     n = int(round(t_end / dt)) + 1
     t = np.arange(n) * dt
     u = np.zeros((4, n))
-    u[0, t < duration - dt / 2] = amplitude
+    if force is None:
+        u[0, t < duration - dt / 2] = amplitude
+    else:
+        u[0] = [force(x) for x in t]
     res = control.forced_response(cld, T=t, U=u)
     return t, res.outputs

@@ -55,6 +55,42 @@ def test_impulse_response_matches_python_control(run_file, fmu_dir, speed_hz):
         assert np.max(np.abs(rec["rotor"]["y_1y"])) > 0.01 * peak
 
 
+def test_the_half_sine_hammer_table_drives_the_loop_as_python_control_predicts(run_file, fmu_dir):
+    """The shipped half-sine hammer (a CSV table on rotor.Fd_1x, 2.5 N s in 1 ms, shifted to
+    t = 0) through the linear loop equals python-control's loop driven by the same force,
+    linearly interpolated between the table's rows, within 1 % of the peak (as the rectangle)."""
+    from amb_cosim.models import SHIPPED
+    rows = [line.split(",") for line in (SHIPPED / "hammer_halfsine.csv").read_text().split()[1:]]
+    t_tab = np.array([float(a) for a, _ in rows]) - 0.01
+    f_tab = np.array([float(b) for _, b in rows])
+    table = "\n".join(f"{float(a)!r},{float(b)!r}" for a, b in zip(t_tab[1:], f_tab[1:]))      # from 0 s
+    p = run_file("""
+start_time = 0.0
+stop_time = 0.1
+step = 1e-5
+start = "rest"
+[parameters.rotor]
+g = 0.0
+[parameters.actuator]
+linear = true
+[parameters.controller]
+Ts = 1e-5
+[[inputs]]
+file = "force.csv"
+[log]
+variables = { rotor = ["y_*"] }
+""")
+    (p.parent / "force.csv").write_text("time,rotor.Fd_1x\n" + table + "\n")
+    res, rec = simulate(p, fmu_dir)
+    assert res.status == "ok"
+    t, yref = pulse_response(0.0, 0.0, 0.0, 1e-5, 0.1, force=lambda x: np.interp(x, t_tab[1:], f_tab[1:]))
+    peak = np.max(np.abs(yref[0]))
+    assert peak > 50e-6 and f_tab.max() == pytest.approx(2.5 * np.pi / 2e-3, rel=1e-4)
+    for k, ch in enumerate(["y_1x", "y_2x", "y_1y", "y_2y"]):
+        err = np.max(np.abs(rec["rotor"][ch] - yref[k]))
+        assert err < 0.01 * peak, f"{ch}: max deviation {err:.3g} m vs 1 % of peak {peak:.3g} m"
+
+
 #: a point of the Sec 3.3 uncertainty set (Appendix A, Fig A4): current-stiffness factors (the
 #: diagonal of K_in), x-y coupling 8 % (its (1,3), (2,4) elements), a 5 deg eddy-current lag at 100 Hz,
 #: sensor sensitivities 0.92 at the 1-end and 1.07 at the 2-end (K_out, x = y per end)
