@@ -8,8 +8,18 @@ from loop_reference import pulse_response
 HZ = 2 * np.pi
 
 
+IMPULSE = """[[events]]
+kind = "impulse"
+target = "rotor.Fd_1x"
+time = 0.0
+amplitude = {amplitude}
+duration = 1e-3"""
+
+
 def cosim(run_file, fmu_dir, omega=0.0, gain=1.0, stop=0.1, every=1, amplitude=2500.0, rotor="", actuator="",
-          native=False):
+          native=False, drive=IMPULSE, files: dict | None = None):
+    """The linear loop from rest driven by ``drive`` (run-file text: by default the 1 ms
+    rectangular pulse of ``amplitude`` on rotor.Fd_1x); ``files``: {name: text} beside the run file."""
     p = run_file(f"""
 native = {str(native).lower()}
 start_time = 0.0
@@ -26,17 +36,21 @@ linear = true
 [parameters.controller]
 gain = {gain}
 Ts = 1e-5
-[[events]]
-kind = "impulse"
-target = "rotor.Fd_1x"
-time = 0.0
-amplitude = {amplitude}
-duration = 1e-3
+{drive.format(amplitude=amplitude)}
 [log]
 every = {every}
 variables = {{ rotor = ["y_*"] }}
 """)
+    for name, text in (files or {}).items():
+        (p.parent / name).write_text(text)
     return simulate(p, fmu_dir)
+
+
+def within_1_percent_of_peak(rec, yref, peak) -> None:
+    """Every sensor signal of the co-simulation within 1 % of ``peak`` of python-control's."""
+    for k, ch in enumerate(["y_1x", "y_2x", "y_1y", "y_2y"]):
+        err = np.max(np.abs(rec["rotor"][ch] - yref[k]))
+        assert err < 0.01 * peak, f"{ch}: max deviation {err:.3g} m vs 1 % of peak {peak:.3g} m"
 
 
 @pytest.mark.parametrize("speed_hz", [0.0, 540.0])
@@ -47,9 +61,7 @@ def test_impulse_response_matches_python_control(run_file, fmu_dir, speed_hz):
     assert np.allclose(rec.t, t)
     peak = np.max(np.abs(yref[0]))
     assert peak > 50e-6                       # a real transient, tens of micrometres
-    for k, ch in enumerate(["y_1x", "y_2x", "y_1y", "y_2y"]):
-        err = np.max(np.abs(rec["rotor"][ch] - yref[k]))
-        assert err < 0.01 * peak, f"{ch}: max deviation {err:.3g} m vs 1 % of peak {peak:.3g} m"
+    within_1_percent_of_peak(rec, yref, peak)
     if speed_hz:
         # the gyroscopic coupling really is there: the y channels move at speed
         assert np.max(np.abs(rec["rotor"]["y_1y"])) > 0.01 * peak
@@ -64,31 +76,13 @@ def test_the_half_sine_hammer_table_drives_the_loop_as_python_control_predicts(r
     t_tab = np.array([float(a) for a, _ in rows]) - 0.01
     f_tab = np.array([float(b) for _, b in rows])
     table = "\n".join(f"{float(a)!r},{float(b)!r}" for a, b in zip(t_tab[1:], f_tab[1:]))      # from 0 s
-    p = run_file("""
-start_time = 0.0
-stop_time = 0.1
-step = 1e-5
-start = "rest"
-[parameters.rotor]
-g = 0.0
-[parameters.actuator]
-linear = true
-[parameters.controller]
-Ts = 1e-5
-[[inputs]]
-file = "force.csv"
-[log]
-variables = { rotor = ["y_*"] }
-""")
-    (p.parent / "force.csv").write_text("time,rotor.Fd_1x\n" + table + "\n")
-    res, rec = simulate(p, fmu_dir)
+    res, rec = cosim(run_file, fmu_dir, drive='[[inputs]]\nfile = "force.csv"',
+                     files={"force.csv": "time,rotor.Fd_1x\n" + table + "\n"})
     assert res.status == "ok"
-    t, yref = pulse_response(0.0, 0.0, 0.0, 1e-5, 0.1, force=lambda x: np.interp(x, t_tab[1:], f_tab[1:]))
+    _, yref = pulse_response(0.0, 0.0, 0.0, 1e-5, 0.1, force=lambda x: np.interp(x, t_tab[1:], f_tab[1:]))
     peak = np.max(np.abs(yref[0]))
     assert peak > 50e-6 and f_tab.max() == pytest.approx(2.5 * np.pi / 2e-3, rel=1e-4)
-    for k, ch in enumerate(["y_1x", "y_2x", "y_1y", "y_2y"]):
-        err = np.max(np.abs(rec["rotor"][ch] - yref[k]))
-        assert err < 0.01 * peak, f"{ch}: max deviation {err:.3g} m vs 1 % of peak {peak:.3g} m"
+    within_1_percent_of_peak(rec, yref, peak)
 
 
 #: a point of the Sec 3.3 uncertainty set (Appendix A, Fig A4): current-stiffness factors (the
@@ -120,9 +114,7 @@ def test_uncertain_point_matches_python_control(run_file, fmu_dir, native):
     _, yref = pulse_response(540.0 * HZ, 2500.0, 1e-3, 1e-5, 0.1, uncertainty=ref)
     _, ynom = pulse_response(540.0 * HZ, 2500.0, 1e-3, 1e-5, 0.1)
     peak = np.max(np.abs(yref[0]))
-    for k, ch in enumerate(["y_1x", "y_2x", "y_1y", "y_2y"]):
-        err = np.max(np.abs(rec["rotor"][ch] - yref[k]))
-        assert err < 0.01 * peak, f"{ch}: max deviation {err:.3g} m vs 1 % of peak {peak:.3g} m"
+    within_1_percent_of_peak(rec, yref, peak)
     # and the point is really another loop than the nominal one (> 10 x the tolerance apart)
     assert np.max(np.abs(yref - ynom)) > 0.1 * peak
 
