@@ -20,6 +20,20 @@ DRIVE = """time,Float64_continuous_input,Float64_discrete_input,Int32_input,Bool
 1.55,2.0,1.5,-2,1
 """
 OUTPUTS = ["Float64_continuous_output", "Float64_discrete_output", "Int32_output", "Boolean_output"]
+#: FMI 3.0's other types too: a Float32 (interpolated in double, values exact in single precision)
+#: and a UInt8 (held)
+DRIVE_3 = {"Float32_continuous_input": ["0", "0.5", "0.25", "1.5", "1.5"], "UInt8_input": ["0", "200", "255", "3", "9"]}
+
+
+def drive(fmi: str) -> tuple[str, list[str]]:
+    """The table text and the outputs that show it, for Feedthrough ``fmi``."""
+    if fmi == "2.0":
+        return DRIVE, OUTPUTS
+    lines = DRIVE.splitlines()
+    lines[0] += "," + ",".join(DRIVE_3)
+    for i, extra in enumerate(zip(*DRIVE_3.values()), start=1):
+        lines[i] += "," + ",".join(extra)
+    return "\n".join(lines) + "\n", OUTPUTS + [c.replace("input", "output") for c in DRIVE_3]
 
 
 @pytest.mark.parametrize("fmi", ["2.0", "3.0"])
@@ -29,7 +43,8 @@ def test_feedthrough_driven_by_a_table_as_fmpy_drives_it(tmp_path, fmu_dir, fmi)
     fmpy after the step from t_k (so its row at t_k+1 shows the inputs of t_k): our trace
     equals fmpy's one row later, bit for bit, and the start row."""
     fmu = reference_fmus()[f"Feedthrough_{fmi}"]
-    (tmp_path / "drive.csv").write_text(DRIVE)
+    table, outputs = drive(fmi)
+    (tmp_path / "drive.csv").write_text(table)
     small_system(tmp_path, "f", {"ft": fmu})
     (tmp_path / "f.toml").write_text('system = "f.ssd"\nstop_time = 2.0\nstep = 0.05\n'
                                      '[[inputs]]\nfile = "drive.csv"\ninstance = "ft"\n')
@@ -37,9 +52,9 @@ def test_feedthrough_driven_by_a_table_as_fmpy_drives_it(tmp_path, fmu_dir, fmi)
     assert r.returncode == 0, r.stderr
     ours = read_signals(tmp_path / "f.mcap")["/ft"]
     ref = simulate_fmu(str(fmu), stop_time=2.0, step_size=0.05, output_interval=0.05,
-                       input=read_csv(tmp_path / "drive.csv"), output=OUTPUTS)
+                       input=read_csv(tmp_path / "drive.csv"), output=outputs)
     np.testing.assert_array_equal(ours["t"], ref["time"])
-    for v in OUTPUTS:
+    for v in outputs:
         a, b = np.asarray(ours[v], dtype=float), np.asarray(ref[v], dtype=float)
         np.testing.assert_array_equal(a[:-1], b[1:], err_msg=v)
         assert a[0] == b[0]
@@ -54,6 +69,9 @@ def test_feedthrough_driven_by_a_table_as_fmpy_drives_it(tmp_path, fmu_dir, fmi)
     assert y["Float64_discrete_output"][k[1.0]] == 5.0 and y["Float64_discrete_output"][k[1.2]] == -1.0
     assert y["Int32_output"][k[0.5]] == 4 and y["Int32_output"][k[1.5]] == 7 and y["Int32_output"][k[2.0]] == -2
     assert y["Boolean_output"][k[0.45]] == 0 and y["Boolean_output"][k[1.2]] == 1
+    if fmi == "3.0":
+        f32, u8 = (np.asarray(ours[v], dtype=float) for v in ("Float32_continuous_output", "UInt8_output"))
+        assert f32[k[0.25]] == 0.25 and f32[k[0.5]] == 0.25 and u8[k[0.5]] == 255 and u8[k[1.5]] == 3
 
 
 def test_column_semantics_between_and_beyond_the_rows():
