@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 from amb_cosim.orchestrator.engine.input_table import TableInput
-from amb_cosim.orchestrator.engine.readback import read_signals
+from amb_cosim.orchestrator.engine.readback import info, read_signals
 from conftest import PULSE, cli, hammer_toml
 from fmpy import simulate_fmu
 from fmpy.util import read_csv
@@ -51,6 +51,7 @@ def test_feedthrough_driven_by_a_table_as_fmpy_drives_it(tmp_path, fmu_dir, fmi)
     r = cli("run", str(tmp_path / "f.toml"), "-o", str(tmp_path / "f.mcap"), "-q")
     assert r.returncode == 0, r.stderr
     ours = read_signals(tmp_path / "f.mcap")["/ft"]
+    assert "drive.csv" in info(tmp_path / "f.mcap")["attachments"]       # the run is reproducible from its file
     ref = simulate_fmu(str(fmu), stop_time=2.0, step_size=0.05, output_interval=0.05,
                        input=read_csv(tmp_path / "drive.csv"), output=outputs)
     np.testing.assert_array_equal(ours["t"], ref["time"])

@@ -17,7 +17,7 @@
 * events on ``/events`` with the ``foxglove.Log`` schema;
 * metadata record ``run`` (tool version, system hash, wall-clock start) at the start and
   ``summary`` (status, steps, wall time, real-time factor) at the end;
-* the .ssd and the run file as attachments;
+* the .ssd, the run file and its input tables as attachments;
 * the file is always finished (summary section written), also when the run fails; when the
   file itself cannot be written (disk full, file size limit), the recorder raises
   :class:`OutputFailure` at that step, stops writing, and leaves the chunks written so far
@@ -170,8 +170,11 @@ class McapRecorder(Observer):
                                 for n, i in run.system.instances.items()}),
         })
         now = _time.time_ns()
-        for name, file in {sysfile.name: sysfile, Path(run.config.file).name: Path(run.config.file), **self.attachments}.items():
-            media = {".ssd": "application/xml", ".ssp": "application/zip"}.get(Path(file).suffix, "application/toml")
+        tables = {i.table.file.name: i.table.file for i in run.config.inputs}      # the input tables it read
+        for name, file in {sysfile.name: sysfile, Path(run.config.file).name: Path(run.config.file), **tables,
+                           **self.attachments}.items():
+            media = {".ssd": "application/xml", ".ssp": "application/zip", ".csv": "text/csv"}.get(
+                Path(file).suffix, "application/toml")
             w.add_attachment(create_time=now, log_time=0, name=name, media_type=media, data=Path(file).read_bytes())
         self._seq = 0
         self._pending: list[tuple[int, bytes]] = []      # events not written yet: (log time [ns], JSON)
