@@ -4,8 +4,8 @@ A run file's ``[limits]`` table maps ``instance.variable`` glob patterns to boun
 value, in the variable's own unit; an application may add defaults (the AMB layer: a multiple of
 the retainer clearance on our rotor's displacements; a default may be a (bound, meaning) pair,
 the meaning then quoted in the message), which the run file's entries override (a bound of
-``inf`` switches a default off). Checked at every communication point, on the
-double outputs the run reads (logged or connected)::
+``inf`` switches a default off). Checked at every communication point, on the double outputs
+the limits name (read for them where the run neither logs nor connects them)::
 
     [limits]
     "rotor.y_*" = 1e-3        # [m]
@@ -31,21 +31,22 @@ class Limits:
         """``required``: patterns that must match something (the run file's own; defaults may not)."""
         self.checks = []               # (buffer, index, bound, name)
         self.meaning: dict[str, str] = {}
-        matched = set()
+        # a pattern must name a double output of the system: those of finite limits are read
+        # (Simulation._read_for_limits), one switched off (inf) may name an output nobody reads
+        matched = {pat for p in plan.instances for n in p.fmu.names("output") if p.fmu.var(n).is_double
+                   for pat in bounds if fnmatch.fnmatchcase(f"{p.name}.{n}", pat)}
         for p in plan.instances:
             for j, n in enumerate(p.outputs.names):
                 full = f"{p.name}.{n}"
                 hits = [pat for pat in bounds if fnmatch.fnmatchcase(full, pat)]
                 if not hits:
                     continue
-                matched.update(hits)
                 bound, meaning = bound_of(bounds[max(hits, key=len)])     # the most specific pattern wins
                 if math.isfinite(bound):
                     self.checks.append((p.outputs.values, j, bound, full))
                     self.meaning[full] = meaning
         for pat in sorted(required - matched):
-            raise UserError(f"limits: {pat!r} matches no double output read by the run (instance.variable; "
-                            f"logged or connected outputs only)")
+            raise UserError(f"limits: {pat!r} matches no double output of the system (instance.variable)")
 
     def __bool__(self) -> bool:
         return bool(self.checks)

@@ -54,6 +54,18 @@ def test_run_file_limits_override_and_must_match(run_file, tmp_path, fmu_dir):
     assert r.returncode == 2 and "'rotor.nothing_*' matches no double output" in r.stderr, r.stderr
 
 
+def test_a_default_limit_switches_off_on_an_output_the_run_does_not_log(run_file, tmp_path, fmu_dir):
+    """``"actuator.stator_contact_*" = inf`` with only the rotor logged: the flags are neither
+    logged nor connected, and the run still takes the switch (it was refused as matching nothing);
+    the diverging loop then stops at the rotor's default limit."""
+    out = tmp_path / "off.mcap"
+    r = cli("run", str(run_file(DIVERGING.replace("stop_time = 0.3", "stop_time = 0.01")
+                                 + '[limits]\n"actuator.stator_contact_*" = inf\n[log]\nvariables = { rotor = ["y_*"] }\n')),
+            "-o", str(out), "-q")
+    assert r.returncode == 1 and "matches no double output" not in r.stderr, r.stderr
+    assert "limit reached: rotor." in r.stderr and "stator" not in r.stderr     # the rotor's default still holds
+
+
 @pytest.mark.parametrize("output,needle", [
     ("{tmp}", "is a directory"),
     ("{tmp}/missing/x.mcap", "does not exist"),
