@@ -179,9 +179,9 @@ class FastPath:
         self.points = 0                 # points handed to the compiled loop
 
     @classmethod
-    def of(cls, sim, point: ctypes.c_long | None = None) -> tuple[FastPath | None, str]:
-        """The fast path of an initialized simulation, or (None, why not); ``point`` receives the
-        point being stepped (for the time of an FMU's log line)."""
+    def of(cls, sim) -> tuple[FastPath | None, str]:
+        """The fast path of an initialized simulation, or (None, why not); the simulation's
+        ``_point`` receives the point being stepped (the time of an FMU's log line)."""
         from .algorithms import GaussSeidel, Jacobi
         plan = sim._plan
         if type(sim.algorithm) not in (GaussSeidel, Jacobi):
@@ -194,7 +194,7 @@ class FastPath:
         lib = library()
         if lib is None:
             return None, f"the compiled loop is unavailable ({unavailable()})"
-        return cls(plan, sim.limits, sim.t0, sim.h, sim.settle_time, sim.cfg.log_every, lib, point), ""
+        return cls(plan, sim.limits, sim.t0, sim.h, sim.settle_time, sim.cfg.log_every, lib, sim._point), ""
 
     def _batches(self, batches) -> tuple[int | None, int]:
         """(address of a C array of ``batches``, their number); the manipulated inputs' ops are

@@ -383,7 +383,7 @@ class Simulation:
         if self.cfg.realtime:               # paced point by point: the Python loop
             self.loop = f"python (real-time pacing x{self.cfg.realtime:g})"
         elif self.fast_path:
-            fast, why = FastPath.of(self, self._point)
+            fast, why = FastPath.of(self)
             self.loop = "compiled" if fast is not None else f"python ({why})"
         scheduled = manipulators[0]
         status, message, k = "ok", "", 0
