@@ -38,7 +38,10 @@ def test_signal_stops_the_run_cleanly(tmp_path, fmu_dir, sig, code):
     name = signal.Signals(sig).name
     for delay in sorted(rng.uniform(0.3, 3.0) for _ in range(REPEATS)):
         r, out, tmp = run_and_signal(tmp_path, sig, delay)
-        if r.returncode == 0:               # the run was already over: nothing to stop
+        if r.returncode == 0 or (r.returncode == -sig and "recording  " in r.stdout):
+            # the run was already over (its summary printed; the signal came while the process
+            # exited, once seen in CI at 2.9995 s): nothing to stop, nothing lost
+            assert info(out)["status"] == "ok"
             continue
         assert r.returncode == code, (delay, r.returncode, r.stderr)
         assert "Traceback" not in r.stderr and "Segmentation" not in r.stderr, r.stderr
