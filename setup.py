@@ -4,14 +4,17 @@
 ``amb_cosim.components``, ... (setuptools' package-dir mapping). Their subpackages are found
 automatically; everything else (metadata, dependencies) is in pyproject.toml.
 """
+
 from setuptools import find_packages, setup
 
 ROOMS = ("models", "components", "fmus", "orchestrator")
 
 setup(
-    packages=[f"amb_cosim.{p}" for p in find_packages(include=[f"{r}*" for r in ROOMS]
-                                                      + [f"{r}.*" for r in ROOMS])],
+    packages=[f"amb_cosim.{p}" for p in find_packages(include=[f"{r}*" for r in ROOMS] + [f"{r}.*" for r in ROOMS])],
     package_dir={"amb_cosim": "."},
-    package_data={"amb_cosim.models": ["*/*.toml", "*/*.ssd", "*/*.csv", "*/sweeps/*.toml"], "amb_cosim.fmus": ["native/*.c", "native/*.h"],
-                  "amb_cosim.orchestrator.engine": ["fastpath.c"]},
+    package_data={
+        "amb_cosim.models": ["*/*.toml", "*/*.ssd", "*/*.csv", "*/sweeps/*.toml"],
+        "amb_cosim.fmus": ["native/*.c", "native/*.h"],
+        "amb_cosim.orchestrator.engine.step": ["fastpath.c"],
+    },
 )

@@ -13,6 +13,7 @@ checks that both paths produce the same peak displacement. Usage:
 
     python benchmarks/hammer_speed.py [--repeat 3]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -23,18 +24,17 @@ from pathlib import Path
 import numpy as np
 from mcap.writer import Writer
 
-
 from amb_cosim import models
 from amb_cosim.components.actuator import Actuator, ActuatorParams  # noqa: E402
 from amb_cosim.components.controllers.position import ControllerDesign, PositionController  # noqa: E402
 from amb_cosim.components.equilibrium import levitated_references  # noqa: E402
 from amb_cosim.components.rotor import Rotor, RotorModel  # noqa: E402
-from amb_cosim.orchestrator.engine.mcap_log import McapRecorder  # noqa: E402
-from amb_cosim.orchestrator.engine.readback import read_signals  # noqa: E402
-from amb_cosim.fmus.build import ensure  # noqa: E402
-from amb_cosim.orchestrator.amb.extensions import amb_extensions  # noqa: E402
+from amb_cosim.fmus.packaging.builder import ensure  # noqa: E402
+from amb_cosim.orchestrator.amb.runtime.extensions import amb_extensions  # noqa: E402
+from amb_cosim.orchestrator.engine.config.runfile import read_run  # noqa: E402
+from amb_cosim.orchestrator.engine.observe.mcap_log import McapRecorder  # noqa: E402
+from amb_cosim.orchestrator.engine.readback.readback import read_signals  # noqa: E402
 from amb_cosim.orchestrator.engine.run import load  # noqa: E402
-from amb_cosim.orchestrator.engine.runfile import read_run  # noqa: E402
 
 STOP, STEP = 0.5, 1e-4
 HAMMER = dict(time=0.01, amplitude=2500.0, duration=1e-3)
@@ -69,9 +69,13 @@ def run_direct(mcap: Path | None) -> float:
     rotor.set_levitated()
     act.set_steady(i_ref0)
     ctrl.set_steady(i_ref0)
-    names = {"rotor": [f"{k}_{c}" for k in "ypv" for c in ("1x", "2x", "1y", "2y")] + ["beta"],
-             "actuator": [f"{k}_{c}" for k in ("F", "i_up", "i_dn", "V_up", "V_dn", "sat") for c in ("1x", "2x", "1y", "2y")],
-             "controller": [f"i_ref_{c}" for c in ("1x", "2x", "1y", "2y")]}
+    names = {
+        "rotor": [f"{k}_{c}" for k in "ypv" for c in ("1x", "2x", "1y", "2y")] + ["beta"],
+        "actuator": [
+            f"{k}_{c}" for k in ("F", "i_up", "i_dn", "V_up", "V_dn", "sat") for c in ("1x", "2x", "1y", "2y")
+        ],
+        "controller": [f"i_ref_{c}" for c in ("1x", "2x", "1y", "2y")],
+    }
     if mcap:
         f = open(mcap, "wb")
         w = Writer(f)
@@ -79,8 +83,10 @@ def run_direct(mcap: Path | None) -> float:
         chans = {}
         for inst, ns in names.items():
             sid = w.register_schema(f"amb_cosim.{inst}", "jsonschema", b'{"type":"object"}')
-            chans[inst] = (w.register_channel(f"/{inst}", "json", sid),
-                           "{" + ",".join(['"t":%.17g'] + [f'"{n}":%.17g' for n in ns]) + "}")
+            chans[inst] = (
+                w.register_channel(f"/{inst}", "json", sid),
+                "{" + ",".join(['"t":%.17g'] + [f'"{n}":%.17g' for n in ns]) + "}",
+            )
     n = int(round(STOP / STEP))
     Fd = np.zeros(4)
     t0 = time.perf_counter()
@@ -93,8 +99,11 @@ def run_direct(mcap: Path | None) -> float:
         if mcap:
             lt = int(round(t * 1e9))
             cur, V = act.i_coil, act.V_coil
-            vals = {"rotor": (*out.tolist(), rotor.beta), "actuator": (*F.tolist(), *cur, *V, *act.sat),
-                    "controller": tuple(i_ref.tolist())}
+            vals = {
+                "rotor": (*out.tolist(), rotor.beta),
+                "actuator": (*F.tolist(), *cur, *V, *act.sat),
+                "controller": tuple(i_ref.tolist()),
+            }
             for inst, (cid, fmt) in chans.items():
                 w.add_message(cid, lt, (fmt % (t, *vals[inst])).encode(), lt, k)
         if k == n:
@@ -114,14 +123,16 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3, help="runs per variant; the best is reported")
     a = ap.parse_args()
-    ensure(models.machine(models.SHIPPED))        # build outside the timing
+    ensure(models.machine(models.SHIPPED))  # build outside the timing
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         res = {}
-        for name, fn in (("cosim+mcap", lambda: run_cosim(tmp / "c.mcap")),
-                         ("direct+mcap", lambda: run_direct(tmp / "d.mcap")),
-                         ("cosim", lambda: run_cosim(None)),
-                         ("direct", lambda: run_direct(None))):
+        for name, fn in (
+            ("cosim+mcap", lambda: run_cosim(tmp / "c.mcap")),
+            ("direct+mcap", lambda: run_direct(tmp / "d.mcap")),
+            ("cosim", lambda: run_cosim(None)),
+            ("direct", lambda: run_direct(None)),
+        ):
             res[name] = min(fn() for _ in range(a.repeat))
         sc, sd = read_signals(tmp / "c.mcap"), read_signals(tmp / "d.mcap")
     steps = int(round(STOP / STEP))
@@ -132,8 +143,10 @@ def main() -> None:
     print(f"ratio FMU/direct, full MCAP logging: {res['cosim+mcap'] / res['direct+mcap']:.2f}")
     print(f"ratio FMU/direct, no logging:        {res['cosim'] / res['direct']:.2f}")
     diff = max(np.max(np.abs(sc["/rotor"][k] - sd["/rotor"][k])) for k in ("y_1x", "y_2x", "y_1y", "y_2y"))
-    print(f"peak |y_1x| {np.max(np.abs(sc['/rotor']['y_1x'])) * 1e6:.3f} um; largest cosim-direct difference "
-          f"of the sensor signals {diff:.1e} m")
+    print(
+        f"peak |y_1x| {np.max(np.abs(sc['/rotor']['y_1x'])) * 1e6:.3f} um; largest cosim-direct difference "
+        f"of the sensor signals {diff:.1e} m"
+    )
 
 
 if __name__ == "__main__":

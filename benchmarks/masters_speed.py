@@ -16,6 +16,7 @@ ratios, and the largest difference of the final sensor readings against ours (ja
 
     python benchmarks/masters_speed.py [--repeat 3] [--fmi 2|3] [--native]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -28,17 +29,18 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path[:0] = [str(ROOT / "tests")]          # tests/other_masters.py: how ecos and libcosim are driven
+sys.path[:0] = [str(ROOT / "tests")]  # tests/other_masters.py: how ecos and libcosim are driven
+
+from amb_cosim.fmus.packaging.builder import ensure
+from amb_cosim.fmus.packaging.bundle import cache_dir  # noqa: E402
+from amb_cosim.models import SHIPPED, machine  # noqa: E402
+from amb_cosim.orchestrator.amb.runtime.extensions import amb_extensions  # noqa: E402
+from amb_cosim.orchestrator.engine.config.runfile import read_run  # noqa: E402
+from amb_cosim.orchestrator.engine.export_ssp import export_ssp  # noqa: E402
+from amb_cosim.orchestrator.engine.observe.recorder import MemoryRecorder  # noqa: E402
+from amb_cosim.orchestrator.engine.run import load  # noqa: E402
 
 from other_masters import run_ecos, run_libcosim  # noqa: E402
-
-from amb_cosim.orchestrator.engine.export_ssp import export_ssp  # noqa: E402
-from amb_cosim.orchestrator.engine.recorder import MemoryRecorder  # noqa: E402
-from amb_cosim.fmus.build import cache_dir, ensure  # noqa: E402
-from amb_cosim.models import SHIPPED, machine  # noqa: E402
-from amb_cosim.orchestrator.amb.extensions import amb_extensions  # noqa: E402
-from amb_cosim.orchestrator.engine.run import load  # noqa: E402
-from amb_cosim.orchestrator.engine.runfile import read_run  # noqa: E402
 
 STOP, STEP = 0.1, 1e-5
 PULSE = ("rotor", "Fd_1x", 0.005, 1e-3, 2500.0)
@@ -48,11 +50,14 @@ SENSORS = [("rotor", f"y_{c}") for c in ("1x", "2x", "1y", "2y")]
 def run_file(tmp: Path, coupling: str, fmus: Path, fmi: int, native: bool = False) -> Path:
     swap = ""
     if fmi == 3:
-        swap = "[swap]\n" + "".join(f'{n} = "{(fmus / f"{m}.fmu").as_posix()}"\n'
-                                    for n, m in (("rotor", "AmbRotor"), ("actuator", "AmbActuator"),
-                                                 ("controller", "AmbController")))
+        swap = "[swap]\n" + "".join(
+            f'{n} = "{(fmus / f"{m}.fmu").as_posix()}"\n'
+            for n, m in (("rotor", "AmbRotor"), ("actuator", "AmbActuator"), ("controller", "AmbController"))
+        )
     p = tmp / f"{coupling}.toml"
-    p.write_text(("native = true\n" if native else "") + f"""system = "{(SHIPPED / 'system.ssd').as_posix()}"
+    p.write_text(
+        ("native = true\n" if native else "")
+        + f"""system = "{(SHIPPED / "system.ssd").as_posix()}"
 stop_time = {STOP}
 step = {STEP}
 start = "levitated"
@@ -66,7 +71,8 @@ target = "rotor.Fd_1x"
 time = {PULSE[2]}
 amplitude = {PULSE[4]}
 duration = {PULSE[3]}
-""")
+"""
+    )
     return p
 
 
@@ -111,7 +117,7 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3, help="runs per master; the best is reported")
     ap.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version of our FMUs")
     ap.add_argument("--native", action="store_true", help="our native (C) FMUs (FMI 2.0) in every master")
-    ap.add_argument("--worker", help=argparse.SUPPRESS)       # internal: measure one master
+    ap.add_argument("--worker", help=argparse.SUPPRESS)  # internal: measure one master
     ap.add_argument("--paths", help=argparse.SUPPRESS)
     ap.add_argument("--cores", type=int, default=0, help=argparse.SUPPRESS)
     a = ap.parse_args()
@@ -124,28 +130,48 @@ def main() -> None:
     m = machine(SHIPPED)
     if a.native and a.fmi != 2:
         raise SystemExit("native FMUs are FMI 2.0")
-    ensure(m, fmi=a.fmi)                    # built outside the timing, in the FMU cache
+    ensure(m, fmi=a.fmi)  # built outside the timing, in the FMU cache
     if a.native:
         ensure(m, ["AmbRotor", "AmbActuator", "AmbController"], native=True)
     fmus = cache_dir(m, a.fmi)
     ncpu = len(os.sched_getaffinity(0))
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        paths = {"jacobi": str(run_file(tmp, "jacobi", fmus, a.fmi, a.native)),
-                 "gauss-seidel": str(run_file(tmp, "gauss-seidel", fmus, a.fmi, a.native)),
-                 "ssp": str(tmp / "hammer.ssp")}
+        paths = {
+            "jacobi": str(run_file(tmp, "jacobi", fmus, a.fmi, a.native)),
+            "gauss-seidel": str(run_file(tmp, "gauss-seidel", fmus, a.fmi, a.native)),
+            "ssp": str(tmp / "hammer.ssp"),
+        }
         export_ssp(paths["jacobi"], paths["ssp"], extensions=amb_extensions())
         # each master in a fresh process; the third-party masters step their FMUs on a thread pool,
         # so they are measured on all cores and on one (Python FMUs serialize on the GIL)
         variants = [("ours (jacobi)", 0), ("ours (gauss-seidel)", 0), ("ecos", 0), ("ecos", 1)]
-        if a.fmi == 2:      # libcosimpy 0.0.6 loads FMI 2.0 only
+        if a.fmi == 2:  # libcosimpy 0.0.6 loads FMI 2.0 only
             variants += [("libcosim", 0), ("libcosim", 1)]
         res = {}
-        for _ in range(a.repeat):          # interleaved: machine noise spreads over all masters
+        for _ in range(a.repeat):  # interleaved: machine noise spreads over all masters
             for name, cores in variants:
-                label = name if name.startswith("ours") else f"{name} ({cores or ncpu} core{'s' if (cores or ncpu) > 1 else ''})"
-                r = subprocess.run([sys.executable, __file__, "--worker", name, "--paths", json.dumps(paths),
-                                    "--cores", str(cores), "--repeat", "1"], capture_output=True, text=True)
+                label = (
+                    name
+                    if name.startswith("ours")
+                    else f"{name} ({cores or ncpu} core{'s' if (cores or ncpu) > 1 else ''})"
+                )
+                r = subprocess.run(
+                    [
+                        sys.executable,
+                        __file__,
+                        "--worker",
+                        name,
+                        "--paths",
+                        json.dumps(paths),
+                        "--cores",
+                        str(cores),
+                        "--repeat",
+                        "1",
+                    ],
+                    capture_output=True,
+                    text=True,
+                )
                 if r.returncode != 0:
                     raise SystemExit(f"{label} failed:\n{r.stderr[-2000:]}")
                 m = json.loads(r.stdout.strip().splitlines()[-1])
@@ -153,8 +179,10 @@ def main() -> None:
                     res[label] = m
     ref = res["ours (jacobi)"]["final"]
     scale = max(abs(v) for v in ref.values())
-    print(f"hammer system (linear actuator), {'native ' if a.native else ''}FMI {a.fmi}.0 FMUs: {STOP} s simulated, {n} steps of {STEP * 1e6:.0f} us, "
-          f"best of {a.repeat}, no logging, each in a fresh process")
+    print(
+        f"hammer system (linear actuator), {'native ' if a.native else ''}FMI {a.fmi}.0 FMUs: {STOP} s simulated, {n} steps of {STEP * 1e6:.0f} us, "
+        f"best of {a.repeat}, no logging, each in a fresh process"
+    )
     print(f"{'master':<22}{'wall [s]':>10}{'us/step':>10}{'real-time factor':>18}{'final y vs ours (jacobi)':>27}")
     for name, r in res.items():
         dev = max(abs(r["final"][k] - ref[k]) for k in ref) / scale
@@ -164,8 +192,10 @@ def main() -> None:
     fastest = min(others, key=others.get)
     for k, w in others.items():
         print(f"ratio ours (jacobi) / {k}: {ours / w:.2f}")
-    print(f"ours (jacobi) is {'within' if ours <= 1.5 * others[fastest] else 'NOT within'} 1.5x of the fastest "
-          f"third-party run ({fastest}: {ours / others[fastest]:.2f}x)")
+    print(
+        f"ours (jacobi) is {'within' if ours <= 1.5 * others[fastest] else 'NOT within'} 1.5x of the fastest "
+        f"third-party run ({fastest}: {ours / others[fastest]:.2f}x)"
+    )
 
 
 if __name__ == "__main__":

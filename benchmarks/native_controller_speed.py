@@ -8,6 +8,7 @@ recorded signals. Usage:
 
     python benchmarks/native_controller_speed.py [--repeat 3]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -16,10 +17,11 @@ import time
 from pathlib import Path
 
 import numpy as np
+
 from amb_cosim import models
-from amb_cosim.fmus.export_controller import export_design_file
-from amb_cosim.orchestrator.amb.extensions import amb_extensions
-from amb_cosim.orchestrator.engine.readback import read_signals
+from amb_cosim.fmus.packaging.export_controller import export_design_file
+from amb_cosim.orchestrator.amb.runtime.extensions import amb_extensions
+from amb_cosim.orchestrator.engine.readback.readback import read_signals
 from amb_cosim.orchestrator.engine.run import run_file
 
 
@@ -44,9 +46,15 @@ def main() -> None:
     print(f"Wie-Bernstein impulse, {steps} steps of 1 ms, plant FMU (pythonfmu) + 15-state controller FMU")
     for v, w in best.items():
         print(f"  controller {v:<10} {w:6.2f} s  {w / steps * 1e6:7.1f} us/step")
-    print(f"  ratio pythonfmu / native: {best['pythonfmu'] / best['native']:.2f} (the whole loop; the plant is still Python)")
-    diff = max(float(np.max(np.abs(signals["native"][t][k] - v)) / max(float(np.max(np.abs(v))), 1e-300))
-               for t, sig in signals["pythonfmu"].items() for k, v in sig.items() if k != "t")
+    print(
+        f"  ratio pythonfmu / native: {best['pythonfmu'] / best['native']:.2f} (the whole loop; the plant is still Python)"
+    )
+    diff = max(
+        float(np.max(np.abs(signals["native"][t][k] - v)) / max(float(np.max(np.abs(v))), 1e-300))
+        for t, sig in signals["pythonfmu"].items()
+        for k, v in sig.items()
+        if k != "t"
+    )
     print(f"  largest difference of a recorded signal: {diff:.2g} of its peak")
 
 

@@ -16,6 +16,7 @@ against the baseline's. Usage:
 
     python benchmarks/native_speed.py [--repeat 3]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -28,19 +29,23 @@ import numpy as np
 from mcap.writer import Writer
 
 from amb_cosim import models
-from amb_cosim.fmus.build import ensure
-from amb_cosim.orchestrator.amb.extensions import amb_extensions
-from amb_cosim.orchestrator.engine.mcap_log import McapRecorder
-from amb_cosim.orchestrator.engine.observer import Observer
+from amb_cosim.fmus.packaging.builder import ensure
+from amb_cosim.orchestrator.amb.runtime.extensions import amb_extensions
+from amb_cosim.orchestrator.engine.config.runfile import read_run
+from amb_cosim.orchestrator.engine.observe.mcap_log import McapRecorder
+from amb_cosim.orchestrator.engine.observe.observer import Observer
 from amb_cosim.orchestrator.engine.run import load
-from amb_cosim.orchestrator.engine.runfile import read_run
 
-VARIANTS = {"pythonfmu, Python loop": (False, False), "native, Python loop": (True, False),
-            "native, compiled loop": (True, True)}
+VARIANTS = {
+    "pythonfmu, Python loop": (False, False),
+    "native, Python loop": (True, False),
+    "native, compiled loop": (True, True),
+}
 
 
-def run(native: bool, fast: bool, mcap: Path | None, stop: float | None = None, step: float | None = None,
-        every: int = 1) -> tuple[float, float, int]:
+def run(
+    native: bool, fast: bool, mcap: Path | None, stop: float | None = None, step: float | None = None, every: int = 1
+) -> tuple[float, float, int]:
     """(wall time [s], peak |y_1x| [m] of the logged points, steps) of one hammer run; without
     ``mcap`` no observer at all (and no peak: nan)."""
     cfg = read_run(models.SHIPPED / "hammer.toml")
@@ -100,7 +105,7 @@ def main() -> None:
     a = ap.parse_args()
     m = models.machine(models.SHIPPED)
     ensure(m)
-    ensure(m, ["AmbRotor", "AmbActuator", "AmbController"], native=True)       # built outside the timing
+    ensure(m, ["AmbRotor", "AmbActuator", "AmbController"], native=True)  # built outside the timing
     best: dict[tuple, tuple[float, float, int]] = {}
 
     def keep(key, r):
@@ -118,11 +123,15 @@ def main() -> None:
         per_msg = min(writer_cost() for _ in range(a.repeat))
     base_peak = best[(1, "pythonfmu, Python loop", True)][1]
     print("1. hammer 0.5 s at 100 us (5000 steps), nonlinear actuator, best of", a.repeat)
-    print(f"{'FMUs, loop':<26}{'logged us/step':>16}{'ratio':>8}{'unlogged us/step':>18}{'ratio':>8}{'peak y_1x [um]':>16}")
+    print(
+        f"{'FMUs, loop':<26}{'logged us/step':>16}{'ratio':>8}{'unlogged us/step':>18}{'ratio':>8}{'peak y_1x [um]':>16}"
+    )
     ref = {lg: best[(1, "pythonfmu, Python loop", lg)][0] for lg in (True, False)}
     for name in VARIANTS:
         (wl, pk, n), (wu, _, _) = best[(1, name, True)], best[(1, name, False)]
-        print(f"{name:<26}{wl / n * 1e6:>16.1f}{ref[True] / wl:>8.1f}{wu / n * 1e6:>18.1f}{ref[False] / wu:>8.1f}{pk * 1e6:>16.3f}")
+        print(
+            f"{name:<26}{wl / n * 1e6:>16.1f}{ref[True] / wl:>8.1f}{wu / n * 1e6:>18.1f}{ref[False] / wu:>8.1f}{pk * 1e6:>16.3f}"
+        )
         assert abs(pk - base_peak) <= 1e-9 * base_peak, (name, pk, base_peak)
     print("\n2. the shipped hammer, 0.3 s at 10 us (30000 steps), native FMUs, compiled loop")
     for every, label in ((1, "every point logged"), (10, "every 10th point logged"), (0, "nothing logged")):
@@ -133,7 +142,9 @@ def main() -> None:
     print("\n3. where the time of the logged native run goes (100 us steps, 3 channels = 3 messages per point)")
     print(f"  stepping the FMUs in the compiled loop      {w_free / n * 1e6:6.2f} us/step")
     print(f"  recording (the observers at each point)     {(w_log - w_free) / n * 1e6:6.2f} us/step")
-    print(f"  of which the mcap writer alone (measured)   {3 * per_msg * 1e6:6.2f} us/step ({per_msg * 1e6:.2f} us/message)")
+    print(
+        f"  of which the mcap writer alone (measured)   {3 * per_msg * 1e6:6.2f} us/step ({per_msg * 1e6:.2f} us/message)"
+    )
 
 
 if __name__ == "__main__":

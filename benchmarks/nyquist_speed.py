@@ -1,4 +1,4 @@
-"""Speed of the generalized Nyquist diagram computation (issue 4's benchmark).
+"""Speed of the generalized Nyquist diagram computation .
 
 The 4x4 open loop of the Lantto machine with the Eq 34 controller at 2000 frequency points,
 the 4 K_out vertices of a 10 % sensor error and 180 directions:
@@ -13,13 +13,13 @@ each timed (best of --repeat) after the frequency responses are computed. Usage:
 
     python benchmarks/nyquist_speed.py [--repeat 3]
 """
+
 from __future__ import annotations
 
 import argparse
 import time
 
 import numpy as np
-
 
 from amb_cosim import models
 from amb_cosim.components.actuator import ActuatorParams  # noqa: E402
@@ -44,9 +44,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     a = ap.parse_args()
-    loop = LinearLoop(RotorModel.from_dict(models.load("lantto", "rotor")),
-                      ActuatorParams.from_dict(models.load("lantto", "actuator")),
-                      ControllerDesign.from_dict("eq34", models.load("lantto", "controllers")["eq34"]))
+    loop = LinearLoop(
+        RotorModel.from_dict(models.load("lantto", "rotor")),
+        ActuatorParams.from_dict(models.load("lantto", "actuator")),
+        ControllerDesign.from_dict("eq34", models.load("lantto", "controllers")["eq34"]),
+    )
     w = 2 * np.pi * np.geomspace(1, 2000, 2000)
     t0 = time.perf_counter()
     verts = np.stack([loop.open_loop(0.0, w, "input", K_out=K) for K in sensor_vertices(0.1)])

@@ -14,6 +14,7 @@ samples x channels (plus the events). Usage:
 Exits non-zero only if the file's message count differs from samples x channels (a lost or
 duplicated message); the speed and memory figures are printed, never asserted.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -28,13 +29,13 @@ import tomli_w
 from mcap.reader import make_reader
 
 from amb_cosim import models
-from amb_cosim.orchestrator.amb.extensions import amb_extensions
-from amb_cosim.orchestrator.engine.observer import Observer, RunInfo
-from amb_cosim.orchestrator.engine.recording_size import BYTES_PER_VALUE
+from amb_cosim.orchestrator.amb.runtime.extensions import amb_extensions
+from amb_cosim.orchestrator.engine.config.recording_size import BYTES_PER_VALUE
+from amb_cosim.orchestrator.engine.observe.observer import Observer, RunInfo
 from amb_cosim.orchestrator.engine.run import run_file
 
-STEP = 1e-4                 # [s] 10 kHz
-MARKS = (1.0, 10.0, 60.0)   # [s] simulated times at which memory is read
+STEP = 1e-4  # [s] 10 kHz
+MARKS = (1.0, 10.0, 60.0)  # [s] simulated times at which memory is read
 
 
 def rss_mb() -> tuple[float, float]:
@@ -52,7 +53,7 @@ class MemoryProbe(Observer):
 
     def __init__(self, marks):
         self.marks = sorted(marks)
-        self.seen: dict[float, tuple[float, float, float]] = {}     # mark -> (rss, peak, wall)
+        self.seen: dict[float, tuple[float, float, float]] = {}  # mark -> (rss, peak, wall)
 
     def start(self, run: RunInfo) -> None:
         self._wall0 = time.perf_counter()
@@ -88,8 +89,13 @@ def main() -> int:
         rss0 = rss_mb()
         print(f"sustained load: {a.stop:g} s simulated at {1 / STEP:.0f} Hz, every output logged", file=sys.stderr)
         t0 = time.perf_counter()
-        summary, out = run_file(run_toml(d, a.stop), d / "sustained.mcap", observers=[probe],
-                                extensions=amb_extensions(2, quiet=True), warn=None)
+        summary, out = run_file(
+            run_toml(d, a.stop),
+            d / "sustained.mcap",
+            observers=[probe],
+            extensions=amb_extensions(2, quiet=True),
+            warn=None,
+        )
         wall = time.perf_counter() - t0
         size = out.stat().st_size
         with open(out, "rb") as f:
@@ -101,22 +107,30 @@ def main() -> int:
     samples = steps + 1
     per_sample = sum(len(fields[t]) for t in data)
     est = samples * per_sample * BYTES_PER_VALUE["cdr"]
-    print(f"status {summary['status']}, {steps} steps in {wall:.1f} s wall: {wall / steps * 1e6:.1f} us/step, "
-          f"real-time factor {a.stop / wall:.3f}")
+    print(
+        f"status {summary['status']}, {steps} steps in {wall:.1f} s wall: {wall / steps * 1e6:.1f} us/step, "
+        f"real-time factor {a.stop / wall:.3f}"
+    )
     print(f"{'simulated':>10} {'wall [s]':>9} {'RSS [MB]':>9} {'peak RSS [MB]':>14}")
     print(f"{'before':>10} {'':>9} {rss0[0]:>9.0f} {rss0[1]:>14.0f}")
     for m in marks:
         rss, peak, w = probe.seen[m]
         print(f"{m:>8.0f} s {w:>9.1f} {rss:>9.0f} {peak:>14.0f}")
     r10, r_end = probe.seen[marks[-2] if len(marks) > 1 else marks[0]][1], probe.seen[marks[-1]][1]
-    print(f"peak RSS growth from {marks[-2] if len(marks) > 1 else marks[0]:g} s to {marks[-1]:g} s: {r_end - r10:+.1f} MB")
-    print(f"file {size / 1e6:.1f} MB, estimated {est / 1e6:.1f} MB before the run (ratio {size / est:.2f}), "
-          f"{size / (samples * per_sample):.2f} bytes per logged value")
+    print(
+        f"peak RSS growth from {marks[-2] if len(marks) > 1 else marks[0]:g} s to {marks[-1]:g} s: {r_end - r10:+.1f} MB"
+    )
+    print(
+        f"file {size / 1e6:.1f} MB, estimated {est / 1e6:.1f} MB before the run (ratio {size / est:.2f}), "
+        f"{size / (samples * per_sample):.2f} bytes per logged value"
+    )
     expected = samples * len(data)
     got = sum(data.values())
     ok = got == expected and all(n == samples for n in data.values())
-    print(f"messages: {got} on {len(data)} channels = {samples} samples x {len(data)} channels "
-          f"{'(equal)' if ok else f'MISMATCH: expected {expected}'}; plus {counts.get('/events', 0)} events")
+    print(
+        f"messages: {got} on {len(data)} channels = {samples} samples x {len(data)} channels "
+        f"{'(equal)' if ok else f'MISMATCH: expected {expected}'}; plus {counts.get('/events', 0)} events"
+    )
     return 0 if ok else 1
 
 

@@ -14,6 +14,7 @@ the loop), and checks that all three give the same rows. Usage:
 
     python benchmarks/sweep_speed.py [--points 200]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -40,11 +41,13 @@ def main() -> None:
         tmp = Path(tmp)
         f = tmp / "bench.toml"
         gains = ", ".join(repr(float(g)) for g in np.linspace(0.5, 2.5, a.points))
-        f.write_text(f'run = "{(SHIPPED / "hammer.toml").as_posix()}"\nnative = true\n[parameters]\n'
-                     f'"actuator.linear" = [true]\n"stop_time" = [0.05]\n"controller.gain" = [{gains}]\n'
-                     '[outputs]\npeak = ["rotor.y_*"]\nsaturation_time = ["actuator.sat_*"]\n')
+        f.write_text(
+            f'run = "{(SHIPPED / "hammer.toml").as_posix()}"\nnative = true\n[parameters]\n'
+            f'"actuator.linear" = [true]\n"stop_time" = [0.05]\n"controller.gain" = [{gains}]\n'
+            '[outputs]\npeak = ["rotor.y_*"]\nsaturation_time = ["actuator.sat_*"]\n'
+        )
         sw = read_sweep(f)
-        fmus = system_fmus(sw)                      # built (if needed) outside the timing
+        fmus = system_fmus(sw)  # built (if needed) outside the timing
         t0 = time.perf_counter()
         loop = [run_point(str(sw.run), i, p, sw.peak, sw.saturation_time, fmus, None) for i, p in enumerate(sw.points)]
         walls = {"loop": time.perf_counter() - t0}
@@ -64,8 +67,10 @@ def main() -> None:
     for k, w in walls.items():
         print(f"{k:<16}{w:>10.2f}{a.points / w:>10.1f}{walls['1 worker'] / w:>10.2f}")
     for k, (n, start, pts) in phases.items():
-        print(f"{k}: cluster start and FMU shipping {start:.2f} s, points {pts:.2f} s: "
-              f"{(pts * n / a.points - in_point) * 1e3:.1f} ms of Dask overhead per point and worker")
+        print(
+            f"{k}: cluster start and FMU shipping {start:.2f} s, points {pts:.2f} s: "
+            f"{(pts * n / a.points - in_point) * 1e3:.1f} ms of Dask overhead per point and worker"
+        )
     ref = tables["loop"]
     for k, t in tables.items():
         same = all(all(t[i].get(c) == ref[i].get(c) for c in FIGURES) for i in ref)

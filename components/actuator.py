@@ -56,6 +56,7 @@ closed-form solution, and the instant of leaving voltage saturation is solved fo
 form, so the result does not depend on the step size except through the held inputs and the
 motion voltage (evaluated at the start of the step).
 """
+
 from __future__ import annotations
 
 import math
@@ -65,31 +66,67 @@ import numpy as np
 
 
 @dataclass(frozen=True)
+class Parameter:
+    """How one :class:`ActuatorParams` constant is exposed as a parameter of the actuator FMU."""
+
+    name: str  # the FMU parameter's name
+    unit: str  # SI
+    description: str
+    tunable: bool = False  # may change during a run
+
+
+#: ActuatorParams field -> its FMU parameter, in the FMU's order: read by the actuator slave (which
+#: registers them; the native build's model header comes from that slave's modelDescription) and by
+#: the AMB layer (the levitated start and analyze read an instance's constants back by these names)
+PARAMETERS = {
+    "i_bias": Parameter("i_bias", "A", "bias current"),
+    "i_max": Parameter("i_max", "A", "coil current limit", True),
+    "V_max": Parameter("V_max", "V", "amplifier voltage limit", True),
+    "k_cf": Parameter("k_cf", "V/A", "current feedback coefficient", True),
+    "L": Parameter("L_dyn", "H", "dynamic coil inductance"),
+    "r": Parameter("r", "Ohm", "coil circuit resistance (nonlinear model)"),
+    "h_f0": Parameter("h_f0", "N/A", "current stiffness of the linear model (Eq 2-3)"),
+    "c0": Parameter("c0", "N/m", "position stiffness of the linear model (Eq 2-3)"),
+    "h_f00": Parameter("h_f00", "N/A", "zero-load current stiffness of the magnets (nonlinear model)"),
+    "c00": Parameter("c00", "N/m", "zero-load position stiffness of the magnets (nonlinear model)"),
+    "F_static": Parameter("F_static", "N", "static force of one magnet at i_max, nominal gap (nonlinear model)"),
+    "eddy_lag_deg": Parameter("eddy_lag_deg", "deg", "current-to-force phase lag at eddy_lag_frequency (0 = off)"),
+    "eddy_lag_frequency": Parameter("eddy_lag_frequency", "Hz", "frequency of the eddy-current lag"),
+    "xy_coupling": Parameter("xy_coupling", "", "force cross-coupling x <-> y of one end (0 = off)"),
+    "air_gap": Parameter("air_gap", "m", "mechanical air gap: radial stop at the stator poles (0 = none)"),
+    "stator_stiffness": Parameter(
+        "stator_stiffness", "N/m", "contact stiffness of the stator poles (0 = contact flagged, not simulated)"
+    ),
+    "stator_damping": Parameter("stator_damping", "N.s/m", "contact damping of the stator poles"),
+}
+
+
+@dataclass(frozen=True)
 class ActuatorParams:
     """Amplifier and magnet constants (SI). No defaults: every number comes from a machine's
     actuator.toml (the two unidealities are off unless given)."""
 
-    i_bias: float            # [A]
-    i_max: float             # [A]
-    V_max: float             # [V]
-    k_cf: float              # [V/A]
-    L: float                 # [H]   dynamic inductance L_dyn0
-    r: float                 # [ohm]
-    h_f0: float              # [N/A] linear model current stiffness
-    c0: float                # [N/m] linear model position stiffness
-    h_f00: float             # [N/A] zero-load current stiffness of the real magnets
-    c00: float               # [N/m] zero-load position stiffness of the real magnets
-    F_static: float          # [N]   one magnet at i_max, nominal gap
+    i_bias: float  # [A]
+    i_max: float  # [A]
+    V_max: float  # [V]
+    k_cf: float  # [V/A]
+    L: float  # [H]   dynamic inductance L_dyn0
+    r: float  # [ohm]
+    h_f0: float  # [N/A] linear model current stiffness
+    c0: float  # [N/m] linear model position stiffness
+    h_f00: float  # [N/A] zero-load current stiffness of the real magnets
+    c00: float  # [N/m] zero-load position stiffness of the real magnets
+    F_static: float  # [N]   one magnet at i_max, nominal gap
     saturation_order: float  # [-]   sharpness n of the flux-saturation knee
     variable_inductance: bool
-    i_fmax: float            # [A]   loaded-magnet current at F_max (Eq 4)
-    eddy_lag_deg: float = 0.0          # [deg] current-to-force phase lag at eddy_lag_frequency (0 = off)
-    eddy_lag_frequency: float = 0.0    # [Hz]  where that lag is reached (needed when the lag is on)
-    xy_coupling: float = 0.0           # [-]  force cross-coupling between the x and y axes of one end (0 = off)
-    force_factor: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)   # [-] per axis 1x, 2x, 1y, 2y
-    air_gap: float = 0.0               # [m]   mechanical air gap: the stator poles (0 = no stator stop)
-    stator_stiffness: float = 0.0      # [N/m] contact stiffness of the poles (0 = contact flagged, not simulated)
-    stator_damping: float = 0.0        # [N s/m] contact damping (while the rotor moves into the poles)
+    i_fmax: float  # [A]   loaded-magnet current at F_max (Eq 4)
+    eddy_lag_deg: float = 0.0  # [deg] current-to-force phase lag at eddy_lag_frequency (0 = off)
+    eddy_lag_frequency: float = 0.0  # [Hz]  where that lag is reached (needed when the lag is on)
+    xy_coupling: float = 0.0  # [-]  force cross-coupling between the x and y axes of one end (0 = off)
+    force_factor: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)  # [-] per axis 1x, 2x, 1y, 2y
+    air_gap: float = 0.0  # [m]   mechanical air gap: the stator poles (0 = no stator stop)
+    stator_stiffness: float = 0.0  # [N/m] contact stiffness of the poles (0 = contact flagged, not simulated)
+    stator_damping: float = 0.0  # [N s/m] contact damping (while the rotor moves into the poles)
 
     def input_gain(self) -> np.ndarray:
         """K_act (4x4): X diag(force_factor), the static part of Lantto's K_in the actuator
@@ -106,28 +143,58 @@ class ActuatorParams:
         return math.tan(math.radians(self.eddy_lag_deg)) / (2 * math.pi * self.eddy_lag_frequency)
 
     @classmethod
-    def from_dict(cls, d: dict) -> "ActuatorParams":
+    def from_dict(cls, d: dict) -> ActuatorParams:
         """From a ``models/<machine>/actuator.toml`` dict."""
         s, lin, nl = d["supply"], d["linear"], d["nonlinear"]
-        return cls(i_bias=s["i_bias"], i_max=s["i_max"], V_max=s["V_max"], k_cf=s["k_cf"],
-                   L=s["L_dyn0"], r=s["r"], h_f0=lin["h_f0"], c0=lin["c0"],
-                   h_f00=nl["h_f00"], c00=nl["c00"], F_static=nl["F_static"],
-                   saturation_order=nl["saturation_order"], variable_inductance=nl["variable_inductance"],
-                   i_fmax=nl["i_fmax"], eddy_lag_deg=nl.get("eddy_lag_deg", 0.0),
-                   eddy_lag_frequency=nl.get("eddy_lag_frequency", 0.0), xy_coupling=nl.get("xy_coupling", 0.0),
-                   air_gap=nl.get("gap", 0.0), stator_stiffness=d.get("stator", {}).get("stiffness", 0.0),
-                   stator_damping=d.get("stator", {}).get("damping", 0.0))
+        return cls(
+            i_bias=s["i_bias"],
+            i_max=s["i_max"],
+            V_max=s["V_max"],
+            k_cf=s["k_cf"],
+            L=s["L_dyn0"],
+            r=s["r"],
+            h_f0=lin["h_f0"],
+            c0=lin["c0"],
+            h_f00=nl["h_f00"],
+            c00=nl["c00"],
+            F_static=nl["F_static"],
+            saturation_order=nl["saturation_order"],
+            variable_inductance=nl["variable_inductance"],
+            i_fmax=nl["i_fmax"],
+            eddy_lag_deg=nl.get("eddy_lag_deg", 0.0),
+            eddy_lag_frequency=nl.get("eddy_lag_frequency", 0.0),
+            xy_coupling=nl.get("xy_coupling", 0.0),
+            air_gap=nl.get("gap", 0.0),
+            stator_stiffness=d.get("stator", {}).get("stiffness", 0.0),
+            stator_damping=d.get("stator", {}).get("damping", 0.0),
+        )
 
 
 def check(p: ActuatorParams) -> None:
     """Refuse constants no actuator can have (ValueError naming the parameter and the value)."""
-    positive = {"i_max": p.i_max, "V_max": p.V_max, "k_cf": p.k_cf, "L_dyn": p.L, "h_f0": p.h_f0, "h_f00": p.h_f00,
-                "c00": p.c00, "F_static": p.F_static, "saturation_order": p.saturation_order}
+    positive = {
+        "i_max": p.i_max,
+        "V_max": p.V_max,
+        "k_cf": p.k_cf,
+        "L_dyn": p.L,
+        "h_f0": p.h_f0,
+        "h_f00": p.h_f00,
+        "c00": p.c00,
+        "F_static": p.F_static,
+        "saturation_order": p.saturation_order,
+    }
     for name, v in positive.items():
         if not (math.isfinite(v) and v > 0):
             raise ValueError(f"actuator: {name} must be a positive finite number, got {v!r}")
-    for name, v in {"r": p.r, "c0": p.c0, "eddy_lag_deg": p.eddy_lag_deg, "xy_coupling": abs(p.xy_coupling),
-                    "air_gap": p.air_gap, "stator_stiffness": p.stator_stiffness, "stator_damping": p.stator_damping}.items():
+    for name, v in {
+        "r": p.r,
+        "c0": p.c0,
+        "eddy_lag_deg": p.eddy_lag_deg,
+        "xy_coupling": abs(p.xy_coupling),
+        "air_gap": p.air_gap,
+        "stator_stiffness": p.stator_stiffness,
+        "stator_damping": p.stator_damping,
+    }.items():
         if not (math.isfinite(v) and v >= 0):
             raise ValueError(f"actuator: {name} must be a finite number >= 0, got {v!r}")
     if len(p.force_factor) != 4 or not all(math.isfinite(f) and f > 0 for f in p.force_factor):
@@ -148,7 +215,7 @@ def nonlinear_constants(p: ActuatorParams) -> tuple[float, float, float]:
     k_m = h_f s0^2 / (4 i_bias). x_s solves k_m x_e(i_max/s0)^2 = F_static.
     """
     s0 = p.h_f00 * p.i_bias / p.c00
-    k_m = p.h_f00 * s0 ** 2 / (4.0 * p.i_bias)
+    k_m = p.h_f00 * s0**2 / (4.0 * p.i_bias)
     x = p.i_max / s0
     xe = math.sqrt(p.F_static / k_m)
     if xe >= x:
@@ -170,20 +237,20 @@ class Actuator:
         self.p = params
         self.linear = linear
         self.s0, self.k_m, self.x_s = nonlinear_constants(params)
-        self.i_c = np.zeros(4)                       # linear model state [A]
-        self.i_f = np.zeros(4)                       # linear model: force-producing (lagged) current [A]
-        self.i_coil = [params.i_bias] * 8            # nonlinear state [A]
-        self.V_coil = [0.0] * 8                      # last coil voltages [V]
-        self.sat = [0.0] * 4                         # 1 where an axis hit a voltage/current limit in the last step
-        self._dfdi_at = None                         # (pos, dF/di per coil) of the last force() call
-        self._L_step = [params.L] * 8                # inductance each coil used in the last step [H]
-        self.i_force = list(self.i_coil)             # force-producing currents (eddy-current lag) [A]
-        self.stator_flags = [0.0, 0.0]               # 1 while an end is at or beyond the air gap
+        self.i_c = np.zeros(4)  # linear model state [A]
+        self.i_f = np.zeros(4)  # linear model: force-producing (lagged) current [A]
+        self.i_coil = [params.i_bias] * 8  # nonlinear state [A]
+        self.V_coil = [0.0] * 8  # last coil voltages [V]
+        self.sat = [0.0] * 4  # 1 where an axis hit a voltage/current limit in the last step
+        self._dfdi_at = None  # (pos, dF/di per coil) of the last force() call
+        self._L_step = [params.L] * 8  # inductance each coil used in the last step [H]
+        self.i_force = list(self.i_coil)  # force-producing currents (eddy-current lag) [A]
+        self.stator_flags = [0.0, 0.0]  # 1 while an end is at or beyond the air gap
 
     # ---- force law ------------------------------------------------------------------
     def coil_force(self, i: float, gap: float) -> tuple[float, float]:
         """Force of one magnet [N] at coil current ``i`` [A] and air gap ``gap`` [m], and dF/di [N/A]."""
-        if gap <= 0.0:                   # the limit gap -> 0+: the flux saturated, F = k_m x_s^2, dF/di = 0
+        if gap <= 0.0:  # the limit gap -> 0+: the flux saturated, F = k_m x_s^2, dF/di = 0
             return (self.k_m * self.x_s * self.x_s if i > 0.0 else 0.0), 0.0
         n = self.p.saturation_order
         x = i / gap
@@ -203,7 +270,7 @@ class Actuator:
     def force_bandwidth(self) -> float:
         """Eq 4: w_fmax = 2 / t0, t0 = (1/V_max) int_0^i_fmax L_dyn(i) di, returned in Hz."""
         p = self.p
-        if p.variable_inductance:                  # int L0 dx_e/dx di = L0 s0 x_e(i_fmax/s0)
+        if p.variable_inductance:  # int L0 dx_e/dx di = L0 s0 x_e(i_fmax/s0)
             x = p.i_fmax / self.s0
             flux = p.L * self.s0 * x / (1.0 + (x / self.x_s) ** p.saturation_order) ** (1.0 / p.saturation_order)
         else:
@@ -218,7 +285,7 @@ class Actuator:
         F = [up[k][0] - dn[k][0] for k in range(4)]
         dfdi = [u[1] for u in up] + [d[1] for d in dn]
         f = self.p.force_factor
-        if f != (1.0, 1.0, 1.0, 1.0):                 # k_m per axis: both magnets of the axis
+        if f != (1.0, 1.0, 1.0, 1.0):  # k_m per axis: both magnets of the axis
             F = [F[k] * f[k] for k in range(4)]
             dfdi = [dfdi[c] * f[c & 3] for c in range(8)]
         return F, dfdi
@@ -235,8 +302,9 @@ class Actuator:
         p = self.p
         if p.xy_coupling == 0.0 and p.force_factor == (1.0, 1.0, 1.0, 1.0):
             return p.c0 * np.asarray(pos, float) + p.h_f0 * np.asarray(i, float)
-        return p.c0 * np.asarray(pos, float) + p.h_f0 * np.array(self._couple(
-            [float(x) * f for x, f in zip(i, p.force_factor)]))
+        return p.c0 * np.asarray(pos, float) + p.h_f0 * np.array(
+            self._couple([float(x) * f for x, f in zip(i, p.force_factor)])
+        )
 
     def stator_contact(self, pos, vel) -> tuple[list[float], list[float]]:
         """(contact force of the stator poles per axis [N], contact flag per end): where the radial
@@ -246,7 +314,7 @@ class Actuator:
         F, flags = [0.0] * 4, [0.0, 0.0]
         if p.air_gap <= 0.0:
             return F, flags
-        for e in (0, 1):                          # end 1: axes 1x, 1y; end 2: 2x, 2y
+        for e in (0, 1):  # end 1: axes 1x, 1y; end 2: 2x, 2y
             x, y = float(pos[e]), float(pos[e + 2])
             r = math.hypot(x, y)
             if r >= p.air_gap:
@@ -267,7 +335,7 @@ class Actuator:
             Fm, dfdi = self._forces(self.i_force if self.p.eddy_lag_deg else self.i_coil, pos)
             if self.p.eddy_lag_deg:
                 dfdi = self._forces(self.i_coil, pos)[1]
-            self._dfdi_at = (pos, dfdi)            # reused by step() for the same state and position
+            self._dfdi_at = (pos, dfdi)  # reused by step() for the same state and position
             F = np.array(self._couple(Fm))
         if self.p.air_gap > 0.0:
             Fs, self.stator_flags = self.stator_contact(pos, vel if vel is not None else [0.0] * 4)
@@ -320,7 +388,7 @@ class Actuator:
             i_ref = np.asarray(i_ref, float)
             i_c0 = self.i_c
             self.i_c = i_ref + (i_c0 - i_ref) * a
-            if p.eddy_lag_deg:                       # the lag as in the nonlinear model below
+            if p.eddy_lag_deg:  # the lag as in the nonlinear model below
                 tau = p.lag_tau()
                 ea = math.exp(-h / tau)
                 eb = tau / h * (1.0 - ea)
@@ -344,7 +412,7 @@ class Actuator:
                 # saturated: L di/dt = Vs - e - r i  ->  i_inf + (i0 - i_inf) exp(-r t/L)
                 Vs = Vm if V0 > 0.0 else -Vm
                 i_inf = (Vs - e) / r
-                ratio = (rc - Vs / k_cf - i_inf) / (i0 - i_inf)   # where |k_cf (ref - i)| = V_max
+                ratio = (rc - Vs / k_cf - i_inf) / (i0 - i_inf)  # where |k_cf (ref - i)| = V_max
                 t_sat = min(-(L / r) * math.log(ratio), h) if 0.0 < ratio < 1.0 else h
                 i_mid = i_inf + (i0 - i_inf) * math.exp(-t_sat * r / L)
             # linear regime: L di/dt = k_cf ref - e - (k_cf + r) i  ->  exact exponential
@@ -366,7 +434,7 @@ class Actuator:
         for c in range(8):
             k = c & 3
             i0 = self.i_coil[c]
-            e = dfdi[c] * (vel[k] if c < 4 else -vel[k])   # motion voltage [V]
+            e = dfdi[c] * (vel[k] if c < 4 else -vel[k])  # motion voltage [V]
             rc = ref[c]
             if variable:
                 # inductance at an estimate of the step's mid-current: half an explicit step,
@@ -386,15 +454,18 @@ class Actuator:
             tau = p.lag_tau()
             a = math.exp(-h / tau)
             b = tau / h * (1.0 - a)
-            self.i_force = [i1 + (f - i0) * a + (i0 - i1) * b
-                            for f, i0, i1 in zip(self.i_force, self.i_coil, i_new)]
+            self.i_force = [i1 + (f - i0) * a + (i0 - i1) * b for f, i0, i1 in zip(self.i_force, self.i_coil, i_new)]
         self.i_coil, self.V_coil = i_new, V_new
         self.sat = [1.0 if (hit[k] or hit[k + 4]) else 0.0 for k in range(4)]
 
-    def linearization(self, i_ref: float = 0.0, pos: float = 0.0, di: float = 1e-4, dp: float = 1e-8) -> tuple[float, float]:
+    def linearization(
+        self, i_ref: float = 0.0, pos: float = 0.0, di: float = 1e-4, dp: float = 1e-8
+    ) -> tuple[float, float]:
         """(h_f [N/A], c [N/m]) of the 1x axis at a static reference and position, by differences."""
+
         def F(i, x):
             return self.static_force(np.array([i, 0.0, 0.0, 0.0]), np.array([x, 0.0, 0.0, 0.0]))[0]
+
         h_f = (F(i_ref + di, pos) - F(i_ref - di, pos)) / (2 * di)
         c = (F(i_ref, pos + dp) - F(i_ref, pos - dp)) / (2 * dp)
         return h_f, c

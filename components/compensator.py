@@ -11,6 +11,7 @@ Channel order 1x, 2x, 1y, 2y. At every sample (period Ts) with phase gamma (the 
 With the loop closed, y_S follows y_S(n+1) = (I - k_unb S(j Omega)) y_S(n), S the output
 sensitivity (Eq 41-43): stable when all eigenvalues of I - k_unb (I + L)^-1 are in the unit circle.
 """
+
 from __future__ import annotations
 
 import math
@@ -24,17 +25,21 @@ from scipy.signal import cont2discrete
 class CompensatorParams:
     """Settings of a machine's compensator.toml (no defaults here)."""
 
-    f_filter: float                  # [Hz]  low-pass of the synchronous detection (Eq 38)
-    zeta_filter: float               # [-]
-    interval: float                  # [s]   update interval
-    start_speed: float               # [Hz]  compensation runs above this speed
-    bands: tuple                     # ((from [Hz], |k_unb|, arg k_unb [deg]), ...) by speed band
+    f_filter: float  # [Hz]  low-pass of the synchronous detection (Eq 38)
+    zeta_filter: float  # [-]
+    interval: float  # [s]   update interval
+    start_speed: float  # [Hz]  compensation runs above this speed
+    bands: tuple  # ((from [Hz], |k_unb|, arg k_unb [deg]), ...) by speed band
 
     @classmethod
-    def from_dict(cls, d: dict) -> "CompensatorParams":
-        return cls(f_filter=d["filter"]["f"], zeta_filter=d["filter"]["zeta"], interval=d["update"]["interval"],
-                   start_speed=d["update"]["start_speed"],
-                   bands=tuple((b["from"], b["k_abs"], b["k_deg"]) for b in sorted(d["bands"], key=lambda b: b["from"])))
+    def from_dict(cls, d: dict) -> CompensatorParams:
+        return cls(
+            f_filter=d["filter"]["f"],
+            zeta_filter=d["filter"]["zeta"],
+            interval=d["update"]["interval"],
+            start_speed=d["update"]["start_speed"],
+            bands=tuple((b["from"], b["k_abs"], b["k_deg"]) for b in sorted(d["bands"], key=lambda b: b["from"])),
+        )
 
     def k_unb(self, speed_hz: float) -> complex:
         """Scheduled feedback coefficient at a speed [Hz] (0 below the first band)."""
@@ -48,8 +53,8 @@ class CompensatorParams:
 @dataclass
 class UnbalanceCompensator:
     params: CompensatorParams
-    Ts: float                                          # [s] sample period
-    u_S: np.ndarray = field(default_factory=lambda: np.zeros(4, complex))   # compensation [m]
+    Ts: float  # [s] sample period
+    u_S: np.ndarray = field(default_factory=lambda: np.zeros(4, complex))  # compensation [m]
     enabled: bool = True
     frozen: bool = False
 
@@ -60,12 +65,12 @@ class UnbalanceCompensator:
         C = np.array([[1.0, 0.0]])
         Ad, Bd, Cd, Dd, _ = cont2discrete((A, B, C, np.zeros((1, 1))), self.Ts, method="zoh")
         self.Ad, self.Bd, self.Cd, self.Dd = Ad, Bd[:, 0], Cd[0], float(Dd[0, 0])
-        self.xf = np.zeros((2, 8))                      # filter states for Re and Im of 4 channels
+        self.xf = np.zeros((2, 8))  # filter states for Re and Im of 4 channels
         self.n_update = max(int(round(self.params.interval / self.Ts)), 1)
         self.k = 0
         self.y_S = np.zeros(4, complex)
         self.updates = 0
-        self.speed = 0.0                                # [Hz] measured from the phase rate
+        self.speed = 0.0  # [Hz] measured from the phase rate
         self._beta_prev = None
 
     def output(self, y: np.ndarray, gamma: float) -> np.ndarray:
@@ -76,19 +81,24 @@ class UnbalanceCompensator:
         """One sample: demodulate, filter, and every interval adapt u_S."""
         yc = self.output(y, gamma)
         c, s = math.cos(gamma), math.sin(gamma)
-        z = np.concatenate([yc * c, -yc * s])           # yc e^{-j gamma}: real, imaginary
+        z = np.concatenate([yc * c, -yc * s])  # yc e^{-j gamma}: real, imaginary
         yf = self.Cd @ self.xf + self.Dd * z
         self.xf = self.Ad @ self.xf + np.outer(self.Bd, z)
         self.y_S = 2.0 * (yf[:4] + 1j * yf[4:])
         self.k += 1
-        if self.k % self.n_update == 0 and self.enabled and not self.frozen and abs(speed_hz) >= self.params.start_speed:
+        if (
+            self.k % self.n_update == 0
+            and self.enabled
+            and not self.frozen
+            and abs(speed_hz) >= self.params.start_speed
+        ):
             self.u_S = self.u_S - self.params.k_unb(speed_hz) * self.y_S
             self.updates += 1
 
     def step(self, h: float, y: np.ndarray, beta: float) -> None:
         """Advance ``h`` [s] (whole samples) with y [m] held and the phase from beta [rad].
 
-        The speed is measured from the rate of beta between calls (like the seed's pulse-timing
+        The speed is measured from the rate of beta between calls (like Lantto's (1999) pulse-timing
         sine-cosine generator), and the phase advances at that speed within the step.
         """
         n = round(h / self.Ts)

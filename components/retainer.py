@@ -11,6 +11,7 @@ bearing-force channels 1x, 2x, 1y, 2y [N]:
 With k_c = 0 the model is off (no force); contact is still reported. A clearance of 0 means
 no retainer: no contact, no force.
 """
+
 from __future__ import annotations
 
 import math
@@ -19,12 +20,12 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class RetainerBearings:
-    clearance: float              # [m]     0 = no retainer
-    radius: float                 # [m]     rotor radius at the retainer (for the surface speed)
-    stiffness: float = 0.0        # [N/m]   0 = contact not simulated, only reported
-    damping: float = 0.0          # [N s/m] on the approaching normal velocity
-    friction: float = 0.1         # [-]     Coulomb coefficient
-    v0: float = 1e-3              # [m/s]   regularization of the friction sign
+    clearance: float  # [m]     0 = no retainer
+    radius: float  # [m]     rotor radius at the retainer (for the surface speed)
+    stiffness: float = 0.0  # [N/m]   0 = contact not simulated, only reported
+    damping: float = 0.0  # [N s/m] on the approaching normal velocity
+    friction: float = 0.1  # [-]     Coulomb coefficient
+    v0: float = 1e-3  # [m/s]   regularization of the friction sign
 
     def contact(self, p, v, omega: float) -> tuple[list[float], list[float]]:
         """(force per channel 1x, 2x, 1y, 2y [N], contact flag per end [1, 2])."""

@@ -16,6 +16,7 @@ The linear part is discretized exactly (zero-order hold of the forces over a ste
 exponential); the unbalance excitation is integrated exactly too, by augmenting the state with
 (cos beta, sin beta), which rotate at Omega. A change of Omega re-discretizes (cached).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -30,18 +31,18 @@ from .retainer import RetainerBearings
 class RotorModel:
     """Modal matrices of a free-free rotor (one plane; both planes are equal)."""
 
-    M: np.ndarray            # (n,)  modal masses
-    K: np.ndarray            # (n,)  modal stiffnesses
-    D: np.ndarray            # (n,)  modal damping, also the rotating damping of Eq 8
-    G: np.ndarray            # (n,n) gyroscopic matrix
-    B_b: np.ndarray          # (n,2) bearing forces -> generalized forces
-    B_bal: np.ndarray        # (n,m) balancing-plane forces -> generalized forces
-    C_S: np.ndarray          # (2,n) generalized coordinates -> sensor displacements
+    M: np.ndarray  # (n,)  modal masses
+    K: np.ndarray  # (n,)  modal stiffnesses
+    D: np.ndarray  # (n,)  modal damping, also the rotating damping of Eq 8
+    G: np.ndarray  # (n,n) gyroscopic matrix
+    B_b: np.ndarray  # (n,2) bearing forces -> generalized forces
+    B_bal: np.ndarray  # (n,m) balancing-plane forces -> generalized forces
+    C_S: np.ndarray  # (2,n) generalized coordinates -> sensor displacements
     gravity_modal_mass: np.ndarray  # (n,) generalized gravity load per unit acceleration [kg]
     name: str = ""
 
     @classmethod
-    def from_dict(cls, d: dict) -> "RotorModel":
+    def from_dict(cls, d: dict) -> RotorModel:
         """Build from the dict of a ``models/<machine>/rotor.toml`` file, checking shapes."""
         arr = {}
         for k in ("M", "K", "D", "G", "B_b", "B_bal", "C_S", "gravity_modal_mass"):
@@ -95,11 +96,11 @@ class RotorModel:
         Cp = np.zeros((4, 4 * n))
         Cv = np.zeros((4, 4 * n))
         Cy[0:2, 0:n] = self.C_S
-        Cy[2:4, n:2 * n] = self.C_S
+        Cy[2:4, n : 2 * n] = self.C_S
         Cp[0:2, 0:n] = self.B_b.T
-        Cp[2:4, n:2 * n] = self.B_b.T
-        Cv[0:2, 2 * n:3 * n] = self.B_b.T
-        Cv[2:4, 3 * n:4 * n] = self.B_b.T
+        Cp[2:4, n : 2 * n] = self.B_b.T
+        Cv[0:2, 2 * n : 3 * n] = self.B_b.T
+        Cv[2:4, 3 * n : 4 * n] = self.B_b.T
         return {"y": Cy, "p": Cp, "v": Cv}
 
     def free_free_frequencies(self, omega: float = 0.0) -> np.ndarray:
@@ -145,7 +146,7 @@ class RotorModel:
             sol = np.linalg.solve(A, b)
         else:
             sol = np.linalg.lstsq(A, b, rcond=None)[0]
-        return sol[:2 * n], sol[2 * n:]
+        return sol[: 2 * n], sol[2 * n :]
 
 
 @dataclass
@@ -153,14 +154,14 @@ class Rotor:
     """Stepping rotor: state, exact discretization, outputs. SI units, order 1x, 2x, 1y, 2y."""
 
     model: RotorModel
-    gravity: tuple[float, float] = (0.0, -9.81)       # [m/s^2] along (x, y)
-    unbalance: np.ndarray | None = None               # (m,) complex [kg m] per balancing plane
-    omega: float = 0.0                                # [rad/s]
-    beta: float = 0.0                                 # [rad]
-    x: np.ndarray = field(default=None)               # [q_X, q_Y, q'_X, q'_Y]
-    retainer: RetainerBearings | None = None          # touchdown bearings at the magnet locations
-    omega_resolution: float = 0.0                     # [rad/s] speed grid of the discretization (0 = exact)
-    sensor_gain: tuple = (1.0, 1.0, 1.0, 1.0)         # [-] sensitivity factor per sensor (Lantto's K_out)
+    gravity: tuple[float, float] = (0.0, -9.81)  # [m/s^2] along (x, y)
+    unbalance: np.ndarray | None = None  # (m,) complex [kg m] per balancing plane
+    omega: float = 0.0  # [rad/s]
+    beta: float = 0.0  # [rad]
+    x: np.ndarray = field(default=None)  # [q_X, q_Y, q'_X, q'_Y]
+    retainer: RetainerBearings | None = None  # touchdown bearings at the magnet locations
+    omega_resolution: float = 0.0  # [rad/s] speed grid of the discretization (0 = exact)
+    sensor_gain: tuple = (1.0, 1.0, 1.0, 1.0)  # [-] sensitivity factor per sensor (Lantto's K_out)
     _cache: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self):
@@ -190,21 +191,21 @@ class Rotor:
         UX, UY = U.real, U.imag
         Minv = 1.0 / m.M
         w2 = omega * omega
-        Aa[2 * n:3 * n, N] = w2 * Minv * UX
-        Aa[2 * n:3 * n, N + 1] = -w2 * Minv * UY
-        Aa[3 * n:4 * n, N] = w2 * Minv * UY
-        Aa[3 * n:4 * n, N + 1] = w2 * Minv * UX
+        Aa[2 * n : 3 * n, N] = w2 * Minv * UX
+        Aa[2 * n : 3 * n, N + 1] = -w2 * Minv * UY
+        Aa[3 * n : 4 * n, N] = w2 * Minv * UY
+        Aa[3 * n : 4 * n, N + 1] = w2 * Minv * UX
         Aa[N, N + 1] = -omega
         Aa[N + 1, N] = omega
         Ba = np.zeros((N + 2, 5))
         Ba[:N, :4] = B
-        Ba[2 * n:3 * n, 4] = Minv * m.gravity_modal_mass * self.gravity[0]
-        Ba[3 * n:4 * n, 4] = Minv * m.gravity_modal_mass * self.gravity[1]
+        Ba[2 * n : 3 * n, 4] = Minv * m.gravity_modal_mass * self.gravity[0]
+        Ba[3 * n : 4 * n, 4] = Minv * m.gravity_modal_mass * self.gravity[1]
         Z = np.zeros((N + 7, N + 7))
-        Z[:N + 2, :N + 2] = Aa * h
-        Z[:N + 2, N + 2:] = Ba * h
+        Z[: N + 2, : N + 2] = Aa * h
+        Z[: N + 2, N + 2 :] = Ba * h
         E = expm(Z)
-        return E[:N + 2, :N + 2].copy(), E[:N + 2, N + 2:].copy()
+        return E[: N + 2, : N + 2].copy(), E[: N + 2, N + 2 :].copy()
 
     def _matrices(self, h: float):
         """Discretization at the current speed; on a speed grid of ``omega_resolution`` if set.

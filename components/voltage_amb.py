@@ -24,6 +24,7 @@ read as omega_x J_x/J_y). ``alpha`` is the motor's unbalanced-attraction coeffic
 The integral-type servo (Eq 19-20) appends v' = r - y: the 16-state system a state feedback
 u = F x + G v (Eq 21, 25) is designed for.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -31,30 +32,40 @@ from dataclasses import dataclass
 import numpy as np
 
 MAGNETS = ("l1", "l2", "l3", "l4", "r1", "r2", "r3", "r4")
-AXES = ("l1", "r1", "l3", "r3")      # the coil-voltage inputs and gap outputs, in this order
-PARTNER = {"l1": "l2", "r1": "r2", "l3": "l4", "r3": "r4"}     # the opposed magnet of each axis
+AXES = ("l1", "r1", "l3", "r3")  # the coil-voltage inputs and gap outputs, in this order
+PARTNER = {"l1": "l2", "r1": "r2", "l3": "l4", "r3": "r4"}  # the opposed magnet of each axis
 
 
 @dataclass(frozen=True)
 class VoltageAmbModel:
-    W: float          # [m] nominal air gap
-    R: float          # [Ohm] coil resistance
-    L: float          # [H] coil inductance
-    k: float          # [N m^2/A^2] force constant, f = k (i/g)^2
-    J_x: float        # [kg m^2] polar moment of inertia
-    J_y: float        # [kg m^2] transverse moment of inertia
-    l: float          # [m] bearing lever arm from the centre (the paper's "length l")
-    M: float          # [kg] rotor mass
-    F: dict           # magnet -> bias force [N]
-    I: dict           # magnet -> bias current [A]
-    alpha: float = 0.0    # [N/m] unbalanced magnetic attraction of the motor (Eq 7)
+    W: float  # [m] nominal air gap
+    R: float  # [Ohm] coil resistance
+    L: float  # [H] coil inductance
+    k: float  # [N m^2/A^2] force constant, f = k (i/g)^2
+    J_x: float  # [kg m^2] polar moment of inertia
+    J_y: float  # [kg m^2] transverse moment of inertia
+    l: float  # [m] bearing lever arm from the centre (the paper's "length l")
+    M: float  # [kg] rotor mass
+    F: dict  # magnet -> bias force [N]
+    I: dict  # magnet -> bias current [A]
+    alpha: float = 0.0  # [N/m] unbalanced magnetic attraction of the motor (Eq 7)
 
     @classmethod
-    def from_dict(cls, d: dict) -> "VoltageAmbModel":
+    def from_dict(cls, d: dict) -> VoltageAmbModel:
         b = d["bias"]
-        return cls(W=d["W"], R=d["R"], L=d["L"], k=d["k"], J_x=d["J_x"], J_y=d["J_y"], l=d["l"], M=d["M"],
-                   F={m: b["force"][m] for m in MAGNETS}, I={m: b["current"][m] for m in MAGNETS},
-                   alpha=d.get("alpha", 0.0))
+        return cls(
+            W=d["W"],
+            R=d["R"],
+            L=d["L"],
+            k=d["k"],
+            J_x=d["J_x"],
+            J_y=d["J_y"],
+            l=d["l"],
+            M=d["M"],
+            F={m: b["force"][m] for m in MAGNETS},
+            I={m: b["current"][m] for m in MAGNETS},
+            alpha=d.get("alpha", 0.0),
+        )
 
     def bias_force_from_law(self) -> dict:
         """k (I/W)^2 per magnet [N]: the force law at the bias point (compare with ``F``)."""
@@ -72,9 +83,19 @@ class VoltageAmbModel:
         W, l, F, I, Jy = self.W, self.l, self.F, self.I, self.J_y
         A1 = np.diag([self.alpha / W, self.alpha / W, 0.0, 0.0])
         B1 = np.array([[0, 0, 1 / M, 1 / M], [-1 / M, -1 / M, 0, 0], [l / Jy, -l / Jy, 0, 0], [0, 0, l / Jy, -l / Jy]])
-        s = {a: F[a] + F[PARTNER[a]] for a in AXES}                      # pair sums F_1 + F_2, F_3 + F_4
-        C2 = 2 / W * np.array([[0, -s["l1"], l * s["l1"], 0], [0, -s["r1"], -l * s["r1"], 0],
-                               [s["l3"], 0, 0, l * s["l3"]], [s["r3"], 0, 0, -l * s["r3"]]])
+        s = {a: F[a] + F[PARTNER[a]] for a in AXES}  # pair sums F_1 + F_2, F_3 + F_4
+        C2 = (
+            2
+            / W
+            * np.array(
+                [
+                    [0, -s["l1"], l * s["l1"], 0],
+                    [0, -s["r1"], -l * s["r1"], 0],
+                    [s["l3"], 0, 0, l * s["l3"]],
+                    [s["r3"], 0, 0, -l * s["r3"]],
+                ]
+            )
+        )
         C3 = 2 * np.diag([F[a] / I[a] + F[PARTNER[a]] / I[PARTNER[a]] for a in AXES])
         g = omega * self.J_x / Jy
         A2 = np.array([[0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, -g], [0, 0, g, 0]], float)
@@ -98,8 +119,12 @@ class VoltageAmbModel:
 def polytope(model: VoltageAmbModel, uncertainty: dict) -> list[tuple[np.ndarray, np.ndarray]]:
     """The 2^3 servo vertices (Eq 29-30) over ``uncertainty`` = {"speed_rpm": [lo, hi], "R": [..],
     "M": [..]} (Table 2): (A, B) of :meth:`VoltageAmbModel.servo` at every corner."""
-    return [model.servo(rpm * 2 * np.pi / 60, R, M) for rpm in uncertainty["speed_rpm"]
-            for R in uncertainty["R"] for M in uncertainty["M"]]
+    return [
+        model.servo(rpm * 2 * np.pi / 60, R, M)
+        for rpm in uncertainty["speed_rpm"]
+        for R in uncertainty["R"]
+        for M in uncertainty["M"]
+    ]
 
 
 def robust_servo_design(model: VoltageAmbModel, uncertainty: dict, settings: dict, u_max: float):
@@ -108,16 +133,26 @@ def robust_servo_design(model: VoltageAmbModel, uncertainty: dict, settings: dic
     ``settings["alpha"]`` [1/s], coil voltages within ``u_max`` [V] for a levitation with both
     vertical gaps ``settings["initial_gap"]`` [m] off centre. Returns a :class:`LmiDesign`."""
     from .controllers.lmi import hinf_state_feedback
+
     Bw = np.vstack([np.zeros((12, 4)), -np.eye(4)])
     Cz = -np.hstack([np.eye(4), np.zeros((4, 12))])
     x0 = np.zeros(16)
     x0[:2] = settings["initial_gap"]
     gap, rate, current, integral = settings["state_scale"]
     scale = [gap] * 4 + [rate] * 4 + [current] * 4 + [integral] * 4
-    return hinf_state_feedback(polytope(model, uncertainty), Bw, Cz, -np.eye(4), alpha=settings["alpha"],
-                               u_max=u_max, initial_states=[x0], state_scale=scale,
-                               input_scale=settings["input_scale"], time_scale=settings["time_scale"],
-                               w_scale=settings["w_scale"])
+    return hinf_state_feedback(
+        polytope(model, uncertainty),
+        Bw,
+        Cz,
+        -np.eye(4),
+        alpha=settings["alpha"],
+        u_max=u_max,
+        initial_states=[x0],
+        state_scale=scale,
+        input_scale=settings["input_scale"],
+        time_scale=settings["time_scale"],
+        w_scale=settings["w_scale"],
+    )
 
 
 class VoltageAmbPlant:
@@ -126,8 +161,9 @@ class VoltageAmbPlant:
     voltages clipped to +/- ``V_max`` [V] first (the amplifier's limit), the measured gaps
     ``y = g_w + d`` with an output disturbance ``d`` [m] (Fig 2's w)."""
 
-    def __init__(self, model: VoltageAmbModel, V_max: float, omega: float = 0.0, R: float | None = None,
-                 M: float | None = None):
+    def __init__(
+        self, model: VoltageAmbModel, V_max: float, omega: float = 0.0, R: float | None = None, M: float | None = None
+    ):
         for name, v in (("V_max", V_max), ("R", model.R if R is None else R), ("M", model.M if M is None else M)):
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be a positive finite number, got {v}")
@@ -144,6 +180,7 @@ class VoltageAmbPlant:
     def _zoh(self, h: float):
         if h not in self._cache:
             from scipy.signal import cont2discrete
+
             Ad, Bd, *_ = cont2discrete((self.A, self.B, np.eye(12), np.zeros((12, 4))), h, method="zoh")
             self._cache[h] = Ad, Bd
         return self._cache[h]

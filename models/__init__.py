@@ -6,6 +6,7 @@ our FMUs and the analysis settings), the data files it names (``rotor``, ``actua
 any systems (``.ssd``) and run files. This module only locates and reads them; nothing here
 holds a machine's numbers.
 """
+
 from __future__ import annotations
 
 import tomllib

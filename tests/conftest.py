@@ -3,6 +3,7 @@
 The tests import the installed package (``amb_cosim``), never the checkout: the checkout's
 top-level folders are not importable under that name, and ``pythonpath`` lists only tests/.
 """
+
 from __future__ import annotations
 
 import json
@@ -25,9 +26,15 @@ PULSE = ("rotor", "Fd_1x", 0.005, 1e-3, 2500.0)
 LINK_LIBM = {"CMAKE_C_STANDARD_LIBRARIES:STRING": "-lm"}
 
 
-def hammer_toml(system: Path | str | None = SYSTEM, stop: float = 0.05, linear: bool | None = False,
-                coupling: str = "gauss-seidel", start: str = "levitated", swap: dict | None = None,
-                log: dict | None = None) -> str:
+def hammer_toml(
+    system: Path | str | None = SYSTEM,
+    stop: float = 0.05,
+    linear: bool | None = False,
+    coupling: str = "gauss-seidel",
+    start: str = "levitated",
+    swap: dict | None = None,
+    log: dict | None = None,
+) -> str:
     """Run-file text of the short hammer test (10 us steps, PULSE), optionally without ``system``."""
     lines = [f'system = "{Path(system).as_posix()}"'] if system is not None else []
     lines += [f"stop_time = {stop}", "step = 1e-5", f'start = "{start}"', f'coupling = "{coupling}"']
@@ -36,8 +43,14 @@ def hammer_toml(system: Path | str | None = SYSTEM, stop: float = 0.05, linear: 
     if linear is not None:
         lines += ["[parameters.actuator]", f"linear = {str(linear).lower()}"]
     inst, var, t_on, dur, amp = PULSE
-    lines += ["[[events]]", 'kind = "impulse"', f'target = "{inst}.{var}"', f"time = {t_on}",
-              f"amplitude = {amp}", f"duration = {dur}"]
+    lines += [
+        "[[events]]",
+        'kind = "impulse"',
+        f'target = "{inst}.{var}"',
+        f"time = {t_on}",
+        f"amplitude = {amp}",
+        f"duration = {dur}",
+    ]
     if log:
         lines += ["[log.variables]"] + [f"{k} = {json.dumps(v)}" for k, v in log.items()]
     return "\n".join(lines) + "\n"
@@ -54,7 +67,9 @@ def fmu_cache(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def fmu_dir(fmu_cache) -> Path:
     """The folder of the shipped machine's FMI 2.0 FMUs in the session cache."""
-    from amb_cosim.fmus.build import cache_dir, ensure
+    from amb_cosim.fmus.packaging.builder import ensure
+    from amb_cosim.fmus.packaging.bundle import cache_dir
+
     ensure(machine(SHIPPED))
     return cache_dir(machine(SHIPPED))
 
@@ -62,7 +77,9 @@ def fmu_dir(fmu_cache) -> Path:
 @pytest.fixture(scope="session")
 def fmu3_dir(fmu_cache) -> Path:
     """Our FMUs built for FMI 3.0 (pythonfmu3)."""
-    from amb_cosim.fmus.build import cache_dir, ensure
+    from amb_cosim.fmus.packaging.builder import ensure
+    from amb_cosim.fmus.packaging.bundle import cache_dir
+
     ensure(machine(SHIPPED), fmi=3)
     return cache_dir(machine(SHIPPED), fmi=3)
 
@@ -70,20 +87,23 @@ def fmu3_dir(fmu_cache) -> Path:
 @pytest.fixture
 def run_file(tmp_path):
     """Write a run TOML next to a copy-free reference of the Lantto system; returns its path."""
+
     def make(body: str, name: str = "run.toml") -> Path:
         p = tmp_path / name
         p.write_text(f'system = "{(LANTTO / "system.ssd").as_posix()}"\n' + body)
         return p
+
     return make
 
 
 def simulate(run_path: Path, fmu_dir: Path | None = None, fmi: int = 2, swap: dict | None = None):
     """Run a run file through the real FMUs (ours from the session cache), recording every
     logged signal in memory. ``fmu_dir`` only makes the caller depend on the cache fixture."""
-    from amb_cosim.orchestrator.amb.extensions import amb_extensions
-    from amb_cosim.orchestrator.engine.recorder import MemoryRecorder
+    from amb_cosim.orchestrator.amb.runtime.extensions import amb_extensions
+    from amb_cosim.orchestrator.engine.config.runfile import read_run
+    from amb_cosim.orchestrator.engine.observe.recorder import MemoryRecorder
     from amb_cosim.orchestrator.engine.run import load
-    from amb_cosim.orchestrator.engine.runfile import read_run
+
     sim = load(read_run(run_path), swap=swap, extensions=amb_extensions(fmi))
     rec = MemoryRecorder()
     try:
@@ -98,16 +118,19 @@ def cli(*args: str, cwd: Path | None = None, env: dict | None = None):
     from a folder outside the checkout."""
     import subprocess
     import tempfile
+
     exe = Path(sys.executable).with_name("amb-cosim")
     cwd = cwd or Path(tempfile.gettempdir())
-    return subprocess.run([str(exe), *args], capture_output=True, text=True,
-                          env={**os.environ, **(env or {})}, cwd=cwd, timeout=900)
+    return subprocess.run(
+        [str(exe), *args], capture_output=True, text=True, env={**os.environ, **(env or {})}, cwd=cwd, timeout=900
+    )
 
 
 def build_python_fmu(source: str, module: str, dest: Path, model: str) -> Path:
     """Build the pythonfmu FMU ``<dest>/<model>.fmu`` from slave ``source`` (module name ``module``,
     unique per test FMU: pythonfmu imports it by that name into the host)."""
     from pythonfmu import FmuBuilder
+
     (dest / "src").mkdir(parents=True, exist_ok=True)
     script = dest / "src" / f"{module}.py"
     script.write_text(source)
@@ -128,10 +151,11 @@ def pytest_sessionfinish(session, exitstatus):
 
 
 def pytest_unconfigure(config):
-    """End the test process the way ``amb-cosim`` ends (orchestrator/cli.py ``entry``): the tests
+    """End the test process the way ``amb-cosim`` ends (orchestrator/cli/main.py ``entry``): the tests
     load pythonfmu FMUs into this process, and pythonfmu's native loader can corrupt the heap
     during interpreter finalization. Everything is reported by now; skip the finalization."""
     import atexit
+
     atexit._run_exitfuncs()
     sys.stdout.flush()
     sys.stderr.flush()

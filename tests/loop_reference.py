@@ -1,8 +1,9 @@
 """The Lantto loop assembled independently with python-control, for checking co-simulation.
 
-Written from the seed's equations (Eq 3, Eq 8, Eq 34) without using ``components``; only the
+Written from Lantto's (1999) equations (Eq 3, Eq 8, Eq 34) without using ``components``; only the
 numbers come from ``models/``.
 """
+
 from __future__ import annotations
 
 import control
@@ -16,11 +17,11 @@ W = 2 * np.pi
 
 
 def lp2(f, z):
-    return (W * f) ** 2 / (s ** 2 + 2 * z * W * f * s + (W * f) ** 2)
+    return (W * f) ** 2 / (s**2 + 2 * z * W * f * s + (W * f) ** 2)
 
 
 def biq(fn, zn, fd, zd):
-    return (s ** 2 + 2 * zn * W * fn * s + (W * fn) ** 2) / (s ** 2 + 2 * zd * W * fd * s + (W * fd) ** 2) * (fd / fn) ** 2
+    return (s**2 + 2 * zn * W * fn * s + (W * fn) ** 2) / (s**2 + 2 * zd * W * fd * s + (W * fd) ** 2) * (fd / fn) ** 2
 
 
 def eq34_plane():
@@ -28,8 +29,8 @@ def eq34_plane():
     C1 = lp2(350, 0.2) * (25000 * (1 + 1 / (0.15 * s)) + 55 * s / (0.00035 * s + 1)) * biq(700, 0.15, 600, 0.15)
     C2 = lp2(600, 0.25) * (22000 * (1 + 1 / (0.15 * s)) + 37 * s / (0.0001 * s + 1)) * biq(700, 0.25, 800, 0.2)
     c, sn = np.cos(np.pi / 4), np.sin(np.pi / 4)
-    R1 = np.array([[c, sn], [-sn, c]])       # rotation by -45 deg
-    R2 = np.array([[c, -sn], [sn, c]])       # rotation by +45 deg
+    R1 = np.array([[c, sn], [-sn, c]])  # rotation by -45 deg
+    R2 = np.array([[c, -sn], [sn, c]])  # rotation by +45 deg
     D = control.append(control.ss(C1), control.ss(C2))
     return control.ss([], [], [], R2) * D * control.ss([], [], [], R1)
 
@@ -58,7 +59,7 @@ def closed_loop(omega: float, gain: float = 1.0, controller=None, uncertainty=No
     controller (or ``controller``: a 4x4 system y -> i_ref, i_ref = -controller y, channels 1x, 2x, 1y, 2y).
 
     ``uncertainty``: {"K_in": 4x4 real gain after the actuators, "lag_tau": [s] a first-order lag
-    of each actuator, "K_out": the 4 sensor gains} (Fig 20 of the seed); the outputs are then the
+    of each actuator, "K_out": the 4 sensor gains} (Lantto 1999, Fig 20); the outputs are then the
     true displacements times K_out (what the sensors report)."""
     a = models.load("lantto", "actuator")
     h_f0, c0, k_cf, L = a["linear"]["h_f0"], a["linear"]["c0"], a["supply"]["k_cf"], a["supply"]["L_dyn0"]
@@ -66,13 +67,22 @@ def closed_loop(omega: float, gain: float = 1.0, controller=None, uncertainty=No
     Gb = control.ss(h_f0 * k_cf / (L * s + k_cf) / (u.get("lag_tau", 0.0) * s + 1))
     act = control.ss([], [], [], np.asarray(u.get("K_in", np.eye(4)))) * control.append(Gb, Gb, Gb, Gb)
     plane = eq34_plane()
-    K = control.append(plane, plane) if controller is None else controller    # channels (1x, 2x) then (1y, 2y)
+    K = control.append(plane, plane) if controller is None else controller  # channels (1x, 2x) then (1y, 2y)
     R = control.ss([], [], [], np.diag(u.get("K_out", np.ones(4)))) * rotor_ss(omega, c0)
     return control.feedback(R, gain * act * K, sign=-1)
 
 
-def pulse_response(omega: float, amplitude: float, duration: float, dt: float, t_end: float, gain: float = 1.0,
-                   controller=None, uncertainty=None, force=None):
+def pulse_response(
+    omega: float,
+    amplitude: float,
+    duration: float,
+    dt: float,
+    t_end: float,
+    gain: float = 1.0,
+    controller=None,
+    uncertainty=None,
+    force=None,
+):
     """Exact response of the continuous loop to a rectangular force pulse on Fd_1x (ZOH-exact);
     ``force(t)`` [N] in its place: that force, sampled at the steps and held over each."""
     cl = closed_loop(omega, gain, controller, uncertainty)

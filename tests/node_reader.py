@@ -1,6 +1,7 @@
 """The independent TypeScript MCAP reader (@mcap/core, with @foxglove/cdr and fzstd) run by Node
 (test setup helper): the npm packages are installed from the registry once into a cache outside
 git ($AMB_COSIM_CACHE or ~/.cache/amb-cosim/node-mcap), then ``node/read_mcap.mjs`` reads a file."""
+
 from __future__ import annotations
 
 import json
@@ -25,8 +26,9 @@ def node_modules() -> Path:
             raise RuntimeError("the independent MCAP reader needs Node.js and npm on PATH")
         d.mkdir(parents=True, exist_ok=True)
         (d / "package.json").write_text('{"name": "amb-cosim-mcap-check", "private": true}\n')
-        subprocess.run(["npm", "install", "--no-audit", "--no-fund", "--silent", *PACKAGES], cwd=d, check=True,
-                       timeout=600)
+        subprocess.run(
+            ["npm", "install", "--no-audit", "--no-fund", "--silent", *PACKAGES], cwd=d, check=True, timeout=600
+        )
         stamp.write_text(" ".join(PACKAGES))
     return d
 
@@ -34,7 +36,9 @@ def node_modules() -> Path:
 def read_with_node(mcap: Path) -> dict:
     """{topic: {schema, schemaEncoding, encoding, metadata, count, values}} as @mcap/core reads it."""
     d = node_modules()
-    r = subprocess.run(["node", str(SCRIPT), str(mcap)], cwd=d, capture_output=True, text=True, timeout=300, check=False)
+    r = subprocess.run(
+        ["node", str(SCRIPT), str(mcap)], cwd=d, capture_output=True, text=True, timeout=300, check=False
+    )
     if r.returncode != 0:
         raise AssertionError(f"@mcap/core could not read {mcap}: {r.stderr}")
     return json.loads(r.stdout)

@@ -6,6 +6,7 @@ schemes: every FMU steps, then outputs are transferred to inputs. A rectangular 
 ``impulse`` event is: set before the step that starts at ``t_on`` and reset before the step
 that starts at ``t_on + duration``.
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -41,8 +42,15 @@ def _drive(n: int, step, pulse_step: float, pulse, set_pulse, read, record, fina
     return out
 
 
-def run_libcosim(ssp, step: float, n: int, record: list[tuple[str, str]], pulse=None,
-                 final: list[tuple[str, str]] = (), kinds: dict | None = None) -> dict:
+def run_libcosim(
+    ssp,
+    step: float,
+    n: int,
+    record: list[tuple[str, str]],
+    pulse=None,
+    final: list[tuple[str, str]] = (),
+    kinds: dict | None = None,
+) -> dict:
     """{(instance, variable): array of n values after steps 1..n, "wall": seconds stepping,
     "final": {(instance, variable): value after step n} for ``final``}.
 
@@ -54,8 +62,9 @@ def run_libcosim(ssp, step: float, n: int, record: list[tuple[str, str]], pulse=
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimManipulator import CosimManipulator
     from libcosimpy.CosimObserver import CosimObserver
+
     log_output_level(CosimLogLevel.ERROR)
-    ex = CosimExecution.from_ssp_file(str(ssp), step_size=int(round(step * 1e9)))   # step in ns
+    ex = CosimExecution.from_ssp_file(str(ssp), step_size=int(round(step * 1e9)))  # step in ns
     obs = CosimObserver.create_last_value()
     ex.add_observer(obs)
     man = CosimManipulator.create_override()
@@ -74,8 +83,9 @@ def run_libcosim(ssp, step: float, n: int, record: list[tuple[str, str]], pulse=
 
     def read(r):
         i, vr = ref(r)
-        get = {"integer": obs.last_integer_values, "boolean": obs.last_boolean_values}.get(kinds.get(r),
-                                                                                          obs.last_real_values)
+        get = {"integer": obs.last_integer_values, "boolean": obs.last_boolean_values}.get(
+            kinds.get(r), obs.last_real_values
+        )
         return get(i, [vr])[0]
 
     out = _drive(n, ex.step, step, pulse, set_pulse, read, record, final)
@@ -89,11 +99,20 @@ def load_ecospy():
     if os.path.exists(lib):
         ctypes.CDLL(lib, mode=ctypes.RTLD_GLOBAL)
     import ecospy
+
     return ecospy
 
 
-def run_ecos(ssp, step: float, n: int, record: list[tuple[str, str]], pulse=None, parameter_set="run",
-             final: list[tuple[str, str]] = (), kinds: dict | None = None) -> dict:
+def run_ecos(
+    ssp,
+    step: float,
+    n: int,
+    record: list[tuple[str, str]],
+    pulse=None,
+    parameter_set="run",
+    final: list[tuple[str, str]] = (),
+    kinds: dict | None = None,
+) -> dict:
     """As :func:`run_libcosim`, in ecos; applies the exported parameter set by name."""
     ecospy = load_ecospy()
     kinds = kinds or {}
@@ -104,7 +123,6 @@ def run_ecos(ssp, step: float, n: int, record: list[tuple[str, str]], pulse=None
         get = {"integer": sim.get_integer, "boolean": sim.get_bool}.get(kinds.get(r), sim.get_real)
         return get(f"{r[0]}::{r[1]}")
 
-    out = _drive(n, sim.step, step, pulse, lambda v: sim.set_real(f"{pulse[0]}::{pulse[1]}", v),
-                 read, record, final)
+    out = _drive(n, sim.step, step, pulse, lambda v: sim.set_real(f"{pulse[0]}::{pulse[1]}", v), read, record, final)
     sim.terminate()
     return out

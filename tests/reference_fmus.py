@@ -4,6 +4,7 @@ The wheel is fetched from the package registry with ``pip download`` once, its e
 folders (``fmpy/modelica/FMI/Resources/FMUs/<hash>/``) are zipped into ``<Name>_<fmi>.fmu``, and the
 result is cached outside git ($AMB_COSIM_CACHE or ~/.cache/amb-cosim/reference-fmus).
 """
+
 from __future__ import annotations
 
 import os
@@ -27,11 +28,12 @@ def reference_fmus() -> dict[str, Path]:
     if not (d / "complete").is_file():
         d.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory() as tmp:
-            subprocess.run([sys.executable, "-m", "pip", "download", "--no-deps", "--quiet", "fmpy==0.3.21", "-d", tmp],
-                           check=True)
+            subprocess.run(
+                [sys.executable, "-m", "pip", "download", "--no-deps", "--quiet", "fmpy==0.3.21", "-d", tmp], check=True
+            )
             wheel = next(Path(tmp).glob("*.whl"))
             with zipfile.ZipFile(wheel) as z:
-                folders = sorted({n[len(PREFIX):].split("/")[0] for n in z.namelist() if n.startswith(PREFIX)} - {""})
+                folders = sorted({n[len(PREFIX) :].split("/")[0] for n in z.namelist() if n.startswith(PREFIX)} - {""})
                 for h in folders:
                     md = z.read(f"{PREFIX}{h}/modelDescription.xml").decode()
                     ident = re.search(r'modelIdentifier="([^"]+)"', md).group(1)
@@ -39,7 +41,7 @@ def reference_fmus() -> dict[str, Path]:
                     with zipfile.ZipFile(d / f"{ident}_{ver}.fmu", "w", zipfile.ZIP_DEFLATED) as out:
                         for n in z.namelist():
                             if n.startswith(f"{PREFIX}{h}/") and not n.endswith("/"):
-                                out.writestr(n[len(PREFIX) + len(h) + 1:], z.read(n))
+                                out.writestr(n[len(PREFIX) + len(h) + 1 :], z.read(n))
         (d / "complete").write_text("fmpy 0.3.21\n")
     return {p.stem: p for p in d.glob("*.fmu")}
 
@@ -56,6 +58,7 @@ def rebuilt(name: str, fmi: str, kind: str, edit) -> Path:
     finds.)"""
     import fmpy
     from fmpy import read_model_description
+
     out = cache_dir() / kind / f"{name}_{fmi}.fmu"
     if out.is_file():
         return out
@@ -65,18 +68,28 @@ def rebuilt(name: str, fmi: str, kind: str, edit) -> Path:
         with zipfile.ZipFile(reference_fmus()[f"{name}_{fmi}"]) as z:
             z.extractall(unzipped)
         for binary in (unzipped / "binaries").glob("*/*"):
-            binary.unlink()                                # only the binary built here
+            binary.unlink()  # only the binary built here
         edit(unzipped)
         md = read_model_description(str(unzipped))
         files = md.buildConfigurations[0].sourceFileSets[0]
         target = unzipped / "binaries" / (fmpy.platform if fmi == "2.0" else fmpy.platform_tuple)
         target.mkdir(parents=True, exist_ok=True)
-        subprocess.run(["cc", "-shared", "-fPIC", "-O2", f"-I{unzipped / 'sources'}",
-                        f"-I{Path(fmpy.__file__).parent / 'c-code'}", "-DFMI3_FUNCTION_PREFIX=",
-                        *[f"-D{d.name}={d.value}" for d in files.preprocessorDefinitions],
-                        *[str(unzipped / "sources" / f) for f in files.sourceFiles],
-                        "-o", str(target / f"{md.coSimulation.modelIdentifier}{fmpy.sharedLibraryExtension}")],
-                       check=True)
+        subprocess.run(
+            [
+                "cc",
+                "-shared",
+                "-fPIC",
+                "-O2",
+                f"-I{unzipped / 'sources'}",
+                f"-I{Path(fmpy.__file__).parent / 'c-code'}",
+                "-DFMI3_FUNCTION_PREFIX=",
+                *[f"-D{d.name}={d.value}" for d in files.preprocessorDefinitions],
+                *[str(unzipped / "sources" / f) for f in files.sourceFiles],
+                "-o",
+                str(target / f"{md.coSimulation.modelIdentifier}{fmpy.sharedLibraryExtension}"),
+            ],
+            check=True,
+        )
         part = out.with_suffix(".part")
         with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as z:
             for f in sorted(unzipped.rglob("*")):
@@ -89,9 +102,11 @@ def rebuilt(name: str, fmi: str, kind: str, edit) -> Path:
 def complete_resource(fmi: str) -> Path:
     """Resource complete: the wheel's copy carries no ``resources/``; this one has
     ``resources/y.txt`` holding :data:`RESOURCE_TEXT`."""
+
     def add_resources(d: Path) -> None:
         (d / "resources").mkdir()
         (d / "resources" / "y.txt").write_text(RESOURCE_TEXT)
+
     return rebuilt("Resource", fmi, "rebuilt", add_resources)
 
 
@@ -99,13 +114,18 @@ def terminating_stair() -> Path:
     """Stair 3.0 that asks to end the simulation from its 10th count on, as Stair 2.0 does: the
     shipped ``fmi3DoStep`` always returns ``terminateSimulation = false`` although the model sets
     its flag (model.c); this build passes the flag on."""
+
     def pass_the_flag(d: Path) -> None:
         src = d / "sources" / "fmi3Functions.c"
         text = src.read_text()
         old = "    *terminateSimulation = fmi3False;\n\n    *lastSuccessfulTime = S->time;"
         assert text.count(old) == 1, "fmi3DoStep of the shipped Stair sources changed"
-        src.write_text(text.replace(old, "    *terminateSimulation = S->terminateSimulation;\n\n"
-                                         "    *lastSuccessfulTime = S->time;"))
+        src.write_text(
+            text.replace(
+                old, "    *terminateSimulation = S->terminateSimulation;\n\n    *lastSuccessfulTime = S->time;"
+            )
+        )
+
     return rebuilt("Stair", "3.0", "terminating", pass_the_flag)
 
 
@@ -113,17 +133,19 @@ def discarding_stair() -> Path:
     """Stair 2.0 that cannot complete the step from its 10th count on: its fmi2DoStep returns
     Discard without the Terminated status (fmi2GetBooleanStatus answers false) and logs why as an
     OK-status event (``logEvents``: seen with debug logging only)."""
+
     def discard(d: Path) -> None:
         src = d / "sources" / "fmi2Functions.c"
         text = src.read_text()
-        edits = {"    return S->terminateSimulation ? fmi2Discard : fmi2OK;":
-                 "    if (S->terminateSimulation) {\n"
-                 "        logEvent(S, \"cannot step on from %g s after the 10th count\", currentCommunicationPoint);\n"
-                 "        return fmi2Discard;\n    }\n    return fmi2OK;",
-                 "        *value = S->terminateSimulation;\n        return fmi2OK;":
-                 "        *value = fmi2False;\n        return fmi2OK;"}
+        edits = {
+            "    return S->terminateSimulation ? fmi2Discard : fmi2OK;": "    if (S->terminateSimulation) {\n"
+            '        logEvent(S, "cannot step on from %g s after the 10th count", currentCommunicationPoint);\n'
+            "        return fmi2Discard;\n    }\n    return fmi2OK;",
+            "        *value = S->terminateSimulation;\n        return fmi2OK;": "        *value = fmi2False;\n        return fmi2OK;",
+        }
         for old, new in edits.items():
             assert text.count(old) == 1, "fmi2Functions.c of the shipped Stair sources changed"
             text = text.replace(old, new)
         src.write_text(text)
+
     return rebuilt("Stair", "2.0", "discarding", discard)

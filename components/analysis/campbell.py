@@ -4,6 +4,7 @@ A mode with eigenvalue s = sigma + j w (w > 0) and sensor-motion eigenvector (X,
 end whirls forward (with the rotation, from +x towards +y) when |X + jY| > |X - jY| summed
 over both ends: then x + j y ~ e^{+jwt}. At rest the x and y modes coincide and are "planar".
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -28,8 +29,14 @@ def modes(A: np.ndarray, Cy: np.ndarray, f_max: float) -> list[dict]:
     osc = (lam.imag > 1e-3 * np.abs(lam)) & (lam.imag > 2 * np.pi * 0.1) & (lam.imag < 2 * np.pi * f_max)
     for k in np.where(osc)[0]:
         s = lam[k]
-        out.append({"frequency": float(s.imag / (2 * np.pi)), "damping": float(-s.real / abs(s)),
-                    "real": float(s.real), "whirl": _whirl(Cy @ V[:, k])})
+        out.append(
+            {
+                "frequency": float(s.imag / (2 * np.pi)),
+                "damping": float(-s.real / abs(s)),
+                "real": float(s.real),
+                "whirl": _whirl(Cy @ V[:, k]),
+            }
+        )
     return sorted(out, key=lambda m: m["frequency"])
 
 

@@ -8,6 +8,7 @@ set is left at radius r_max, so the smallest such gain is k = 1 / (|g| r_max). T
 limit is the same with g = 1; a limit cycle is possible before small-signal instability when
 some (a, w) needs a smaller k than that.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -17,18 +18,19 @@ from .numerical_range import symmetric_hull
 from .nyquist import ray_exit
 
 
-def limit_cycle_gains(loop: LinearLoop, omega: float, freqs_hz: list[float], g_rel: np.ndarray,
-                      directions: int = 360) -> np.ndarray:
+def limit_cycle_gains(
+    loop: LinearLoop, omega: float, freqs_hz: list[float], g_rel: np.ndarray, directions: int = 360
+) -> np.ndarray:
     """k(a, w) = 1/(|g| r_max) for g_rel of shape (len(freqs), n_amplitudes); inf where unreachable."""
     w = 2 * np.pi * np.asarray(freqs_hz, float)
-    L = loop.open_loop(omega, w, "input")[None]                 # nominal K_out
-    h, _ = symmetric_hull(L, directions)                        # (F, D)
+    L = loop.open_loop(omega, w, "input")[None]  # nominal K_out
+    h, _ = symmetric_hull(L, directions)  # (F, D)
     out = np.full(g_rel.shape, np.inf)
     for i in range(len(w)):
         for j, g in enumerate(g_rel[i]):
             if not np.isfinite(g) or abs(g) == 0:
                 continue
-            r = ray_exit(h[i], -np.conj(g) / abs(g))             # direction of -1/g
+            r = ray_exit(h[i], -np.conj(g) / abs(g))  # direction of -1/g
             if np.isfinite(r) and r > 0:
                 out[i, j] = 1.0 / (abs(g) * r)
     return out

@@ -18,6 +18,7 @@ Uncertain gains (Fig 20): ``K_in`` (4x4) multiplies the force at the plant input
 ``L_out = K_out R K_in K_act G_b C``. Closed loop: y = R (F_d + K_in K_act F_cur), F_cur = -G_b C K_out y,
 R including the sensor gains.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -34,7 +35,7 @@ class LinearLoop:
     rotor: RotorModel
     actuator: ActuatorParams
     controller: ControllerDesign
-    sensor_gain: tuple = (1.0, 1.0, 1.0, 1.0)     # [-] sensitivity factor per sensor (rotor FMU's sensor_gain_*)
+    sensor_gain: tuple = (1.0, 1.0, 1.0, 1.0)  # [-] sensitivity factor per sensor (rotor FMU's sensor_gain_*)
 
     # ---- state-space blocks -------------------------------------------------------------
     def plant(self, omega: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -44,8 +45,9 @@ class LinearLoop:
         A = A + B @ (self.actuator.c0 * out["p"])
         return A, B, np.asarray(self.sensor_gain, float)[:, None] * out["y"]
 
-    def closed_loop_matrix(self, omega: float, gain: float = 1.0, K_in: np.ndarray | None = None,
-                           K_out: np.ndarray | None = None) -> np.ndarray:
+    def closed_loop_matrix(
+        self, omega: float, gain: float = 1.0, K_in: np.ndarray | None = None, K_out: np.ndarray | None = None
+    ) -> np.ndarray:
         """State matrix of the closed loop (rotor, 4 current loops, 4 lagged currents where the
         actuator has an eddy-current lag, controller)."""
         Ap, Bp, Cp = self.plant(omega)
@@ -59,16 +61,16 @@ class LinearLoop:
         # states: rotor x (nr), control currents i_c (4), lagged currents i_f (nl), controller x_c (nc)
         # x' = Ap x + Bp Kin h_f0 i_f ; i_c' = k (i_ref - i_c) ; i_f' = (i_c - i_f) / tau (i_f = i_c
         # without lag) ; i_ref = -(Cc x_c + Dc Kout Cp x) ; x_c' = Ac x_c + Bc Kout Cp x
-        c = nr + 4 + nl                                  # first controller state
+        c = nr + 4 + nl  # first controller state
         A = np.zeros((c + nc, c + nc), dtype=np.result_type(Kin, Kout, float))
         A[:nr, :nr] = Ap
-        A[:nr, nr + nl:nr + nl + 4] = Bp @ Kin * a.h_f0
-        A[nr:nr + 4, :nr] = -k * Dc @ Kout @ Cp
-        A[nr:nr + 4, nr:nr + 4] = -k * np.eye(4)
-        A[nr:nr + 4, c:] = -k * Cc
+        A[:nr, nr + nl : nr + nl + 4] = Bp @ Kin * a.h_f0
+        A[nr : nr + 4, :nr] = -k * Dc @ Kout @ Cp
+        A[nr : nr + 4, nr : nr + 4] = -k * np.eye(4)
+        A[nr : nr + 4, c:] = -k * Cc
         if nl:
-            A[nr + 4:c, nr:nr + 4] = np.eye(4) / tau
-            A[nr + 4:c, nr + 4:c] = -np.eye(4) / tau
+            A[nr + 4 : c, nr : nr + 4] = np.eye(4) / tau
+            A[nr + 4 : c, nr + 4 : c] = -np.eye(4) / tau
         A[c:, :nr] = Bc @ Kout @ Cp
         A[c:, c:] = Ac
         return A
@@ -85,12 +87,14 @@ class LinearLoop:
     def plant_ss(self, omega: float):
         """R(s) as a python-control ``StateSpace`` (F_cur [N] -> y [m], 4x4)."""
         import control
+
         A, B, C = self.plant(omega)
         return control.ss(A, B, C, np.zeros((4, 4)))
 
     def actuator_ss(self):
         """K_act G_b(s) (with the lag) as a ``StateSpace`` (i_ref [A] -> F_cur [N])."""
         import control
+
         a = self.actuator
         k = a.k_cf / a.L
         G = control.ss(-k * np.eye(4), k * np.eye(4), a.h_f0 * a.input_gain(), np.zeros((4, 4)))
@@ -99,10 +103,12 @@ class LinearLoop:
             G = G * control.ss(-np.eye(4) / tau, np.eye(4) / tau, np.eye(4), np.zeros((4, 4)))
         return G
 
-    def open_loop_ss(self, omega: float, cut: str = "input", K_in: np.ndarray | None = None,
-                     K_out: np.ndarray | None = None):
+    def open_loop_ss(
+        self, omega: float, cut: str = "input", K_in: np.ndarray | None = None, K_out: np.ndarray | None = None
+    ):
         """The open loop of :meth:`open_loop` as a ``StateSpace`` (series connection)."""
         import control
+
         Kin = control.ss([], [], [], np.eye(4) if K_in is None else np.asarray(K_in))
         Kout = control.ss([], [], [], np.eye(4) if K_out is None else np.asarray(K_out))
         G, C, R = self.actuator_ss(), self.controller.to_control(), self.plant_ss(omega)
@@ -115,6 +121,7 @@ class LinearLoop:
     def closed_loop_ss(self, omega: float, gain: float = 1.0):
         """Disturbance forces at the bearings F_d [N] -> sensor displacements y [m], negative feedback."""
         import control
+
         return control.feedback(self.plant_ss(omega), gain * self.actuator_ss() * self.controller.to_control(), sign=-1)
 
     # ---- frequency responses ------------------------------------------------------------
@@ -134,8 +141,14 @@ class LinearLoop:
         jw = 1j * np.asarray(w, float)
         return a.h_f0 * a.k_cf / (a.L * jw + a.k_cf) / (a.lag_tau() * jw + 1.0)
 
-    def open_loop(self, omega: float, w: np.ndarray, cut: str = "input", K_in: np.ndarray | None = None,
-                  K_out: np.ndarray | None = None) -> np.ndarray:
+    def open_loop(
+        self,
+        omega: float,
+        w: np.ndarray,
+        cut: str = "input",
+        K_in: np.ndarray | None = None,
+        K_out: np.ndarray | None = None,
+    ) -> np.ndarray:
         """L(jw) (len(w), 4, 4) cut at the plant ``input`` (force) or ``output`` (sensor)."""
         R = self.plant_response(omega, w)
         C = self.controller.frequency_response(w)

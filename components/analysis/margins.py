@@ -10,6 +10,7 @@ Sensitivity zones: the peak of the largest singular value of S = (I + L)^-1, gra
 boundaries commonly cited from ISO 14839-3 (2006) for AMB rotors: zone A below 3 (9.5 dB), B
 below 4 (12 dB), C below 5 (14 dB), D above.
 """
+
 from __future__ import annotations
 
 import itertools
@@ -31,8 +32,14 @@ def sensor_vertices(error: float) -> list[np.ndarray]:
     return out
 
 
-def gain_range(loop: LinearLoop, omega: float, sensor_error: float = 0.0, g_min: float = 0.02,
-               g_max: float = 50.0, tol: float = 1e-3) -> tuple[float, float]:
+def gain_range(
+    loop: LinearLoop,
+    omega: float,
+    sensor_error: float = 0.0,
+    g_min: float = 0.02,
+    g_max: float = 50.0,
+    tol: float = 1e-3,
+) -> tuple[float, float]:
     """(g_low, g_high): the stable interval of the common gain factor containing 1.
 
     Returns (nan, nan) if the loop is unstable at g = 1 for some vertex.
@@ -66,8 +73,9 @@ def gain_range(loop: LinearLoop, omega: float, sensor_error: float = 0.0, g_min:
     return (float(scan(g_min)), float(scan(g_max)))
 
 
-def per_end_map(loop: LinearLoop, omega: float, k1: np.ndarray, k2: np.ndarray,
-                K_outs: list[np.ndarray] | None = None) -> np.ndarray:
+def per_end_map(
+    loop: LinearLoop, omega: float, k1: np.ndarray, k2: np.ndarray, K_outs: list[np.ndarray] | None = None
+) -> np.ndarray:
     """Stability over per-end gains (Fig 30): K_in = diag(k1, k2, k1, k2); bool (len(k1), len(k2)).
 
     With ``K_outs`` (e.g. :func:`sensor_vertices`) a point is stable only if it is for every K_out.
@@ -95,14 +103,19 @@ def refined_peak(sigma, f: np.ndarray, tops: int = 3) -> tuple[float, float]:
     neighbours of each of the ``tops`` largest local maxima of the grid (a lightly damped mode's
     peak is far narrower than any grid)."""
     from scipy.optimize import minimize_scalar
+
     f = np.asarray(f, float)
     v = np.array([sigma(x) for x in f])
     inner = np.flatnonzero((v[1:-1] >= v[:-2]) & (v[1:-1] >= v[2:])) + 1
     best = int(np.argmax(v))
     peak, at = float(v[best]), float(f[best])
     for k in inner[np.argsort(v[inner])[::-1][:tops]]:
-        res = minimize_scalar(lambda x: -sigma(np.exp(x)), bounds=(np.log(f[k - 1]), np.log(f[k + 1])),
-                              method="bounded", options={"xatol": 1e-7})
+        res = minimize_scalar(
+            lambda x: -sigma(np.exp(x)),
+            bounds=(np.log(f[k - 1]), np.log(f[k + 1])),
+            method="bounded",
+            options={"xatol": 1e-7},
+        )
         if -res.fun > peak:
             peak, at = float(-res.fun), float(np.exp(res.x))
     return peak, at

@@ -10,6 +10,7 @@ is the convex hull of the ranges of two 2x2 matrices, and the range of a 2x2 mat
 elliptical disk with the eigenvalues as foci and minor axis sqrt(tr(M^H M) - |l1|^2 - |l2|^2)
 (the elliptical range theorem): closed form, no eigen-solver per direction.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -23,11 +24,11 @@ def numerical_range(L: np.ndarray, directions: int = 180) -> np.ndarray:
     """
     L = np.asarray(L, complex)
     alpha = 2 * np.pi * np.arange(directions) / directions
-    rot = np.exp(-1j * alpha)[:, None, None]                   # (d, 1, 1)
-    La = rot * L[..., None, :, :]                              # (..., d, N, N)
+    rot = np.exp(-1j * alpha)[:, None, None]  # (d, 1, 1)
+    La = rot * L[..., None, :, :]  # (..., d, N, N)
     H = 0.5 * (La + np.conj(np.swapaxes(La, -1, -2)))
     _, vecs = np.linalg.eigh(H)
-    x = vecs[..., :, -1]                                       # eigenvector of the largest eigenvalue
+    x = vecs[..., :, -1]  # eigenvector of the largest eigenvalue
     Lx = np.einsum("...ij,...j->...i", L[..., None, :, :], x)
     return np.einsum("...i,...i->...", np.conj(x), Lx)
 
@@ -55,7 +56,9 @@ def is_symmetric_loop(M: np.ndarray, rtol: float = 1e-9) -> bool:
     """True when every 4x4 matrix in M has the [[A, B], [-B, A]] structure."""
     A, B = M[..., :2, :2], M[..., :2, 2:]
     scale = np.max(np.abs(M)) or 1.0
-    return bool(np.allclose(M[..., 2:, 2:], A, atol=rtol * scale) and np.allclose(M[..., 2:, :2], -B, atol=rtol * scale))
+    return bool(
+        np.allclose(M[..., 2:, 2:], A, atol=rtol * scale) and np.allclose(M[..., 2:, :2], -B, atol=rtol * scale)
+    )
 
 
 def ellipse_range(M: np.ndarray, directions: int = 180) -> tuple[np.ndarray, np.ndarray]:
@@ -67,17 +70,17 @@ def ellipse_range(M: np.ndarray, directions: int = 180) -> tuple[np.ndarray, np.
     l1, l2 = tr / 2 + r, tr / 2 - r
     c = tr / 2
     fro2 = np.sum(np.abs(M) ** 2, axis=(-1, -2))
-    b = 0.5 * np.sqrt(np.maximum(fro2 - np.abs(l1) ** 2 - np.abs(l2) ** 2, 0.0))   # semi-minor
+    b = 0.5 * np.sqrt(np.maximum(fro2 - np.abs(l1) ** 2 - np.abs(l2) ** 2, 0.0))  # semi-minor
     f = np.abs(l1 - l2) / 2
-    a = np.sqrt(f * f + b * b)                                                         # semi-major
-    e = l1 - l2                                               # major-axis direction
+    a = np.sqrt(f * f + b * b)  # semi-major
+    e = l1 - l2  # major-axis direction
     ae = np.abs(e)
     cphi = np.where(ae > 0, e.real / np.where(ae > 0, ae, 1.0), 1.0)[..., None]
     sphi = np.where(ae > 0, e.imag / np.where(ae > 0, ae, 1.0), 0.0)[..., None]
     alpha = 2 * np.pi * np.arange(directions) / directions
     ca, sa = np.cos(alpha), np.sin(alpha)
-    ux = ca * cphi + sa * sphi                                # cos(alpha - phi)
-    uy = sa * cphi - ca * sphi                                # sin(alpha - phi)
+    ux = ca * cphi + sa * sphi  # cos(alpha - phi)
+    uy = sa * cphi - ca * sphi  # sin(alpha - phi)
     A2, B2 = (a * a)[..., None], (b * b)[..., None]
     n = np.sqrt(A2 * ux * ux + B2 * uy * uy)
     sup = c.real[..., None] * ca + c.imag[..., None] * sa + n
@@ -92,8 +95,8 @@ def symmetric_hull(M4: np.ndarray, directions: int = 180) -> tuple[np.ndarray, n
 
     Equals :func:`hull_of_ranges` for matrices with the [[A, B], [-B, A]] structure.
     """
-    blocks = symmetric_blocks(M4)                             # (2, V, ..., 2, 2)
-    blocks = blocks.reshape(-1, *blocks.shape[2:])            # (2V, ..., 2, 2)
+    blocks = symmetric_blocks(M4)  # (2, V, ..., 2, 2)
+    blocks = blocks.reshape(-1, *blocks.shape[2:])  # (2V, ..., 2, 2)
     sup, pts = ellipse_range(blocks, directions)
     k = np.argmax(sup, axis=0)
     return np.take_along_axis(sup, k[None], axis=0)[0], np.take_along_axis(pts, k[None], axis=0)[0]
@@ -105,8 +108,8 @@ def hull_of_ranges(Ls: np.ndarray, directions: int = 180) -> np.ndarray:
     ``Ls`` has shape (V, ..., N, N) (V vertex matrices); the hull equals the numerical range of
     their block-diagonal matrix, whose support in each direction is the largest support.
     """
-    pts = numerical_range(Ls, directions)                      # (V, ..., d)
+    pts = numerical_range(Ls, directions)  # (V, ..., d)
     alpha = 2 * np.pi * np.arange(directions) / directions
-    support = (pts * np.exp(-1j * alpha)).real                 # projection on each direction
+    support = (pts * np.exp(-1j * alpha)).real  # projection on each direction
     best = np.argmax(support, axis=0)
     return np.take_along_axis(pts, best[None], axis=0)[0]

@@ -7,11 +7,12 @@
   boundary point z (Fig A4). The forbidden region of the diagram is its negative.
 * :func:`disjoint` -- separating-axis test between the numerical ranges and the forbidden region
   (both convex): robust stability when they never intersect and the nominal loop is stable.
-  The unstructured diagram is conservative near a skew bending mode; the seed switches to the
+  The unstructured diagram is conservative near a skew bending mode; Lantto (1999) switches to the
   structured version there (Eq 26, A16-A22; :mod:`structured`).
 * :func:`s_circle`, :func:`t_circle` -- constant |S(l)| = |1/(1+l)| and |T(l)| = |l/(1+l)|
   curves of Eq A9 for drawing on the diagram.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -21,12 +22,13 @@ from scipy.spatial import ConvexHull
 def _hull(points: np.ndarray) -> np.ndarray:
     pts = np.column_stack([points.real, points.imag])
     h = ConvexHull(pts)
-    v = pts[h.vertices]                       # counter-clockwise for 2-D hulls
+    v = pts[h.vertices]  # counter-clockwise for 2-D hulls
     return v[:, 0] + 1j * v[:, 1]
 
 
-def uncertainty_region(k_min: float = 0.5, k_max: float = 1.5, phase_deg: float = 5.0, cross: float = 0.1,
-                       n: int = 64) -> np.ndarray:
+def uncertainty_region(
+    k_min: float = 0.5, k_max: float = 1.5, phase_deg: float = 5.0, cross: float = 0.1, n: int = 64
+) -> np.ndarray:
     """Boundary of phi(K_in) (counter-clockwise complex polygon)."""
     if not 0 < k_min <= k_max:
         raise ValueError("need 0 < k_min <= k_max")
@@ -99,6 +101,7 @@ def eigenloci(L: np.ndarray) -> np.ndarray:
     smallest total distance (N! permutations; N = 4 here).
     """
     from itertools import permutations
+
     ev = np.linalg.eigvals(L)
     n = ev.shape[1]
     perms = np.array(list(permutations(range(n))))

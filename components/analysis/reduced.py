@@ -1,4 +1,5 @@
 """Rotation-matrix diagonalization of the rigid rotor and reduced SISO models (Eq 29-31)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -18,8 +19,8 @@ def high_frequency_asymptote(model: RotorModel) -> np.ndarray:
 def rotation_angles(model: RotorModel) -> tuple[float, float]:
     """(alpha1, alpha2) [deg] making R_R1 R_high R_R2 diagonal (Eq 29), the branch near -/+45 deg."""
     (r11, r12), (r21, r22) = high_frequency_asymptote(model)
-    s = atan2(r12 - r21, r11 + r22)                    # alpha1 + alpha2
-    d = atan((r12 + r21) / (r22 - r11))                # alpha1 - alpha2 (mod pi)
+    s = atan2(r12 - r21, r11 + r22)  # alpha1 + alpha2
+    d = atan((r12 + r21) / (r22 - r11))  # alpha1 - alpha2 (mod pi)
     if d > 0:
         d -= np.pi
     return degrees((s + d) / 2), degrees((s - d) / 2)
@@ -29,9 +30,9 @@ def rotation_angles(model: RotorModel) -> tuple[float, float]:
 class ReducedModels:
     """R_k(s) = 1/(m_rk s^2 - c_rk) + sum_n v_nrk/(m_n s^2 + d_n s + k_n), k = 1, 2 (Eq 30)."""
 
-    m_r: tuple[float, float]          # reduced masses [kg]
-    c_r: tuple[float, float]          # reduced position stiffnesses [N/m]
-    v: np.ndarray                     # (2, n) reduced influence factors (rigid columns zero)
+    m_r: tuple[float, float]  # reduced masses [kg]
+    c_r: tuple[float, float]  # reduced position stiffnesses [N/m]
+    v: np.ndarray  # (2, n) reduced influence factors (rigid columns zero)
 
 
 def reduced_models(model: RotorModel, c0: float, alpha1_deg: float, alpha2_deg: float) -> ReducedModels:

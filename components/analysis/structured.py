@@ -12,6 +12,7 @@ some d makes every Hermitian part of e^{-j alpha} D1 M_k D1^-1 minus a I positiv
 which for each k holds on an interval of d (the quadratic of Eq A20; here written for
 D1 = diag(1, sqrt(d)) acting as D1 M D1^-1).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -24,7 +25,7 @@ def _feasible(l11, l12, l21, l22, a):
     p = l11.real - a[..., None]
     q = l22.real - a[..., None]
     ok = (p >= 0) & (q >= 0)
-    b = 4 * p * q - 2 * (l12 * l21).real              # |l21|^2 d^2 - b d + |l12|^2 <= 0
+    b = 4 * p * q - 2 * (l12 * l21).real  # |l21|^2 d^2 - b d + |l12|^2 <= 0
     c2, c0 = np.abs(l21) ** 2, np.abs(l12) ** 2
     disc = b * b - 4 * c2 * c0
     ok &= (disc >= 0) & (b >= 0)
@@ -43,12 +44,12 @@ def structured_lower_bound(M: np.ndarray, alpha: np.ndarray, iters: int = 40) ->
 
     Returns (F, len(alpha)).
     """
-    rot = np.exp(-1j * np.asarray(alpha))                         # (D,)
-    L = M[:, :, None, :, :] * rot[None, None, :, None, None]      # (N, F, D, 2, 2)
-    L = np.moveaxis(L, 0, -3)                                     # (F, D, N, 2, 2)
+    rot = np.exp(-1j * np.asarray(alpha))  # (D,)
+    L = M[:, :, None, :, :] * rot[None, None, :, None, None]  # (N, F, D, 2, 2)
+    L = np.moveaxis(L, 0, -3)  # (F, D, N, 2, 2)
     l11, l12, l21, l22 = L[..., 0, 0], L[..., 0, 1], L[..., 1, 0], L[..., 1, 1]
     H = 0.5 * (L + np.conj(np.swapaxes(L, -1, -2)))
-    a_lo = np.linalg.eigvalsh(H)[..., 0].min(axis=-1)             # D = I is always feasible
+    a_lo = np.linalg.eigvalsh(H)[..., 0].min(axis=-1)  # D = I is always feasible
     ev = np.linalg.eigvals(L).real
     a_hi = np.minimum(np.minimum(ev.min(axis=-1), l11.real), l22.real).min(axis=-1)
     for _ in range(iters):
@@ -65,7 +66,7 @@ def structured_support(M4: np.ndarray, directions: int = 72, iters: int = 40) ->
     ``M4`` are the bounding open loops without K_in (e.g. one per K_out vertex) in channel order
     1x, 2x, 1y, 2y; h(alpha) = -a_opt(alpha + pi).
     """
-    blocks = symmetric_blocks(M4)                                  # (2, V, F, 2, 2)
-    blocks = blocks.reshape(-1, *blocks.shape[2:])                 # (2V, F, 2, 2)
+    blocks = symmetric_blocks(M4)  # (2, V, F, 2, 2)
+    blocks = blocks.reshape(-1, *blocks.shape[2:])  # (2V, F, 2, 2)
     alpha = 2 * np.pi * np.arange(directions) / directions
     return -structured_lower_bound(blocks, alpha + np.pi, iters)

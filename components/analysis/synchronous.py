@@ -10,6 +10,7 @@
   synchronous controlled force F (its residual, while it converges or tracks a run-up), the
   known part C_S [K - W^2 (M - G)]^-1 B_b F (:func:`force_receptance`) is subtracted first.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -17,8 +18,9 @@ import numpy as np
 from ..rotor import RotorModel
 
 
-def synchronous_amplitudes(t: np.ndarray, beta: np.ndarray, signals: dict[str, np.ndarray],
-                           window: float = 0.1) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+def synchronous_amplitudes(
+    t: np.ndarray, beta: np.ndarray, signals: dict[str, np.ndarray], window: float = 0.1
+) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
     """(window centres [s], mean speed [Hz], {name: complex phasor per window})."""
     edges = np.arange(t[0], t[-1] + 1e-12, window)
     idx = np.searchsorted(t, edges)
@@ -35,8 +37,9 @@ def synchronous_amplitudes(t: np.ndarray, beta: np.ndarray, signals: dict[str, n
     return np.array(centres), np.array(speeds), {k: np.array(v) for k, v in out.items()}
 
 
-def balancing_matrix(model: RotorModel, speeds_hz: np.ndarray, modes: int = 3,
-                     position_stiffness: float = 0.0) -> np.ndarray:
+def balancing_matrix(
+    model: RotorModel, speeds_hz: np.ndarray, modes: int = 3, position_stiffness: float = 0.0
+) -> np.ndarray:
     """T of Eq 49 (2 N x planes): the forward sensor response to balancing-plane unbalances [1/1].
 
     ``position_stiffness`` c [N/m] adds the bearings' negative stiffness -c B_b B_b^T, which
@@ -62,8 +65,14 @@ def force_receptance(model: RotorModel, speed_hz: float, modes: int, position_st
     return model.C_S[:, :n] @ np.linalg.solve(K - W2 * (np.diag(model.M[:n]) - model.G[:n, :n]), model.B_b[:n])
 
 
-def estimate_unbalance(model: RotorModel, speeds_hz: np.ndarray, p_rot: np.ndarray, modes: int = 3,
-                       position_stiffness: float = 0.0, forces: np.ndarray | None = None) -> np.ndarray:
+def estimate_unbalance(
+    model: RotorModel,
+    speeds_hz: np.ndarray,
+    p_rot: np.ndarray,
+    modes: int = 3,
+    position_stiffness: float = 0.0,
+    forces: np.ndarray | None = None,
+) -> np.ndarray:
     """Least-squares balancing-plane unbalances U_bp [kg m, complex] from rotating-frame positions.
 
     ``p_rot`` (N, 2): forward synchronous sensor positions (x + j y in the rotating frame) [m] at

@@ -20,6 +20,7 @@ the solver does (unscaled AMB models span 1e-7 to 1e7). gamma is minimized, then
 reported gamma is the first value 1 % apart above the minimum at which the feasibility problem
 solves to optimal (the minimum itself is often "optimal_inaccurate").
 """
+
 from __future__ import annotations
 
 import warnings
@@ -30,17 +31,29 @@ import numpy as np
 
 @dataclass(frozen=True)
 class LmiDesign:
-    K: np.ndarray           # state-feedback gain, u = K x (unscaled units)
-    gamma: float            # certified bound on ||G_zw||_inf over the polytope
-    alpha: float            # [1/s] guaranteed decay rate
-    iterations: int         # 1 % steps above the minimum until the certificate
+    K: np.ndarray  # state-feedback gain, u = K x (unscaled units)
+    gamma: float  # certified bound on ||G_zw||_inf over the polytope
+    alpha: float  # [1/s] guaranteed decay rate
+    iterations: int  # 1 % steps above the minimum until the certificate
 
 
-def hinf_state_feedback(vertices, Bw, Cz, Dw, alpha: float = 0.0, u_max: float | None = None,
-                        initial_states=(), state_scale=None, input_scale: float = 1.0, time_scale: float = 1.0,
-                        w_scale: float = 1.0, gamma_max: float = 1e4) -> LmiDesign:
+def hinf_state_feedback(
+    vertices,
+    Bw,
+    Cz,
+    Dw,
+    alpha: float = 0.0,
+    u_max: float | None = None,
+    initial_states=(),
+    state_scale=None,
+    input_scale: float = 1.0,
+    time_scale: float = 1.0,
+    w_scale: float = 1.0,
+    gamma_max: float = 1e4,
+) -> LmiDesign:
     """The state feedback of the module docstring for ``vertices`` [(A_i, B_i), ...]."""
     import cvxpy as cp
+
     n, m = vertices[0][1].shape
     s = np.ones(n) if state_scale is None else np.asarray(state_scale, float)
     T, Ti = np.diag(1 / s), np.diag(s)
@@ -60,13 +73,13 @@ def hinf_state_feedback(vertices, Bw, Cz, Dw, alpha: float = 0.0, u_max: float |
         cons.append(cp.bmat([[np.ones((1, 1)), x0s.T], [x0s, X]]) >> 0)
     if u_max is not None:
         for j in range(m):
-            cons.append(cp.bmat([[X, Y[j:j + 1, :].T], [Y[j:j + 1, :], np.array([[(u_max / us) ** 2]])]]) >> 0)
+            cons.append(cp.bmat([[X, Y[j : j + 1, :].T], [Y[j : j + 1, :], np.array([[(u_max / us) ** 2]])]]) >> 0)
     fixed = cp.Parameter(nonneg=True)
 
     def solve(objective, extra):
         prob = cp.Problem(objective, cons + extra)
         try:
-            with warnings.catch_warnings():     # an inaccurate solution is judged by its status here
+            with warnings.catch_warnings():  # an inaccurate solution is judged by its status here
                 warnings.simplefilter("ignore", UserWarning)
                 prob.solve(solver="CLARABEL")
         except cp.error.SolverError:
@@ -76,13 +89,15 @@ def hinf_state_feedback(vertices, Bw, Cz, Dw, alpha: float = 0.0, u_max: float |
     # 1. minimize gamma (the solver may call its optimum inaccurate near the boundary) ...
     status = solve(cp.Minimize(g), [g <= gamma_max])
     if status not in ("optimal", "optimal_inaccurate"):
-        raise ValueError(f"no state feedback meets the constraints with gamma <= {gamma_max:g} "
-                         f"(alpha = {alpha:g} 1/s, u_max = {u_max}): {status}")
+        raise ValueError(
+            f"no state feedback meets the constraints with gamma <= {gamma_max:g} "
+            f"(alpha = {alpha:g} 1/s, u_max = {u_max}): {status}"
+        )
     # 2. ... then certify: the smallest gamma on a 1 % ladder above it that solves to optimal
     g_min, steps = float(g.value), 0
     while True:
         steps += 1
-        fixed_value = g_min * (1.01 ** steps)
+        fixed_value = g_min * (1.01**steps)
         if fixed_value > gamma_max:
             raise ValueError(f"gamma {g_min:g} could not be certified below {gamma_max:g}")
         fixed.value = fixed_value

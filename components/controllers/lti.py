@@ -8,6 +8,7 @@
 the design it was made from: whatever the design's own ``C`` and ``D`` say (no sign is added
 here). ``gain`` multiplies the output (a loop-gain factor, 1 = the design as given).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -20,8 +21,10 @@ class DiscreteLti:
         self.A, self.B, self.C, self.D = (np.atleast_2d(np.asarray(m, float)) for m in (A, B, C, D))
         n, m, p = self.A.shape[0], self.B.shape[1], self.C.shape[0]
         if self.A.shape != (n, n) or self.B.shape != (n, m) or self.C.shape != (p, n) or self.D.shape != (p, m):
-            raise ValueError(f"inconsistent state-space shapes A {self.A.shape}, B {self.B.shape}, "
-                             f"C {self.C.shape}, D {self.D.shape}")
+            raise ValueError(
+                f"inconsistent state-space shapes A {self.A.shape}, B {self.B.shape}, "
+                f"C {self.C.shape}, D {self.D.shape}"
+            )
         if not all(np.all(np.isfinite(M)) for M in (self.A, self.B, self.C, self.D)):
             raise ValueError("state-space matrices must be finite")
         if not Ts > 0:
@@ -73,6 +76,7 @@ def realize_tf(num, den):
     highest power first): every nonzero entry realized on its own (scipy's tf2ss), y_i = sum_j
     G_ij u_j. Not minimal for dynamics shared between entries; needs no slycot."""
     from scipy.signal import tf2ss
+
     p, m = len(num), len(num[0])
     parts = []
     for i in range(p):
@@ -85,7 +89,7 @@ def realize_tf(num, den):
     k = 0
     for i, j, Ai, Bi, Ci, Di in parts:
         r = Ai.shape[0]
-        A[k:k + r, k:k + r], B[k:k + r, j:j + 1], C[i:i + 1, k:k + r] = Ai, Bi, Ci
+        A[k : k + r, k : k + r], B[k : k + r, j : j + 1], C[i : i + 1, k : k + r] = Ai, Bi, Ci
         D[i, j] += Di[0, 0]
         k += r
     return A, B, C, D

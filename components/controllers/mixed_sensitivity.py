@@ -10,6 +10,7 @@ The outer loop is python-control's ``mixsyn`` (slycot's H-infinity synthesis) wi
 W1 on S = (1 + T_inner K_inf)^-1, W2 on K_inf S and W3 on T_inner K_inf S (Eq 3.2, the 1/gamma
 scaling folded into the weights by the caller).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -21,6 +22,7 @@ def factored_tf(gain: float, num: list[list[float]], den: list[list[float]]):
     """gain * prod(num polynomials) / prod(den polynomials), coefficients highest power first
     (the factored form the text prints, e.g. 1.973 (2.967 s + 1) s^2 / ((.02 s + 1)^2 (.03 s + 1)^2))."""
     import control
+
     n, d = np.poly1d([gain]), np.poly1d([1.0])
     for f in num:
         n = n * np.poly1d(f)
@@ -31,13 +33,14 @@ def factored_tf(gain: float, num: list[list[float]], den: list[list[float]]):
 
 @dataclass(frozen=True)
 class TwoLoopDesign:
-    inner: object        # K_inner (TransferFunction), u_i = K_inner y
-    outer: object        # K_inf (StateSpace), u_inf = K_inf e
-    gamma: float         # H-infinity norm of the weighted closed loop the synthesis reached
+    inner: object  # K_inner (TransferFunction), u_i = K_inner y
+    outer: object  # K_inf (StateSpace), u_inf = K_inf e
+    gamma: float  # H-infinity norm of the weighted closed loop the synthesis reached
 
     def controller(self):
         """u = -(K_inf + K_inner) y as one StateSpace (y in, u out)."""
         import control
+
         return control.ss(-(control.ss(self.outer) + control.ss(self.inner)))
 
 
@@ -45,6 +48,7 @@ def inner_closed_loop(plant, inner):
     """T_inner = G / (1 + G K_inner) of a SISO ``plant`` (from u to y) and ``inner``, as a
     minimal StateSpace."""
     import control
+
     return control.minreal(control.ss(control.feedback(plant, inner)), verbose=False)
 
 
@@ -54,7 +58,8 @@ def two_loop_design(plant, inner, w1, w2, w3) -> TwoLoopDesign:
     import warnings
 
     import control
-    with warnings.catch_warnings():     # python-control's augw still calls its own deprecated connect()
+
+    with warnings.catch_warnings():  # python-control's augw still calls its own deprecated connect()
         warnings.simplefilter("ignore", FutureWarning)
         K, _, info = control.mixsyn(inner_closed_loop(plant, inner), w1, w2, w3)
     return TwoLoopDesign(inner, K, float(info[0]))

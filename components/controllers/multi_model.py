@@ -6,6 +6,7 @@ The objective is not smooth; scipy's Nelder-Mead from ``trials`` seeded random s
 for the few gains (2 p m for p outputs, m inputs). What the design guarantees is only what it
 was given: the plants of the set; verify it on a finer grid of the uncertainty.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -33,7 +34,7 @@ class RobustPd:
     Kp: np.ndarray
     Kd: np.ndarray
     tau: float
-    abscissa: float           # [1/s] the slowest decay rate over the design set (negative: stable)
+    abscissa: float  # [1/s] the slowest decay rate over the design set (negative: stable)
 
     def matrices(self):
         return pd_matrices(self.Kp, self.Kd, self.tau)
@@ -42,17 +43,22 @@ class RobustPd:
 def robust_pd(plants: list, tau: float, trials: int = 20, seed: int = 0) -> RobustPd:
     """The PD of the module docstring for ``plants`` (each (A, B, C) from u to y)."""
     from scipy.optimize import minimize
+
     m, p = plants[0][1].shape[1], plants[0][2].shape[0]
 
     def worst(x):
-        c = pd_matrices(x[:m * p].reshape(m, p), x[m * p:].reshape(m, p), tau)
+        c = pd_matrices(x[: m * p].reshape(m, p), x[m * p :].reshape(m, p), tau)
         return max(abscissa(P, c) for P in plants)
 
     rng = np.random.default_rng(seed)
     best = None
     for _ in range(trials):
-        r = minimize(worst, rng.normal(0.0, 1.0, 2 * m * p), method="Nelder-Mead",
-                     options={"maxiter": 4000, "xatol": 1e-6, "fatol": 1e-8})
+        r = minimize(
+            worst,
+            rng.normal(0.0, 1.0, 2 * m * p),
+            method="Nelder-Mead",
+            options={"maxiter": 4000, "xatol": 1e-6, "fatol": 1e-8},
+        )
         if best is None or r.fun < best.fun:
             best = r
-    return RobustPd(best.x[:m * p].reshape(m, p), best.x[m * p:].reshape(m, p), tau, float(best.fun))
+    return RobustPd(best.x[: m * p].reshape(m, p), best.x[m * p :].reshape(m, p), tau, float(best.fun))

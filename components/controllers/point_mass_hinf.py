@@ -18,6 +18,7 @@ The figure is missing from the text; its description fixes it:
 Internally the plant is scaled (position in p_weight, force in F_max) for slycot's synthesis
 (python-control's ``hinfsyn``); :func:`synthesize` returns C in A/m.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -54,17 +55,18 @@ def generalized_plant(rotor, w: Fig13):
     """The scaled Fig 13 plant, inputs [w1, w2, u], outputs [z1, z2, y] (y = p / p_weight, u the
     bearing force in F_max), as a python-control StateSpace."""
     import control
+
     Ar, Br, Cr = (np.asarray(M, float) for M in rotor)
     nr = Ar.shape[0]
-    n = nr + 1                                       # the roll-off state of z1
+    n = nr + 1  # the roll-off state of z1
     A, B, C, D = np.zeros((n, n)), np.zeros((n, 3)), np.zeros((3, n)), np.zeros((3, 3))
     A[:nr, :nr] = Ar
-    B[:nr, 1:2] = B[:nr, 2:3] = Br * w.F_max         # w2 and u are forces in F_max
-    A[nr, nr], B[nr, 2] = -1 / w.eps, 1 / w.eps       # x_f = u / (eps s + 1)
+    B[:nr, 1:2] = B[:nr, 2:3] = Br * w.F_max  # w2 and u are forces in F_max
+    A[nr, nr], B[nr, 2] = -1 / w.eps, 1 / w.eps  # x_f = u / (eps s + 1)
     # z1 = (s + omega_f) / (omega_f (eps s + 1)) u = x_f + (u - x_f) / (omega_f eps)
     C[0, nr], D[0, 2] = 1 - 1 / (w.omega_f * w.eps), 1 / (w.omega_f * w.eps)
-    C[1, :nr] = C[2, :nr] = Cr[0] / w.p_weight       # z2 = y = p / p_weight ...
-    D[1, 0] = D[2, 0] = 1.0                          # ... with the position disturbance w1
+    C[1, :nr] = C[2, :nr] = Cr[0] / w.p_weight  # z2 = y = p / p_weight ...
+    D[1, 0] = D[2, 0] = 1.0  # ... with the position disturbance w1
     return control.ss(A, B, C, D)
 
 
@@ -78,11 +80,12 @@ def synthesize(rotor, w: Fig13, tolerance: float = 0.01):
     spoils its zeros numerically; a hair above the minimum it is well conditioned.)"""
     import control
     from slycot import sb10ad
+
     P = generalized_plant(rotor, w)
     _, _, gamma, _ = control.hinfsyn(P, 1, 1)
     n, m, p = P.nstates, P.ninputs, P.noutputs
     Ak, Bk, Ck, Dk = sb10ad(n, m, p, 1, 1, gamma + tolerance, P.A, P.B, P.C, P.D, job=4)[1:5]
-    scale = w.F_max / (w.h_f * w.p_weight)            # u [F_max] per y [p_weight] -> A per m
+    scale = w.F_max / (w.h_f * w.p_weight)  # u [F_max] per y [p_weight] -> A per m
     return float(gamma), control.ss(Ak, Bk, -scale * Ck, -scale * Dk)
 
 
@@ -90,6 +93,7 @@ def drop_far(C, limit: float):
     """C as a TransferFunction without its poles and zeros beyond ``limit`` [rad/s], the DC gain
     kept (the text's "poles and zeros very far away from the origin" removed, Eq 17)."""
     import control
+
     z, p = C.zeros(), C.poles()
     z, p = z[np.abs(z) < limit], p[np.abs(p) < limit]
     tf = control.tf(np.real(np.poly(z)), np.real(np.poly(p)))
@@ -107,10 +111,14 @@ def factors(C) -> dict:
     derivative gain ``kd`` [A s/m] of the real zero (kp + kd s), and every complex pole or zero
     pair as (frequency [Hz], damping ratio), lowest first; real poles as frequencies [Hz]."""
     import control
+
     z, p = C.zeros(), C.poles()
     kp = float(np.real(control.evalfr(C, 0j)))
     real_z = z[np.abs(z.imag) < 1e-9].real
-    return {"kp": kp, "kd": float(kp / -real_z[0]) if real_z.size == 1 else None,
-            "pole_pairs": sorted(_pair(r) for r in p if r.imag > 1e-9),
-            "zero_pairs": sorted(_pair(r) for r in z if r.imag > 1e-9),
-            "real_poles_hz": sorted(float(-r.real / (2 * np.pi)) for r in p if abs(r.imag) < 1e-9)}
+    return {
+        "kp": kp,
+        "kd": float(kp / -real_z[0]) if real_z.size == 1 else None,
+        "pole_pairs": sorted(_pair(r) for r in p if r.imag > 1e-9),
+        "zero_pairs": sorted(_pair(r) for r in z if r.imag > 1e-9),
+        "real_poles_hz": sorted(float(-r.real / (2 * np.pi)) for r in p if abs(r.imag) < 1e-9),
+    }

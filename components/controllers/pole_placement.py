@@ -14,6 +14,7 @@ For a single-input plant (A, b), continuous or discrete, and the state feedback 
 * the most wordlength-robust gain (Sec 3): the centre of the largest axis-parallel hypercube
   inside that region, a linear programme over its facets (``scipy.optimize.linprog``).
 """
+
 from __future__ import annotations
 
 import itertools
@@ -29,7 +30,7 @@ def e_matrix(A, b) -> np.ndarray:
     R = np.hstack([np.linalg.matrix_power(A, i) @ b for i in range(n)])
     if np.linalg.matrix_rank(R) < n:
         raise ValueError("(A, b) is not controllable: R = [b, Ab, ..] is singular")
-    e = np.linalg.solve(R.T, np.eye(n)[:, -1])        # e' R = [0 .. 0 1]: the last row of R^-1
+    e = np.linalg.solve(R.T, np.eye(n)[:, -1])  # e' R = [0 .. 0 1]: the last row of R^-1
     return np.vstack([e @ np.linalg.matrix_power(A, i) for i in range(n + 1)])
 
 
@@ -53,6 +54,7 @@ def largest_cube(vertices: np.ndarray) -> tuple[np.ndarray, float]:
     """(centre, half side) of the largest axis-parallel hypercube inside the simplex with these
     n + 1 ``vertices`` (rows): maximize d subject to a_i' c + d |a_i|_1 <= b_i over its facets."""
     from scipy.optimize import linprog
+
     V = np.asarray(vertices, float)
     n = V.shape[1]
     inside = V.mean(axis=0)
@@ -67,8 +69,9 @@ def largest_cube(vertices: np.ndarray) -> tuple[np.ndarray, float]:
             a, beta = -a, -beta
         A_ub.append(np.append(a, np.abs(a).sum()))
         b_ub.append(beta)
-    res = linprog(np.append(np.zeros(n), -1.0), A_ub=np.array(A_ub), b_ub=np.array(b_ub),
-                  bounds=[(None, None)] * n + [(0, None)])
+    res = linprog(
+        np.append(np.zeros(n), -1.0), A_ub=np.array(A_ub), b_ub=np.array(b_ub), bounds=[(None, None)] * n + [(0, None)]
+    )
     if not res.success:
         raise ValueError(f"no cube fits: {res.message}")
     return res.x[:n], float(res.x[n])

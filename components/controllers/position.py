@@ -16,6 +16,7 @@ Input y [m] (sensor displacements), output i_ref = -gain * C y [A] (negative fee
 The continuous design is discretized at the sample period Ts by ``method`` (``tustin``,
 default, or ``zoh``, any :func:`scipy.signal.cont2discrete` method).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -40,21 +41,21 @@ class ControllerDesign:
     """A controller design as read from ``controllers.toml``."""
 
     name: str
-    structure: str                  # "decentralized" or "rotation"
+    structure: str  # "decentralized" or "rotation"
     blocks: tuple[list[dict], ...]  # (C,) or (C1, C2)
     alpha1_deg: float = 0.0
     alpha2_deg: float = 0.0
-    amplifier_lag_tau: float = 0.0  # [s] lag the seed's formula included (Eq 18/20), removed from blocks
-    matrices: StateSpace | None = None   # ``ss`` and ``tf`` designs: the continuous 4x4 realization
+    amplifier_lag_tau: float = 0.0  # [s] lag Lantto's (1999) formula included (Eq 18/20), removed from blocks
+    matrices: StateSpace | None = None  # ``ss`` and ``tf`` designs: the continuous 4x4 realization
 
     @classmethod
-    def from_dict(cls, name: str, d: dict) -> "ControllerDesign":
+    def from_dict(cls, name: str, d: dict) -> ControllerDesign:
         """From one table of ``controllers.toml``.
 
         A design with ``includes_amplifier_lag = true`` (Eq 18, Eq 20) ends with the current
         loop's lag factor, which belongs to the actuator: it is removed here, so the
         controller that runs next to an actuator model does not count it twice, and kept as
-        :attr:`amplifier_lag_tau` for comparison with the seed's transfer functions.
+        :attr:`amplifier_lag_tau` for comparison with Lantto's (1999) transfer functions.
         """
         st = d.get("structure", "decentralized")
         if st in ("ss", "tf"):
@@ -73,8 +74,14 @@ class ControllerDesign:
                 raise ValueError(f"controller {name}: includes_amplifier_lag needs a final 'lag' factor")
             tau = blocks[0][-1]["tau"]
             blocks = tuple(b[:-1] for b in blocks)
-        return cls(name=name, structure=st, blocks=blocks, alpha1_deg=float(d.get("alpha1_deg", 0.0)),
-                   alpha2_deg=float(d.get("alpha2_deg", 0.0)), amplifier_lag_tau=tau)
+        return cls(
+            name=name,
+            structure=st,
+            blocks=blocks,
+            alpha1_deg=float(d.get("alpha1_deg", 0.0)),
+            alpha2_deg=float(d.get("alpha2_deg", 0.0)),
+            amplifier_lag_tau=tau,
+        )
 
     def plane_io(self) -> tuple[np.ndarray, np.ndarray]:
         """(R_in, R_out): per-plane input and output mixing of the SISO blocks."""
@@ -87,7 +94,7 @@ class ControllerDesign:
         if self.matrices is not None:
             return self.matrices
         blocks = self.blocks if self.structure == "rotation" else self.blocks * 2
-        siso = [siso_state_space(b) for b in blocks]          # per plane: block 1, block 2
+        siso = [siso_state_space(b) for b in blocks]  # per plane: block 1, block 2
         A = block_diag(*[s[0] for s in siso])
         B = block_diag(*[s[1] for s in siso])
         C = block_diag(*[s[2] for s in siso])
@@ -121,6 +128,7 @@ class ControllerDesign:
     def to_control(self):
         """The continuous controller as a python-control ``StateSpace`` (y [m] -> C y [A])."""
         import control
+
         return control.ss(*self.continuous())
 
 
@@ -142,9 +150,11 @@ def _tf_design(name: str, d: dict) -> StateSpace:
     num, den = d.get("num"), d.get("den")
     if num is None or den is None:
         raise ValueError(f"controller {name}: a tf design needs num and den")
-    if not isinstance(num[0], list):                      # one SISO transfer function per channel
-        num, den = [[num if i == j else [0.0] for j in range(4)] for i in range(4)], \
-                   [[den if i == j else [1.0] for j in range(4)] for i in range(4)]
+    if not isinstance(num[0], list):  # one SISO transfer function per channel
+        num, den = (
+            [[num if i == j else [0.0] for j in range(4)] for i in range(4)],
+            [[den if i == j else [1.0] for j in range(4)] for i in range(4)],
+        )
     return realize_tf(num, den)
 
 
@@ -185,7 +195,8 @@ class PositionController:
         b = np.concatenate([np.zeros(n), target])
         scale = 1.0 / np.maximum(np.linalg.norm(M, axis=1), 1e-300)
         x, *_ = np.linalg.lstsq(M * scale[:, None], b * scale, rcond=None)
-        if np.max(np.abs(self.Cd @ x - target)) > 1e-9 * max(1.0, np.max(np.abs(target))) or \
-                np.max(np.abs(self.Ad @ x - x)) > 1e-9 * max(1.0, np.max(np.abs(x))):
+        if np.max(np.abs(self.Cd @ x - target)) > 1e-9 * max(1.0, np.max(np.abs(target))) or np.max(
+            np.abs(self.Ad @ x - x)
+        ) > 1e-9 * max(1.0, np.max(np.abs(x))):
             raise ValueError("the controller cannot hold a nonzero output at rest (no integral action)")
         self.x = x

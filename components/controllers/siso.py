@@ -12,6 +12,7 @@ in series; this
 keeps the realization well conditioned (a single polynomial of degree 8 with coefficients up
 to 1e30 would not be).
 """
+
 from __future__ import annotations
 
 from math import pi
@@ -32,8 +33,10 @@ def factor_tf(f: dict) -> tuple[list[float], list[float]]:
     if k == "pid":
         kp, ti, kd, td = f["kp"], f["ti"], f["kd"], f["td"]
         # kp + kp/(ti s) + kd s/(td s + 1) over the common denominator ti s (td s + 1)
-        num = np.polyadd(np.polyadd(kp * ti * np.array([td, 1.0, 0.0]), kp * np.array([td, 1.0])),
-                         kd * ti * np.array([1.0, 0.0, 0.0]))
+        num = np.polyadd(
+            np.polyadd(kp * ti * np.array([td, 1.0, 0.0]), kp * np.array([td, 1.0])),
+            kd * ti * np.array([1.0, 0.0, 0.0]),
+        )
         return list(num), [ti * td, ti, 0.0]
     if k == "biquad":
         wn, wd = 2 * pi * f["f_num"], 2 * pi * f["f_den"]
@@ -73,7 +76,7 @@ def siso_state_space(factors: list[dict]) -> StateSpace:
     A, B, C, D = tf2ss(*factor_tf(factors[0]))
     for f in factors[1:]:
         A, B, C, D = series((A, B, C, D), tf2ss(*factor_tf(f)))
-    Ab, T = matrix_balance(A, permute=False)        # Ab = T^-1 A T, T diagonal
+    Ab, T = matrix_balance(A, permute=False)  # Ab = T^-1 A T, T diagonal
     d = np.diag(T)
     return Ab, B / d[:, None], C * d[None, :], D
 

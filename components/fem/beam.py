@@ -16,6 +16,7 @@ The shear coefficient of a hollow circle is Cowper's (1966):
 kappa = 6 (1 + nu)(1 + m^2)^2 / ((7 + 6 nu)(1 + m^2)^2 + (20 + 12 nu) m^2), m = d_i / d_o.
 Phi -> 0 gives the Euler-Bernoulli (Hermite cubic) element.
 """
+
 from __future__ import annotations
 
 import math
@@ -45,12 +46,12 @@ class Element:
     @property
     def area(self) -> float:
         """A [m^2]."""
-        return math.pi / 4.0 * (self.outer_diameter ** 2 - self.inner_diameter ** 2)
+        return math.pi / 4.0 * (self.outer_diameter**2 - self.inner_diameter**2)
 
     @property
     def inertia(self) -> float:
         """Diametral area moment I [m^4] (the polar one is 2 I)."""
-        return math.pi / 64.0 * (self.outer_diameter ** 4 - self.inner_diameter ** 4)
+        return math.pi / 64.0 * (self.outer_diameter**4 - self.inner_diameter**4)
 
     @property
     def nu(self) -> float:
@@ -60,15 +61,19 @@ class Element:
     def phi(self) -> float:
         """Shear parameter Phi = 12 E I / (kappa G A L^2) [-]."""
         kappa = shear_coefficient(self.outer_diameter, self.inner_diameter, self.nu)
-        return 12.0 * self.E * self.inertia / (kappa * self.G * self.area * self.length ** 2)
+        return 12.0 * self.E * self.inertia / (kappa * self.G * self.area * self.length**2)
 
     def stiffness(self) -> np.ndarray:
         L, p = self.length, self.phi
-        k = self.E * self.inertia / ((1.0 + p) * L ** 3)
-        return k * np.array([[12.0, 6 * L, -12.0, 6 * L],
-                             [6 * L, (4 + p) * L * L, -6 * L, (2 - p) * L * L],
-                             [-12.0, -6 * L, 12.0, -6 * L],
-                             [6 * L, (2 - p) * L * L, -6 * L, (4 + p) * L * L]])
+        k = self.E * self.inertia / ((1.0 + p) * L**3)
+        return k * np.array(
+            [
+                [12.0, 6 * L, -12.0, 6 * L],
+                [6 * L, (4 + p) * L * L, -6 * L, (2 - p) * L * L],
+                [-12.0, -6 * L, 12.0, -6 * L],
+                [6 * L, (2 - p) * L * L, -6 * L, (4 + p) * L * L],
+            ]
+        )
 
     def translational_mass(self) -> np.ndarray:
         L, p = self.length, self.phi
@@ -79,10 +84,14 @@ class Element:
         m5 = 1 / 105 + p / 60 + p * p / 120
         m6 = 1 / 140 + p / 60 + p * p / 120
         c = self.rho * self.area * L / (1.0 + p) ** 2
-        return c * np.array([[m1, m2 * L, m3, -m4 * L],
-                             [m2 * L, m5 * L * L, m4 * L, -m6 * L * L],
-                             [m3, m4 * L, m1, -m2 * L],
-                             [-m4 * L, -m6 * L * L, -m2 * L, m5 * L * L]])
+        return c * np.array(
+            [
+                [m1, m2 * L, m3, -m4 * L],
+                [m2 * L, m5 * L * L, m4 * L, -m6 * L * L],
+                [m3, m4 * L, m1, -m2 * L],
+                [-m4 * L, -m6 * L * L, -m2 * L, m5 * L * L],
+            ]
+        )
 
     def rotary_mass(self) -> np.ndarray:
         L, p = self.length, self.phi
@@ -91,10 +100,14 @@ class Element:
         r3 = 2 / 15 + p / 6 + p * p / 3
         r4 = -1 / 30 - p / 6 + p * p / 6
         c = self.rho * self.inertia / (L * (1.0 + p) ** 2)
-        return c * np.array([[r1, r2 * L, -r1, r2 * L],
-                             [r2 * L, r3 * L * L, -r2 * L, r4 * L * L],
-                             [-r1, -r2 * L, r1, -r2 * L],
-                             [r2 * L, r4 * L * L, -r2 * L, r3 * L * L]])
+        return c * np.array(
+            [
+                [r1, r2 * L, -r1, r2 * L],
+                [r2 * L, r3 * L * L, -r2 * L, r4 * L * L],
+                [-r1, -r2 * L, r1, -r2 * L],
+                [r2 * L, r4 * L * L, -r2 * L, r3 * L * L],
+            ]
+        )
 
     def mass(self) -> np.ndarray:
         return self.translational_mass() + self.rotary_mass()

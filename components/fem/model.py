@@ -24,6 +24,7 @@ the bending modes (material damping, also the rotating damping of Eq 8), B_b, C_
 modes' displacements at the bearing, sensor and unbalance nodes, and the gravity load per mode
 Phi^T M 1 (the rotor mass on the translation, zero on the rest by orthogonality).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -46,7 +47,7 @@ class RotorFem:
     G: np.ndarray
 
     @classmethod
-    def assemble(cls, shaft: Shaft) -> "RotorFem":
+    def assemble(cls, shaft: Shaft) -> RotorFem:
         n = 2 * len(shaft.nodes)
         M, K, G = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n))
         for k, e in enumerate(shaft.elements):
@@ -57,7 +58,7 @@ class RotorFem:
         for d in shaft.disks:
             i = 2 * d.node
             # centre of mass at w + offset t: (1/2) m (w' + e t')^2 + (1/2) I_t t'^2
-            M[i:i + 2, i:i + 2] += d.mass * np.array([[1.0, d.offset], [d.offset, d.offset ** 2]])
+            M[i : i + 2, i : i + 2] += d.mass * np.array([[1.0, d.offset], [d.offset, d.offset**2]])
             M[i + 1, i + 1] += d.transverse_inertia
             G[i + 1, i + 1] += d.polar_inertia
         return cls(shaft, M, K, G)
@@ -80,7 +81,7 @@ class RotorFem:
         zc = self.shaft.centre_of_mass()
         T = np.zeros((self.dofs, 2))
         T[0::2, 0] = 1.0
-        T[0::2, 1] = zc - z                 # positive at the 1-end, as the bending modes
+        T[0::2, 1] = zc - z  # positive at the 1-end, as the bending modes
         T[1::2, 1] = -1.0
         return T
 
@@ -122,14 +123,14 @@ class RotorFem:
         above the lowest ``bending`` (inertia-relieved residual flexibility), made M- and
         K-orthogonal (Ritz vectors of their span), scaled as the bending modes."""
         w2, V = eigh(self.K, self.M)
-        V = V / np.sqrt(np.einsum("ij,jk,ki->i", V.T, self.M, V))[None, :]    # mass-normalized
-        drop = V[:, 2 + bending:] / w2[2 + bending:][None, :]
+        V = V / np.sqrt(np.einsum("ij,jk,ki->i", V.T, self.M, V))[None, :]  # mass-normalized
+        drop = V[:, 2 + bending :] / w2[2 + bending :][None, :]
         B = np.array([self.displacement_row(s.node) for s in self.shaft.stations_of("bearing")]).T
-        X = drop @ (V[:, 2 + bending:].T @ B)
+        X = drop @ (V[:, 2 + bending :].T @ B)
         _, Y = eigh(X.T @ self.K @ X, X.T @ self.M @ X)
         return _scaled(X @ Y)
 
-    def reduce(self, bending: int, residual: bool = False) -> "ModalRotor":
+    def reduce(self, bending: int, residual: bool = False) -> ModalRotor:
         """The modal model with the two rigid modes and the lowest ``bending`` bending modes, and
         with ``residual`` two more: :meth:`residual_modes` (modal truncation augmentation: the
         bearing-force response of the truncated modes, exact at zero frequency and nearly so below
@@ -154,17 +155,30 @@ class RotorFem:
         bal = sh.stations_of("unbalance")
         return ModalRotor(
             names=["translation", "conical"] + [f"bending {k + 1}" for k in range(bending)] + extra,
-            M=m_diag, K=k_diag, D=D, G=_rounding_to_zero(0.5 * (Gm + Gm.T)), B_b=rows("bearing").T, C_S=rows("sensor"),
+            M=m_diag,
+            K=k_diag,
+            D=D,
+            G=_rounding_to_zero(0.5 * (Gm + Gm.T)),
+            B_b=rows("bearing").T,
+            C_S=rows("sensor"),
             B_bal=rows("unbalance").T if bal else np.zeros((Phi.shape[1], 0)),
             gravity_modal_mass=_rounding_to_zero(Phi.T @ self.M @ self.rigid_modes()[:, 0]),
-            off_diagonal=float(max(np.max(np.abs(Mm - np.diag(m_diag))) / np.max(m_diag),
-                                   np.max(np.abs(Km - np.diag(np.diag(Km)))) / max(np.max(np.abs(Km)), 1e-300))),
-            bearings=[s.name for s in sh.stations_of("bearing")], sensors=[s.name for s in sh.stations_of("sensor")],
-            planes=[s.name for s in bal], shapes=Phi)
+            off_diagonal=float(
+                max(
+                    np.max(np.abs(Mm - np.diag(m_diag))) / np.max(m_diag),
+                    np.max(np.abs(Km - np.diag(np.diag(Km)))) / max(np.max(np.abs(Km)), 1e-300),
+                )
+            ),
+            bearings=[s.name for s in sh.stations_of("bearing")],
+            sensors=[s.name for s in sh.stations_of("sensor")],
+            planes=[s.name for s in bal],
+            shapes=Phi,
+        )
 
 
-def whirl_modes(M: np.ndarray, K: np.ndarray, G: np.ndarray, omega: float,
-                vectors: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+def whirl_modes(
+    M: np.ndarray, K: np.ndarray, G: np.ndarray, omega: float, vectors: bool = False
+) -> tuple[np.ndarray, np.ndarray | None]:
     """(whirl frequencies [Hz], their displacement vectors or None) of M r'' - j Omega G r' + K r = 0
     at ``omega`` [rad/s] (the module docstring): r = R e^(j w t), w > 0 forward, w < 0 backward."""
     n = M.shape[0]
@@ -172,7 +186,7 @@ def whirl_modes(M: np.ndarray, K: np.ndarray, G: np.ndarray, omega: float,
     if vectors:
         s, V = eig(A)
         return (s / 1j).real / HZ, V[:n]
-    return (eig(A, right=False) / 1j).real / HZ, None      # s = j w, undamped: w real
+    return (eig(A, right=False) / 1j).real / HZ, None  # s = j w, undamped: w real
 
 
 def _scaled(V: np.ndarray) -> np.ndarray:
@@ -215,7 +229,17 @@ class ModalRotor:
 
     def rotor_data(self) -> dict:
         """The dict :meth:`..rotor.RotorModel.from_dict` reads."""
-        return {"modes": self.names, "stations_bearing": self.bearings, "stations_sensor": self.sensors,
-                "planes_balancing": self.planes, "M": self.M.tolist(), "K": self.K.tolist(), "D": self.D.tolist(),
-                "G": self.G.tolist(), "B_b": self.B_b.tolist(), "B_bal": self.B_bal.tolist(),
-                "C_S": self.C_S.tolist(), "gravity_modal_mass": self.gravity_modal_mass.tolist()}
+        return {
+            "modes": self.names,
+            "stations_bearing": self.bearings,
+            "stations_sensor": self.sensors,
+            "planes_balancing": self.planes,
+            "M": self.M.tolist(),
+            "K": self.K.tolist(),
+            "D": self.D.tolist(),
+            "G": self.G.tolist(),
+            "B_b": self.B_b.tolist(),
+            "B_bal": self.B_bal.tolist(),
+            "C_S": self.C_S.tolist(),
+            "gravity_modal_mass": self.gravity_modal_mass.tolist(),
+        }

@@ -29,6 +29,7 @@
 Units SI. Exactly two bearings and two sensors (the rotor FMU's ends 1 and 2, in file order),
 any number of unbalance (balancing) planes. Every problem raises ``ValueError`` naming the key.
 """
+
 from __future__ import annotations
 
 import math
@@ -46,10 +47,10 @@ class Disk:
     """A rigid disk at a node (with only a mass: an added point mass)."""
 
     node: int
-    mass: float                       # [kg]
-    polar_inertia: float = 0.0        # [kg m^2]
-    transverse_inertia: float = 0.0   # [kg m^2] about its own centre of mass
-    offset: float = 0.0               # [m] along the axis from the node
+    mass: float  # [kg]
+    polar_inertia: float = 0.0  # [kg m^2]
+    transverse_inertia: float = 0.0  # [kg m^2] about its own centre of mass
+    offset: float = 0.0  # [m] along the axis from the node
 
 
 @dataclass(frozen=True)
@@ -57,7 +58,7 @@ class Station:
     """Where the AMB loop meets the rotor: a bearing (its force), a sensor (its reading) or a
     balancing plane (its unbalance), at a node."""
 
-    kind: str                         # bearing | sensor | unbalance
+    kind: str  # bearing | sensor | unbalance
     name: str
     node: int
 
@@ -71,7 +72,7 @@ class Shaft:
     stations: list[Station] = field(default_factory=list)
     damping_ratio: float = 0.0
     retainer: dict = field(default_factory=dict)
-    outer_diameters: list[float] = field(default_factory=list)   # per element, for drawing
+    outer_diameters: list[float] = field(default_factory=list)  # per element, for drawing
 
     @property
     def nodes(self) -> np.ndarray:
@@ -103,7 +104,7 @@ class Shaft:
         out = 0.0
         for k, e in enumerate(self.elements):
             m, L, mid = e.rho * e.area * e.length, e.length, z[k] + e.length / 2
-            out += m * L * L / 12 + m * (mid - zc) ** 2 + e.rho * e.inertia * L   # tube: rho I L about its own diameter
+            out += m * L * L / 12 + m * (mid - zc) ** 2 + e.rho * e.inertia * L  # tube: rho I L about its own diameter
         for d in self.disks:
             out += d.transverse_inertia + d.mass * (z[d.node] + d.offset - zc) ** 2
         return out
@@ -156,7 +157,19 @@ def shaft_from_dict(d: dict, source: str = "shaft") -> Shaft:
         raise ValueError(f"{source}: [material] must be a table")
     zeta = _number(mat, "damping_ratio", f"{source}.material", positive=False, default=0.0)
     base = {k: v for k, v in mat.items() if k != "damping_ratio"}
-    sections = d.get("section")
+    elements, diameters = _sections(d.get("section"), base, source)
+    n_nodes = len(elements) + 1
+    disks = [_disk(x, f"{source}.disk[{k}]", n_nodes) for k, x in enumerate(d.get("disk", []))]
+    stations = _stations(d.get("station", []), source, n_nodes)
+    retainer = d.get("retainer", {})
+    if not isinstance(retainer, dict) or set(retainer) - {"clearance", "radius"}:
+        raise ValueError(f"{source}: [retainer] takes clearance and radius [m]")
+    ret = {k: _number(retainer, k, f"{source}.retainer") for k in retainer}
+    return Shaft(elements, disks, stations, zeta, ret, diameters)
+
+
+def _sections(sections, base: dict, source: str) -> tuple[list[Element], list[float]]:
+    """The elements of the ``[[section]]`` tables (each split into ``n``) and their outer diameters [m]."""
     if not isinstance(sections, list) or not sections:
         raise ValueError(f"{source}: no [[section]] (the shaft needs at least one)")
     elements, diameters = [], []
@@ -176,43 +189,51 @@ def shaft_from_dict(d: dict, source: str = "shaft") -> Shaft:
         E, G, rho = _material(base, s, where)
         elements += [Element(L / n, do, di, E, G, rho)] * n
         diameters += [do] * n
-    n_nodes = len(elements) + 1
+    return elements, diameters
 
-    def node_of(item: dict, where: str) -> int:
-        v = item.get("node")
-        if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v < n_nodes:
-            raise ValueError(f"{where}.node: must be a node index 0..{n_nodes - 1}, got {v!r}")
-        return v
-    disks = []
-    for k, x in enumerate(d.get("disk", [])):
-        where = f"{source}.disk[{k}]"
-        unknown = set(x) - {"node", "mass", "polar_inertia", "transverse_inertia", "offset"}
-        if unknown:
-            raise ValueError(f"{where}: unknown key(s) {', '.join(sorted(unknown))}")
-        off = x.get("offset", 0.0)
-        if isinstance(off, bool) or not isinstance(off, (int, float)) or not math.isfinite(off):
-            raise ValueError(f"{where}.offset: must be a finite number, got {off!r}")
-        disks.append(Disk(node_of(x, where), _number(x, "mass", where),
-                          _number(x, "polar_inertia", where, positive=False, default=0.0),
-                          _number(x, "transverse_inertia", where, positive=False, default=0.0), float(off)))
+
+def _node_of(item: dict, where: str, n_nodes: int) -> int:
+    v = item.get("node")
+    if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v < n_nodes:
+        raise ValueError(f"{where}.node: must be a node index 0..{n_nodes - 1}, got {v!r}")
+    return v
+
+
+def _disk(x: dict, where: str, n_nodes: int) -> Disk:
+    """One ``[[disk]]`` table."""
+    unknown = set(x) - {"node", "mass", "polar_inertia", "transverse_inertia", "offset"}
+    if unknown:
+        raise ValueError(f"{where}: unknown key(s) {', '.join(sorted(unknown))}")
+    off = x.get("offset", 0.0)
+    if isinstance(off, bool) or not isinstance(off, (int, float)) or not math.isfinite(off):
+        raise ValueError(f"{where}.offset: must be a finite number, got {off!r}")
+    return Disk(
+        _node_of(x, where, n_nodes),
+        _number(x, "mass", where),
+        _number(x, "polar_inertia", where, positive=False, default=0.0),
+        _number(x, "transverse_inertia", where, positive=False, default=0.0),
+        float(off),
+    )
+
+
+def _stations(items: list, source: str, n_nodes: int) -> list[Station]:
+    """The ``[[station]]`` tables: two bearings and two sensors (ends 1 and 2, in file order), names unique per kind."""
     stations = []
-    for k, x in enumerate(d.get("station", [])):
+    for k, x in enumerate(items):
         where = f"{source}.station[{k}]"
         if x.get("kind") not in KINDS:
             raise ValueError(f"{where}.kind: must be one of {', '.join(KINDS)}, got {x.get('kind')!r}")
         name = x.get("name")
         if not isinstance(name, str) or not name:
             raise ValueError(f"{where}.name: must be a non-empty string")
-        stations.append(Station(x["kind"], name, node_of(x, where)))
+        stations.append(Station(x["kind"], name, _node_of(x, where, n_nodes)))
     for kind in ("bearing", "sensor"):
         got = [s for s in stations if s.kind == kind]
         if len(got) != 2:
-            raise ValueError(f"{source}: {len(got)} {kind} station(s); the rotor needs two (ends 1 and 2, in file order)")
+            raise ValueError(
+                f"{source}: {len(got)} {kind} station(s); the rotor needs two (ends 1 and 2, in file order)"
+            )
     names = [(s.kind, s.name) for s in stations]
     if len(set(names)) != len(names):
         raise ValueError(f"{source}: a station name is given twice for the same kind")
-    retainer = d.get("retainer", {})
-    if not isinstance(retainer, dict) or set(retainer) - {"clearance", "radius"}:
-        raise ValueError(f"{source}: [retainer] takes clearance and radius [m]")
-    ret = {k: _number(retainer, k, f"{source}.retainer") for k in retainer}
-    return Shaft(elements, disks, stations, zeta, ret, diameters)
+    return stations

@@ -1,1 +1,1 @@
-"""pythonfmu slave classes; importable only inside a built FMU (see fmus/build.py)."""
+"""pythonfmu slave classes; importable only inside a built FMU (see fmus/packaging/bundle.py)."""

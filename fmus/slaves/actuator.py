@@ -9,14 +9,16 @@ Parameter ``linear`` selects Eq 2-3 of Lantto (1999) instead of the saturating m
 Sec 3.3 (see components.actuator). The
 parameters start at the values of the machine the FMU was built for (its actuator.toml).
 """
+
 from __future__ import annotations
 
 import numpy as np
 
 from ..components import CHANNELS
-from ..components.actuator import Actuator, ActuatorParams, check
+from ..components.actuator import PARAMETERS, Actuator, ActuatorParams, check
 from .base import AmbSlave, bundled_model
 from .fmi import Boolean, Causality, Status, Variability
+
 
 class ActuatorSlave(AmbSlave):
     description = "AMB power amplifier + electromagnets, 4 axes, voltage/current saturation (Lantto 1999 Sec 2.1-2.2)"
@@ -35,54 +37,73 @@ class ActuatorSlave(AmbSlave):
         self.out_id = [self.real(f"i_dn_{c}", "output", "A", 0.0, f"DOWN coil current {c}") for c in CHANNELS]
         self.out_Vu = [self.real(f"V_up_{c}", "output", "V", 0.0, f"UP coil voltage {c}") for c in CHANNELS]
         self.out_Vd = [self.real(f"V_dn_{c}", "output", "V", 0.0, f"DOWN coil voltage {c}") for c in CHANNELS]
-        self.out_sat = [self.real(f"sat_{c}", "output", "", 0.0, f"1 if axis {c} hit a voltage/current limit in the last step") for c in CHANNELS]
-        self.out_stator = [self.real(f"stator_contact_{k}", "output", "", 0.0,
-                                     f"1 while end {k} is at or beyond the air gap (on the stator poles)") for k in (1, 2)]
+        self.out_sat = [
+            self.real(f"sat_{c}", "output", "", 0.0, f"1 if axis {c} hit a voltage/current limit in the last step")
+            for c in CHANNELS
+        ]
+        self.out_stator = [
+            self.real(
+                f"stator_contact_{k}",
+                "output",
+                "",
+                0.0,
+                f"1 while end {k} is at or beyond the air gap (on the stator poles)",
+            )
+            for k in (1, 2)
+        ]
         P = lambda name, unit, val, desc, tunable=False: self.real(name, "parameter", unit, val, desc, tunable)
         self.par = {
-            "i_bias": P("i_bias", "A", d.i_bias, "bias current"),
-            "i_max": P("i_max", "A", d.i_max, "coil current limit", True),
-            "V_max": P("V_max", "V", d.V_max, "amplifier voltage limit", True),
-            "k_cf": P("k_cf", "V/A", d.k_cf, "current feedback coefficient", True),
-            "L": P("L_dyn", "H", d.L, "dynamic coil inductance"),
-            "r": P("r", "Ohm", d.r, "coil circuit resistance (nonlinear model)"),
-            "h_f0": P("h_f0", "N/A", d.h_f0, "current stiffness of the linear model (Eq 2-3)"),
-            "c0": P("c0", "N/m", d.c0, "position stiffness of the linear model (Eq 2-3)"),
-            "h_f00": P("h_f00", "N/A", d.h_f00, "zero-load current stiffness of the magnets (nonlinear model)"),
-            "c00": P("c00", "N/m", d.c00, "zero-load position stiffness of the magnets (nonlinear model)"),
-            "F_static": P("F_static", "N", d.F_static, "static force of one magnet at i_max, nominal gap (nonlinear model)"),
-            "eddy_lag_deg": P("eddy_lag_deg", "deg", d.eddy_lag_deg, "current-to-force phase lag at eddy_lag_frequency (0 = off)"),
-            "eddy_lag_frequency": P("eddy_lag_frequency", "Hz", d.eddy_lag_frequency, "frequency of the eddy-current lag"),
-            "xy_coupling": P("xy_coupling", "", d.xy_coupling, "force cross-coupling x <-> y of one end (0 = off)"),
-            "air_gap": P("air_gap", "m", d.air_gap, "mechanical air gap: radial stop at the stator poles (0 = none)"),
-            "stator_stiffness": P("stator_stiffness", "N/m", d.stator_stiffness,
-                                  "contact stiffness of the stator poles (0 = contact flagged, not simulated)"),
-            "stator_damping": P("stator_damping", "N.s/m", d.stator_damping, "contact damping of the stator poles"),
+            field: P(q.name, q.unit, getattr(d, field), q.description, q.tunable) for field, q in PARAMETERS.items()
         }
-        self.par_ff = [P(f"force_factor_{c}", "", d.force_factor[k],
-                         f"force factor of axis {c} (a diagonal element of K_in, Lantto Sec 3.3: 0.5-1.5)")
-                       for k, c in enumerate(CHANNELS)]
-        self.in_i0 = [P(f"i_ref0_{c}", "A", 0.0, f"reference the currents start in steady state for, {c}") for c in CHANNELS]
+        self.par_ff = [
+            P(
+                f"force_factor_{c}",
+                "",
+                d.force_factor[k],
+                f"force factor of axis {c} (a diagonal element of K_in, Lantto Sec 3.3: 0.5-1.5)",
+            )
+            for k, c in enumerate(CHANNELS)
+        ]
+        self.in_i0 = [
+            P(f"i_ref0_{c}", "A", 0.0, f"reference the currents start in steady state for, {c}") for c in CHANNELS
+        ]
         self.linear = False
-        self.register_variable(Boolean("linear", causality=Causality.parameter, variability=Variability.fixed,
-                                       description="true: linearized Eq 2-3 (h_f0, c0, no saturation); false: saturating magnets"))
+        self.register_variable(
+            Boolean(
+                "linear",
+                causality=Causality.parameter,
+                variability=Variability.fixed,
+                description="true: linearized Eq 2-3 (h_f0, c0, no saturation); false: saturating magnets",
+            )
+        )
         self.variable_inductance = d.variable_inductance
-        self.register_variable(Boolean("variable_inductance", causality=Causality.parameter,
-                                       variability=Variability.fixed,
-                                       description="nonlinear model: dynamic inductance falls with the coil current (Fig 6)"))
+        self.register_variable(
+            Boolean(
+                "variable_inductance",
+                causality=Causality.parameter,
+                variability=Variability.fixed,
+                description="nonlinear model: dynamic inductance falls with the coil current (Fig 6)",
+            )
+        )
         self.si_units.update({"linear": "", "variable_inductance": ""})
         self._tunable = {self.par["i_max"], self.par["V_max"], self.par["k_cf"]}
         self._in = self.block(self.in_i, self.in_p, self.in_v)
         self._p = self.block(self.in_p)
         self._v = self.block(self.in_v)
-        self._out = self.block(self.out_F, self.out_iu, self.out_id, self.out_Vu, self.out_Vd, self.out_sat, self.out_stator)
+        self._out = self.block(
+            self.out_F, self.out_iu, self.out_id, self.out_Vu, self.out_Vd, self.out_sat, self.out_stator
+        )
 
     def _params(self) -> ActuatorParams:
         v = self.values
         kw = {k: v[vr] for k, vr in self.par.items()}
-        return ActuatorParams(saturation_order=self.defaults.saturation_order, i_fmax=self.defaults.i_fmax,
-                              variable_inductance=bool(self.variable_inductance),
-                              force_factor=tuple(float(v[vr]) for vr in self.par_ff), **kw)
+        return ActuatorParams(
+            saturation_order=self.defaults.saturation_order,
+            i_fmax=self.defaults.i_fmax,
+            variable_inductance=bool(self.variable_inductance),
+            force_factor=tuple(float(v[vr]) for vr in self.par_ff),
+            **kw,
+        )
 
     def build(self):
         self.act = Actuator(self._params(), linear=bool(self.linear))
@@ -100,8 +121,13 @@ class ActuatorSlave(AmbSlave):
 
     def refresh_outputs(self):
         a = self.act
-        self.values[self._out] = (a.force(self.values[self._p], self.values[self._v]).tolist()
-                                  + a.coil_currents().tolist() + list(a.V_coil) + list(a.sat) + list(a.stator_flags))
+        self.values[self._out] = (
+            a.force(self.values[self._p], self.values[self._v]).tolist()
+            + a.coil_currents().tolist()
+            + list(a.V_coil)
+            + list(a.sat)
+            + list(a.stator_flags)
+        )
         self._dirty = False
 
     def step(self, current_time, step_size):

@@ -7,6 +7,7 @@ by value reference, so ``fmi2GetReal``/``fmi2SetReal`` cost one list access per 
 are refreshed lazily by :meth:`AmbSlave.refresh_outputs` when an input changed (direct
 feedthrough, declared per output in ``DEPENDS``) or after a step.
 """
+
 from __future__ import annotations
 
 import sys
@@ -55,7 +56,7 @@ class AmbSlave(SlaveBase):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        if FMI == 3:        # pythonfmu3's base sets these on the instance (to None)
+        if FMI == 3:  # pythonfmu3's base sets these on the instance (to None)
             cls = type(self)
             self.description, self.author, self.license = cls.description, cls.author, cls.license
         entry = sys.modules.get(type(self).__module__)
@@ -65,24 +66,31 @@ class AmbSlave(SlaveBase):
         self.values: list = []
         self._dirty = True
         self._ready = False
-        self._time_vr = None            # FMI 3 requires the independent variable: time [s]
+        self._time_vr = None  # FMI 3 requires the independent variable: time [s]
         if FMI == 3:
             self._time_vr = len(self.vars)
             self.values.append(0.0)
-            self.register_variable(Real("time", causality=Causality.independent, variability=Variability.continuous,
-                                        description="simulation time", getter=lambda: self.values[self._time_vr]))
+            self.register_variable(
+                Real(
+                    "time",
+                    causality=Causality.independent,
+                    variability=Variability.continuous,
+                    description="simulation time",
+                    getter=lambda: self.values[self._time_vr],
+                )
+            )
             self.si_units["time"] = "s"
 
     # ---- declaration ----------------------------------------------------------------
-    def real(self, name: str, causality: str, unit: str, start: float = 0.0, description: str = "",
-             tunable: bool = False) -> int:
+    def real(
+        self, name: str, causality: str, unit: str, start: float = 0.0, description: str = "", tunable: bool = False
+    ) -> int:
         """Register a Real with SI ``unit`` ('' = dimensionless); returns its value reference."""
         vr = len(self.vars)
         while len(self.values) <= vr:
             self.values.append(0.0)
         self.values[vr] = float(start)
-        caus = {"input": Causality.input, "output": Causality.output,
-                "parameter": Causality.parameter}[causality]
+        caus = {"input": Causality.input, "output": Causality.output, "parameter": Causality.parameter}[causality]
         kw = {}
         if causality == "parameter":
             kw["variability"] = Variability.tunable if tunable else Variability.fixed
@@ -97,8 +105,9 @@ class AmbSlave(SlaveBase):
             values[vr] = v
             self._on_set(vr)
 
-        self.register_variable(Real(name, causality=caus, description=description or None,
-                                    getter=getter, setter=setter, **kw))
+        self.register_variable(
+            Real(name, causality=caus, description=description or None, getter=getter, setter=setter, **kw)
+        )
         self.si_units[name] = unit
         return vr
 
@@ -166,11 +175,11 @@ class AmbSlave(SlaveBase):
         v = self.values
         for i, x in zip(vrs, values):
             v[i] = x
-        if self.DEPENDS:            # outputs depend directly on inputs (feedthrough)
+        if self.DEPENDS:  # outputs depend directly on inputs (feedthrough)
             self._dirty = True
         self._after_set(vrs)
 
-    get_float64 = get_real          # the same fast paths under their FMI 3 names
+    get_float64 = get_real  # the same fast paths under their FMI 3 names
     set_float64 = set_real
 
     def _after_set(self, vrs) -> None:

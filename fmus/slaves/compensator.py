@@ -1,11 +1,12 @@
 """Unbalance-compensator FMU slave: components.compensator behind FMI ports (SI units).
 
 Inputs y_* measured displacements [m], beta rotation angle [rad] (the phase reference; the speed
-is measured from its rate, like the seed's pulse-timing sine-cosine generator), enable / freeze /
+is measured from its rate, like Lantto's (1999) pulse-timing sine-cosine generator), enable / freeze /
 reset flags (1 = on; reset acts on a rising edge). Outputs yc_* = y + Re(u_S e^{j beta}) [m] for
 the position controller (direct feedthrough from y and beta), the synchronous components y_S
 and the compensation u_S (real and imaginary parts) [m], and the number of updates so far.
 """
+
 from __future__ import annotations
 
 from dataclasses import replace
@@ -30,17 +31,24 @@ class CompensatorSlave(AmbSlave):
         self.in_freeze = self.real("freeze", "input", "", 0.0, "1 = hold u_S")
         self.in_reset = self.real("reset", "input", "", 0.0, "rising edge: u_S = 0")
         self.out_yc = [self.real(f"yc_{c}", "output", "m", 0.0, f"compensated displacement {c}") for c in CHANNELS]
-        self.out_ys = [self.real(f"yS_{p}_{c}", "output", "m", 0.0, f"synchronous component of yc {c}, {p}")
-                       for p in ("re", "im") for c in CHANNELS]
-        self.out_us = [self.real(f"uS_{p}_{c}", "output", "m", 0.0, f"compensation u_S {c}, {p}")
-                       for p in ("re", "im") for c in CHANNELS]
+        self.out_ys = [
+            self.real(f"yS_{p}_{c}", "output", "m", 0.0, f"synchronous component of yc {c}, {p}")
+            for p in ("re", "im")
+            for c in CHANNELS
+        ]
+        self.out_us = [
+            self.real(f"uS_{p}_{c}", "output", "m", 0.0, f"compensation u_S {c}, {p}")
+            for p in ("re", "im")
+            for c in CHANNELS
+        ]
         self.out_speed = self.real("speed", "output", "Hz", 0.0, "speed measured from the phase rate")
         self.out_n = self.real("updates", "output", "", 0.0, "number of u_S updates")
         self.params = CompensatorParams.from_dict(bundled_model("compensator", self.resources))
         machine = bundled_model("machine", self.resources).get("controller", {})
         self.par_Ts = self.real("Ts", "parameter", "s", machine.get("sample_period", 0.0), "sample period")
-        self.par_start = self.real("start_speed", "parameter", "Hz", self.params.start_speed,
-                                   "compensation runs above this speed", True)
+        self.par_start = self.real(
+            "start_speed", "parameter", "Hz", self.params.start_speed, "compensation runs above this speed", True
+        )
         self._in = self.block(self.in_y)
         self._out = self.block(self.out_yc, self.out_ys, self.out_us, [self.out_speed, self.out_n])
         self._reset_prev = 0.0
@@ -64,8 +72,14 @@ class CompensatorSlave(AmbSlave):
         v = self.values
         c = self.comp
         yc = c.output(np.array(v[self._in]), v[self.in_beta])
-        self.values[self._out] = (yc.tolist() + c.y_S.real.tolist() + c.y_S.imag.tolist() + c.u_S.real.tolist()
-                                  + c.u_S.imag.tolist() + [c.speed, float(c.updates)])
+        self.values[self._out] = (
+            yc.tolist()
+            + c.y_S.real.tolist()
+            + c.y_S.imag.tolist()
+            + c.u_S.real.tolist()
+            + c.u_S.imag.tolist()
+            + [c.speed, float(c.updates)]
+        )
         self._dirty = False
 
     def step(self, current_time, step_size):

@@ -5,6 +5,7 @@ and Ts start at the machine's ``[controller]`` settings. Inputs y_* sensor displ
 from y through the discrete D matrix). The controller samples every ``Ts`` [s]; each doStep
 must span a whole number of samples (the input is held over them).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -27,13 +28,19 @@ class ControllerSlave(SampledControllerSlave):
         self.par_gain = self.real("gain", "parameter", "", 1.0, "loop-gain factor multiplying the output", tunable=True)
         machine = bundled_model("machine", self.resources).get("controller", {})
         self.par_Ts = self.real("Ts", "parameter", "s", machine.get("sample_period", 0.0), "sample period")
-        self.par_u0 = [self.real(f"u0_{c}", "parameter", "A", 0.0, f"output the controller starts at rest with, {c}") for c in CHANNELS]
+        self.par_u0 = [
+            self.real(f"u0_{c}", "parameter", "A", 0.0, f"output the controller starts at rest with, {c}")
+            for c in CHANNELS
+        ]
         self.design = machine.get("design", "")
         self.method = "tustin"
-        for name, desc in (("design", "controller design name in the machine's controllers.toml"),
-                           ("method", "discretization: tustin or zoh")):
-            self.register_variable(String(name, causality=Causality.parameter, variability=Variability.fixed,
-                                          description=desc))
+        for name, desc in (
+            ("design", "controller design name in the machine's controllers.toml"),
+            ("method", "discretization: tustin or zoh"),
+        ):
+            self.register_variable(
+                String(name, causality=Causality.parameter, variability=Variability.fixed, description=desc)
+            )
             self.si_units[name] = ""
         self._in = self.block(self.in_y)
         self._out = self.block(self.out_i)

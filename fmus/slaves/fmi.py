@@ -4,6 +4,7 @@ Names: ``SlaveBase`` (Fmi2Slave / Fmi3Slave), ``Causality``, ``Variability``, ``
 ``Real`` (FMI 2 Real / FMI 3 Float64), ``Boolean``, ``String``. Which one is taken is fixed per
 bundle by :mod:`.fmi_version`.
 """
+
 from .fmi_version import FMI
 
 if FMI == 3:

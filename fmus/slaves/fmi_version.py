@@ -3,4 +3,5 @@
 The build writes this file into each FMU's bundle (``amb-cosim build --fmi 3``); the copy in
 the source tree says 2.
 """
+
 FMI = 2

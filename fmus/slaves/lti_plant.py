@@ -6,12 +6,13 @@ is an FMU parameter starting at that value (a run file or .ssd may change it, e.
 constant k over the benchmark's uncertainty range), and ``x0_<state>`` sets the initial state.
 Each doStep advances the plant exactly for the inputs held over the step (zero-order hold).
 """
+
 from __future__ import annotations
 
 import numpy as np
 
-from ..components.benchmark_plants import definition
-from ..components.lti_plant import LtiPlant
+from ..components.plants.definitions import definition
+from ..components.plants.lti_plant import LtiPlant
 from .base import AmbSlave, bundled_model
 
 
@@ -26,10 +27,13 @@ class LtiPlantSlave(AmbSlave):
         nominal = self.plant_def.model(dict(data["parameters"]))
         self.in_u = [self.real(p.name, "input", p.unit, 0.0, p.description) for p in nominal.inputs]
         self.out_y = [self.real(p.name, "output", p.unit, 0.0, p.description) for p in nominal.outputs]
-        self.par = {p.name: self.real(p.name, "parameter", p.unit, data["parameters"][p.name], p.description)
-                    for p in self.plant_def.parameters}
-        self.par_x0 = [self.real(f"x0_{s.name}", "parameter", s.unit, 0.0, f"initial {s.description}")
-                       for s in nominal.states]
+        self.par = {
+            p.name: self.real(p.name, "parameter", p.unit, data["parameters"][p.name], p.description)
+            for p in self.plant_def.parameters
+        }
+        self.par_x0 = [
+            self.real(f"x0_{s.name}", "parameter", s.unit, 0.0, f"initial {s.description}") for s in nominal.states
+        ]
         self.DEPENDS = {o: d for o, d in nominal.feedthrough.items() if d}
         self._in = self.block(self.in_u)
         self._out = self.block(self.out_y)

@@ -12,6 +12,7 @@ modes, one ``unbalance_<plane>`` / ``unbalance_<plane>_phase`` parameter pair pe
 plane (``planes_balancing``, or 1..m for the m columns of B_bal), the retainer clearance and
 radius of the data as start values.
 """
+
 from __future__ import annotations
 
 import math
@@ -34,42 +35,94 @@ class RotorSlave(AmbSlave):
         self.model = RotorModel.from_dict(data)
         planes = [str(p) for p in data.get("planes_balancing", range(1, self.model.B_bal.shape[1] + 1))]
         if len(planes) != self.model.B_bal.shape[1]:
-            raise ValueError(f"rotor data: {len(planes)} planes_balancing for {self.model.B_bal.shape[1]} columns of B_bal")
+            raise ValueError(
+                f"rotor data: {len(planes)} planes_balancing for {self.model.B_bal.shape[1]} columns of B_bal"
+            )
         self.in_F = [self.real(f"F_{c}", "input", "N", 0.0, f"bearing force at end {c[0]}, +{c[1]}") for c in CHANNELS]
-        self.in_Fd = [self.real(f"Fd_{c}", "input", "N", 0.0, f"external disturbance force at bearing {c[0]}, +{c[1]}") for c in CHANNELS]
+        self.in_Fd = [
+            self.real(f"Fd_{c}", "input", "N", 0.0, f"external disturbance force at bearing {c[0]}, +{c[1]}")
+            for c in CHANNELS
+        ]
         self.in_Omega = self.real("Omega", "input", "rad/s", 0.0, "rotational speed")
         self.out_y = [self.real(f"y_{c}", "output", "m", 0.0, f"sensor displacement {c}") for c in CHANNELS]
         self.out_p = [self.real(f"p_{c}", "output", "m", 0.0, f"displacement at magnet {c}") for c in CHANNELS]
         self.out_v = [self.real(f"v_{c}", "output", "m/s", 0.0, f"velocity at magnet {c}") for c in CHANNELS]
         self.out_beta = self.real("beta", "output", "rad", 0.0, "rotation angle")
-        self.out_contact = [self.real(f"contact_{k}", "output", "", 0.0,
-                                      f"1 while end {k} is at or beyond the retainer clearance") for k in (1, 2)]
+        self.out_contact = [
+            self.real(f"contact_{k}", "output", "", 0.0, f"1 while end {k} is at or beyond the retainer clearance")
+            for k in (1, 2)
+        ]
         self.par_g = self.real("g", "parameter", "m/s2", 9.81, "gravitational acceleration (0 = no gravity)")
-        self.par_gdir = self.real("gravity_angle", "parameter", "deg", -90.0,
-                                  "direction of gravity in the x-y plane from +x (-90 = along -y)")
+        self.par_gdir = self.real(
+            "gravity_angle", "parameter", "deg", -90.0, "direction of gravity in the x-y plane from +x (-90 = along -y)"
+        )
         self.par_u = []
         for k in planes:
-            self.par_u.append((self.real(f"unbalance_{k}", "parameter", "kg.m", 0.0, f"unbalance magnitude in balancing plane {k}"),
-                               self.real(f"unbalance_{k}_phase", "parameter", "deg", 0.0, f"unbalance angle in plane {k} at beta = 0, from +x")))
+            self.par_u.append(
+                (
+                    self.real(
+                        f"unbalance_{k}", "parameter", "kg.m", 0.0, f"unbalance magnitude in balancing plane {k}"
+                    ),
+                    self.real(
+                        f"unbalance_{k}_phase",
+                        "parameter",
+                        "deg",
+                        0.0,
+                        f"unbalance angle in plane {k} at beta = 0, from +x",
+                    ),
+                )
+            )
         self.par_ret = {
-            "clearance": self.real("retainer_clearance", "parameter", "m", data.get("retainer_clearance", 0.0),
-                                   "retainer bearing radial clearance (0 = no retainer)"),
-            "stiffness": self.real("retainer_stiffness", "parameter", "N/m", 0.0,
-                                   "retainer contact stiffness (0 = contact reported, not simulated)"),
+            "clearance": self.real(
+                "retainer_clearance",
+                "parameter",
+                "m",
+                data.get("retainer_clearance", 0.0),
+                "retainer bearing radial clearance (0 = no retainer)",
+            ),
+            "stiffness": self.real(
+                "retainer_stiffness",
+                "parameter",
+                "N/m",
+                0.0,
+                "retainer contact stiffness (0 = contact reported, not simulated)",
+            ),
             "damping": self.real("retainer_damping", "parameter", "N.s/m", 0.0, "retainer contact damping"),
             "friction": self.real("retainer_friction", "parameter", "", 0.1, "retainer friction coefficient"),
-            "radius": self.real("retainer_radius", "parameter", "m", data.get("retainer_radius", 0.0),
-                                "rotor radius at the retainer (friction torque)"),
+            "radius": self.real(
+                "retainer_radius",
+                "parameter",
+                "m",
+                data.get("retainer_radius", 0.0),
+                "rotor radius at the retainer (friction torque)",
+            ),
         }
-        self.par_wres = self.real("omega_resolution", "parameter", "rad/s", 0.0,
-                                  "speed grid of the discretization during speed changes (0 = exact)")
-        self.par_sg = [self.real(f"sensor_gain_{c}", "parameter", "", 1.0,
-                                 f"sensitivity factor of displacement sensor {c} (K_out, Lantto Sec 3.3: 0.9-1.1)")
-                       for c in CHANNELS]
+        self.par_wres = self.real(
+            "omega_resolution",
+            "parameter",
+            "rad/s",
+            0.0,
+            "speed grid of the discretization during speed changes (0 = exact)",
+        )
+        self.par_sg = [
+            self.real(
+                f"sensor_gain_{c}",
+                "parameter",
+                "",
+                1.0,
+                f"sensitivity factor of displacement sensor {c} (K_out, Lantto Sec 3.3: 0.9-1.1)",
+            )
+            for c in CHANNELS
+        ]
         self.start_levitated = False
-        self.register_variable(Boolean("start_levitated", causality=Causality.parameter,
-                                       variability=Variability.fixed,
-                                       description="start at rest in the levitated static equilibrium (sensors at zero) under gravity"))
+        self.register_variable(
+            Boolean(
+                "start_levitated",
+                causality=Causality.parameter,
+                variability=Variability.fixed,
+                description="start at rest in the levitated static equilibrium (sensors at zero) under gravity",
+            )
+        )
         self.si_units["start_levitated"] = ""
         self._in = self.block(self.in_F, self.in_Fd)
         self._out = self.block(self.out_y, self.out_p, self.out_v, [self.out_beta], self.out_contact)
@@ -81,8 +134,15 @@ class RotorSlave(AmbSlave):
         grav = (v[self.par_g] * math.cos(a), v[self.par_g] * math.sin(a))
         unb = np.array([v[m] * np.exp(1j * math.radians(v[ph])) for m, ph in self.par_u])
         retainer = RetainerBearings(**{k: v[vr] for k, vr in self.par_ret.items()})
-        self.rotor = Rotor(model, gravity=grav, unbalance=unb, omega=v[self.in_Omega], retainer=retainer,
-                           omega_resolution=v[self.par_wres], sensor_gain=tuple(float(v[vr]) for vr in self.par_sg))
+        self.rotor = Rotor(
+            model,
+            gravity=grav,
+            unbalance=unb,
+            omega=v[self.in_Omega],
+            retainer=retainer,
+            omega_resolution=v[self.par_wres],
+            sensor_gain=tuple(float(v[vr]) for vr in self.par_sg),
+        )
         if self.start_levitated:
             self.rotor.set_levitated()
 

@@ -2,6 +2,7 @@
 ``update(u)``, a sample period ``Ts`` [s] and a ``gain``; inputs ``self._in``, outputs ``self._out``
 (slices of ``values``), the tunable gain ``self.par_gain``.
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -6,6 +6,7 @@ gaps y_* [m] and the references r_* [m]. Outputs e_* coil-voltage deviations [V]
 e = gain (F x + G v) with v the integrated error r - y, discretized at Ts (direct feedthrough
 from the states). The outputs carry the design's sign (u = F x + G v, Eq 21).
 """
+
 from __future__ import annotations
 
 from scipy.signal import cont2discrete
@@ -22,9 +23,13 @@ class ServoControllerSlave(SampledControllerSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.servo = bundled_model("servo", self.resources)
-        ins = [(f"g_{a}", "m", "gap deviation") for a in AXES] + [(f"gdot_{a}", "m/s", "gap rate") for a in AXES] \
-            + [(f"i_{a}", "A", "coil-current deviation") for a in AXES] + [(f"y_{a}", "m", "measured gap") for a in AXES] \
+        ins = (
+            [(f"g_{a}", "m", "gap deviation") for a in AXES]
+            + [(f"gdot_{a}", "m/s", "gap rate") for a in AXES]
+            + [(f"i_{a}", "A", "coil-current deviation") for a in AXES]
+            + [(f"y_{a}", "m", "measured gap") for a in AXES]
             + [(f"r_{a}", "m", "reference gap") for a in AXES]
+        )
         self.in_u = [self.real(n, "input", u, 0.0, f"{d} {n.split('_')[-1]}") for n, u, d in ins]
         self.out_e = [self.real(f"e_{a}", "output", "V", 0.0, f"coil-voltage deviation {a}") for a in AXES]
         self.par_gain = self.real("gain", "parameter", "", 1.0, "factor multiplying every output", tunable=True)

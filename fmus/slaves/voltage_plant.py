@@ -8,6 +8,7 @@ the last step. Parameters: Omega spin speed [rad/s], R [Ohm], M [kg] (the Table 
 the bias point stays), V_max [V], g0_* initial gap deviations [m]; they start at the values of
 the machine the FMU was built for (its plant.toml).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -17,7 +18,9 @@ from .base import AmbSlave, bundled_model
 
 
 class VoltagePlantSlave(AmbSlave):
-    description = "Voltage-input AMB plant: rigid rotor, two radial bearings, 4 coil voltages (Kim, Jung, Yang 2000 Eq 15-18)"
+    description = (
+        "Voltage-input AMB plant: rigid rotor, two radial bearings, 4 coil voltages (Kim, Jung, Yang 2000 Eq 15-18)"
+    )
     DEPENDS = {f"y_{a}": (f"d_{a}",) for a in AXES}
 
     def __init__(self, **kwargs):
@@ -48,8 +51,9 @@ class VoltagePlantSlave(AmbSlave):
 
     def refresh_outputs(self):
         o = self.plant.outputs(np.array(self.values[self._d]))
-        self.values[self._out] = np.concatenate([o["y"], o["g"], o["gdot"], o["i"],
-                                                 self.plant.saturated.astype(float)]).tolist()
+        self.values[self._out] = np.concatenate(
+            [o["y"], o["g"], o["gdot"], o["i"], self.plant.saturated.astype(float)]
+        ).tolist()
         self._dirty = False
 
     def step(self, current_time, step_size):

@@ -5,9 +5,10 @@ It knows no machine and no FMU by name: it imports nothing from ``components``, 
 ``models`` or the AMB layer (``orchestrator.amb``); an application adds what it needs through
 :class:`.run.Extensions` (where its own FMUs come from, named start initializers, observers).
 """
+
 from importlib.metadata import PackageNotFoundError, version
 
 try:
     __version__ = version("amb-cosim")
-except PackageNotFoundError:        # running from a source tree that is not installed
+except PackageNotFoundError:  # running from a source tree that is not installed
     __version__ = "0+unknown"

@@ -1,4 +1,10 @@
-"""User-facing errors: one clear line, no traceback, non-zero exit from the CLI."""
+"""The engine's errors, all in one place.
+
+Those a user sees (one clear line, no traceback, a non-zero exit from the CLI): :class:`UserError`,
+:class:`FmuFailure`, :class:`OutputFailure`; the ends of a run the master maps to its status:
+:class:`Terminated` (an FMU ended it: status terminated), :class:`Diverged` (diverged),
+:class:`Stopped` (a signal: interrupted).
+"""
 
 
 class UserError(Exception):
@@ -27,3 +33,22 @@ class Terminated(Exception):
     def __init__(self, instance: str, time: float, detail: str = ""):
         super().__init__(f"terminated by {instance} at t = {time:.9g} s{detail}")
         self.instance, self.time = instance, time
+
+
+def mark_step(e: BaseException, k: int) -> None:
+    """Note on ``e`` the communication point ``k`` it stopped the run at (kept where already noted)."""
+    if not hasattr(e, "step"):
+        e.step = k  # type: ignore[attr-defined]
+
+
+def step_of(e: BaseException, default: int) -> int:
+    """The communication point ``e`` stopped the run at (:func:`mark_step`), else ``default``."""
+    return int(getattr(e, "step", default))
+
+
+class Diverged(Exception):
+    """A non-finite output, an exceeded limit or a non-converging loop: the run stops as diverged."""
+
+
+class Stopped(Exception):
+    """A stop requested by a signal, raised at a communication point: the run is interrupted."""

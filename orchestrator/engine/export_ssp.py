@@ -10,23 +10,24 @@ start and stop time, and an Open Simulation Platform annotation its macro step.
 Not expressible in SSP and therefore not exported: the run's events (hammer impulses,
 ramps, ...), its input tables and per-instance step multiples; :func:`export_ssp` reports what it left out.
 """
+
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
+from .config.runfile import read_run
 from .errors import UserError
+from .load.ssp import NS
 from .run import Extensions, load
-from .runfile import read_run
-from .ssp import NS
 
 OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 # every component's ParameterSet carries this name: masters that apply parameter sets by name
 # (ecos: ``EcosSimulation.init(parameter_set="run")``) apply all of them at once
 PARAMETER_SET = "run"
 _TAG = {"real": "Real", "integer": "Integer", "boolean": "Boolean", "string": "String"}
-for _prefix, _uri in {**NS, "osp": OSP_NS}.items():      # the prefixes written out
+for _prefix, _uri in {**NS, "osp": OSP_NS}.items():  # the prefixes written out
     ET.register_namespace(_prefix, _uri)
 
 
@@ -68,8 +69,13 @@ def _parameter_set(name: str, values: dict, fmu) -> bytes:
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root)
 
 
-def export_ssp(run: Path | str, output: Path | str, swap: dict[str, Path] | None = None,
-               extensions: Extensions = Extensions(), strict: bool = False) -> dict:
+def export_ssp(
+    run: Path | str,
+    output: Path | str,
+    swap: dict[str, Path] | None = None,
+    extensions: Extensions = Extensions(),
+    strict: bool = False,
+) -> dict:
     """Write ``output`` (.ssp) for run file ``run``; returns what went in and what was left out."""
     cfg = read_run(run)
     output = Path(output)
@@ -80,39 +86,29 @@ def export_ssp(run: Path | str, output: Path | str, swap: dict[str, Path] | None
         root = ET.Element(_ssd("SystemStructureDescription"), {"version": "1.0", "name": st.name})
         sysel = ET.SubElement(root, _ssd("System"), {"name": st.name})
         elements = ET.SubElement(sysel, _ssd("Elements"))
-        files: dict[str, Path] = {}             # archive path -> FMU file
+        files: dict[str, Path] = {}  # archive path -> FMU file
         ssv: dict[str, bytes] = {}
         n_params = 0
         for name, inst in system.instances.items():
-            arc = f"resources/{inst.path.name}"
-            if arc in files and files[arc].resolve() != inst.path.resolve():
-                arc = f"resources/{name}_{inst.path.name}"
-            files[arc] = inst.path
-            comp = ET.SubElement(elements, _ssd("Component"), {"name": name, "type": "application/x-fmu-sharedlibrary",
-                                                                "source": arc})
-            conns = ET.SubElement(comp, _ssd("Connectors"))
-            for v in inst.variables.values():
-                if v.causality in ("input", "output") and v.kind in _TAG:
-                    k = ET.SubElement(conns, _ssd("Connector"), {"name": v.name, "kind": v.causality})
-                    _typed_connector(k, v)
-            values = {p: v for p, v in st.components[name].parameters.items() if p in inst.variables}
-            values.update(sim.parameters.get(name, {}))
-            values.update(sim.start_values.get(name, {}))
-            if values:
-                ssv[f"resources/{name}.ssv"] = _parameter_set(PARAMETER_SET, values, inst)
-                binds = ET.SubElement(comp, _ssd("ParameterBindings"))
-                ET.SubElement(binds, _ssd("ParameterBinding"), {"source": f"resources/{name}.ssv"})
-                n_params += len(values)
+            n_params += _component(elements, sim, name, inst, files, ssv)
         cel = ET.SubElement(sysel, _ssd("Connections"))
         for l in system.links:
-            ET.SubElement(cel, _ssd("Connection"), {"startElement": l.src, "startConnector": l.src_var,
-                                                     "endElement": l.dst, "endConnector": l.dst_var})
-        exp = ET.SubElement(root, _ssd("DefaultExperiment"), {"startTime": repr(cfg.start_time),
-                                                              "stopTime": repr(cfg.stop_time)})
-        ann = ET.SubElement(ET.SubElement(exp, _ssd("Annotations")), _ssc("Annotation"),
-                            {"type": "com.opensimulationplatform"})
-        ET.SubElement(ET.SubElement(ann, f"{{{OSP_NS}}}Algorithm"), f"{{{OSP_NS}}}FixedStepAlgorithm",
-                      {"baseStepSize": repr(cfg.step)})
+            ET.SubElement(
+                cel,
+                _ssd("Connection"),
+                {"startElement": l.src, "startConnector": l.src_var, "endElement": l.dst, "endConnector": l.dst_var},
+            )
+        exp = ET.SubElement(
+            root, _ssd("DefaultExperiment"), {"startTime": repr(cfg.start_time), "stopTime": repr(cfg.stop_time)}
+        )
+        ann = ET.SubElement(
+            ET.SubElement(exp, _ssd("Annotations")), _ssc("Annotation"), {"type": "com.opensimulationplatform"}
+        )
+        ET.SubElement(
+            ET.SubElement(ann, f"{{{OSP_NS}}}Algorithm"),
+            f"{{{OSP_NS}}}FixedStepAlgorithm",
+            {"baseStepSize": repr(cfg.step)},
+        )
         ET.indent(root)
         ssd = b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root)
     finally:
@@ -126,12 +122,51 @@ def export_ssp(run: Path | str, output: Path | str, swap: dict[str, Path] | None
         for arc, data in ssv.items():
             z.writestr(arc, data)
     tmp.replace(output)
+    return {
+        "file": output,
+        "components": list(system.structure.components),
+        "fmus": sorted(files),
+        "parameters": n_params,
+        "parameter_set": PARAMETER_SET,
+        "connections": len(system.links),
+        "step": cfg.step,
+        "left_out": _left_out(cfg, sim.mult),
+    }
+
+
+def _component(elements: ET.Element, sim, name: str, inst, files: dict[str, Path], ssv: dict[str, bytes]) -> int:
+    """Add instance ``name`` as an ``ssd:Component`` with its connectors; its FMU goes into
+    ``files`` (archive path -> file), its parameter values into ``ssv`` (archive path -> .ssv).
+    Returns the number of parameter values bound."""
+    arc = f"resources/{inst.path.name}"
+    if arc in files and files[arc].resolve() != inst.path.resolve():
+        arc = f"resources/{name}_{inst.path.name}"
+    files[arc] = inst.path
+    comp = ET.SubElement(
+        elements, _ssd("Component"), {"name": name, "type": "application/x-fmu-sharedlibrary", "source": arc}
+    )
+    conns = ET.SubElement(comp, _ssd("Connectors"))
+    for v in inst.variables.values():
+        if v.causality in ("input", "output") and v.kind in _TAG:
+            k = ET.SubElement(conns, _ssd("Connector"), {"name": v.name, "kind": v.causality})
+            _typed_connector(k, v)
+    values = {p: v for p, v in sim.system.structure.components[name].parameters.items() if p in inst.variables}
+    values.update(sim.parameters.get(name, {}))
+    values.update(sim.start_values.get(name, {}))
+    if values:
+        ssv[f"resources/{name}.ssv"] = _parameter_set(PARAMETER_SET, values, inst)
+        binds = ET.SubElement(comp, _ssd("ParameterBindings"))
+        ET.SubElement(binds, _ssd("ParameterBinding"), {"source": f"resources/{name}.ssv"})
+    return len(values)
+
+
+def _left_out(cfg, mult: dict[str, int]) -> list[str]:
+    """What of the run an SSP archive cannot hold: its events, input tables and step multiples."""
     left_out = [e.describe() for e in cfg.events]
     left_out += [f"input table {i.table.file.name} ({', '.join(i.table.columns)})" for i in cfg.inputs]
-    if any(m != 1 for m in sim.mult.values()):
-        left_out.append("step multiples " + ", ".join(f"{n}={m}" for n, m in sim.mult.items() if m != 1))
-    return {"file": output, "components": list(system.structure.components), "fmus": sorted(files),
-            "parameters": n_params, "parameter_set": PARAMETER_SET, "connections": len(system.links), "step": cfg.step, "left_out": left_out}
+    if any(m != 1 for m in mult.values()):
+        left_out.append("step multiples " + ", ".join(f"{n}={m}" for n, m in mult.items() if m != 1))
+    return left_out
 
 
 def _typed_connector(el: ET.Element, var) -> None:

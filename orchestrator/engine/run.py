@@ -4,47 +4,63 @@ The engine runs anyone's FMUs as they are. What an application adds (the AMB lay
 own FMUs come from, the ``levitated`` start, saturation and contact events) comes in as
 :class:`Extensions`.
 """
+
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable, Mapping, Sequence
 from contextlib import nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Mapping
 
+from .config.runfile import RunConfig, read_run
 from .errors import FmuFailure, OutputFailure, UserError
-from .signals import deferred_signals
-from .master import Checks, DefaultLimits, Initializer, Simulation
-from .mcap_log import McapRecorder
-from .observer import Observer, RunResult
-from .runfile import RunConfig, read_run
-from .ssp import read_ssd
-from .summary import FmuLogPrinter, StatsObserver
-from .system import Resolver, System
+from .load.ssp import read_ssd
+from .load.system import Resolver, System
+from .observe.mcap_log import McapRecorder
+from .observe.observer import Observer, RunResult
+from .observe.summary import FmuLogPrinter
+from .step.master import Checks, DefaultLimits, Initializer, Simulation
+from .step.signals import deferred_signals
 
 
 @dataclass(frozen=True)
 class Extensions:
     """What an application adds to the engine; every part is optional."""
 
-    resolve: Resolver | None = None                                  # FMUs whose source is not a file
-    native_resolve: Resolver | None = None                           # the same, native builds (run file: native = true)
-    initializers: Mapping[str, Initializer] = field(default_factory=dict)   # start = "<name>"
-    observers: Callable[[], list[Observer]] = list                   # extra observers of every run
-    limits: DefaultLimits | None = None                              # default [limits] of a system
-    checks: Checks | None = None                                     # warnings about a loaded system
+    resolve: Resolver | None = None  # FMUs whose source is not a file
+    native_resolve: Resolver | None = None  # the same, native builds (run file: native = true)
+    initializers: Mapping[str, Initializer] = field(default_factory=dict)  # start = "<name>"
+    observers: Callable[[], list[Observer]] = list  # extra observers of every run
+    limits: DefaultLimits | None = None  # default [limits] of a system
+    checks: Checks | None = None  # warnings about a loaded system
 
 
-def summary_dict(cfg: RunConfig, result: RunResult, stats, settle_time: float = 0.0) -> dict:
-    return {"status": result.status, "message": result.message, "steps": result.steps,
-            "step": cfg.step, "sim_time": result.sim_time, "wall_time": result.wall_time,
-            "real_time_factor": result.real_time_factor, "peak": dict(stats.peak),
-            "sat_time": dict(stats.sat_time), "settle_time": settle_time, "realtime": cfg.realtime,
-            "overruns": result.overruns, "worst_lateness": result.worst_lateness}
+def summary_dict(cfg: RunConfig, result: RunResult, observers: list[Observer], settle_time: float = 0.0) -> dict:
+    """The summary of a run: what any run has, then the figures of every observer that has
+    ``figures()`` (e.g. an application's run statistics)."""
+    out = {
+        "status": result.status,
+        "message": result.message,
+        "steps": result.steps,
+        "step": cfg.step,
+        "sim_time": result.sim_time,
+        "wall_time": result.wall_time,
+        "real_time_factor": result.real_time_factor,
+        "settle_time": settle_time,
+        "realtime": cfg.realtime,
+        "overruns": result.overruns,
+        "worst_lateness": result.worst_lateness,
+    }
+    for o in observers:
+        if hasattr(o, "figures"):
+            out.update(o.figures())
+    return out
 
 
-def load(cfg: RunConfig, swap: dict[str, Path] | None = None, extensions: Extensions = Extensions(),
-         strict: bool = False) -> Simulation:
+def load(
+    cfg: RunConfig, swap: dict[str, Path] | None = None, extensions: Extensions = Extensions(), strict: bool = False
+) -> Simulation:
     """Load the system of ``cfg`` and return an initialized :class:`Simulation`.
 
     ``swap`` (instance -> FMU path) replaces components over the run file's ``[swap]``;
@@ -52,12 +68,17 @@ def load(cfg: RunConfig, swap: dict[str, Path] | None = None, extensions: Extens
     """
     structure = read_ssd(cfg.system)
     resolve = extensions.native_resolve if cfg.native and extensions.native_resolve else extensions.resolve
-    system = System(structure, resolve=resolve, swap={**cfg.swap, **(swap or {})},
-                    allow_loops=cfg.coupling == "jacobi" or cfg.algebraic_loops == "iterate", strict=strict)
+    system = System(
+        structure,
+        resolve=resolve,
+        swap={**cfg.swap, **(swap or {})},
+        allow_loops=cfg.coupling == "jacobi" or cfg.algebraic_loops == "iterate",
+        strict=strict,
+    )
     try:
         sim = Simulation(system, cfg, extensions.initializers, extensions.limits, extensions.checks)
         sim.initialize()
-    except RuntimeError as e:           # an FMU call failed while initializing
+    except RuntimeError as e:  # an FMU call failed while initializing
         system.close()
         raise FmuFailure(f"initialization failed: {e}") from None
     except BaseException:
@@ -83,11 +104,20 @@ def check_output(path: Path) -> None:
         path.unlink()
 
 
-def run_file(run: Path | str, output: Path | str | None = None, observers: list[Observer] = (),
-             swap: dict[str, Path] | None = None, extensions: Extensions = Extensions(),
-             strict: bool = False, start: str | None = None, warn=sys.stderr,
-             stop: list[str] | None = None, fast_path: bool = True,
-             realtime: float | None = None, fmu_log: bool = False) -> tuple[dict, Path]:
+def run_file(
+    run: Path | str,
+    output: Path | str | None = None,
+    observers: Sequence[Observer] = (),
+    swap: dict[str, Path] | None = None,
+    extensions: Extensions = Extensions(),
+    strict: bool = False,
+    start: str | None = None,
+    warn=sys.stderr,
+    stop: list[str] | None = None,
+    fast_path: bool = True,
+    realtime: float | None = None,
+    fmu_log: bool = False,
+) -> tuple[dict, Path]:
     """Run ``run`` (a run TOML) and write its MCAP; returns (summary dict, MCAP path).
 
     ``start`` overrides the run file's ``start`` (e.g. ``"settle"`` for a swapped-in FMU),
@@ -104,9 +134,17 @@ def run_file(run: Path | str, output: Path | str | None = None, observers: list[
     return run_config(cfg, out, observers, swap, extensions, strict, warn, stop, fast_path)
 
 
-def run_config(cfg: RunConfig, out: Path, observers: list[Observer] = (), swap: dict[str, Path] | None = None,
-               extensions: Extensions = Extensions(), strict: bool = False, warn=sys.stderr,
-               stop: list[str] | None = None, fast_path: bool = True) -> tuple[dict, Path]:
+def run_config(
+    cfg: RunConfig,
+    out: Path,
+    observers: Sequence[Observer] = (),
+    swap: dict[str, Path] | None = None,
+    extensions: Extensions = Extensions(),
+    strict: bool = False,
+    warn=sys.stderr,
+    stop: list[str] | None = None,
+    fast_path: bool = True,
+) -> tuple[dict, Path]:
     """Run a checked run configuration and write its MCAP ``out``; returns (summary dict, MCAP path).
 
     Warnings (e.g. dropped bindings of a swapped-in FMU) go to ``warn`` (a text stream, or None)
@@ -121,29 +159,34 @@ def run_config(cfg: RunConfig, out: Path, observers: list[Observer] = (), swap: 
     """
     out = Path(out)
     check_output(out)
-    own = stop is None                  # the caller (the CLI) may have installed the handlers already
-    stop = [] if own else stop
+    own = stop is None  # the caller (the CLI) may have installed the handlers already
+    if stop is None:
+        stop = []
     with deferred_signals(stop) if own else nullcontext():
         sim = load(cfg, swap=swap, extensions=extensions, strict=strict)
-        sim.stop_requested = stop           # a signal during loading stops the run before its first step
+        sim.stop_requested = stop  # a signal during loading stops the run before its first step
         sim.fast_path = fast_path
         try:
             if warn is not None:
                 for w in sim.warnings:
                     print(f"amb-cosim: warning: {w}", file=warn)
-            stats, recorder = StatsObserver(), McapRecorder(out, encoding=cfg.log_encoding)
+            recorder = McapRecorder(out, encoding=cfg.log_encoding)
             printer = [FmuLogPrinter(warn)] if cfg.fmu_log and warn is not None else []
-            result = sim.run([recorder, stats, *extensions.observers(), *observers, *printer])
+            added = [*extensions.observers(), *observers]
+            result = sim.run([recorder, *added, *printer])
         finally:
             sim.system.close()
     if recorder.error:
-        kept = (f"`amb-cosim recover {out} -o fixed.mcap` salvages every complete chunk" if out.is_file()
-                and out.stat().st_size > 0 else "nothing of the recording was kept")
+        kept = (
+            f"`amb-cosim recover {out} -o fixed.mcap` salvages every complete chunk"
+            if out.is_file() and out.stat().st_size > 0
+            else "nothing of the recording was kept"
+        )
         raise OutputFailure(f"{recorder.error}; the run stopped at t = {result.sim_time:.9g} s; {kept}")
     if result.status == "error":
         raise FmuFailure(f"run failed: {result.message} (partial recording in {out})")
-    summary = summary_dict(cfg, result, stats.stats, sim.settle_time)
+    summary = summary_dict(cfg, result, added, sim.settle_time)
     summary["loop"] = sim.loop
-    summary["fmu_log_lines"], summary["fmu_log"] = sim.fmu_lines, cfg.fmu_log    # FMU log lines on /events
+    summary["fmu_log_lines"], summary["fmu_log"] = sim.fmu_lines, cfg.fmu_log  # FMU log lines on /events
     summary["signal"] = stop[0] if stop and result.status == "interrupted" else None
     return summary, out

@@ -8,6 +8,7 @@ grid's largest local maxima refined by a bounded search: a lightly damped mode's
 than any grid) with its frequency [Hz] and its ISO 14839-3 zone (both only where the loop is stable: zone "unstable" otherwise), and the
 sigma_max(S(jw)) curve for the envelope over the sweep (drawn by :func:`.pictures.envelope_picture`).
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -15,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ...components.analysis.margins import gain_range, iso_zone, refined_peak
-from ..amb.analyze import loop_from_run
+from ..amb.analysis.analyze import loop_from_run
 
 HZ = 2 * np.pi
 #: frequencies [Hz] of the sensitivity curves
@@ -47,12 +48,19 @@ def point_analysis(run: Path | str, values: dict) -> tuple[dict, dict]:
     def sigma_max(w_rad):
         L = gain * loop.open_loop(om, np.atleast_1d(w_rad), "output")
         return np.linalg.svd(np.linalg.inv(np.eye(4) + L), compute_uv=False)[:, 0]
+
     sigma = sigma_max(w)
     pk, f_pk = refined_peak(lambda f: float(sigma_max(HZ * f)[0]), FREQUENCIES)
     pole = float(loop.poles(om, gain)[-1].real)
     stable = pole < 0.0
-    figures = {"analysis.speed_Hz": om / HZ, "analysis.stable": stable, "analysis.pole_real": pole,
-               "analysis.gain_min": float(lo), "analysis.gain_max": float(hi),
-               "analysis.S_peak": pk if stable else None, "analysis.S_peak_Hz": f_pk if stable else None,
-               "analysis.zone": iso_zone(pk) if stable else "unstable"}
+    figures = {
+        "analysis.speed_Hz": om / HZ,
+        "analysis.stable": stable,
+        "analysis.pole_real": pole,
+        "analysis.gain_min": float(lo),
+        "analysis.gain_max": float(hi),
+        "analysis.S_peak": pk if stable else None,
+        "analysis.S_peak_Hz": f_pk if stable else None,
+        "analysis.zone": iso_zone(pk) if stable else "unstable",
+    }
     return figures, {speed_tag(om / HZ): sigma.tolist()}

@@ -9,6 +9,7 @@ the scheduler's per-task cost matters, see benchmarks/sweep_speed.py). Finished 
 journal as their task returns, with a progress bar and ETA; Ctrl-C cancels the rest, and the
 table of the finished points is written either way. A re-run resumes.
 """
+
 from __future__ import annotations
 
 import logging
@@ -18,7 +19,7 @@ import sys
 import time
 from pathlib import Path
 
-from ..amb.extensions import amb_extensions
+from ..amb.runtime.extensions import amb_extensions
 from ..engine.run import load
 from .pictures import COLOURS, GAIN, axes_of, envelope_picture, gain_boundary, stability_map
 from .point import configure, run_point
@@ -37,101 +38,183 @@ def system_fmus(sweep: Sweep) -> dict[str, tuple[str, bytes]]:
         sim.system.close()
 
 
-def run_batch(run: str, points: list[tuple[int, dict, str | None]], peak: list[str], saturation: list[str],
-              fmus: dict[str, tuple[str, bytes]], analysis: bool) -> list[dict]:
+def run_batch(
+    run: str,
+    points: list[tuple[int, dict, str | None]],
+    peak: list[str],
+    saturation: list[str],
+    fmus: dict[str, tuple[str, bytes]],
+    analysis: bool,
+) -> list[dict]:
     """The rows of several points (index, values, MCAP folder or None) run one after another in
     one task: fewer tasks for the scheduler where points are short."""
     return [run_point(run, i, values, peak, saturation, fmus, mcap, analysis) for i, values, mcap in points]
 
 
-def run_sweep(sweep: Sweep, out: Path | str, scheduler: str | None = None, workers: int | None = None,
-              progress: bool = True, batch: int = 1) -> dict:
+def run_sweep(
+    sweep: Sweep,
+    out: Path | str,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    progress: bool = True,
+    batch: int = 1,
+) -> dict:
     """Run the points of ``sweep`` not yet in ``out``'s journal, ``batch`` points per Dask task;
     returns counts and the table's paths."""
     if batch < 1:
         raise ValueError(f"batch must be a positive number of points per task, got {batch}")
-    from dask.distributed import Client, LocalCluster, as_completed
     results = Results(out, sweep)
     done = results.finished()
     todo = [i for i in range(len(sweep.points)) if i not in done]
     summary = {"points": len(sweep.points), "resumed": len(done), "run": 0, "interrupted": False}
     if todo:
-        fmus = system_fmus(sweep)
-        mcap_dir = None
-        if sweep.keep_mcap != "none":
-            mcap_dir = results.folder / "mcap"
-            mcap_dir.mkdir(exist_ok=True)
-        cluster = None
-        t0 = time.perf_counter()
-        if scheduler:
-            client = Client(scheduler)
-        else:
-            n = workers or len(os.sched_getaffinity(0))
-            # the worker processes start with SIGINT ignored (Python keeps an inherited SIG_IGN): a
-            # Ctrl-C reaches the whole process group, and only this client should handle it
-            previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-            try:
-                cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                                       silence_logs=logging.ERROR)
-            finally:
-                signal.signal(signal.SIGINT, previous)
-            client = Client(cluster)
-        futures = []
-        try:
-            shipped = client.scatter(fmus, broadcast=True)
-            t1 = time.perf_counter()
-            batches = [[(i, sweep.points[i], str(mcap_dir) if mcap_dir and sweep.may_keep(i) else None)
-                        for i in todo[k:k + batch]] for k in range(0, len(todo), batch)]
-            futures = [client.submit(run_batch, str(sweep.run), b, sweep.peak, sweep.saturation_time, shipped,
-                                     sweep.analysis, key=f"points-{sweep.digest}-{b[0][0]}-{len(b)}", pure=False)
-                       for b in batches]
-            members = {f.key: [i for i, _, _ in b] for f, b in zip(futures, batches)}
-            bar = None
-            if progress:
-                from tqdm import tqdm
-                bar = tqdm(total=len(sweep.points), initial=len(done), unit="point", file=sys.stderr,
-                           dynamic_ncols=True)
-            try:
-                for fut in as_completed(futures):
-                    try:
-                        rows = fut.result()
-                    except Exception as e:          # the worker process died (KilledWorker) or the task broke
-                        reason = f"{type(e).__name__}: {' '.join(str(e).split())}"
-                        rows = [{"index": i, **sweep.points[i], "status": "failed", "reason": reason, "wall_time": 0.0}
-                                for i in members[fut.key]]
-                    for row in rows:
-                        _keep_or_drop(sweep, row, mcap_dir)
-                        results.append(row)
-                    summary["run"] += len(rows)
-                    if bar is not None:
-                        bar.update(len(rows))
-            finally:
-                if bar is not None:
-                    bar.close()
-                summary["start_seconds"], summary["points_seconds"] = t1 - t0, time.perf_counter() - t1
-        except KeyboardInterrupt:
-            summary["interrupted"] = True
-            client.cancel(futures)
-        finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
+        _run_points(sweep, results, todo, len(done), summary, scheduler, workers, progress, batch)
     rows = results.finished()
     summary["status"] = {s: sum(1 for r in rows.values() if r["status"] == s) for s in COLOURS}
     summary["finished"] = len(rows)
     summary["parquet"], summary["csv"] = (str(p) for p in results.write_table())
-    summary["picture"] = None
-    table = [r for _, r in sorted(rows.items())]
+    summary.update(_pictures(sweep, results, [r for _, r in sorted(rows.items())]))
+    return summary
+
+
+def _client(scheduler: str | None, workers: int | None):
+    """(Dask client, the local cluster it runs on or None): on ``scheduler``, else a local cluster
+    of ``workers`` processes (default: one per core)."""
+    from dask.distributed import Client, LocalCluster
+
+    if scheduler:
+        return Client(scheduler), None
+    n = workers or len(os.sched_getaffinity(0))
+    # the worker processes start with SIGINT ignored (Python keeps an inherited SIG_IGN): a
+    # Ctrl-C reaches the whole process group, and only this client should handle it
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        cluster = LocalCluster(
+            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR
+        )
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    return Client(cluster), cluster
+
+
+def _run_points(
+    sweep: Sweep,
+    results: Results,
+    todo: list[int],
+    resumed: int,
+    summary: dict,
+    scheduler: str | None,
+    workers: int | None,
+    progress: bool,
+    batch: int,
+) -> None:
+    """Run the points ``todo`` on Dask, each row into the journal as it arrives; a Ctrl-C cancels
+    what is left (``summary["interrupted"]``)."""
+    fmus = system_fmus(sweep)
+    mcap_dir = None
+    if sweep.keep_mcap != "none":
+        mcap_dir = results.folder / "mcap"
+        mcap_dir.mkdir(exist_ok=True)
+    t0 = time.perf_counter()
+    client, cluster = _client(scheduler, workers)
+    futures = []
+    try:
+        shipped = client.scatter(fmus, broadcast=True)
+        t1 = time.perf_counter()
+        batches = [
+            [
+                (i, sweep.points[i], str(mcap_dir) if mcap_dir and sweep.may_keep(i) else None)
+                for i in todo[k : k + batch]
+            ]
+            for k in range(0, len(todo), batch)
+        ]
+        futures = [
+            client.submit(
+                run_batch,
+                str(sweep.run),
+                b,
+                sweep.peak,
+                sweep.saturation_time,
+                shipped,
+                sweep.analysis,
+                key=f"points-{sweep.digest}-{b[0][0]}-{len(b)}",
+                pure=False,
+            )
+            for b in batches
+        ]
+        members = {f.key: [i for i, _, _ in b] for f, b in zip(futures, batches)}
+        try:
+            _collect(sweep, results, futures, members, mcap_dir, summary, progress, resumed)
+        finally:
+            summary["start_seconds"], summary["points_seconds"] = t1 - t0, time.perf_counter() - t1
+    except KeyboardInterrupt:
+        summary["interrupted"] = True
+        client.cancel(futures)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _collect(
+    sweep: Sweep,
+    results: Results,
+    futures: list,
+    members: dict,
+    mcap_dir: Path | None,
+    summary: dict,
+    progress: bool,
+    resumed: int,
+) -> None:
+    """Each finished task's rows into the journal (a task that broke: its points as failed)."""
+    from dask.distributed import as_completed
+
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(sweep.points), initial=resumed, unit="point", file=sys.stderr, dynamic_ncols=True)
+    try:
+        for fut in as_completed(futures):
+            try:
+                rows = fut.result()
+            except Exception as e:  # the worker process died (KilledWorker) or the task broke
+                reason = f"{type(e).__name__}: {' '.join(str(e).split())}"
+                rows = [
+                    {"index": i, **sweep.points[i], "status": "failed", "reason": reason, "wall_time": 0.0}
+                    for i in members[fut.key]
+                ]
+            for row in rows:
+                _keep_or_drop(sweep, row, mcap_dir)
+                results.append(row)
+            summary["run"] += len(rows)
+            if bar is not None:
+                bar.update(len(rows))
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def _pictures(sweep: Sweep, results: Results, table: list[dict]) -> dict:
+    """{"picture": the stability map or None, "envelope": the sensitivity envelope or None}."""
+    out = {"picture": None, "envelope": None}
     axes = axes_of(sweep.names, table)
     if axes:
         boundary = gain_boundary(sweep.run) if GAIN in axes else None
-        summary["picture"] = str(stability_map(table, *axes, results.folder / "stability_map.png",
-                                               title=f"{sweep.file.stem}: {len(table)} points", boundary=boundary))
-    summary["envelope"] = None
+        out["picture"] = str(
+            stability_map(
+                table,
+                *axes,
+                results.folder / "stability_map.png",
+                title=f"{sweep.file.stem}: {len(table)} points",
+                boundary=boundary,
+            )
+        )
     if any("_sigma" in r for r in table):
-        summary["envelope"] = str(envelope_picture(table, results.folder / "sensitivity_envelope.png",
-                                                   title=sweep.file.stem))
-    return summary
+        out["envelope"] = str(
+            envelope_picture(table, results.folder / "sensitivity_envelope.png", title=sweep.file.stem)
+        )
+    return out
 
 
 def _keep_or_drop(sweep: Sweep, row: dict, mcap_dir: Path | None) -> None:

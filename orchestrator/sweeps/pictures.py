@@ -7,6 +7,7 @@ verdicts over the largest peak displacement of each point); where one axis is th
 speed (the linear stability boundary, :func:`components.analysis.margins.gain_range`) is drawn
 over it as dashed lines.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -41,8 +42,9 @@ def axes_of(names: list[str], rows: list[dict]) -> tuple[str, str] | None:
 def gain_boundary(run: Path) -> tuple[float, float] | None:
     """The analysis' gain range of the base run's loop at zero speed, or None if it has no such loop."""
     from ...components.analysis.margins import gain_range
-    from ..amb.analyze import loop_from_run
+    from ..amb.analysis.analyze import loop_from_run
     from ..engine.errors import UserError
+
     try:
         loop, _, _ = loop_from_run(run)
     except (UserError, ValueError, KeyError):
@@ -50,12 +52,15 @@ def gain_boundary(run: Path) -> tuple[float, float] | None:
     return gain_range(loop, 0.0)
 
 
-def stability_map(rows: list[dict], x: str, y: str, out: Path | str, title: str = "",
-                  boundary: tuple[float, float] | None = None) -> Path:
+def stability_map(
+    rows: list[dict], x: str, y: str, out: Path | str, title: str = "", boundary: tuple[float, float] | None = None
+) -> Path:
     """Draw the verdicts of ``rows`` over (x, y) into the PNG ``out``."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     fig, ax = plt.subplots(figsize=(7, 5))
     for status, colour in COLOURS.items():
         pts = [(r[x], r[y]) for r in rows if r["status"] == status and r.get(y) is not None]
@@ -78,6 +83,7 @@ def stability_map(rows: list[dict], x: str, y: str, out: Path | str, title: str 
 
 def _save(fig, out: Path | str, dpi: int) -> Path:
     import matplotlib.pyplot as plt
+
     fig.tight_layout()
     out = Path(out)
     fig.savefig(out, dpi=dpi)
@@ -89,8 +95,10 @@ def envelope_picture(rows: list[dict], out: Path | str, title: str = "") -> Path
     """The worst-case envelope of sigma_max(S(jw)) over the points (each point's curve faint) per
     speed, with the ISO 14839-3 zone limits."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     speeds = sorted({k for r in rows for k in r.get("_sigma", {})}, key=lambda s: float(s[:-2]))
     fig, axes = plt.subplots(1, len(speeds), figsize=(6 * len(speeds), 4.5), squeeze=False)
     for ax, tag in zip(axes[0], speeds):
@@ -102,7 +110,13 @@ def envelope_picture(rows: list[dict], out: Path | str, title: str = "") -> Path
             ax.semilogx(FREQUENCIES, db.max(axis=0), c="k", lw=1.8, label=f"envelope of {len(curves)} stable points")
         for zone, limit in ISO_14839_3:
             ax.axhline(20 * np.log10(limit), ls="--", lw=1, c="tab:red")
-            ax.text(FREQUENCIES[0], 20 * np.log10(limit) + 0.2, f"zone {zone} / {chr(ord(zone) + 1)}", fontsize=7, c="tab:red")
+            ax.text(
+                FREQUENCIES[0],
+                20 * np.log10(limit) + 0.2,
+                f"zone {zone} / {chr(ord(zone) + 1)}",
+                fontsize=7,
+                c="tab:red",
+            )
         ax.set_xlabel("frequency [Hz]")
         ax.set_ylabel("sigma_max(S) [dB]")
         ax.set_title(f"{title} at {tag[:-2]} Hz".strip())

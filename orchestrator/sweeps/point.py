@@ -6,6 +6,7 @@ whose FMU or input fails is ``failed`` with the one-line reason, one that ends w
 that does not die out within the run is ``limit_cycle`` (:meth:`Figures.sustained`: make the run
 long enough to tell a slow decay from a limit cycle); the sweep goes on either way.
 """
+
 from __future__ import annotations
 
 import fnmatch
@@ -17,12 +18,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..amb.extensions import amb_extensions
+from ..amb.runtime.extensions import amb_extensions
+from ..engine.config.runfile import read_run
 from ..engine.errors import FmuFailure, OutputFailure, UserError
-from ..engine.mcap_log import McapRecorder
+from ..engine.observe.mcap_log import McapRecorder
+from ..engine.observe.summary import StatsObserver
 from ..engine.run import load
-from ..engine.runfile import read_run
-from ..engine.summary import StatsObserver
 from .spec import DRAW, RUN_KEYS
 
 #: the FMU files of a sweep on this worker: digest -> {instance: path}
@@ -80,7 +81,7 @@ class Swing:
 
     def __init__(self, quarters: tuple[float, float]):
         self.quarters = quarters
-        self.lo, self.hi = [np.inf] * 3, [-np.inf] * 3      # run, third quarter, last quarter
+        self.lo, self.hi = [np.inf] * 3, [-np.inf] * 3  # run, third quarter, last quarter
         self.reversals, self._extreme, self._direction = 0, None, 0
 
     def add(self, ts: np.ndarray, vs: np.ndarray) -> None:
@@ -95,7 +96,7 @@ class Swing:
             if self._extreme is None:
                 self._extreme = v
             elif (v - self._extreme) * (self._direction or 1) > 0 and self._direction:
-                self._extreme = v                                # further the same way
+                self._extreme = v  # further the same way
             elif abs(v - self._extreme) > band:
                 self.reversals += self._direction != 0
                 self._direction, self._extreme = (1 if v > self._extreme else -1), v
@@ -111,7 +112,7 @@ class Figures(StatsObserver):
     each ``peak`` output (:class:`Swing`; :meth:`sustained`: the limit-cycle verdict)."""
 
     def __init__(self, peak: list[str], saturation: list[str]):
-        self.patterns = (("peak", peak), ("sat", saturation))
+        self.patterns = (("peak", peak), ("flag", saturation))
 
     def start(self, run) -> None:
         super().start(run)
@@ -122,7 +123,7 @@ class Figures(StatsObserver):
         self._pending: list[tuple[float, list[float]]] = []
 
     def sample(self, t: float, k: int) -> None:
-        super().sample(t, k)                  # one point (the Python loop): kept, handed on in blocks
+        super().sample(t, k)  # one point (the Python loop): kept, handed on in blocks
         self._pending.append((t, [float(buf[i]) for buf, tr in self._tracked for i, kind, _ in tr if kind == "peak"]))
         if len(self._pending) >= 4096:
             self._flush()
@@ -156,15 +157,17 @@ class Figures(StatsObserver):
             full = f"{instance}.{n}"
             for kind, pats in self.patterns:
                 if any(fnmatch.fnmatchcase(full, p) for p in pats):
-                    (self.stats.peak if kind == "peak" else self.stats.sat_time).setdefault(full, 0.0)
+                    (self.stats.peak if kind == "peak" else self.stats.flag_time).setdefault(full, 0.0)
                     out.append((i, kind, full))
         return out
 
     @property
     def values(self) -> dict[str, float]:
         """{"peak.<instance.output>": [unit], "saturation_time.<instance.output>": [s]}."""
-        return {**{f"peak.{k}": v for k, v in self.stats.peak.items()},
-                **{f"saturation_time.{k}": v for k, v in self.stats.sat_time.items()}}
+        return {
+            **{f"peak.{k}": v for k, v in self.stats.peak.items()},
+            **{f"saturation_time.{k}": v for k, v in self.stats.flag_time.items()},
+        }
 
 
 def sustained(swings: dict[str, Swing]) -> str | None:
@@ -174,8 +177,10 @@ def sustained(swings: dict[str, Swing]) -> str | None:
     for key, s in swings.items():
         last, third = s.swing(2), s.swing(1)
         if largest > 0.0 and last >= SIGNIFICANT * largest and last >= SUSTAINED * third and s.reversals >= REVERSALS:
-            return (f"{key} still swings {last:.3g} peak to peak in the last quarter of the run "
-                    f"({third:.3g} in the quarter before, {s.swing(0):.3g} over the run; {s.reversals} reversals)")
+            return (
+                f"{key} still swings {last:.3g} peak to peak in the last quarter of the run "
+                f"({third:.3g} in the quarter before, {s.swing(0):.3g} over the run; {s.reversals} reversals)"
+            )
     return None
 
 
@@ -188,8 +193,16 @@ def log_patterns(patterns: list[str]) -> dict[str, list[str]]:
     return out
 
 
-def run_point(run: str, index: int, values: dict, peak: list[str], saturation: list[str],
-              fmus: dict[str, tuple[str, bytes]], mcap_dir: str | None, analysis: bool = False) -> dict:
+def run_point(
+    run: str,
+    index: int,
+    values: dict,
+    peak: list[str],
+    saturation: list[str],
+    fmus: dict[str, tuple[str, bytes]],
+    mcap_dir: str | None,
+    analysis: bool = False,
+) -> dict:
     """The row of one point: index, values, status, reason, wall time [s], the figures, and the
     MCAP file (if ``mcap_dir``: written there as ``point_<index>.mcap``); with ``analysis`` the
     point's linear analysis (:mod:`.analysis`; its sensitivity curves under ``_sigma``)."""
@@ -219,6 +232,7 @@ def run_point(run: str, index: int, values: dict, peak: list[str], saturation: l
     row["wall_time"] = time.perf_counter() - t0
     if analysis:
         from .analysis import point_analysis
+
         try:
             figures, row["_sigma"] = point_analysis(run, values)
             row.update(figures)

@@ -32,6 +32,7 @@ combination of its values, so draws can be compared between, e.g., speeds: the p
 draw-major, and the row's ``draw`` is the index of its draw.
 Every problem is one :class:`UserError` line naming the file and the key.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -45,8 +46,8 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from ..engine.config.runfile import read_toml
 from ..engine.errors import UserError
-from ..engine.runfile import read_toml
 
 #: the point key of a [cross] sweep's draw index (not a parameter)
 DRAW = "draw"
@@ -94,8 +95,10 @@ class SweepDoc(_Table):
         for key in [*self.parameters, *self.cross]:
             for name in names_of(key):
                 if name not in RUN_KEYS and "." not in name:
-                    raise ValueError(f"parameters: {name!r} is neither instance.parameter nor a run-file value "
-                                     f"({', '.join(RUN_KEYS)})")
+                    raise ValueError(
+                        f"parameters: {name!r} is neither instance.parameter nor a run-file value "
+                        f"({', '.join(RUN_KEYS)})"
+                    )
                 if name in seen:
                     raise ValueError(f"parameters: {name!r} is given twice")
                 seen.add(name)
@@ -130,13 +133,18 @@ class Sweep:
     def digest(self) -> str:
         """12 hex digits over what decides the results: the base run file and the points."""
         h = hashlib.sha256(self.run.read_bytes())
-        h.update(json.dumps([self.points, self.peak, self.saturation_time, self.native, self.analysis],
-                            sort_keys=True).encode())
+        h.update(
+            json.dumps(
+                [self.points, self.peak, self.saturation_time, self.native, self.analysis], sort_keys=True
+            ).encode()
+        )
         return h.hexdigest()[:12]
 
     def may_keep(self, index: int) -> bool:
         """Whether point ``index`` records an MCAP at all (kept or not after its status is known)."""
-        return self.keep_mcap in ("all", "failed") or (isinstance(self.keep_mcap, frozenset) and index in self.keep_mcap)
+        return self.keep_mcap in ("all", "failed") or (
+            isinstance(self.keep_mcap, frozenset) and index in self.keep_mcap
+        )
 
     def keep(self, index: int, status: str) -> bool:
         """Whether point ``index``'s MCAP is kept."""
@@ -172,14 +180,18 @@ def _sampled(doc: SweepDoc) -> list[dict]:
         u = np.random.default_rng(doc.seed).random((doc.n, len(names)))
     else:
         from scipy.stats import qmc
+
         u = qmc.LatinHypercube(d=len(names), seed=doc.seed).random(doc.n)
     points = []
     for row in u:
         pt = {}
         for name, x in zip(names, row):
             p = doc.parameters[name]
-            pt[name] = _plain(p.from_ + (p.to - p.from_) * x) if isinstance(p, Range) else \
-                _plain(p[min(int(x * len(p)), len(p) - 1)])
+            pt[name] = (
+                _plain(p.from_ + (p.to - p.from_) * x)
+                if isinstance(p, Range)
+                else _plain(p[min(int(x * len(p)), len(p) - 1)])
+            )
         points.append(_expand(pt))
     if doc.cross:
         combos = _product(doc.cross)
@@ -209,12 +221,20 @@ def read_sweep(file: Path | str) -> Sweep:
         vals = [p.from_, p.to] if isinstance(p, Range) else p
         for name in names_of(key):
             if RUN_KEYS.get(name) is float and not all(
-                    isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in vals):
+                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in vals
+            ):
                 raise UserError(f"{file}: parameters.{name}: must be numbers")
     points = _grid(doc) if doc.mode == "grid" else _sampled(doc)
     keep = doc.record.keep_mcap
     names = [n for k in [*doc.parameters, *doc.cross] for n in names_of(k)]
-    return Sweep(file=file, run=run, names=names, points=points, peak=list(doc.outputs.peak),
-                 saturation_time=list(doc.outputs.saturation_time),
-                 keep_mcap=frozenset(keep) if isinstance(keep, list) else keep, native=doc.native,
-                 analysis=doc.outputs.analysis)
+    return Sweep(
+        file=file,
+        run=run,
+        names=names,
+        points=points,
+        peak=list(doc.outputs.peak),
+        saturation_time=list(doc.outputs.saturation_time),
+        keep_mcap=frozenset(keep) if isinstance(keep, list) else keep,
+        native=doc.native,
+        analysis=doc.outputs.analysis,
+    )

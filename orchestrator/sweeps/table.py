@@ -6,6 +6,7 @@ with the same file resumes from the journal and a different sweep is refused. ``
 and ``results.csv`` are written from the journal, one row per point in index order (pyarrow);
 entries starting with ``_`` (the analysis' sensitivity curves) stay in the journal only.
 """
+
 from __future__ import annotations
 
 import json
@@ -31,8 +32,10 @@ class Results:
         if ident.is_file():
             other = json.loads(ident.read_text())
             if other.get("digest") != sweep.digest:
-                raise UserError(f"{self.folder} holds the results of another sweep ({other.get('sweep')}, digest "
-                                f"{other.get('digest')}; this one: {sweep.digest}): choose another -o folder")
+                raise UserError(
+                    f"{self.folder} holds the results of another sweep ({other.get('sweep')}, digest "
+                    f"{other.get('digest')}; this one: {sweep.digest}): choose another -o folder"
+                )
         else:
             ident.write_text(json.dumps(me, indent=1) + "\n")
 
@@ -44,7 +47,7 @@ class Results:
                 try:
                     row = json.loads(line)
                 except json.JSONDecodeError:
-                    continue                    # the line a killed sweep was writing
+                    continue  # the line a killed sweep was writing
                 rows[int(row["index"])] = row
         return rows
 
@@ -59,10 +62,12 @@ class Results:
         import pyarrow as pa
         import pyarrow.csv as pacsv
         import pyarrow.parquet as pq
+
         rows = [r for _, r in sorted(self.finished().items())]
         names = ([DRAW] if any(DRAW in p for p in self.sweep.points) else []) + list(self.sweep.names)
-        figures = sorted({k for r in rows for k in r if not k.startswith("_")} - set(STATUS_COLUMNS) - set(names)
-                         - {"worker_pid"})
+        figures = sorted(
+            {k for r in rows for k in r if not k.startswith("_")} - set(STATUS_COLUMNS) - set(names) - {"worker_pid"}
+        )
         columns = ["index", *names, "status", "reason", "wall_time", *figures]
         table = pa.table({c: [r.get(c) for r in rows] for c in columns})
         pq.write_table(table, self.folder / "results.parquet")

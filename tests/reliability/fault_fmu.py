@@ -3,12 +3,13 @@
 status, the FMU ending the run), 3 outputs NaN, 4 calls os._exit(7), 5 logs: a line of status OK
 ("step from <t>") at every step, from ``t_fault`` on a Warning ("above the limit at <t>") too.
 Output y = amplitude (a force fed to our rotor), input u is read and ignored."""
+
 import textwrap
 from pathlib import Path
 
 from conftest import build_python_fmu
 
-SOURCE = textwrap.dedent('''
+SOURCE = textwrap.dedent("""
     import math
     import os
 
@@ -21,7 +22,7 @@ SOURCE = textwrap.dedent('''
     class Fault(Fmi2Slave):
         def __init__(self, **kwargs):
             super().__init__(**kwargs)
-            _PINS.append(globals())          # pythonfmu 0.7 loader work-around (see fmus/build.py)
+            _PINS.append(globals())          # pythonfmu 0.7 loader work-around (see fmus/packaging/bundle.py)
             self.u, self.y, self.mode, self.t_fault, self.amplitude = 0.0, 0.0, 0, 0.0, 1.0
             self.register_variable(Real("u", causality=Fmi2Causality.input))
             self.register_variable(Real("y", causality=Fmi2Causality.output))
@@ -51,7 +52,7 @@ SOURCE = textwrap.dedent('''
 
 
     _GLOBALS_PIN = globals()
-''')
+""")
 
 
 def build(dest: Path) -> Path:

@@ -2,13 +2,15 @@
 raises, returns Error, outputs NaN or kills the process. The run ends with the documented exit
 code and one clear line, the recording is finished (or, for a killed process, recoverable), the
 extracted FMU folders are gone, and the process never dies of a signal."""
+
 from pathlib import Path
 
 import pytest
 
+from amb_cosim.orchestrator.engine.readback.readback import info, read_events, read_signals
+
 from conftest import cli
 from fault_fmu import build
-from amb_cosim.orchestrator.engine.readback import info, read_events, read_signals
 
 REPEATS = 20
 
@@ -23,7 +25,7 @@ def system(tmp_path: Path, fault: Path, fmu_dir: Path, mode: int) -> Path:
 <ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
   xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="f">
   <ssd:System name="f"><ssd:Elements>
-    <ssd:Component name="rotor" source="{(fmu_dir / 'AmbRotor.fmu').as_posix()}"/>
+    <ssd:Component name="rotor" source="{(fmu_dir / "AmbRotor.fmu").as_posix()}"/>
     <ssd:Component name="fault" source="{fault.as_posix()}"><ssd:ParameterBindings><ssd:ParameterBinding>
       <ssd:ParameterValues><ssv:ParameterSet version="1.0" name="p"><ssv:Parameters>
         <ssv:Parameter name="mode"><ssv:Integer value="{mode}"/></ssv:Parameter>
@@ -47,22 +49,25 @@ def run_isolated(tmp_path: Path, run: Path, out: Path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("mode,code,needle", [
-    (1, 3, "fmi2DoStep failed at t = 0.005"),
-    (2, 0, "terminated by fault at t = 0.005 s"),      # pythonfmu: Discard with the Terminated status
-    (3, 1, "fault output(s) y not finite at t = 0.0051"),
-])
+@pytest.mark.parametrize(
+    "mode,code,needle",
+    [
+        (1, 3, "fmi2DoStep failed at t = 0.005"),
+        (2, 0, "terminated by fault at t = 0.005 s"),  # pythonfmu: Discard with the Terminated status
+        (3, 1, "fault output(s) y not finite at t = 0.0051"),
+    ],
+)
 def test_fault_ends_the_run_cleanly(tmp_path, fault_fmu, fmu_dir, mode, code, needle):
     run = system(tmp_path, fault_fmu, fmu_dir, mode)
-    for i in range(REPEATS if mode == 1 else 3):     # the raising FMU crashed 1 run in 3 at exit
+    for i in range(REPEATS if mode == 1 else 3):  # the raising FMU crashed 1 run in 3 at exit
         out = tmp_path / f"m{mode}_{i}.mcap"
         r, tmp = run_isolated(tmp_path, run, out)
         assert r.returncode == code, (i, r.returncode, r.stderr)
         assert needle in r.stdout + r.stderr and "Traceback" not in r.stderr, r.stderr
-        d = info(out)                                   # finished: summary present
+        d = info(out)  # finished: summary present
         assert d["status"] == {0: "terminated", 1: "diverged", 3: "error"}[code]
         rot = read_signals(out)["/rotor"]
-        assert rot["t"][-1] >= 0.005 - 1e-9           # everything up to the fault is kept
+        assert rot["t"][-1] >= 0.005 - 1e-9  # everything up to the fault is kept
         assert any(needle.split(" at ")[0] in e["message"] for e in read_events(out))
         assert list(tmp.iterdir()) == [], list(tmp.iterdir())
 

@@ -1,13 +1,16 @@
 """An FMU's own log lines: its warnings and errors on /events by default, every line with
 ``run --fmu-log`` (debug logging on, all categories), each named by its instance with its
 category and FMI status at the communication point whose step logged it, in both stepping loops."""
+
 import numpy as np
 import pytest
 from mcap.reader import make_reader
-from amb_cosim.orchestrator.engine.readback import read_events
+from test_faults import system
+
+from amb_cosim.orchestrator.engine.readback.readback import read_events
+
 from conftest import cli
 from fault_fmu import build
-from test_faults import system
 
 
 @pytest.fixture(scope="module")
@@ -25,18 +28,18 @@ def stamp(e) -> float:
 
 @pytest.mark.parametrize("loop", [[], ["--python-loop"]], ids=["compiled", "python"])
 def test_warnings_reach_the_events_channel_by_default(tmp_path, fault_fmu, fmu_dir, loop):
-    run = system(tmp_path, fault_fmu, fmu_dir, 5)              # warns from t = 0.005 s
+    run = system(tmp_path, fault_fmu, fmu_dir, 5)  # warns from t = 0.005 s
     out = tmp_path / "w.mcap"
     r = cli("run", str(run), "-o", str(out), "-q", *loop)
     assert r.returncode == 0, r.stderr
     lines = fmu_lines(out)
     assert {(e["category"], e["status"], e["level"]) for e in lines} == {("logStatusWarning", "Warning", 3)}
     t = np.array([stamp(e) for e in lines])
-    np.testing.assert_allclose(t, 0.005 + 1e-4 * np.arange(50), atol=1e-12)      # each at its step's start
+    np.testing.assert_allclose(t, 0.005 + 1e-4 * np.arange(50), atol=1e-12)  # each at its step's start
     assert all(e["message"] == f"above the limit at {x:.6g}" for e, x in zip(lines, t))
     assert "FMU log          50 line(s) on /events (warnings and errors)" in r.stdout
     assert "above the limit" not in r.stderr
-    with open(out, "rb") as f:                      # the file in log-time order, the rows and the lines
+    with open(out, "rb") as f:  # the file in log-time order, the rows and the lines
         times = [m.log_time for _, _, m in make_reader(f).iter_messages(log_time_order=False)]
     assert times == sorted(times) and len(times) > 150
 

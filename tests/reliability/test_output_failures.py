@@ -6,6 +6,7 @@ The disk-full cases: ``/dev/full`` (every write fails with ENOSPC, a real device
 limit (RLIMIT_FSIZE of the child process: writes past it fail with EFBIG, mid-run, like a disk that
 fills up; Python ignores SIGXFSZ), which needs no privileges and no disk of a given size.
 """
+
 import os
 import resource
 import subprocess
@@ -15,9 +16,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from amb_cosim.orchestrator.engine.readback.readback import info, read_signals
+from amb_cosim.orchestrator.engine.readback.recover import recover
+
 from conftest import LANTTO
-from amb_cosim.orchestrator.engine.readback import info, read_signals
-from amb_cosim.orchestrator.engine.recover import recover
 
 EXE = str(Path(sys.executable).with_name("amb-cosim"))
 
@@ -29,8 +31,16 @@ def run_limited(tmp_path: Path, out: str, fsize: int | None = None) -> tuple[sub
     def limit():
         if fsize is not None:
             resource.setrlimit(resource.RLIMIT_FSIZE, (fsize, fsize))
-    r = subprocess.run([EXE, "run", str(LANTTO / "hammer.toml"), "-o", out, "-q"], capture_output=True, text=True,
-                       cwd=tmp_path, env={**os.environ, "TMPDIR": str(tmp)}, preexec_fn=limit, timeout=600)
+
+    r = subprocess.run(
+        [EXE, "run", str(LANTTO / "hammer.toml"), "-o", out, "-q"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        env={**os.environ, "TMPDIR": str(tmp)},
+        preexec_fn=limit,
+        timeout=600,
+    )
     return r, tmp
 
 
@@ -55,7 +65,7 @@ def test_a_file_size_limit_mid_run_leaves_a_recoverable_prefix(tmp_path, fmu_dir
     assert f"output {cut}: write failed at t = " in lines[0] and "(File too large)" in lines[0], lines[0]
     assert f"amb-cosim recover {cut}" in lines[0]
     assert list(tmp.iterdir()) == []
-    assert cut.stat().st_size == 3_000_000                         # written up to the limit
+    assert cut.stat().st_size == 3_000_000  # written up to the limit
     kept = recover(cut, tmp_path / "fixed.mcap")
     t_fail = float(lines[0].split("write failed at t = ")[1].split(" s")[0])
     a, b = read_signals(full), read_signals(tmp_path / "fixed.mcap")
@@ -63,5 +73,5 @@ def test_a_file_size_limit_mid_run_leaves_a_recoverable_prefix(tmp_path, fmu_dir
         n = b[topic]["t"].size
         assert 5000 < n and b[topic]["t"][-1] <= t_fail + 1e-12
         for k, v in b[topic].items():
-            np.testing.assert_array_equal(v, a[topic][k][:n])       # bit for bit the first n samples
+            np.testing.assert_array_equal(v, a[topic][k][:n])  # bit for bit the first n samples
     assert kept["messages"] >= 3 * 5000 and info(tmp_path / "fixed.mcap")["metadata"]["recovered"]

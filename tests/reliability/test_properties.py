@@ -7,6 +7,7 @@ documents (400 of them loaded and stepped with a real FMU), 500 damaged recordin
 (``derandomize``): CI sees the same cases on every run; set ``AMB_COSIM_PROPERTY_SCALE`` (e.g. 5)
 locally to explore more cases with a fresh random seed. The module prints what the cases ended as.
 """
+
 from __future__ import annotations
 
 import collections
@@ -18,26 +19,32 @@ from pathlib import Path
 import numpy as np
 import pytest
 import tomli_w
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from mcap.reader import make_reader
 
-from conftest import LANTTO, build_python_fmu
-from test_gain_fmu import GAIN
+from amb_cosim.orchestrator.engine.config.runfile import read_run
 from amb_cosim.orchestrator.engine.errors import FmuFailure, UserError
-from amb_cosim.orchestrator.engine.readback import info, read_events, read_signals
-from amb_cosim.orchestrator.engine.recover import recover
-from amb_cosim.orchestrator.engine.mcap_log import McapRecorder
+from amb_cosim.orchestrator.engine.load.ssp import read_ssd
+from amb_cosim.orchestrator.engine.observe.mcap_log import McapRecorder
+from amb_cosim.orchestrator.engine.readback.readback import info, read_events, read_signals
+from amb_cosim.orchestrator.engine.readback.recover import recover
 from amb_cosim.orchestrator.engine.run import load, run_file
-from amb_cosim.orchestrator.engine.runfile import read_run
-from amb_cosim.orchestrator.engine.ssp import read_ssd
+
+from conftest import LANTTO, build_python_fmu
+from gain_fmu import GAIN
 
 SCALE = float(os.environ.get("AMB_COSIM_PROPERTY_SCALE", "1"))
 
 
 def cases(n: int):
-    return settings(max_examples=int(n * SCALE), deadline=None, derandomize=SCALE == 1, database=None,
-                    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow,
-                                           HealthCheck.data_too_large])
+    return settings(
+        max_examples=int(n * SCALE),
+        deadline=None,
+        derandomize=SCALE == 1,
+        database=None,
+        suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow, HealthCheck.data_too_large],
+    )
 
 
 def one_line(e: Exception) -> None:
@@ -45,7 +52,7 @@ def one_line(e: Exception) -> None:
     assert msg and "\n" not in msg and "Traceback" not in msg, repr(msg)
 
 
-OUTCOMES = collections.Counter()        # what the random runs ended as (printed at the end of the module)
+OUTCOMES = collections.Counter()  # what the random runs ended as (printed at the end of the module)
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -60,18 +67,68 @@ def report_outcomes():
 HAMMER = tomllib.loads((LANTTO / "hammer.toml").read_text())
 HAMMER["system"] = (LANTTO / "system.ssd").as_posix()
 #: names a run file may use, for added keys that reach past the unknown-key check
-KEYS = ["system", "start_time", "stop_time", "step", "start", "coupling", "algebraic_loops", "loop_tolerance",
-        "loop_max_iterations", "settle", "steps", "swap", "parameters", "events", "log", "output", "limits",
-        "every", "variables", "file", "max_gigabytes", "kind", "target", "time", "amplitude", "duration",
-        "value", "frequency", "phase_deg", "until", "from", "outputs", "tolerance", "window", "time_limit",
-        "rotor", "actuator", "controller", "linear", "gain", "rotor.y_1x", "rotor.y_*", "V_max", "i_max"]
+KEYS = [
+    "system",
+    "start_time",
+    "stop_time",
+    "step",
+    "start",
+    "coupling",
+    "algebraic_loops",
+    "loop_tolerance",
+    "loop_max_iterations",
+    "settle",
+    "steps",
+    "swap",
+    "parameters",
+    "events",
+    "log",
+    "output",
+    "limits",
+    "every",
+    "variables",
+    "file",
+    "max_gigabytes",
+    "kind",
+    "target",
+    "time",
+    "amplitude",
+    "duration",
+    "value",
+    "frequency",
+    "phase_deg",
+    "until",
+    "from",
+    "outputs",
+    "tolerance",
+    "window",
+    "time_limit",
+    "rotor",
+    "actuator",
+    "controller",
+    "linear",
+    "gain",
+    "rotor.y_1x",
+    "rotor.y_*",
+    "V_max",
+    "i_max",
+]
 
-scalars = st.one_of(st.booleans(), st.integers(min_value=-2**63, max_value=2**63 - 1), st.floats(),
-                    st.sampled_from([0.0, -0.0, 5e-324, 1e-300, 1e300, 1e-5, 0.3, 1.0, 2.0, -1.0]),
-                    st.text(max_size=12), st.sampled_from(["", "rotor.Fd_1x", "impulse", "sine", "jacobi", "rest",
-                                                           "settle", "x.mcap", "*.*", "../x.fmu", "/"]))
-values = st.one_of(scalars, st.lists(scalars, max_size=3),
-                   st.dictionaries(st.sampled_from(KEYS) | st.text(max_size=6), scalars, max_size=3))
+scalars = st.one_of(
+    st.booleans(),
+    st.integers(min_value=-(2**63), max_value=2**63 - 1),
+    st.floats(),
+    st.sampled_from([0.0, -0.0, 5e-324, 1e-300, 1e300, 1e-5, 0.3, 1.0, 2.0, -1.0]),
+    st.text(max_size=12),
+    st.sampled_from(
+        ["", "rotor.Fd_1x", "impulse", "sine", "jacobi", "rest", "settle", "x.mcap", "*.*", "../x.fmu", "/"]
+    ),
+)
+values = st.one_of(
+    scalars,
+    st.lists(scalars, max_size=3),
+    st.dictionaries(st.sampled_from(KEYS) | st.text(max_size=6), scalars, max_size=3),
+)
 
 
 def positions(doc, prefix=()):
@@ -137,13 +194,28 @@ def plausible_run(data) -> dict:
     events of every kind on inputs, parameters and outputs, logging, limits, step multiples,
     start and coupling), to reach past the schema into loading, initializing and stepping."""
     pick = lambda *xs: data.draw(st.sampled_from(xs))
-    doc = {"system": HAMMER["system"], "stop_time": 0.002, "step": pick(1e-5, 2e-5, 1e-4),
-           "start": pick("levitated", "levitated", "rest", "settle", "nope"), "coupling": pick("gauss-seidel", "jacobi"),
-           "settle": {"time_limit": 0.05}, "parameters": {}, "events": [], "log": {"every": data.draw(st.integers(1, 10))}}
-    params = {("controller", "gain"): st.floats(-5, 20), ("controller", "Ts"): st.sampled_from([1e-5, 2e-5, 0.0, -1.0]),
-              ("controller", "design"): st.sampled_from(["eq34", "nope", ""]), ("actuator", "linear"): st.booleans(),
-              ("actuator", "V_max"): st.floats(-10, 400), ("rotor", "g"): st.floats(-20, 20),
-              ("rotor", "nope"): st.just(1.0), ("actuator", "F_1x"): st.just(0.0), ("actuator", "i_max"): st.just("")}
+    doc = {
+        "system": HAMMER["system"],
+        "stop_time": 0.002,
+        "step": pick(1e-5, 2e-5, 1e-4),
+        "start": pick("levitated", "levitated", "rest", "settle", "nope"),
+        "coupling": pick("gauss-seidel", "jacobi"),
+        "settle": {"time_limit": 0.05},
+        "parameters": {},
+        "events": [],
+        "log": {"every": data.draw(st.integers(1, 10))},
+    }
+    params = {
+        ("controller", "gain"): st.floats(-5, 20),
+        ("controller", "Ts"): st.sampled_from([1e-5, 2e-5, 0.0, -1.0]),
+        ("controller", "design"): st.sampled_from(["eq34", "nope", ""]),
+        ("actuator", "linear"): st.booleans(),
+        ("actuator", "V_max"): st.floats(-10, 400),
+        ("rotor", "g"): st.floats(-20, 20),
+        ("rotor", "nope"): st.just(1.0),
+        ("actuator", "F_1x"): st.just(0.0),
+        ("actuator", "i_max"): st.just(""),
+    }
     for inst, name in data.draw(st.lists(st.sampled_from(sorted(params)), max_size=3, unique=True)):
         doc["parameters"].setdefault(inst, {})[name] = data.draw(params[(inst, name)])
     targets = ["rotor.Fd_1x", "rotor.Fd_2y", "rotor.Omega", "controller.gain", "rotor.y_1x", "actuator.V_max", "nope.x"]
@@ -151,9 +223,15 @@ def plausible_run(data) -> dict:
         kind = pick("impulse", "step", "ramp", "sine", "parameter")
         e = {"kind": kind, "target": pick(*targets), "time": data.draw(st.floats(0, 0.002))}
         amp, dur = data.draw(st.floats(-1e4, 1e4)), data.draw(st.floats(1e-5, 1e-3))
-        e.update({"impulse": {"amplitude": amp, "duration": dur}, "step": {"value": amp},
-                  "ramp": {"value": amp, "duration": dur}, "parameter": {"value": data.draw(st.floats(-5, 20))},
-                  "sine": {"amplitude": amp, "frequency": data.draw(st.floats(0, 5000))}}[kind])
+        e.update(
+            {
+                "impulse": {"amplitude": amp, "duration": dur},
+                "step": {"value": amp},
+                "ramp": {"value": amp, "duration": dur},
+                "parameter": {"value": data.draw(st.floats(-5, 20))},
+                "sine": {"amplitude": amp, "frequency": data.draw(st.floats(0, 5000))},
+            }[kind]
+        )
         doc["events"].append(e)
     if data.draw(st.booleans()):
         doc["log"]["variables"] = {pick("rotor", "actuator", "nope"): [pick("y_*", "F_*", "i_*", "zz*")]}
@@ -169,7 +247,8 @@ def plausible_run(data) -> dict:
 @given(data=st.data())
 def test_random_run_files_run_or_stop_cleanly(data, tmp_path, fmu_dir):
     """Random short hammer runs through our real FMUs: a valid recording or one clean error."""
-    from amb_cosim.orchestrator.amb.extensions import amb_extensions
+    from amb_cosim.orchestrator.amb.runtime.extensions import amb_extensions
+
     p = tmp_path / "r.toml"
     p.write_text(tomli_w.dumps(plausible_run(data)))
     try:
@@ -196,8 +275,11 @@ def test_random_edits_of_an_ssd_are_read_or_refused(data, tmp_path):
         i = data.draw(st.integers(0, len(text)))
         j = data.draw(st.integers(i, min(len(text), i + 200)))
         op = data.draw(st.sampled_from(["delete", "duplicate", "replace"]))
-        mid = {"delete": "", "duplicate": text[i:j] * 2,
-               "replace": data.draw(st.text(alphabet=st.sampled_from('<>/="ab :-1.e\n'), max_size=12))}[op]
+        mid = {
+            "delete": "",
+            "duplicate": text[i:j] * 2,
+            "replace": data.draw(st.text(alphabet=st.sampled_from('<>/="ab :-1.e\n'), max_size=12)),
+        }[op]
         text = text[:i] + mid + text[j:]
     p = tmp_path / "s.ssd"
     p.write_text(text)
@@ -211,8 +293,9 @@ def test_random_edits_of_an_ssd_are_read_or_refused(data, tmp_path):
 
 @pytest.fixture(scope="module")
 def prop_gain(tmp_path_factory):
-    return build_python_fmu(GAIN.replace("class Gain", "class PropGain"), "amb_prop_gain",
-                            tmp_path_factory.mktemp("prop_gain"), "PropGain")
+    return build_python_fmu(
+        GAIN.replace("class Gain", "class PropGain"), "amb_prop_gain", tmp_path_factory.mktemp("prop_gain"), "PropGain"
+    )
 
 
 NAMES = st.sampled_from(["g1", "g2", "g3"] * 4 + ["", "g 1", "&amp;"])
@@ -222,28 +305,39 @@ VARS = st.sampled_from(["u", "y", "k", "b", "tag", "tagged"] * 3 + ["nope", ""])
 def ssd_document(data, fmu: Path) -> str:
     """A random SSP 1.0 system of Gain FMUs: random names, sources, connectors, connections and
     typed parameter values (well-formed XML; the values may be anything)."""
-    sources = st.sampled_from([fmu.as_posix()] * 8 + ["missing.fmu", "/etc/passwd", "../../x.fmu", "", fmu.parent.as_posix()])
+    sources = st.sampled_from(
+        [fmu.as_posix()] * 8 + ["missing.fmu", "/etc/passwd", "../../x.fmu", "", fmu.parent.as_posix()]
+    )
     comps = []
     for _ in range(data.draw(st.integers(0, 3))):
-        conns = "".join(f'<ssd:Connector name="{data.draw(VARS)}" kind="{data.draw(st.sampled_from(["input", "output", "parameter"] * 3 + ["bogus"]))}"/>'
-                        for _ in range(data.draw(st.integers(0, 2))))
+        conns = "".join(
+            f'<ssd:Connector name="{data.draw(VARS)}" kind="{data.draw(st.sampled_from(["input", "output", "parameter"] * 3 + ["bogus"]))}"/>'
+            for _ in range(data.draw(st.integers(0, 2)))
+        )
         params = "".join(
             f'<ssv:Parameter name="{data.draw(VARS)}"><ssv:{data.draw(st.sampled_from(["Real"] * 6 + ["Integer", "Boolean", "String", "Enum"]))} '
             f'value="{data.draw(st.sampled_from(["1.5", "2", "-0.5"] * 4 + ["true", "nan", "inf", "", "x", "1e400", "-0"]))}"/></ssv:Parameter>'
-            for _ in range(data.draw(st.integers(0, 3))))
-        comps.append(f'<ssd:Component name="{data.draw(NAMES)}" source="{data.draw(sources)}">'
-                     f'<ssd:Connectors>{conns}</ssd:Connectors><ssd:ParameterBindings><ssd:ParameterBinding>'
-                     f'<ssd:ParameterValues><ssv:ParameterSet version="1.0" name="p"><ssv:Parameters>{params}'
-                     f'</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues></ssd:ParameterBinding>'
-                     f'</ssd:ParameterBindings></ssd:Component>')
-    links = "".join(f'<ssd:Connection startElement="{data.draw(NAMES)}" startConnector="{data.draw(VARS)}" '
-                    f'endElement="{data.draw(NAMES)}" endConnector="{data.draw(VARS)}"/>'
-                    for _ in range(data.draw(st.integers(0, 3))))
-    return ('<?xml version="1.0"?><ssd:SystemStructureDescription '
-            'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
-            'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="p">'
-            f'<ssd:System name="p"><ssd:Elements>{"".join(comps)}</ssd:Elements>'
-            f'<ssd:Connections>{links}</ssd:Connections></ssd:System></ssd:SystemStructureDescription>')
+            for _ in range(data.draw(st.integers(0, 3)))
+        )
+        comps.append(
+            f'<ssd:Component name="{data.draw(NAMES)}" source="{data.draw(sources)}">'
+            f"<ssd:Connectors>{conns}</ssd:Connectors><ssd:ParameterBindings><ssd:ParameterBinding>"
+            f'<ssd:ParameterValues><ssv:ParameterSet version="1.0" name="p"><ssv:Parameters>{params}'
+            f"</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues></ssd:ParameterBinding>"
+            f"</ssd:ParameterBindings></ssd:Component>"
+        )
+    links = "".join(
+        f'<ssd:Connection startElement="{data.draw(NAMES)}" startConnector="{data.draw(VARS)}" '
+        f'endElement="{data.draw(NAMES)}" endConnector="{data.draw(VARS)}"/>'
+        for _ in range(data.draw(st.integers(0, 3)))
+    )
+    return (
+        '<?xml version="1.0"?><ssd:SystemStructureDescription '
+        'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
+        'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="p">'
+        f'<ssd:System name="p"><ssd:Elements>{"".join(comps)}</ssd:Elements>'
+        f"<ssd:Connections>{links}</ssd:Connections></ssd:System></ssd:SystemStructureDescription>"
+    )
 
 
 @pytest.mark.slow
@@ -267,7 +361,7 @@ def test_random_ssd_systems_run_or_are_refused(data, tmp_path, prop_gain):
 
 def test_a_billion_laughs_ssd_is_refused(tmp_path):
     """Entity expansion (expat's amplification limit) ends as one line, not a 3 GB document."""
-    ents = '<!ENTITY a0 "ha">' + "".join(f'<!ENTITY a{i} "{("&a%d;" % (i - 1)) * 10}">' for i in range(1, 10))
+    ents = '<!ENTITY a0 "ha">' + "".join(f'<!ENTITY a{i} "{f"&a{i - 1};" * 10}">' for i in range(1, 10))
     (tmp_path / "b.ssd").write_text(f'<?xml version="1.0"?><!DOCTYPE d [{ents}]><d>&a9;</d>')
     with pytest.raises(UserError, match="not well-formed XML") as e:
         read_ssd(tmp_path / "b.ssd")
@@ -276,25 +370,31 @@ def test_a_billion_laughs_ssd_is_refused(tmp_path):
 
 # ---- MCAP files -----------------------------------------------------------------------------
 
+
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory, prop_gain):
     """A real recording of several chunks (5,000 steps of two Gain FMUs, 64 KiB chunks), and its signals."""
     d = tmp_path_factory.mktemp("rec")
-    comp = ('<ssd:Component name="{n}" source="{s}"><ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>'
-            '<ssv:ParameterSet version="1.0" name="p"><ssv:Parameters><ssv:Parameter name="k"><ssv:Real value="0.5"/>'
-            '</ssv:Parameter></ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues></ssd:ParameterBinding>'
-            '</ssd:ParameterBindings></ssd:Component>')
+    comp = (
+        '<ssd:Component name="{n}" source="{s}"><ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>'
+        '<ssv:ParameterSet version="1.0" name="p"><ssv:Parameters><ssv:Parameter name="k"><ssv:Real value="0.5"/>'
+        "</ssv:Parameter></ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues></ssd:ParameterBinding>"
+        "</ssd:ParameterBindings></ssd:Component>"
+    )
     (d / "s.ssd").write_text(
         '<?xml version="1.0"?><ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
         'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="rec"><ssd:System name="rec">'
-        f'<ssd:Elements>{comp.format(n="g1", s=prop_gain)}{comp.format(n="g2", s=prop_gain)}</ssd:Elements><ssd:Connections>'
+        f"<ssd:Elements>{comp.format(n='g1', s=prop_gain)}{comp.format(n='g2', s=prop_gain)}</ssd:Elements><ssd:Connections>"
         '<ssd:Connection startElement="g1" startConnector="y" endElement="g2" endConnector="u"/></ssd:Connections>'
-        '</ssd:System></ssd:SystemStructureDescription>')
-    (d / "r.toml").write_text('system = "s.ssd"\nstop_time = 0.5\nstep = 1e-4\n[[events]]\nkind = "sine"\n'
-                              'target = "g1.u"\ntime = 0.0\namplitude = 1.0\nfrequency = 7.0\n')
+        "</ssd:System></ssd:SystemStructureDescription>"
+    )
+    (d / "r.toml").write_text(
+        'system = "s.ssd"\nstop_time = 0.5\nstep = 1e-4\n[[events]]\nkind = "sine"\n'
+        'target = "g1.u"\ntime = 0.0\namplitude = 1.0\nfrequency = 7.0\n'
+    )
     sim = load(read_run(d / "r.toml"))
     try:
-        res = sim.run([McapRecorder(d / "full.mcap", chunk_size=64 * 1024)])    # small chunks, many of them
+        res = sim.run([McapRecorder(d / "full.mcap", chunk_size=64 * 1024)])  # small chunks, many of them
     finally:
         sim.system.close()
     assert res.status == "ok"
@@ -329,7 +429,7 @@ def damaged_file_is_refused_or_read(path: Path, tmp_path: Path, full_signals) ->
     except UserError as e:
         one_line(e)
         return
-    with open(fixed, "rb") as f:                            # a valid, indexed file
+    with open(fixed, "rb") as f:  # a valid, indexed file
         reader = make_reader(f, validate_crcs=True)
         assert reader.get_summary() is not None and "recovered" in {m.name for m in reader.iter_metadata()}
     got = read_signals(fixed)
@@ -344,13 +444,12 @@ def damaged_file_is_refused_or_read(path: Path, tmp_path: Path, full_signals) ->
 def test_mcap_cut_anywhere(cut, recording, tmp_path):
     data, full = recording
     p = tmp_path / "cut.mcap"
-    p.write_bytes(data[:int(cut * len(data))])
+    p.write_bytes(data[: int(cut * len(data))])
     damaged_file_is_refused_or_read(p, tmp_path, full)
 
 
 @cases(200)
-@given(where=st.lists(st.floats(0.0, 1.0, exclude_max=True), min_size=1, max_size=4),
-       byte=st.integers(0, 255))
+@given(where=st.lists(st.floats(0.0, 1.0, exclude_max=True), min_size=1, max_size=4), byte=st.integers(0, 255))
 def test_mcap_with_overwritten_bytes(where, byte, recording, tmp_path):
     """Bytes overwritten anywhere (header, chunk data, index, footer): the reader must not crash;
     recovered messages that pass the chunk CRC are still a prefix of the run."""

@@ -1,6 +1,7 @@
 """Unfinished recordings: a SIGKILLed run and files cut at random offsets. info/plot/sync say so
 in one line and point to ``recover``; ``recover`` writes a valid indexed file with every complete
 chunk, whose messages are exactly the first messages of the complete run."""
+
 import random
 import signal
 import subprocess
@@ -11,8 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from amb_cosim.orchestrator.engine.readback.readback import info, read_signals
+
 from conftest import LANTTO, cli
-from amb_cosim.orchestrator.engine.readback import info, read_signals
 
 
 @pytest.fixture(scope="module")
@@ -22,9 +24,13 @@ def complete_and_killed(tmp_path_factory, fmu_dir):
     assert cli("run", str(LANTTO / "hammer.toml"), "-o", str(full), "-q").returncode == 0
     killed = d / "killed.mcap"
     exe = Path(sys.executable).with_name("amb-cosim")
-    p = subprocess.Popen([str(exe), "run", str(LANTTO / "hammer.toml"), "-o", str(killed), "-q"],
-                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=d)
-    for _ in range(200):                 # kill once a few chunks are on disk
+    p = subprocess.Popen(
+        [str(exe), "run", str(LANTTO / "hammer.toml"), "-o", str(killed), "-q"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        cwd=d,
+    )
+    for _ in range(200):  # kill once a few chunks are on disk
         time.sleep(0.05)
         if killed.is_file() and killed.stat().st_size > 300_000:
             break
@@ -36,8 +42,11 @@ def complete_and_killed(tmp_path_factory, fmu_dir):
 @pytest.mark.slow
 def test_a_killed_run_is_recovered(complete_and_killed, tmp_path):
     full, killed = complete_and_killed
-    for cmd in (["info", str(killed)], ["plot", str(killed), "-o", str(tmp_path / "p.png")],
-                ["sync", str(killed), "-o", str(tmp_path / "s.png")]):
+    for cmd in (
+        ["info", str(killed)],
+        ["plot", str(killed), "-o", str(tmp_path / "p.png")],
+        ["sync", str(killed), "-o", str(tmp_path / "s.png")],
+    ):
         r = cli(*cmd)
         assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
         assert "unfinished MCAP file" in r.stderr and "amb-cosim recover" in r.stderr, r.stderr
@@ -50,7 +59,7 @@ def test_a_killed_run_is_recovered(complete_and_killed, tmp_path):
     n = b["t"].size
     assert 1000 < n < a["t"].size
     for k in ("t", "y_1x", "y_2y"):
-        np.testing.assert_array_equal(b[k], a[k][:n])      # a prefix of the complete run, bit for bit
+        np.testing.assert_array_equal(b[k], a[k][:n])  # a prefix of the complete run, bit for bit
     assert cli("plot", str(fixed), "-o", str(tmp_path / "fixed.png")).returncode == 0
 
 

@@ -1,13 +1,16 @@
 """One schema for every table of a run file: the mutation-fuzz findings of the issue, each refused
 in one line that names the key, before any FMU is loaded; the recording-size bound."""
+
 import tomllib
 
 import pytest
 import tomli_w
+
+from amb_cosim.orchestrator.engine.config.recording_size import BYTES_PER_VALUE
+from amb_cosim.orchestrator.engine.config.runfile import read_run
 from amb_cosim.orchestrator.engine.errors import UserError
-from amb_cosim.orchestrator.engine.readback import info
-from amb_cosim.orchestrator.engine.recording_size import BYTES_PER_VALUE
-from amb_cosim.orchestrator.engine.runfile import read_run
+from amb_cosim.orchestrator.engine.readback.readback import info
+
 from conftest import LANTTO, cli
 
 HAMMER = tomllib.loads((LANTTO / "hammer.toml").read_text())
@@ -23,11 +26,13 @@ def edited(change) -> str:
 
 def put(path: str, value):
     """A change setting the dotted ``path`` (``events.0.time``) to ``value``."""
+
     def change(doc):
         *head, last = path.split(".")
         for k in head:
             doc = doc[int(k)] if isinstance(doc, list) else doc.setdefault(k, {})
         doc[last] = value
+
     return change
 
 
@@ -35,6 +40,7 @@ def rename(table: str, old: str, new: str):
     def change(doc):
         d = doc[table] if table else doc
         d[new] = d.pop(old)
+
     return change
 
 
@@ -102,6 +108,7 @@ def test_the_shipped_run_files_pass():
     import tomllib
 
     from amb_cosim.models import DATA
+
     runs = [f for f in sorted(DATA.glob("*/*.toml")) if "system" in tomllib.loads(f.read_text())]
     assert len(runs) >= 15 and LANTTO / "hammer.toml" in runs
     for f in runs:
@@ -118,8 +125,11 @@ def test_a_recording_too_large_is_refused_with_its_estimated_size(run_file, fmu_
     r = cli("run", str(run_file("stop_time = 30.0\nstep = 1e-5\n[output]\nmax_gigabytes = 0.5\n")), "-q")
     # 3,000,001 samples x (16 + 27 + 5) values: time and outputs of rotor, actuator and controller
     # (the actuator's 26 outputs and the time); at the 6.1 bytes per value of the size estimate
-    assert r.returncode == 2 and "3,000,001 samples x 48 values = 1.44e+08 values, an estimated 0.878 GB" in r.stderr \
-        and "above [output] max_gigabytes = 0.5;" in r.stderr, r.stderr
+    assert (
+        r.returncode == 2
+        and "3,000,001 samples x 48 values = 1.44e+08 values, an estimated 0.878 GB" in r.stderr
+        and "above [output] max_gigabytes = 0.5;" in r.stderr
+    ), r.stderr
 
 
 @pytest.mark.slow

@@ -1,6 +1,7 @@
 """Signals: SIGINT and SIGTERM sent to a running ``amb-cosim run`` at random moments (while the
 FMUs load, or while stepping) stop it at a step boundary with the recording finished, the
 documented exit code, an error event with the time, and no extracted FMU folder left behind."""
+
 import os
 import random
 import signal
@@ -11,8 +12,9 @@ from pathlib import Path
 
 import pytest
 
+from amb_cosim.orchestrator.engine.readback.readback import info, read_events
+
 from conftest import LANTTO
-from amb_cosim.orchestrator.engine.readback import info, read_events
 
 REPEATS = 20
 
@@ -22,9 +24,14 @@ def run_and_signal(tmp_path: Path, sig: int, delay: float) -> tuple[subprocess.C
     tmp.mkdir()
     out = tmp_path / f"run_{sig}_{delay:.3f}.mcap"
     exe = Path(sys.executable).with_name("amb-cosim")
-    p = subprocess.Popen([str(exe), "run", str(LANTTO / "hammer.toml"), "-o", str(out), "-q"],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path,
-                         env={**os.environ, "TMPDIR": str(tmp)})
+    p = subprocess.Popen(
+        [str(exe), "run", str(LANTTO / "hammer.toml"), "-o", str(out), "-q"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=tmp_path,
+        env={**os.environ, "TMPDIR": str(tmp)},
+    )
     time.sleep(delay)
     p.send_signal(sig)
     stdout, stderr = p.communicate(timeout=120)
@@ -46,7 +53,7 @@ def test_signal_stops_the_run_cleanly(tmp_path, fmu_dir, sig, code):
         assert r.returncode == code, (delay, r.returncode, r.stderr)
         assert "Traceback" not in r.stderr and "Segmentation" not in r.stderr, r.stderr
         assert f"stopped by {name}" in r.stderr, r.stderr
-        d = info(out)                       # the file has its summary: finished
+        d = info(out)  # the file has its summary: finished
         assert d["status"] == "interrupted"
         events = [e["message"] for e in read_events(out)]
         assert any(f"stopped by {name} at t = " in e for e in events), events

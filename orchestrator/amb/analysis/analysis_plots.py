@@ -1,0 +1,206 @@
+"""Figures of ``amb-cosim analyze``: generalized Nyquist diagram, Campbell, Bode, sensitivity."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ....components.analysis.margins import ISO_14839_3
+from ....components.analysis.nyquist import forbidden_region, s_circle, t_circle
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, axes, out: Path) -> Path:
+    """Grid on every axis, write the PNG, free the figure."""
+    for a in np.ravel(axes):
+        a.grid(alpha=0.3, which="both")
+    fig.savefig(out, dpi=110)
+    _plt().close(fig)
+    return out
+
+
+def nyquist(res: dict, speed_key: str, out: Path) -> Path:
+    """Numerical ranges (hull over the sensor-error vertices) at the GND frequencies."""
+    plt = _plt()
+    s = res["speeds"][speed_key]
+    fig, ax = plt.subplots(figsize=(8, 7), constrained_layout=True)
+    forb = forbidden_region()
+    ax.fill(forb.real, forb.imag, color="0.3", alpha=0.6, label="forbidden region -phi(K_in)")
+    for val, style in ((2.0, "--"), (1.5, ":")):
+        c = s_circle(val)
+        ax.plot(c.real, c.imag, "b" + style, lw=0.8, label=f"|S| = {val:g}")
+        c = t_circle(val)
+        ax.plot(c.real, c.imag, "r" + style, lw=0.8, label=f"|T| = {val:g}")
+    cmap = plt.get_cmap("viridis")
+    n = len(s["_ranges"])
+    for i, (fq, r) in enumerate(s["_ranges"].items()):
+        filled = fq % 100 == 0
+        ax.fill(r.real, r.imag, color="k" if filled else cmap(i / n), alpha=0.8 if filled else 0.35, lw=0.5, ec="k")
+        ax.annotate(f"{fq}", (r.real.mean(), r.imag.mean()), fontsize=7, ha="center")
+    ax.plot([-1], [0], "r+", ms=12)
+    ax.set(
+        xlim=(-4, 1.5),
+        ylim=(-3, 3),
+        aspect="equal",
+        xlabel="Re",
+        ylabel="Im",
+        title=f"generalized Nyquist diagram, {s['speed_hz']:g} Hz speed, 10 % sensor error\n"
+        f"{'clear of' if not any(x <= 500 for x in s['unstructured_hits_hz']) else 'touching'} the "
+        f"forbidden region up to 500 Hz; "
+        f"{'robustly stable' if s['robustly_stable'] else 'structured hits at ' + ', '.join(f'{x:.0f}' for x in s['structured_hits_hz'][:4]) + ' Hz'}",
+    )
+    ax.legend(fontsize=7, loc="lower right")
+    return _save(fig, ax, out)
+
+
+def bending_nyquist(res: dict, speed_key: str, out: Path) -> Path:
+    """Structured numerical ranges around the first bending mode (right-hand plots of Fig 29)."""
+    plt = _plt()
+    s = res["speeds"][speed_key]
+    freqs, polys = s["_bending"]
+    fig, ax = plt.subplots(figsize=(8, 7), constrained_layout=True)
+    forb = forbidden_region()
+    ax.fill(forb.real, forb.imag, color="0.3", alpha=0.6, label="forbidden region -phi(K_in)")
+    cmap = plt.get_cmap("plasma")
+    order = np.argsort(-np.array([np.ptp(p.real) for p in polys]))  # large ranges first (Fig 29 note)
+    for i in order:
+        ax.fill(
+            polys[i].real,
+            polys[i].imag,
+            color=cmap((freqs[i] - freqs[0]) / (freqs[-1] - freqs[0] + 1e-9)),
+            alpha=0.35,
+            lw=0.3,
+            ec="k",
+        )
+    ax.plot([-1], [0], "r+", ms=12)
+    sm = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(freqs[0], freqs[-1]))
+    fig.colorbar(sm, ax=ax, label="frequency [Hz]")
+    ax.set(
+        xlim=(-4, 2),
+        ylim=(-3, 3),
+        aspect="equal",
+        xlabel="Re",
+        ylabel="Im",
+        title=f"structured Nyquist diagram near the bending mode, {s['speed_hz']:g} Hz speed",
+    )
+    ax.legend(fontsize=7, loc="lower right")
+    return _save(fig, ax, out)
+
+
+def campbell_plot(res: dict, out: Path) -> Path:
+    plt = _plt()
+    c = res["campbell"]
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 8), sharex=True, constrained_layout=True)
+    colors = {"forward": "tab:red", "backward": "tab:blue", "planar": "0.4"}
+    for sp, cl, ff in zip(c["speeds"], c["closed_loop"], c["free_free"]):
+        for m in cl:
+            a1.plot(sp, m["frequency"], "o", ms=3, color=colors[m["whirl"]])
+            a2.plot(sp, m["damping"], "o", ms=3, color=colors[m["whirl"]])
+        for m in ff:
+            a1.plot(sp, m["frequency"], "x", ms=3, color=colors[m["whirl"]], alpha=0.5)
+    sp = np.array(c["speeds"])
+    a1.plot(sp, sp, "k--", lw=0.8, label="1x speed")
+    for fc in res.get("unsupported_critical_speeds_hz", []):
+        if fc <= sp[-1] * 1.2:
+            a1.plot(fc, fc, "k*", ms=10)
+            a1.annotate(
+                f"unsupported critical {fc:.0f} Hz (Eq 11)",
+                (fc, fc),
+                fontsize=7,
+                xytext=(-150, 15),
+                textcoords="offset points",
+            )
+    for lab, col in colors.items():
+        a1.plot([], [], "o", color=col, label=f"closed loop, {lab}")
+    a1.plot([], [], "kx", label="free-free rotor")
+    a1.set(ylabel="whirl frequency [Hz]", ylim=(0, 1400), xlim=(-10, max(sp[-1], 700) + 10), title="Campbell diagram")
+    a1.legend(fontsize=7)
+    a2.set(xlabel="speed [Hz]", ylabel="damping ratio", yscale="log", ylim=(1e-3, 1.2))
+    return _save(fig, (a1, a2), out)
+
+
+def sensitivity_plot(res: dict, loop, out: Path) -> Path:
+    plt = _plt()
+    f = res["frequencies"]
+    fig, ax = plt.subplots(figsize=(9, 5), constrained_layout=True)
+    for _key, s in res["speeds"].items():
+        for cut, ls in (("input", "-"), ("output", "--")):
+            L = res["gain"] * loop.open_loop(2 * np.pi * s["speed_hz"], 2 * np.pi * f, cut)
+            S = np.linalg.inv(np.eye(4) + L)
+            sv = np.linalg.svd(S, compute_uv=False)[:, 0]
+            ax.semilogx(f, 20 * np.log10(sv), ls, label=f"{s['speed_hz']:g} Hz, plant {cut}")
+    for zone, lim in ISO_14839_3:
+        ax.axhline(20 * np.log10(lim), color="0.5", lw=0.8)
+        ax.text(f[0], 20 * np.log10(lim) + 0.3, f"zone {zone} / next", fontsize=7)
+    ax.set(xlabel="frequency [Hz]", ylabel="max singular value of S [dB]", title="sensitivity (ISO 14839-3 zones)")
+    ax.legend(fontsize=7)
+    return _save(fig, ax, out)
+
+
+def bode_plot(res: dict, loop, out: Path) -> Path:
+    """Fig 27: controller x actuator and open loop in the rotated (translation / conical) channels."""
+    from ....components.controllers.position import rotation
+
+    plt = _plt()
+    f = res["frequencies"]
+    w = 2 * np.pi * f
+    d = loop.controller
+    R1 = rotation(d.alpha1_deg if d.structure == "rotation" else -45.0)
+    R2 = rotation(d.alpha2_deg if d.structure == "rotation" else 45.0)
+    C = d.frequency_response(w)[:, :2, :2]
+    G = loop.actuator_response(w)
+    R = loop.plant_response(0.0, w)[:, :2, :2]
+    CG = np.einsum("ij,fjk,kl->fil", R2.T, C, R1.T) * G[:, None, None]  # diagonal in rotated coordinates
+    Lr = np.einsum("ij,fjk,kl->fil", R1, R, R2) @ CG
+    fig, ax = plt.subplots(2, 2, figsize=(12, 7), sharex=True, constrained_layout=True)
+    for k, ls in ((0, "-"), (1, "--")):
+        ax[0, 0].loglog(f, np.abs(CG[:, k, k]), ls, label=f"channel {k + 1}")
+        ax[1, 0].semilogx(f, np.degrees(np.unwrap(np.angle(CG[:, k, k]))), ls)
+        ax[0, 1].loglog(f, np.abs(Lr[:, k, k]), ls, label=f"channel {k + 1}")
+        ax[1, 1].semilogx(f, np.degrees(np.unwrap(np.angle(Lr[:, k, k]))), ls)
+    ax[0, 0].set(title="controller x actuator [N/m]")
+    ax[0, 1].set(title="open loop (rotated channels, 0 Hz speed)")
+    ax[1, 0].set(xlabel="frequency [Hz]", ylabel="phase [deg]")
+    ax[1, 1].set(xlabel="frequency [Hz]")
+    for a in ax.ravel():
+        a.axvline(652.0, color="0.6", lw=0.6)
+    ax[0, 0].legend(fontsize=8)
+    return _save(fig, ax, out)
+
+
+def per_end_plot(res: dict, out: Path) -> Path:
+    """Fig 30: stable region of the per-end gain factors (1-end k1, 2-end k2)."""
+    plt = _plt()
+    d = res["per_end_gains"]
+    k = np.array(d["k"])
+    st = np.array(d["stable"], float)
+    fig, ax = plt.subplots(figsize=(6, 5.5), constrained_layout=True)
+    ax.contourf(k, k, st.T, levels=[-0.5, 0.5, 1.5], colors=["#f4c2c2", "#c2e0c2"])
+    ax.contour(k, k, st.T, levels=[0.5], colors="k")
+    se = np.array(d["stable_with_sensor_error"], float)
+    ax.contour(k, k, se.T, levels=[0.5], colors="k", linestyles="--")
+    ax.plot([], [], "k-", label="nominal sensors")
+    ax.plot([], [], "k--", label=f"{100 * res['sensor_error']:g} % sensor error")
+    ax.legend(fontsize=8, loc="lower left")
+    ax.plot([1], [1], "k+", ms=12)
+    ax.set(
+        xscale="log",
+        yscale="log",
+        xlabel="1-end gain factor k1",
+        ylabel="2-end gain factor k2",
+        title=f"stable per-end gains (green), {d['speed_hz']:g} Hz speed",
+    )
+    ticks = [0.2, 0.3, 0.5, 1, 2, 3, 5]
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_ticks(ticks, [f"{t:g}" for t in ticks])
+        axis.set_minor_formatter(plt.NullFormatter())
+    return _save(fig, ax, out)

@@ -1,0 +1,119 @@
+"""``amb-cosim``: the command line. One module per command family registers its subcommands
+(:data:`COMMANDS`, in the order ``--help`` lists them); :func:`main` maps the errors to exit codes.
+
+Every command is a thin front of a plain function; bad input gives one line on stderr and
+exit code 2, never a traceback. This is where the generic engine (``engine/``) and the AMB layer
+(``amb/``: our FMUs, the levitated start, the analyses) are put together.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ...models import MachineError
+from ..engine.errors import (
+    EXIT_BAD_INPUT,
+    EXIT_FMU_FAILURE,
+    EXIT_OUTPUT_FAILURE,
+    EXIT_SIGINT,
+    FmuFailure,
+    OutputFailure,
+    UserError,
+)
+from . import analyze, build, run, studies, sweep
+from .common import EXIT_CODES
+
+#: every subcommand's registration, in the order of ``amb-cosim --help``
+COMMANDS = (
+    build.add_build,
+    build.add_export_controller,
+    studies.add_design_servo,
+    studies.add_design,
+    studies.add_benchmark,
+    run.add_run,
+    sweep.add_sweep,
+    run.add_export_ssp,
+    run.add_info,
+    run.add_recover,
+    run.add_plot,
+    analyze.add_analyze,
+    analyze.add_rotor_fem,
+    analyze.add_describe,
+    analyze.add_sync,
+    analyze.add_balance,
+)
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="amb-cosim",
+        description="Co-simulation of active-magnetic-bearing rotor systems (FMI, SSP, MCAP)",
+        epilog=EXIT_CODES,
+    )
+    sub = p.add_subparsers(dest="cmd", required=True)
+    for add in COMMANDS:
+        add(sub)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        if args.cmd == "run":  # signals from here on stop the run at a step boundary
+            from ..engine.step.signals import deferred_signals
+
+            args.stop = []
+            with deferred_signals(args.stop):
+                return args.func(args)
+        return args.func(args)
+    except (UserError, MachineError) as e:
+        print(f"amb-cosim: error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except FmuFailure as e:
+        print(f"amb-cosim: FMU failure: {e}", file=sys.stderr)
+        return EXIT_FMU_FAILURE
+    except OutputFailure as e:
+        print(f"amb-cosim: output failure: {e}", file=sys.stderr)
+        return EXIT_OUTPUT_FAILURE
+    except KeyboardInterrupt:
+        print("amb-cosim: interrupted", file=sys.stderr)
+        return EXIT_SIGINT
+    except BrokenPipeError:  # output piped into e.g. `head`: stop quietly
+        sys.stderr.close()
+        return 0
+
+
+def entry() -> None:
+    """The ``amb-cosim`` command: :func:`main`, then an exit without interpreter finalization.
+
+    pythonfmu's native loader frees memory at interpreter finalization that is no longer its own
+    (``free(): corrupted unsorted chunks`` after a finished run, about 1 process in 12, seen in CI
+    after fig33/fig35 runs). By the time :func:`main` returns everything of ours is closed:
+    recordings finished, FMU instances freed, extracted folders removed. So the atexit handlers
+    run, the streams are flushed, and the process ends with ``os._exit``, skipping the
+    finalization (and the native libraries' static destructors) where the crash happens.
+    """
+    import atexit
+    import os
+
+    try:
+        code = main()
+    except SystemExit as e:  # argparse: --help, usage errors
+        code = e.code if isinstance(e.code, int) else (0 if e.code is None else 2)
+    except BaseException:
+        import traceback
+
+        traceback.print_exc()
+        code = 1
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(code)
+
+
+if __name__ == "__main__":
+    entry()

@@ -1,0 +1,100 @@
+"""Designs and studies of a machine's data: ``design-servo``, ``design`` and ``benchmark`` (the robust-control benchmark problems reproduced)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ...models import machine
+from ..engine.errors import UserError
+
+
+def _design_servo(a) -> int:
+    from ..amb.analysis.servo_design import design_servo
+
+    m = machine(a.machine)
+    out = Path(a.output) if a.output else m.folder / "servo.toml"
+    try:
+        d = design_servo(m, out)
+    except (KeyError, ValueError) as e:  # missing settings, or no feasible design
+        raise UserError(f"design-servo: {e if isinstance(e, ValueError) else f'missing {e} in {m.folder}'}") from None
+    print(
+        f"wrote {d['file']}: certified gamma {d['gamma']:.4g}, slowest pole {d['slowest_pole']:.4g} 1/s over the polytope"
+    )
+    return 0
+
+
+def _design(a) -> int:
+    from ..studies.design import design
+
+    m = machine(a.machine, may_lack=("design",))
+    try:
+        d = design(m, a.output)
+    except (KeyError, ValueError) as e:  # missing settings, or no design
+        raise UserError(f"design: {e if isinstance(e, ValueError) else f'missing {e} in {m.folder}'}") from None
+    figures = ", ".join(
+        f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in d.items() if k not in ("file", "method")
+    )
+    print(f"wrote {d['file']} ({d['method']}): {figures}")
+    return 0
+
+
+def _benchmark(a) -> int:
+    from ..studies import benchmark
+
+    name = a.name
+    module, folder = benchmark(name)
+    m = machine(a.machine or folder)
+    out = Path(a.output)
+
+    def progress(row):
+        print(f"  {row['label']}: {row['mcap']}", file=sys.stderr, flush=True)
+
+    try:
+        res = module.reproduce(m, out, fmi=a.fmi, progress=progress)
+    except (KeyError, ValueError) as e:
+        raise UserError(
+            f"benchmark {name}: {e if isinstance(e, ValueError) else f'missing {e} in {m.folder}'}"
+        ) from None
+    print(module.format_report(res))
+    print(f"picture          {', '.join(res['pictures'])}")
+    print(f"results          {res['json']}")
+    return 0
+
+
+def add_design_servo(sub) -> None:
+    ds = sub.add_parser(
+        "design-servo",
+        help="LMI H-infinity state feedback of a voltage-input machine (the MBC500) over its uncertainty polytope",
+    )
+    ds.add_argument("--machine", required=True, help="machine folder with plant data, [uncertainty], [lmi] and [servo]")
+    ds.add_argument("-o", "--output", help="servo data file to write (default: the machine's servo.toml)")
+    ds.set_defaults(func=_design_servo)
+
+
+def add_design(sub) -> None:
+    dg = sub.add_parser(
+        "design",
+        help="a benchmark machine's controller design from its data (two-loop H-infinity "
+        "by mixsyn, or pole placement by Ackermann's formula), written as its design file",
+    )
+    dg.add_argument("--machine", required=True, help="machine folder with a [design] table in machine.toml")
+    dg.add_argument("-o", "--output", help="design file to write (default: the machine's design file)")
+    dg.set_defaults(func=_design)
+
+
+def add_benchmark(sub) -> None:
+    from ..studies import BENCHMARKS
+
+    bm = sub.add_parser(
+        "benchmark",
+        help="reproduce a robust-control benchmark (Wie-Bernstein, Ackermann's examples, "
+        "Lantto's H-infinity designs): designs, co-simulation, MCAPs, pictures, tables",
+    )
+    bm.add_argument("name", choices=sorted(BENCHMARKS), help="the benchmark")
+    bm.add_argument(
+        "-o", "--output", default="benchmark", help="folder for MCAPs, pictures and results (default: benchmark)"
+    )
+    bm.add_argument("--machine", help="machine folder (default: the shipped one of the benchmark)")
+    bm.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version of our own FMUs")
+    bm.set_defaults(func=_benchmark)

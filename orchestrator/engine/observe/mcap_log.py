@@ -1,0 +1,383 @@
+"""MCAP recording of a run, readable by Foxglove and PlotJuggler without configuration.
+
+* one channel per instance, topic ``/<instance>``, a message per logged step holding the time
+  ``t`` [s] and the instance's logged variables, in one of two encodings (run file
+  ``[log] encoding``):
+
+  - ``cdr`` (the default): ROS 2 messages, schema encoding ``ros2msg`` (``float64 t``, then one
+    ``float64`` field per variable, schema name ``amb_cosim/msg/<Instance>``), message encoding
+    ``cdr`` (little-endian encapsulation header ``00 01 00 00``, then the doubles: 4 + 8 n
+    bytes). Foxglove and PlotJuggler decode it without configuration. ROS 2 field names are
+    lowercase identifiers, so a variable name is lowercased and cleaned (``V_up_1x`` ->
+    ``v_up_1x``, clashes numbered); the channel metadata ``fields`` lists the variable names in
+    field order, ``units`` and ``descriptions`` map them, and :mod:`.readback` uses the names;
+  - ``json``: ``{"t": .., <var>: ..}`` with a titled jsonschema (units and descriptions);
+
+* ``log_time = publish_time =`` simulation time in integer nanoseconds, non-decreasing;
+* events on ``/events`` with the ``foxglove.Log`` schema;
+* metadata record ``run`` (tool version, system hash, wall-clock start) at the start and
+  ``summary`` (status, steps, wall time, real-time factor) at the end;
+* the .ssd, the run file and its input tables as attachments;
+* the file is always finished (summary section written), also when the run fails; when the
+  file itself cannot be written (disk full, file size limit), the recorder raises
+  :class:`OutputFailure` at that step, stops writing, and leaves the chunks written so far
+  (``amb-cosim recover`` makes a valid file of them).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import platform
+import re
+import struct
+import time as _time
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from mcap.writer import Writer
+
+from .. import __version__
+from ..errors import OutputFailure, UserError, mark_step
+from .observer import Observer, RunInfo, RunResult
+
+LEVELS = {"DEBUG": 1, "INFO": 2, "WARNING": 3, "ERROR": 4, "FATAL": 5}
+
+FOXGLOVE_LOG_SCHEMA = {
+    "title": "foxglove.Log",
+    "description": "A log message",
+    "type": "object",
+    "properties": {
+        "timestamp": {
+            "type": "object",
+            "title": "time",
+            "properties": {
+                "sec": {"type": "integer", "minimum": 0},
+                "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999},
+            },
+        },
+        "level": {
+            "title": "foxglove.LogLevel",
+            "description": "Log level",
+            "oneOf": [{"title": k, "const": v} for k, v in [("UNKNOWN", 0)] + list(LEVELS.items())],
+        },
+        "message": {"type": "string"},
+        "name": {"type": "string", "description": "Process or node name"},
+        "file": {"type": "string"},
+        "line": {"type": "integer", "minimum": 0},
+        # ours, on an FMU's own log lines (name: the instance)
+        "category": {"type": "string", "description": "the FMU's log category"},
+        "status": {"type": "string", "description": "FMI status of the log line: OK, Warning, Discard, Error, Fatal"},
+    },
+}
+
+
+ENCODINGS = ("cdr", "json")
+CDR_HEADER = b"\x00\x01\x00\x00"  # encapsulation: plain CDR, little endian
+
+
+def ros2_field_names(names: list[str]) -> list[str]:
+    """ROS 2 field names (``[a-z][a-z0-9_]*``, no ``__``, no trailing ``_``) for variable names,
+    unique in order: lowercased, other characters to ``_``, a leading non-letter prefixed with
+    ``f_``, a clash numbered ``_2``, ``_3``."""
+    out, seen = [], set()
+    for n in names:
+        f = re.sub(r"_+", "_", re.sub(r"[^a-z0-9_]", "_", n.lower())).strip("_") or "f"
+        if not f[0].isalpha():
+            f = "f_" + f
+        base, k = f, 2
+        while f in seen:
+            f, k = f"{base}_{k}", k + 1
+        seen.add(f)
+        out.append(f)
+    return out
+
+
+def ros2_type_name(instance: str) -> str:
+    """``amb_cosim/msg/<Instance>``: the instance name as a ROS 2 type name (CamelCase)."""
+    camel = "".join(w[:1].upper() + w[1:] for w in re.split(r"[^A-Za-z0-9]+", instance) if w)
+    return f"amb_cosim/msg/{camel if camel[:1].isalpha() else 'I' + camel}"
+
+
+def ns(t: float) -> int:
+    """Simulation time [s] -> integer nanoseconds (MCAP log/publish time)."""
+    return int(round(t * 1e9))
+
+
+class McapRecorder(Observer):
+    """Writes the logged channels of a run to ``path``."""
+
+    def __init__(
+        self,
+        path: Path | str,
+        attachments: dict[str, Path] | None = None,
+        chunk_size: int = 1024 * 1024,
+        encoding: str = "cdr",
+    ):
+        """``chunk_size`` [B, uncompressed]: a killed run loses at most the chunk being filled;
+        ``encoding``: ``cdr`` or ``json`` (see the module docstring)."""
+        if encoding not in ENCODINGS:
+            raise ValueError(f"encoding must be one of {', '.join(ENCODINGS)}, got {encoding!r}")
+        self.encoding = encoding
+        if encoding == "cdr":  # blocks of the compiled loop at once (json: point by point)
+            self.sample_rows = self._sample_rows
+        self.path = Path(path)
+        self.chunk_size = chunk_size
+        self.attachments = attachments or {}
+        self._f: Any = None  # the open file while recording
+        self._w: Writer | None = None
+
+    def start(self, run: RunInfo) -> None:
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._f = open(self.path, "wb")
+        except OSError as e:
+            raise UserError(f"output {self.path}: cannot write ({e.strerror})") from None
+        self.error: str | None = None  # why writing failed (the file is then left as it is)
+        self._t = run.t0
+        self._realtime = getattr(run.config, "realtime", None)  # pacing factor, for the summary
+        try:
+            self._start(run)
+        except OSError as e:
+            self._failed(e)
+
+    def _failed(self, e: OSError) -> None:
+        """Stop writing after a write error; raise it as :class:`OutputFailure`."""
+        self.error = f"output {self.path}: write failed at t = {self._t:.9g} s ({e.strerror or e})"
+        self._w = None
+        try:
+            if self._f is not None:
+                self._f.close()
+        except OSError:
+            pass  # the buffered tail cannot be written either
+        raise OutputFailure(self.error) from None
+
+    def _start(self, run: RunInfo) -> None:
+        assert self._f is not None
+        w = self._w = Writer(self._f, chunk_size=self.chunk_size)
+        w.start(profile="", library=f"amb-cosim {__version__}")
+        self._chans = []
+        for ch in run.channels:
+            names = ch.names + ch.extra_names
+            units = ch.units + ch.extra_units
+            descriptions = ch.descriptions + ch.extra_descriptions
+            # logged outputs lead their instance's buffer (Simulation puts them first), so one
+            # C-level slice converts them; fall back to indexing otherwise
+            prefix = ch.index == list(range(len(ch.index)))
+            pack = (
+                self._cdr_channel(w, ch, names, units, descriptions)
+                if self.encoding == "cdr"
+                else self._json_channel(w, ch, names, units, descriptions)
+            )
+            self._chans.append(
+                (*pack, ch.buffer, len(ch.index) if prefix else ch.index, ch.extra_buffer, ch.extra_index)
+            )
+        sid = w.register_schema("foxglove.Log", "jsonschema", json.dumps(FOXGLOVE_LOG_SCHEMA).encode())
+        self._log = w.register_channel("/events", "json", sid)
+        sysfile = run.system.structure.file
+        w.add_metadata(
+            "run",
+            {
+                "tool": f"amb-cosim {__version__}",
+                "python": platform.python_version(),
+                "system": str(sysfile),
+                "system_sha256": hashlib.sha256(sysfile.read_bytes()).hexdigest(),
+                "run_file": str(run.config.file),
+                "wall_clock_start": datetime.now(UTC).isoformat(timespec="seconds"),
+                "start_time": repr(run.t0),
+                "stop_time": repr(run.t0 + run.nsteps * run.h),
+                "step": repr(run.h),
+                "log_every": str(run.config.log_every),
+                "start": run.config.start,
+                "steps_per_instance": json.dumps(run.multiples),
+                "fmus": json.dumps(
+                    {
+                        n: {"path": str(i.path), "fmiVersion": i.md.fmiVersion, "model": i.model_name}
+                        for n, i in run.system.instances.items()
+                    }
+                ),
+            },
+        )
+        now = _time.time_ns()
+        tables = {i.table.file.name: i.table.file for i in run.config.inputs}  # the input tables it read
+        for name, file in {
+            sysfile.name: sysfile,
+            Path(run.config.file).name: Path(run.config.file),
+            **tables,
+            **self.attachments,
+        }.items():
+            media = {".ssd": "application/xml", ".ssp": "application/zip", ".csv": "text/csv"}.get(
+                Path(file).suffix, "application/toml"
+            )
+            w.add_attachment(create_time=now, log_time=0, name=name, media_type=media, data=Path(file).read_bytes())
+        self._seq = 0
+        self._pending: list[tuple[int, bytes]] = []  # events not written yet: (log time [ns], JSON)
+
+    @staticmethod
+    def _cdr_channel(w: Writer, ch, names, units, descriptions):
+        """Register a ros2msg/cdr channel; returns (channel id, pack(t, *values) -> bytes)."""
+        fields = ros2_field_names(["t"] + names)
+        lines = ["# amb-cosim: one logged step of instance " + ch.instance, "float64 t  # simulation time [s]"]
+        lines += [f"float64 {f}  # {n}: {d} [{u or '1'}]" for f, n, u, d in zip(fields[1:], names, units, descriptions)]
+        sid = w.register_schema(ros2_type_name(ch.instance), "ros2msg", ("\n".join(lines) + "\n").encode())
+        cid = w.register_channel(
+            f"/{ch.instance}",
+            "cdr",
+            sid,
+            metadata={
+                "fields": json.dumps(["t"] + names),
+                "units": json.dumps(dict(zip(names, units))),
+                "descriptions": json.dumps(dict(zip(names, descriptions))),
+            },
+        )
+        packer = struct.Struct("<" + "d" * (1 + len(names))).pack
+        return cid, lambda t, vals: CDR_HEADER + packer(t, *vals)
+
+    @staticmethod
+    def _json_channel(w: Writer, ch, names, units, descriptions):
+        """Register a jsonschema/json channel; returns (channel id, pack(t, *values) -> bytes)."""
+        props = {"t": {"type": "number", "description": "simulation time [s]"}}
+        for n, u, d in zip(names, units, descriptions):
+            props[n] = {"type": "number", "description": f"{d} [{u or '1'}]".strip()}
+        schema = {"title": f"amb_cosim.{ch.instance}", "type": "object", "properties": props}
+        sid = w.register_schema(f"amb_cosim.{ch.instance}", "jsonschema", json.dumps(schema).encode())
+        cid = w.register_channel(
+            f"/{ch.instance}", "json", sid, metadata={"units": json.dumps(dict(zip(names, units)))}
+        )
+        # 17 significant digits round-trip every double exactly, and '%.17g' is faster than
+        # repr's shortest form; valid JSON for finite values (the master stops on non-finite).
+        fmt = "{" + ",".join(['"t":%.17g'] + [f'"{n}":%.17g' for n in names]) + "}"
+        return cid, lambda t, vals: (fmt % (t, *vals)).encode()
+
+    def sample(self, t: float, k: int) -> None:
+        if self._w is None:
+            raise OutputFailure(self.error)
+        lt = ns(t)
+        add = self._w.add_message
+        try:
+            if self._pending:  # events reported since the last point, this one's included
+                self._write_events(lt, inclusive=True)
+            for cid, pack, buf, idx, xbuf, xidx in self._chans:
+                vals = buf[:idx] if idx.__class__ is int else [buf[i] for i in idx]
+                if xidx:
+                    vals = vals + [xbuf[i] for i in xidx]
+                add(cid, lt, pack(t, vals), lt, self._seq)
+            self._seq += 1
+            if not self._seq & 1023:
+                # hand what the writer has written (whole chunks) to the OS now and then: a process
+                # killed from inside an FMU (os._exit, a crash) then leaves them on disk, recoverable
+                self._f.flush()
+        except OSError as e:
+            self._t = t
+            self._failed(e)
+
+    def _sample_rows(self, ts: list[float], ks: list[int], rows: np.ndarray, column) -> None:
+        """The cdr messages of a block of points (see :class:`.observer.Observer`), packed per
+        channel with numpy, written in :meth:`sample`'s order."""
+        if self._w is None:
+            raise OutputFailure(self.error)
+        n = len(ts)
+        tcol = np.asarray(ts, "<f8")
+        blocks = []
+        for cid, _, buf, idx, _, _ in self._chans:
+            cols = column(buf) + (np.arange(idx) if idx.__class__ is int else np.asarray(idx, int))
+            vals = np.empty((n, 1 + cols.size), "<f8")
+            vals[:, 0] = tcol
+            vals[:, 1:] = rows[:, cols]
+            msg = np.empty((n, 4 + 8 * vals.shape[1]), np.uint8)
+            msg[:, :4] = np.frombuffer(CDR_HEADER, np.uint8)
+            msg[:, 4:] = vals.view(np.uint8)
+            blocks.append((cid, msg.tobytes(), msg.shape[1]))
+        add = self._w.add_message
+        r, t = 0, ts[0] if ts else 0.0
+        try:
+            for r, t in enumerate(ts):
+                lt = ns(t)
+                if self._pending:  # the block's events, each after the point it came from
+                    self._write_events(lt)
+                for cid, data, size in blocks:
+                    add(cid, lt, data[r * size : (r + 1) * size], lt, self._seq)
+                self._seq += 1
+                if not self._seq & 1023:
+                    self._f.flush()
+        except OSError as e:
+            self._t = t
+            try:
+                self._failed(e)
+            except OutputFailure as f:
+                mark_step(f, ks[r])  # where the loop stops
+                raise
+
+    def event(self, t: float, level: str, message: str, origin: dict[str, str] | None = None) -> None:
+        """Queue an event for the /events channel; it is written before the next logged point
+        after it (so the file stays in log-time order, also when the compiled loop's observers
+        report a block's events before its rows are written), or at the end. An FMU's log line
+        (``origin``) is named by its instance and carries its category and FMI status."""
+        if self._w is None:  # writing failed: the event is reported, not recorded
+            return
+        lt = ns(t)
+        sec, nsec = divmod(lt, 1_000_000_000)
+        msg = {
+            "timestamp": {"sec": sec, "nsec": nsec},
+            "level": LEVELS[level],
+            "message": message,
+            "name": "amb-cosim",
+            "file": "",
+            "line": 0,
+            **(origin or {}),
+        }
+        self._pending.append((lt, json.dumps(msg).encode()))
+
+    def _write_events(self, before: int | None = None, inclusive: bool = False) -> None:
+        """Write the queued events logged before ``before`` [ns] (all if None; ``inclusive``: at it too)."""
+        pending, n = self._pending, 0
+        assert self._w is not None
+        while n < len(pending) and (
+            before is None or pending[n][0] < before or (inclusive and pending[n][0] == before)
+        ):
+            lt, data = pending[n]
+            self._w.add_message(self._log, lt, data, lt, 0)
+            n += 1
+        if n:
+            del pending[:n]
+
+    def finish(self, result: RunResult) -> None:
+        if self._w is None:
+            return
+        try:
+            self._write_events()
+            self._w.add_metadata(
+                "summary",
+                {
+                    "status": result.status,
+                    "message": result.message,
+                    "steps": str(result.steps),
+                    "sim_time": repr(result.sim_time),
+                    "wall_time": repr(result.wall_time),
+                    "real_time_factor": repr(result.real_time_factor)
+                    if math.isfinite(result.real_time_factor)
+                    else "inf",
+                    **(
+                        {
+                            "realtime": repr(self._realtime),
+                            "overruns": str(result.overruns),
+                            "worst_lateness": repr(result.worst_lateness),
+                        }
+                        if self._realtime
+                        else {}
+                    ),
+                },
+            )
+            self._w.finish()
+            self._f.close()
+        except OSError as e:  # the end cannot be written: the run's result stands,
+            self.error = f"output {self.path}: could not be finished ({e.strerror or e})"  # the file is unfinished
+            try:
+                self._f.close()
+            except OSError:
+                pass
+        finally:
+            self._w = None

@@ -1,0 +1,95 @@
+"""Bad input: one clear line on stderr, exit code 2, no traceback, nothing half-written."""
+
+import pytest
+
+from conftest import LANTTO, cli, with_our_fmus
+
+SSD = (LANTTO / "system.ssd").read_text()
+
+
+def check(r, *needles):
+    assert r.returncode == 2, (r.returncode, r.stdout, r.stderr)
+    assert "Traceback" not in r.stderr
+    lines = [l for l in r.stderr.splitlines() if l.strip()]
+    assert len(lines) == 1, r.stderr
+    for n in needles:
+        assert n in lines[0], lines[0]
+
+
+def run_toml(system: str, extra: str = "") -> str:
+    return f'system = "{system}"\nstop_time = 0.001\nstep = 1e-5\n{extra}'
+
+
+def test_missing_fmu(tmp_path, fmu_dir):
+    (tmp_path / "s.ssd").write_text(
+        with_our_fmus(SSD.replace("resources/AmbController.fmu", "nowhere/ThirdParty.fmu"), fmu_dir)
+    )
+    (tmp_path / "r.toml").write_text(run_toml("s.ssd"))
+    check(
+        cli("run", str(tmp_path / "r.toml"), "-o", str(tmp_path / "o.mcap")),
+        "controller",
+        "FMU not found",
+        "ThirdParty.fmu",
+    )
+    assert not (tmp_path / "o.mcap").exists()
+
+
+def test_connection_to_unknown_variable(tmp_path, fmu_dir):
+    (tmp_path / "s.ssd").write_text(
+        with_our_fmus(SSD, fmu_dir).replace('endConnector="i_ref_2y"', 'endConnector="i_ref_2z"')
+    )
+    (tmp_path / "r.toml").write_text(run_toml("s.ssd"))
+    check(cli("run", str(tmp_path / "r.toml")), "i_ref_2z", "did you mean i_ref_2y", "Its variables:", "V_max")
+
+
+def test_unknown_event_kind(tmp_path, fmu_dir):
+    (tmp_path / "r.toml").write_text(
+        run_toml(
+            (LANTTO / "system.ssd").as_posix(), '[[events]]\nkind = "hammer"\ntarget = "rotor.Fd_1x"\ntime = 0.0\n'
+        )
+    )
+    check(cli("run", str(tmp_path / "r.toml")), "unknown event kind 'hammer'", "impulse")
+
+
+def test_malformed_toml(tmp_path, fmu_dir):
+    (tmp_path / "r.toml").write_text('system = "x.ssd"\nstop_time = = 1\n')
+    check(cli("run", str(tmp_path / "r.toml")), "malformed TOML", "r.toml")
+
+
+@pytest.mark.parametrize(
+    "body,needle",
+    [
+        (
+            '[[events]]\nkind = "impulse"\ntarget = "rotor.Fd_9x"\ntime = 0.0\namplitude = 1.0\nduration = 1e-3\n',
+            "Fd_9x",
+        ),
+        (
+            '[[events]]\nkind = "parameter"\ntarget = "actuator.i_bias"\ntime = 0.0\nvalue = 3.0\n',
+            "not a tunable parameter",
+        ),
+        ('[log]\nvariables = { rotor = ["z_*"] }\n', "matches no numeric output"),
+    ],
+)
+def test_bad_run_contents(tmp_path, fmu_dir, body, needle):
+    (tmp_path / "r.toml").write_text(run_toml((LANTTO / "system.ssd").as_posix(), body))
+    check(cli("run", str(tmp_path / "r.toml")), needle)
+
+
+def test_info_on_a_missing_file(tmp_path):
+    check(cli("info", str(tmp_path / "none.mcap")), "not found")
+
+
+def test_system_that_is_not_an_ssp_archive(tmp_path, fmu_dir):
+    (tmp_path / "broken.ssp").write_text("not a zip")
+    (tmp_path / "r.toml").write_text(run_toml("broken.ssp"))
+    check(cli("run", str(tmp_path / "r.toml")), "broken.ssp", "not an SSP (zip) archive")
+
+
+def test_binding_to_unknown_parameter(tmp_path, fmu_dir):
+    (tmp_path / "s.ssd").write_text(
+        with_our_fmus(SSD, fmu_dir).replace(
+            '<ssv:Parameter name="gravity_angle">', '<ssv:Parameter name="gravity_angel">'
+        )
+    )
+    (tmp_path / "r.toml").write_text(run_toml("s.ssd"))
+    check(cli("run", str(tmp_path / "r.toml")), "'rotor'", "gravity_angel", "did you mean gravity_angle")

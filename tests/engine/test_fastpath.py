@@ -1,0 +1,221 @@
+"""The compiled stepping loop (orchestrator/engine/step/fastpath.py): the same run as the Python loop,
+bit for bit -- signals, the points they are logged at, events, status, message and step count --
+with native and pythonfmu FMUs, events of every kind, multirate steps, Jacobi coupling, a limit
+that stops the run and an FMU that fails; and the cases it leaves to the Python loop."""
+
+import numpy as np
+import pytest
+
+from amb_cosim import models
+from amb_cosim.orchestrator.amb.runtime.extensions import amb_extensions
+from amb_cosim.orchestrator.engine.config.runfile import read_run
+from amb_cosim.orchestrator.engine.observe.observer import Observer
+from amb_cosim.orchestrator.engine.observe.recorder import MemoryRecorder
+from amb_cosim.orchestrator.engine.run import load
+
+from conftest import LANTTO
+
+
+class Log(Observer):
+    """Every sampled (t, k) and every event, in order."""
+
+    def start(self, run):
+        self.points, self.events = [], []
+
+    def sample(self, t, k):
+        self.points.append((t, k))
+
+    def event(self, t, level, message, origin=None):
+        self.events.append((t, level, message))
+
+
+def run_both(run_file, native=False, **changes):
+    """(result, recorder, log, loop) of the Python loop and of the compiled loop."""
+    out = []
+    for fast in (False, True):
+        cfg = read_run(run_file)
+        for k, v in changes.items():
+            setattr(cfg, k, v)
+        sim = load(cfg, extensions=amb_extensions(native=native))
+        sim.fast_path = fast
+        rec, log = MemoryRecorder(), Log()
+        try:
+            res = sim.run([rec, log])
+        finally:
+            sim.system.close()
+        out.append((res, rec, log, sim.loop, sim.compiled_points))
+    return out
+
+
+def assert_same(a, b, compiled_share=0.0):
+    (ra, reca, loga, _, none), (rb, recb, logb, loop, compiled) = a, b
+    assert loop == "compiled" and none == 0
+    assert compiled >= compiled_share * rb.steps, (compiled, rb.steps)  # points handed to the C loop
+    assert (ra.status, ra.message, ra.steps, ra.sim_time) == (rb.status, rb.message, rb.steps, rb.sim_time)
+    assert loga.points == logb.points and loga.events == logb.events
+    np.testing.assert_array_equal(reca.t, recb.t)
+    for inst in reca.data:
+        for k, v in reca.data[inst].items():
+            np.testing.assert_array_equal(v, recb.data[inst][k], err_msg=f"{inst}.{k}")
+
+
+def write(tmp_path, body: str, name: str = "run.toml"):
+    p = tmp_path / name
+    p.write_text(f'system = "{(LANTTO / "system.ssd").as_posix()}"\n' + body)
+    return p
+
+
+EVENTS = """
+[[events]]
+kind = "impulse"
+target = "rotor.Fd_1x"
+time = 0.002
+amplitude = 2000.0
+duration = 5e-4
+[[events]]
+kind = "impulse"
+target = "rotor.Fd_1x"
+time = 0.004
+amplitude = -1500.0
+duration = 3e-4
+[[events]]
+kind = "step"
+target = "rotor.Fd_2y"
+time = 0.003
+value = 300.0
+[[events]]
+kind = "ramp"
+target = "rotor.Omega"
+time = 0.001
+value = 600.0
+duration = 0.004
+[[events]]
+kind = "sine"
+target = "rotor.Fd_1y"
+time = 0.005
+amplitude = 100.0
+frequency = 900.0
+until = 0.0062
+[[events]]
+kind = "parameter"
+target = "controller.gain"
+time = 0.0065
+value = 1.3
+"""
+
+
+@pytest.mark.parametrize("native", [True, False], ids=["native", "pythonfmu"])
+def test_hammer_with_every_event_kind_is_the_same_in_both_loops(tmp_path, fmu_cache, native):
+    """Levitated start, nonlinear actuator, two impulses, a step, a speed ramp, a sine that ends, a
+    parameter event; logged every 3rd point: the same samples, events and result in both loops."""
+    f = write(
+        tmp_path,
+        'stop_time = 0.01\nstep = 1e-5\nstart = "levitated"\n[parameters.actuator]\nlinear = false\n'
+        "[log]\nevery = 3\n" + EVENTS,
+    )
+    a, b = run_both(f, native=native)
+    assert a[0].status == "ok"
+    assert_same(a, b, 0.5)  # the ramp (1-5 ms) changes form at every point: Python there
+    assert np.max(np.abs(b[1]["rotor"]["y_1x"])) > 1e-6
+
+
+def test_sines_that_never_end_run_compiled(tmp_path, fmu_cache):
+    """Fig 35's growing 500 Hz current disturbance (sines on both x channels without end, each
+    stage added on top of the ones before): the compiled loop evaluates the sines itself, in the
+    Python loop's order of operations, for every point after the first stage starts; the recordings
+    are the same bit for bit."""
+    a, b = run_both(LANTTO / "fig35_both_x.toml", native=True, stop_time=0.4)  # the first stages
+    assert a[0].status == "ok" and a[0].steps == 40000
+    assert_same(a, b, 0.95)
+    y = b[1]["rotor"]["p_1x"]
+    assert np.max(np.abs(y - y[0])) > 5e-6  # the sines shake the rotor
+
+
+def test_multirate_and_jacobi(tmp_path, fmu_cache):
+    """The controller and compensator every 4th point (Ts = 40 us), the rotor and actuator every
+    point, Jacobi coupling, the unbalanced system at speed: the same in both loops."""
+    f = tmp_path / "multirate.toml"
+    f.write_text(
+        f'system = "{(LANTTO / "system_unbalance.ssd").as_posix()}"\nstop_time = 0.01\nstep = 1e-5\n'
+        'start = "levitated"\ncoupling = "jacobi"\n[steps]\ncontroller = 4\ncompensator = 4\n'
+        "[parameters.controller]\nTs = 4e-5\n[parameters.compensator]\nTs = 4e-5\n"
+        "[parameters.rotor]\nunbalance_1 = 8e-4\nOmega = 1000.0\n" + EVENTS
+    )
+    a, b = run_both(f, native=True)
+    assert a[0].status == "ok", a[0].message
+    assert_same(a, b, 0.45)
+
+
+def test_a_limit_stops_both_loops_at_the_same_point(tmp_path, fmu_cache):
+    """A displacement limit crossed after the hammer: diverged at the same point with the same message."""
+    f = write(
+        tmp_path,
+        'stop_time = 0.02\nstep = 1e-5\nstart = "levitated"\n[limits]\n"rotor.y_1x" = 5e-5\n'
+        '[[events]]\nkind = "impulse"\ntarget = "rotor.Fd_1x"\ntime = 0.001\namplitude = 2500.0\n'
+        "duration = 1e-3\n",
+    )
+    a, b = run_both(f, native=True)
+    assert a[0].status == "diverged" and "limit reached: rotor.y_1x" in a[0].message
+    assert 0 < a[0].steps < 2000
+    assert_same(a, b, 0.9)
+
+
+def test_a_failing_fmu_stops_both_loops_at_the_same_point(tmp_path, fmu_cache):
+    """The controller stepped with a step that is not a whole number of its samples fails at its
+    first doStep: the same error (the FMU's own message included) at the same point."""
+    f = write(tmp_path, "stop_time = 0.001\nstep = 1e-5\n[parameters.controller]\nTs = 3e-5\n")
+    a, b = run_both(f, native=True)
+    assert a[0].status == "error" and "not a multiple of the sample period" in a[0].message, a[0].message
+    assert_same(a, b)
+
+
+def test_what_stays_in_the_python_loop(tmp_path, fmu_cache):
+    """FMI 3.0 FMUs run in the Python loop, which says why; a benchmark system (pythonfmu linear
+    plant, exported design controller) is the same in both loops."""
+    f = write(tmp_path, "stop_time = 0.001\nstep = 1e-5\n")
+    cfg = read_run(f)
+    sim = load(cfg, extensions=amb_extensions(fmi=3))
+    try:
+        sim.run([])
+    finally:
+        sim.system.close()
+    assert sim.loop.startswith("python (") and "FMI 3" in sim.loop
+    hz = models.DATA / "wie_bernstein" / "impulse.toml"
+    a, b = run_both(hz)
+    assert_same(a, b, 0.9)
+
+
+def test_recordings_and_summaries_are_the_same_in_both_loops(tmp_path, fmu_cache):
+    """A saturating hammer (Fig 33's medium impulse at 75 V, +50 % gain) recorded as a user runs
+    it (the MCAP recorder and the statistics take the compiled loop's blocks at once, the flag
+    events point by point): the same decoded signals, the same events, the same summary figures;
+    the json recording (point by point) too; both files are in log-time order."""
+    from mcap.reader import make_reader
+
+    from amb_cosim.orchestrator.engine.readback.readback import read_events, read_signals
+    from amb_cosim.orchestrator.engine.run import run_config
+
+    out = {}
+    for enc in ("cdr", "json"):
+        for fast in (False, True):
+            cfg = read_run(LANTTO / "fig33_medium.toml")
+            cfg.stop_time, cfg.log_encoding = 0.05, enc
+            mcap = tmp_path / f"{enc}_{fast}.mcap"
+            summary, _ = run_config(cfg, mcap, extensions=amb_extensions(native=True), warn=None, fast_path=fast)
+            out[enc, fast] = (summary, read_signals(mcap), read_events(mcap))
+            with open(mcap, "rb") as fh:  # events and data in log-time order in the file too
+                times = [m.log_time for _, _, m in make_reader(fh).iter_messages(log_time_order=False)]
+            assert times == sorted(times), (enc, fast)
+    for enc in ("cdr", "json"):
+        (sa, ga, ea), (sb, gb, eb) = out[enc, False], out[enc, True]
+        assert sa["loop"].startswith("python") and sb["loop"] == "compiled"
+        assert sa["peak"] == sb["peak"] and sa["sat_time"] == sb["sat_time"] and sa["steps"] == sb["steps"]
+        assert any(v > 0 for v in sa["sat_time"].values())
+        assert [(e["level"], e["message"], e["timestamp"]) for e in ea] == [
+            (e["level"], e["message"], e["timestamp"]) for e in eb
+        ]
+        assert any("limit reached" in e["message"] for e in ea)
+        assert ga.keys() == gb.keys()
+        for topic in ga:
+            for k in ga[topic]:
+                np.testing.assert_array_equal(ga[topic][k], gb[topic][k], err_msg=f"{enc} {topic}.{k}")
