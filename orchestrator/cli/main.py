@@ -9,7 +9,9 @@ exit code 2, never a traceback. This is where the generic engine (``engine/``) a
 from __future__ import annotations
 
 import argparse
+import difflib
 import sys
+from importlib.metadata import version
 
 from ...models import MachineError
 from ..engine.errors import (
@@ -46,19 +48,45 @@ COMMANDS = (
 
 
 def parser() -> argparse.ArgumentParser:
+    import shtab
+
     p = argparse.ArgumentParser(
         prog="amb-cosim",
         description="Co-simulation of active-magnetic-bearing rotor systems (FMI, SSP, MCAP)",
         epilog=EXIT_CODES,
     )
-    sub = p.add_subparsers(dest="cmd", required=True)
+    p.add_argument("--version", action="version", version=f"%(prog)s {version('amb-cosim')}")
+    shtab.add_argument_to(p, "--print-completion", help="print a shell completion script for the shell named")
+    sub = p.add_subparsers(dest="cmd", required=True, metavar="COMMAND")
     for add in COMMANDS:
         add(sub)
     return p
 
 
+def subcommands(p: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
+    """{name: parser} of ``p``'s subcommands, in the order ``--help`` lists them."""
+    (action,) = (a for a in p._actions if isinstance(a, argparse._SubParsersAction))
+    return dict(action.choices)
+
+
+def unknown_command(p: argparse.ArgumentParser, argv: list[str]) -> str | None:
+    """The one-line error for a first word that is no subcommand, with the closest ones, or None."""
+    first = next((a for a in argv if not a.startswith("-")), None)
+    names = subcommands(p)
+    if first is None or first in names or argv.index(first) != 0:
+        return None
+    close = difflib.get_close_matches(first, list(names), n=3, cutoff=0.5)
+    hint = f"; did you mean {' or '.join(close)}?" if close else f"; the commands are {', '.join(names)}"
+    return f"unknown command '{first}'{hint}"
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = parser().parse_args(argv)
+    p = parser()
+    argv = sys.argv[1:] if argv is None else argv
+    if (unknown := unknown_command(p, argv)) is not None:
+        print(f"amb-cosim: error: {unknown} (amb-cosim --help lists them)", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    args = p.parse_args(argv)
     try:
         if args.cmd == "run":  # signals from here on stop the run at a step boundary
             from ..engine.step.signals import deferred_signals

@@ -166,6 +166,7 @@ def run_config(
         sim = load(cfg, swap=swap, extensions=extensions, strict=strict)
         sim.stop_requested = stop  # a signal during loading stops the run before its first step
         sim.fast_path = fast_path
+        sim.warn_stream = warn
         try:
             if warn is not None:
                 for w in sim.warnings:

@@ -117,6 +117,11 @@ def design(m: Machine, out: Path | str | None = None) -> dict:
     """Design for machine ``m`` and write ``out`` (default: the machine's design file); returns
     the figures of the design and the file."""
     s = m.section("design")
+    if not s:
+        raise ValueError(
+            f"{m.folder / 'machine.toml'} has no [design] table; `amb-cosim design` designs a controller "
+            "from one (method = two_loop_mixsyn, robust_pd or acker; models/wie_bernstein, models/msd and models/ackermann have one)"
+        )
     method = s.get("method")
     out = Path(out) if out else m.folder / Path(m.settings.get("data", {}).get("design", "design.toml")).name
     if method == "two_loop_mixsyn":

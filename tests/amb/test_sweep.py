@@ -8,11 +8,13 @@ import signal
 import subprocess
 import sys
 import time
+import tomllib
 from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+import tomli_w
 
 from amb_cosim.models import SHIPPED
 from amb_cosim.orchestrator.engine.readback.readback import read_signals
@@ -23,6 +25,27 @@ from conftest import cli
 GAIN = SHIPPED / "sweeps" / "gain.toml"
 UNCERTAINTY = SHIPPED / "sweeps" / "uncertainty.toml"
 VOLATILE = ("wall_time", "mcap")  # what differs between two runs of the same point
+
+
+def paced_gain_sweep(folder: Path) -> Path:
+    """The shipped gain sweep over a copy of its run paced at 0.2 x real time: each 0.1 s point
+    takes at least 0.5 s of wall time on any machine, so a test that sees the first row written
+    knows more rows are still to come (the rows are those of the unpaced sweep)."""
+    run = tomllib.loads((SHIPPED / "hammer.toml").read_text())
+    run.update(system=(SHIPPED / "system.ssd").as_posix(), realtime=0.2)
+    (folder / "paced.toml").write_text(tomli_w.dumps(run))
+    sweep = tomllib.loads(GAIN.read_text())
+    sweep["run"] = (folder / "paced.toml").as_posix()
+    (folder / "paced_gain.toml").write_text(tomli_w.dumps(sweep))
+    return folder / "paced_gain.toml"
+
+
+def first_row_then(p: subprocess.Popen, journal: Path, sig: int) -> None:
+    """Send ``sig`` to ``p``'s process group once the sweep's journal holds its first row."""
+    deadline = time.time() + 300
+    while time.time() < deadline and not (journal.is_file() and journal.read_text().count("\n") >= 1):
+        time.sleep(0.05)
+    os.killpg(p.pid, sig)
 
 
 def table(folder: Path) -> list[dict]:
@@ -121,22 +144,20 @@ def test_a_killed_sweep_resumes_to_the_same_table(gain_sweep, tmp_path):
     """The gain sweep on one worker, killed (SIGKILL to the whole process group) after its first
     finished point: the re-run runs only the rest, and the table equals the uninterrupted one's."""
     out = tmp_path / "killed"
+    sweep = paced_gain_sweep(tmp_path)
     exe = Path(sys.executable).with_name("amb-cosim")
     p = subprocess.Popen(
-        [str(exe), "sweep", str(GAIN), "-o", str(out), "--workers", "1", "-q"],
+        [str(exe), "sweep", str(sweep), "-o", str(out), "--workers", "1", "-q"],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
         start_new_session=True,
     )
     journal = out / "points.jsonl"
-    deadline = time.time() + 300
-    while time.time() < deadline and not (journal.is_file() and journal.read_text().count("\n") >= 1):
-        time.sleep(0.05)
-    os.killpg(p.pid, signal.SIGKILL)
+    first_row_then(p, journal, signal.SIGKILL)
     p.wait()
     before = journal.read_text().count("\n")
     assert 1 <= before < 5 and not (out / "results.parquet").exists()
-    r = cli("sweep", str(GAIN), "-o", str(out), "--workers", "1", "-q")
+    r = cli("sweep", str(sweep), "-o", str(out), "--workers", "1", "-q")
     assert r.returncode == 0, r.stderr
     assert f"({before} from an earlier run, {5 - before} run now)" in r.stdout
 
@@ -154,19 +175,16 @@ def test_ctrl_c_keeps_the_finished_rows_and_an_existing_scheduler_finishes(tmp_p
     from dask.distributed import LocalCluster
 
     out = tmp_path / "int"
+    sweep = paced_gain_sweep(tmp_path)
     exe = Path(sys.executable).with_name("amb-cosim")
     p = subprocess.Popen(
-        [str(exe), "sweep", str(GAIN), "-o", str(out), "--workers", "1", "-q"],
+        [str(exe), "sweep", str(sweep), "-o", str(out), "--workers", "1", "-q"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=True,
     )
-    journal = out / "points.jsonl"
-    deadline = time.time() + 300
-    while time.time() < deadline and not (journal.is_file() and journal.read_text().count("\n") >= 1):
-        time.sleep(0.05)
-    os.killpg(p.pid, signal.SIGINT)
+    first_row_then(p, out / "points.jsonl", signal.SIGINT)
     _, stderr = p.communicate(timeout=120)
     assert p.returncode == 130, stderr
     assert "sweep interrupted" in stderr and "again to resume" in stderr and "Traceback" not in stderr
@@ -184,7 +202,7 @@ def test_ctrl_c_keeps_the_finished_rows_and_an_existing_scheduler_finishes(tmp_p
         time.sleep(0.2)
     assert alive() == []  # no worker process of that session left
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
-        r = cli("sweep", str(GAIN), "-o", str(out), "--scheduler", cluster.scheduler_address, "-q")
+        r = cli("sweep", str(sweep), "-o", str(out), "--scheduler", cluster.scheduler_address, "-q")
     assert r.returncode == 0, r.stderr
     assert f"({done} from an earlier run, {5 - done} run now)" in r.stdout
     assert [x["status"] for x in table(out)] == ["diverged", "ok", "ok", "ok", "diverged"]

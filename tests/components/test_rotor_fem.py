@@ -329,6 +329,14 @@ def test_a_generated_machine_builds_runs_and_is_analysed(tmp_path, fmu_cache):
     ):
         assert (out / f).is_file(), f
     assert (out / "rotor_shaft.png").stat().st_size > 20_000 and (out / "rotor_campbell.png").stat().st_size > 20_000
+    # every run file of the template is copied with the files it names (input tables), and reads
+    from amb_cosim.orchestrator.engine.config.runfile import read_run
+
+    runs = [f.name for f in SHIPPED.glob("*.toml") if "system" in tomllib.loads(f.read_text())]
+    assert "hammer_halfsine.toml" in runs
+    for name in runs:
+        cfg = read_run(out / name)
+        assert all(t.table.file.parent == out for t in cfg.inputs), name
     assert cli("build", "--machine", str(out)).returncode == 0
     r = cli("run", str(out / "hammer.toml"), "-o", str(tmp_path / "hammer.mcap"))
     assert r.returncode == 0, r.stderr

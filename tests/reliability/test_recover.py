@@ -24,16 +24,18 @@ def complete_and_killed(tmp_path_factory, fmu_dir):
     assert cli("run", str(LANTTO / "hammer.toml"), "-o", str(full), "-q").returncode == 0
     killed = d / "killed.mcap"
     exe = Path(sys.executable).with_name("amb-cosim")
+    # paced at 0.05 x real time, the 0.3 s run takes at least 6 s: killed once a few chunks are
+    # on disk, it is always killed mid-run, however fast this machine is (the recorded values are
+    # those of the unpaced run, bit for bit)
     p = subprocess.Popen(
-        [str(exe), "run", str(LANTTO / "hammer.toml"), "-o", str(killed), "-q"],
+        [str(exe), "run", str(LANTTO / "hammer.toml"), "-o", str(killed), "-q", "--realtime", "0.05"],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
         cwd=d,
     )
-    for _ in range(200):  # kill once a few chunks are on disk
+    deadline = time.time() + 120
+    while time.time() < deadline and not (killed.is_file() and killed.stat().st_size > 300_000):
         time.sleep(0.05)
-        if killed.is_file() and killed.stat().st_size > 300_000:
-            break
     p.send_signal(signal.SIGKILL)
     p.wait(timeout=60)
     return full, killed
@@ -58,6 +60,9 @@ def test_a_killed_run_is_recovered(complete_and_killed, tmp_path):
     a, b = read_signals(full)["/rotor"], read_signals(fixed)["/rotor"]
     n = b["t"].size
     assert 1000 < n < a["t"].size
+    assert d["status"] == "recovered" and d["steps"] == n - 1  # the points it holds (no summary)
+    r = cli("info", str(fixed))
+    assert f"in {n - 1} steps" in r.stdout and "status           recovered" in r.stdout, r.stdout
     for k in ("t", "y_1x", "y_2y"):
         np.testing.assert_array_equal(b[k], a[k][:n])  # a prefix of the complete run, bit for bit
     assert cli("plot", str(fixed), "-o", str(tmp_path / "fixed.png")).returncode == 0

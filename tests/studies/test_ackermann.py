@@ -170,3 +170,11 @@ def test_crane_benchmark_cosimulation(tmp_path, fmu_cache):
         assert got == pytest.approx(run["residual_percent"], rel=1e-9)
         assert abs(got - want) <= tol, (name, run["load"], got, want)
     assert seen == set(text)
+    # `plot` draws a recording without rotor signals as one time-series panel per instance
+    png = tmp_path / "crane.png"
+    r = cli("plot", res["crane"]["runs"][0]["mcap"], "-o", str(png))
+    assert r.returncode == 0, r.stderr
+    import matplotlib.image
+
+    height, width = matplotlib.image.imread(png).shape[:2]
+    assert (width, height) == (12 * 110, round(2.8 * 2 * 110))  # /plant and /controller

@@ -1,8 +1,10 @@
-"""Pictures of a run from its MCAP file: the Fig 31 view of a hammer run.
+"""Pictures of a run from its MCAP file: the Fig 31 view of a rotor run, a time-series panel per
+instance for any other recording.
 
-Panels: sensor displacements [um] vs time; control-current references and coil currents [A]
-(Fig 31 shows position and reference current at the 1-end); coil voltages [V]; and the 1-end
-orbit (y_1y vs y_1x) [um].
+Fig 31 view (a recording with sensor displacements ``y_*``): sensor displacements [um] vs time;
+control-current references and coil currents [A] (Lantto 1999, Fig 31 shows position and
+reference current at the 1-end); coil voltages [V]; and the 1-end orbit (y_1y vs y_1x) [um].
+Otherwise one panel per logged instance with its outputs vs time, in the units of the recording.
 """
 
 from __future__ import annotations
@@ -12,7 +14,10 @@ from pathlib import Path
 import numpy as np
 
 from ...engine.errors import UserError
-from ...engine.readback.readback import read_signals
+from ...engine.readback.readback import info, read_signals
+
+#: at most this many signals are drawn in one instance's panel (the rest are named in its title)
+PANEL_SIGNALS = 12
 
 
 def _find(signals: dict, prefix: str) -> tuple[str, dict] | None:
@@ -36,7 +41,7 @@ def plot_run(mcap: Path | str, out: Path | str | None = None) -> Path:
     act = _find(signals, "i_up_")
     ref = _find(signals, "i_ref_")
     if rot is None:
-        raise UserError(f"{mcap}: no sensor displacement signals (y_*) logged; nothing to plot")
+        return _plot_instances(mcap, signals, out)
     fig, ax = plt.subplots(2, 2, figsize=(12, 8), constrained_layout=True)
     topic, s = rot
     t = s["t"]
@@ -78,3 +83,34 @@ def plot_run(mcap: Path | str, out: Path | str | None = None) -> Path:
     fig.savefig(out, dpi=110)
     plt.close(fig)
     return out
+
+
+def _plot_instances(mcap: Path, signals: dict, out: Path) -> Path:
+    """One time-series panel per logged instance (its outputs in the recording's units)."""
+    import matplotlib.pyplot as plt
+
+    topics = {t: s for t, s in signals.items() if any(k != "t" for k in s)}
+    if not topics:
+        raise UserError(f"{mcap}: no signals logged; nothing to plot")
+    channels = info(mcap)["channels"]
+    fig, axes = plt.subplots(len(topics), 1, figsize=(12, 2.8 * len(topics)), squeeze=False, constrained_layout=True)
+    for ax, (topic, s) in zip(axes[:, 0], topics.items()):
+        names = [k for k in s if k != "t"]
+        units = {k: _unit(channels.get(topic, {}).get("signals", {}).get(k, "")) for k in names}
+        for k in names[:PANEL_SIGNALS]:
+            ax.plot(s["t"], s[k], lw=1, label=f"{k} [{units[k]}]" if units[k] else k)
+        more = f" (+{len(names) - PANEL_SIGNALS} more not drawn)" if len(names) > PANEL_SIGNALS else ""
+        ax.set(title=f"{topic}{more}", xlabel="t [s]")
+        ax.legend(loc="upper right", fontsize=7, ncol=2)
+        ax.grid(alpha=0.3)
+    fig.suptitle(mcap.name)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def _unit(description: str) -> str:
+    """The unit of a signal from its description ``'... [unit]'`` ('' where none is given)."""
+    if description.endswith("]") and "[" in description:
+        return description.rsplit("[", 1)[1][:-1]
+    return ""

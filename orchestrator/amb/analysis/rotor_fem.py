@@ -14,6 +14,7 @@ with its stations and the first mode shapes, and the Campbell diagram (PNG).
 from __future__ import annotations
 
 import shutil
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -103,6 +104,22 @@ def rotor_toml(modal: ModalRotor, source: Path, fem_figures: dict, retainer: dic
     return head + body
 
 
+def _referenced(run_file: Path) -> list[str]:
+    """The files inside its folder that a run file names (``system``, ``[swap]``, ``[[inputs]]``
+    tables), relative to the folder; nothing for a TOML file that is no run file."""
+    doc = tomllib.loads(run_file.read_text())
+    if "system" not in doc:
+        return []
+    names = [doc["system"], *doc.get("swap", {}).values(), *(i.get("file", "") for i in doc.get("inputs", []))]
+    folder = run_file.parent.resolve()
+    found = []
+    for n in names:
+        p = (folder / str(n)).resolve()
+        if n and p.is_file() and p.is_relative_to(folder):
+            found.append(p.relative_to(folder).as_posix())
+    return found
+
+
 def _new_machine(out: Path, like: Path, rotor_file: str) -> list[str]:
     """Copy ``like``'s data files (all but the rotor), systems and run files into ``out`` and write
     a machine.toml naming ``rotor_file``; returns the files written."""
@@ -118,6 +135,10 @@ def _new_machine(out: Path, like: Path, rotor_file: str) -> list[str]:
     ):
         shutil.copy2(f, out / f.name)
         written.append(f.name)
+    for rel in sorted({r for f in src.folder.glob("*.toml") for r in _referenced(f)} - set(written)):
+        (out / rel).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(src.folder / rel, out / rel)
+        written.append(rel)
     text = (src.folder / MANIFEST).read_text()
     lines = []
     for line in text.splitlines():

@@ -280,9 +280,10 @@ def _info(path: Path) -> dict:
         "duration": t1 - t0,
         "start": t0,
         "end": t1,
-        "status": s.get("status", "unknown"),
+        "status": s.get("status", "recovered" if "recovered" in meta else "unknown"),
         "message": s.get("message", ""),
-        "steps": int(s.get("steps", "0")),
+        # a recovered file has no summary: the points it holds, from its first to its last message
+        "steps": int(s["steps"]) if "steps" in s else (round((t1 - t0) / step) if step > 0 else 0),
         "step": step,
         "sim_time": float(s.get("sim_time", t1 - t0)),
         "wall_time": float(s["wall_time"]) if "wall_time" in s else None,

@@ -20,6 +20,7 @@ import fnmatch
 import math
 import time as _time
 from collections.abc import Callable, Mapping, Sequence
+from typing import TextIO
 
 from ..config.input_table import TableInput
 from ..config.recording_size import check_recording_size
@@ -87,6 +88,8 @@ class Simulation:
         self._plan: StepPlan | None = None
         #: run blocks of points in the compiled loop (:mod:`.fastpath`) where the system allows it
         self.fast_path = True
+        #: a text stream that also gets the run's own warnings as they arise (the CLI's stderr), or None
+        self.warn_stream: TextIO | None = None
         #: the communication point being stepped (the compiled loop writes it too): the time of an FMU's log line
         self._point = ctypes.c_long(0)
         #: FMU log lines not reported yet: (t, instance, FMI status, category, message)
@@ -445,7 +448,10 @@ class Simulation:
         self.system.instances[instance].set_value(variable, value)
 
     def _warn(self, t: float, message: str) -> None:
+        """A warning of the run itself (real-time overrun): on the event channel and ``warn_stream``."""
         self.emit(t, "WARNING", message)
+        if self.warn_stream is not None:
+            print(f"amb-cosim: warning: {message}", file=self.warn_stream, flush=True)
 
     def emit(self, t: float, level: str, message: str, origin: dict[str, str] | None = None) -> None:
         """Report an event to every observer of the current run (``origin``: an FMU's log line,
