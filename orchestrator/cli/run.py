@@ -174,7 +174,10 @@ def add_recover(sub) -> None:
 
 
 def add_plot(sub) -> None:
-    pl = sub.add_parser("plot", help="plot a recorded run (a rotor run: displacements, currents, voltages, orbit; else every logged output)")
+    pl = sub.add_parser(
+        "plot",
+        help="plot a recorded run (a rotor run: displacements, currents, voltages, orbit; else every logged output)",
+    )
     pl.add_argument("mcap")
     pl.add_argument("-o", "--output", help="PNG file (default: next to the MCAP)")
     pl.set_defaults(func=_plot)

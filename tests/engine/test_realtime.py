@@ -4,7 +4,6 @@ keep up counts its overruns, warns once, and says so in the summary and the MCAP
 
 import json
 
-import pytest
 from mcap.reader import make_reader
 
 from conftest import cli
