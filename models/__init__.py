@@ -13,14 +13,13 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+from pydantic import ValidationError
+
+from .machine_schema import ROLES, MachineDoc
+
 DATA = Path(__file__).resolve().parent
 #: the machine shipped with the package (Lantto 1999)
 SHIPPED = DATA / "lantto"
-#: data roles a machine may have; our FMUs need rotor and actuator, controllers, compensator;
-#: ``plant``: a plant model of its own (the MBC500 voltage-input model), ``servo``: its state feedback;
-#: ``lti_plant``: a linear benchmark plant (its model name and parameters), ``design``: a controller
-#: design file (export-controller's .toml with its [export] settings)
-ROLES = ("rotor", "actuator", "controllers", "compensator", "plant", "servo", "lti_plant", "design")
 MANIFEST = "machine.toml"
 
 
@@ -70,14 +69,15 @@ def machine(folder: Path | str, may_lack: tuple[str, ...] = ()) -> Machine:
     if not f.is_file():
         raise MachineError(f"{folder} is not a machine folder (no {MANIFEST})")
     d = _read(f)
-    data = d.get("data", {})
-    if not isinstance(data, dict) or not all(isinstance(v, str) for v in data.values()):
-        raise MachineError(f"{f}: [data] must map roles to file names")
-    unknown = set(data) - set(ROLES)
-    if unknown:
-        raise MachineError(f"{f}: unknown data role(s) {', '.join(sorted(unknown))} (known: {', '.join(ROLES)})")
+    try:
+        doc = MachineDoc.model_validate(d)
+    except ValidationError as e:
+        err = e.errors()[0]
+        where = ".".join(str(p) for p in err["loc"])
+        known = f" (known: {', '.join(ROLES)})" if err["type"] == "extra_forbidden" and err["loc"][0] == "data" else ""
+        raise MachineError(f"{f}: {where}: {err['msg'].lower()}{known}") from None
     files = {}
-    for role, name in data.items():
+    for role, name in doc.data.model_dump(exclude_none=True).items():
         p = folder / name
         if not p.is_file():
             if role in may_lack:

@@ -57,6 +57,7 @@ def parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--version", action="version", version=f"%(prog)s {version('amb-cosim')}")
     shtab.add_argument_to(p, "--print-completion", help="print a shell completion script for the shell named")
+    p._option_string_actions["--print-completion"].metavar = "SHELL"
     sub = p.add_subparsers(dest="cmd", required=True, metavar="COMMAND")
     for add in COMMANDS:
         add(sub)

@@ -21,7 +21,7 @@ class OutputFailure(Exception):
     at the next step boundary; the file holds the chunks written before (``amb-cosim recover``)."""
 
 
-#: exit codes of the CLI, documented in the README and ``amb-cosim --help``
+#: exit codes of the CLI, documented in docs/explanation/runs.md and ``amb-cosim --help``
 EXIT_OK, EXIT_DIVERGED, EXIT_BAD_INPUT, EXIT_FMU_FAILURE, EXIT_OUTPUT_FAILURE = 0, 1, 2, 3, 4
 EXIT_SIGINT, EXIT_SIGTERM = 130, 143
 

@@ -56,38 +56,65 @@ RUN_KEYS = {"stop_time": float, "step": float, "start_time": float, "start": str
 
 
 class _Table(BaseModel):
-    model_config = ConfigDict(strict=True, extra="forbid", frozen=True, populate_by_name=True)
+    model_config = ConfigDict(
+        strict=True, extra="forbid", frozen=True, populate_by_name=True, use_attribute_docstrings=True
+    )
 
 
 class Range(_Table):
+    """A parameter's range: ``n`` values from ``from`` to ``to`` in a grid, else drawn uniformly."""
+
     from_: float = Field(alias="from", allow_inf_nan=False)
+    """[unit of the parameter] The lower end."""
     to: float = Field(allow_inf_nan=False)
+    """[unit of the parameter] The upper end."""
     n: int | None = Field(default=None, ge=1)
+    """The number of grid values, ends included (grid mode only)."""
 
 
 Values = Annotated[list[bool | int | float | str], Field(min_length=1)]
 
 
 class Outputs(_Table):
+    """``[outputs]``: the figures each point's row reports."""
+
     peak: list[str] = []
+    """``instance.variable`` glob patterns: max ``|x|`` over the logged points of each matching output."""
     saturation_time: list[str] = []
+    """``instance.variable`` glob patterns of flags: logged time [s] with the flag >= 0.5."""
     analysis: bool = False
+    """The point's linear analysis at its own speed: stability, gain range, sensitivity peak and zone."""
 
 
 class Record(_Table):
+    """``[record]``: which points keep their MCAP recording."""
+
     keep_mcap: Literal["none", "failed", "all"] | list[Annotated[int, Field(ge=0)]] = "none"
+    """``none``, ``failed`` (points not ``ok``), ``all``, or a list of point indices."""
 
 
 class SweepDoc(_Table):
+    """A sweep file: a base run over a set of points, one row per point."""
+
     run: Annotated[str, Field(min_length=1)]
+    """The base run file, relative to the sweep file."""
     mode: Literal["grid", "random", "latin"] = "grid"
+    """How points are made: the Cartesian product (``grid``), uniform draws (``random``) or a Latin hypercube."""
     native: bool = False
+    """Our native (C) FMUs where they exist."""
     n: int | None = Field(default=None, ge=1)
+    """The number of drawn points (``random`` and ``latin`` only)."""
     seed: int = 0
+    """Seed of the random generator of the draws."""
     parameters: Annotated[dict[str, Values | Range], Field(min_length=1)]
+    """Per ``instance.parameter`` or run-file value (``stop_time``, ``step``, ``start_time``, ``start``,
+    ``coupling``), a list of values or a range; a comma-separated key ties several names to one value."""
     cross: dict[str, Values] = {}
+    """``random``/``latin``: every drawn point is run at each combination of these values."""
     outputs: Outputs = Outputs()
+    """The figures of each row."""
     record: Record = Record()
+    """Which points keep their recording."""
 
     @model_validator(mode="after")
     def _consistent(self):

@@ -1,6 +1,8 @@
-"""The model data of the Lantto machine: shapes and the numbers Lantto (1999) states."""
+"""The model data: the Lantto machine's shapes and the numbers Lantto (1999) states, and the schemas every
+machine folder and shaft file is read through."""
 
 import numpy as np
+import pytest
 
 from amb_cosim import models
 from amb_cosim.components.rotor import RotorModel
@@ -31,3 +33,40 @@ def test_bad_rotor_data_is_rejected():
         assert "B_b" in str(e)
     else:
         raise AssertionError("a ragged B_b must be rejected")
+
+
+def test_every_shipped_machine_and_shaft_follows_its_schema():
+    """machine.toml of every shipped machine reads through its schema; the shipped shaft file too."""
+    import tomllib
+
+    from amb_cosim import models
+    from amb_cosim.orchestrator.amb.analysis.shaft_schema import check_shaft
+
+    names = sorted(p.parent.name for p in models.DATA.glob("*/machine.toml"))
+    assert names == ["ackermann", "lantto", "mbc500", "msd", "wie_bernstein"]
+    for n in names:
+        assert models.machine(models.DATA / n).files
+    for f in (models.DATA / "shafts").glob("*.toml"):
+        check_shaft(tomllib.loads(f.read_text()), str(f))
+
+
+@pytest.mark.parametrize(
+    "edit,needle",
+    [
+        (
+            '[data]\nrotor = "rotor.toml"\nstator = "x.toml"\n',
+            "data.stator: extra inputs are not permitted (known: rotor,",
+        ),
+        ('[analysis]\nmax_speed = "540"\n', "analysis.max_speed: input should be a valid number"),
+        ("[controller]\nsample_period = 0.0\n", "controller.sample_period: input should be greater than 0"),
+        ("[balance]\nmodes = 0\n", "balance.modes: input should be greater than or equal to 1"),
+    ],
+)
+def test_a_bad_machine_toml_is_one_line_naming_the_key(tmp_path, edit, needle):
+    from amb_cosim.models import MachineError, machine
+
+    (tmp_path / "rotor.toml").write_text("")
+    (tmp_path / "machine.toml").write_text('name = "m"\n' + edit)
+    with pytest.raises(MachineError) as e:
+        machine(tmp_path)
+    assert needle in str(e.value) and "machine.toml" in str(e.value) and "\n" not in str(e.value), str(e.value)

@@ -352,3 +352,20 @@ def test_a_generated_machine_builds_runs_and_is_analysed(tmp_path, fmu_cache):
     bad.write_text(COMPRESSOR.read_text().replace('kind = "sensor"\nname = "2"', 'kind = "sensor"\nname = "1"'))
     r = cli("rotor-fem", str(bad), "-o", str(tmp_path / "bad"))
     assert r.returncode == 2 and "a station name is given twice" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_the_shaft_schema_names_the_key():
+    """The schema a shaft file is read through (before the drawing is built) names the key."""
+    from amb_cosim.orchestrator.amb.analysis.shaft_schema import check_shaft
+    from amb_cosim.orchestrator.engine.errors import UserError
+
+    base = tomllib.loads(COMPRESSOR.read_text())
+    for change, msg in (
+        (lambda d: d["section"][1].update(lenght=0.1), r"shaft: section\[1\].lenght: extra inputs are not permitted"),
+        (lambda d: d["station"][0].update(kind="magnet"), r"station\[0\].kind: input should be 'bearing', 'sensor'"),
+        (lambda d: d["material"].update(rho=-1.0), r"material.rho: input should be greater than 0"),
+    ):
+        d = json.loads(json.dumps(base))
+        change(d)
+        with pytest.raises(UserError, match=msg):
+            check_shaft(d, "shaft")

@@ -6,7 +6,7 @@ frequency at saturation levels a_rel of the 500 Hz disturbance, and at 75 Hz ver
 Also the force bandwidth (Eq 4) and the static load capacity (one magnet at i_max, nominal gap),
 the two dynamic-inductance models side by side (falling L(i) and constant L_dyn0, their Eq 4
 bandwidths; for the Lantto machine Eq 4's 177 Hz needs the first and Fig 33's outcome the
-second, see the README; :func:`inductance_models`),
+second, see docs/explanation/saturation.md; :func:`inductance_models`),
 and, for a loop, the large-signal verdict of Sec 3.5 / Fig 32 (components.analysis.large_signal):
 the common gain factor (relative to the nominal Eq 3 loop) at which the numerical ranges scaled
 by g_rel(a, w) reach -1, against the small-signal limit.

@@ -25,6 +25,7 @@ from ....components.rotor import RotorModel
 from ....models import MANIFEST, machine
 from ...engine.config.runfile import read_toml
 from ...engine.errors import UserError
+from .shaft_schema import check_shaft
 
 #: free-free modes of the basis the whirl frequencies are computed in (rigid + bending)
 WHIRL_BASIS = 40
@@ -167,8 +168,10 @@ def rotor_fem(
     """Build the FEM of ``shaft_file``, write the rotor data into ``out`` (and the machine with
     ``like``), draw the pictures; returns the figures."""
     shaft_file, out = Path(shaft_file), Path(out)
+    doc = read_toml(shaft_file, "shaft")
+    check_shaft(doc, str(shaft_file))
     try:
-        sh = shaft_from_dict(read_toml(shaft_file, "shaft"), str(shaft_file))
+        sh = shaft_from_dict(doc, str(shaft_file))
     except ValueError as e:
         raise UserError(str(e)) from None
     if bending < 1:

@@ -56,25 +56,38 @@ def apply_term(term: Term, v: float, t: float) -> float:
 
 
 class Impulse(Timed):
+    """Adds ``amplitude`` for ``time <= t < time + duration``."""
+
     kind: Literal["impulse"]
-    amplitude: Finite  # [unit of the target]
-    duration: Positive  # [s]
+    amplitude: Finite
+    """[unit of the target] The value added."""
+    duration: Positive
+    """[s] How long it is added."""
 
 
 class Step(Timed):
+    """Sets the input to ``value`` from ``time`` on (over any connection)."""
+
     kind: Literal["step"]
     value: Finite
+    """[unit of the target] The value from then on."""
 
 
 class Ramp(Timed):
+    """Goes linearly from ``from`` to ``value`` over ``duration``, then holds ``value``."""
+
     kind: Literal["ramp"]
     value: Finite
+    """[unit of the target] The value at the end of the ramp and after it."""
     duration: Positive
+    """[s] The ramp's length."""
     from_: Finite | None = Field(None, alias="from")
+    """[unit of the target] The value at its start (default: the input's value then)."""
 
 
 class _Until(Timed):
-    until: Finite | None = None  # [s]
+    until: Finite | None = None
+    """[s] When it ends (default: it runs to the end of the run)."""
 
     @model_validator(mode="after")
     def _until_after_time(self):
@@ -84,21 +97,33 @@ class _Until(Timed):
 
 
 class Sine(_Until):
+    """Adds ``amplitude * sin(2 pi frequency (t - time) + phase)`` from ``time``."""
+
     kind: Literal["sine"]
     amplitude: Finite
-    frequency: Finite  # [Hz]
+    """[unit of the target] The sine's amplitude."""
+    frequency: Finite
+    """[Hz] The sine's frequency."""
     phase_deg: Finite | None = None
+    """[deg] Its phase at ``time`` (default 0)."""
 
 
 class Square(_Until):
+    """Adds ``+amplitude`` for the first half of every period ``1/frequency`` and ``-amplitude`` for the second."""
+
     kind: Literal["square"]
     amplitude: Finite
-    frequency: Positive  # [Hz]
+    """[unit of the target] The wave's amplitude."""
+    frequency: Positive
+    """[Hz] The wave's frequency."""
 
 
 class ParameterEvent(Timed):
+    """Sets a tunable parameter to ``value`` at ``time`` (applied once)."""
+
     kind: Literal["parameter"]
     value: Finite
+    """[unit of the parameter] Its new value."""
 
 
 class EventKind:

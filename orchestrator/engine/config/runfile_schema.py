@@ -25,10 +25,16 @@ MAX_STEPS = 10**9
 
 
 class SettleDoc(Table):
+    """``[settle]``: how ``start = "settle"`` finds the rest point (run the loop until it is still)."""
+
     outputs: list[Target] | None = None
+    """The outputs that must come to rest, as ``instance.variable`` glob patterns (default: every output)."""
     tolerance: Positive = 1e-8
-    window: Positive = 0.05  # [s]
-    time_limit: Positive = 5.0  # [s]
+    """[unit of each output] The largest change over a window that counts as at rest."""
+    window: Positive = 0.05
+    """[s] The span over which the outputs must stay within ``tolerance``."""
+    time_limit: Positive = 5.0
+    """[s] Simulated time after which an unsettled loop is an error."""
 
     @model_validator(mode="after")
     def _window_fits(self):
@@ -38,44 +44,84 @@ class SettleDoc(Table):
 
 
 class LogDoc(Table):
+    """``[log]``: what the recording holds."""
+
     every: PositiveInt = 1
+    """Log every N-th macro step."""
     variables: dict[str, list[str]] | None = None
+    """Glob patterns of the variables to log, per instance (``{ rotor = ["y_*"] }``; default: every output)."""
     encoding: Literal["cdr", "json"] = "cdr"
+    """MCAP message encoding: binary ROS 2 messages (``cdr``) or JSON."""
 
 
 class OutputDoc(Table):
+    """``[output]``: where the recording goes."""
+
     file: Annotated[str, Field(min_length=1)] | None = None
-    max_gigabytes: Positive = 10.0  # refuse a run whose recording is estimated larger [GB]
+    """The MCAP file, relative to the current folder (``amb-cosim run -o`` overrides it)."""
+    max_gigabytes: Positive = 10.0
+    """[GB] A run whose recording is estimated larger is refused before it starts."""
 
 
 class InputDoc(Table):
-    file: Annotated[str, Field(min_length=1)]  # CSV table, relative to the run file
-    instance: Annotated[str, Field(min_length=1)] | None = None  # the columns name this instance's inputs
+    """``[[inputs]]``: inputs driven from a CSV table (``time`` then one column per input)."""
+
+    file: Annotated[str, Field(min_length=1)]
+    """The CSV table, relative to the run file."""
+    instance: Annotated[str, Field(min_length=1)] | None = None
+    """The instance whose inputs the columns name (default: columns are ``instance.variable``)."""
 
 
 class RunDoc(Table):
+    """A run file: the system, the times, the start, events and inputs, what is logged and where."""
+
     system: Annotated[str, Field(min_length=1)]
+    """The system: an SSP 1.0 ``.ssd`` file or ``.ssp`` archive, relative to the run file."""
     description: str = ""
+    """One line saying what the run is (recorded in the MCAP's metadata)."""
     start_time: Finite = 0.0
+    """[s] Simulation start time."""
     stop_time: Finite
+    """[s] Simulation stop time: a whole number of steps after ``start_time``."""
     step: Positive
+    """[s] The macro step (communication step size)."""
     start: Annotated[str, AfterValidator(_identifier)] = "rest"
+    """How the FMUs start: ``rest`` (their start values), ``settle`` (run until still, see ``[settle]``)
+    or an application's initializer (``levitated``: our FMUs at their static equilibrium)."""
     coupling: Literal["gauss-seidel", "jacobi"] = "gauss-seidel"
+    """Order of a communication point: outputs in feedthrough order (``gauss-seidel``), or every output
+    read before any input is set (``jacobi``, as libcosim and ecos do)."""
     algebraic_loops: Literal["error", "iterate"] = "error"
+    """An algebraic loop is refused naming its links (``error``) or solved by fixed-point iteration."""
     loop_tolerance: Positive = 1e-12
+    """Relative change of the loop's outputs that ends the iteration."""
     loop_max_iterations: PositiveInt = 100
+    """Iterations after which a loop that has not converged stops the run."""
     settle: SettleDoc = SettleDoc()
+    """How ``start = "settle"`` decides the loop is at rest."""
     steps: dict[str, PositiveInt] = {}
+    """Per instance, its step as an integer multiple of the macro step (default 1)."""
     swap: dict[str, Annotated[str, Field(min_length=1)]] = {}
+    """Per instance, another FMU in its place (path relative to the run file)."""
     native: bool = False
+    """Our native (C) FMUs where they exist (as ``amb-cosim run --native``)."""
     realtime: Positive | None = None
+    """Pace the run to wall-clock time x this factor (1 = real time; default: as fast as it goes)."""
     fmu_log: bool = False
+    """The FMUs' debug logging on: every log line on ``/events`` and stderr (as ``run --fmu-log``)."""
     parameters: dict[str, dict[str, Scalar]] = {}
+    """Per instance, parameter and start values (over the ``.ssd``'s bindings), in the FMU's units."""
     events: list[EventDoc] = []
+    """``[[events]]``: impulses, steps, ramps, sines, square waves and parameter changes (one table each)."""
     inputs: list[InputDoc] = []
+    """``[[inputs]]``: inputs driven from CSV tables."""
     log: LogDoc = LogDoc()
+    """What is logged."""
     output: OutputDoc = OutputDoc()
-    limits: dict[Target, Annotated[float, Field(gt=0)]] = {}  # inf switches a default off
+    """Where the recording goes."""
+    limits: dict[Target, Annotated[float, Field(gt=0)]] = {}
+    """[unit of each output] Bounds on ``|value|`` per ``instance.variable`` glob pattern that stop a
+    diverging run; ``inf`` switches a machine's default limit off."""
 
     @model_validator(mode="after")
     def _times_in_order(self):

@@ -42,7 +42,9 @@ Scalar = Annotated[Any, AfterValidator(_scalar)]
 class Table(BaseModel):
     """A TOML table: strict types, unknown keys refused with the closest known ones."""
 
-    model_config = ConfigDict(strict=True, extra="forbid", frozen=True, populate_by_name=True)
+    model_config = ConfigDict(
+        strict=True, extra="forbid", frozen=True, populate_by_name=True, use_attribute_docstrings=True
+    )
 
     @model_validator(mode="before")
     @classmethod
@@ -61,4 +63,6 @@ class Timed(Table):
     """What every event has: where it acts and when [s]."""
 
     target: Target
+    """The input it acts on, as ``instance.variable`` (a tunable parameter for ``parameter``)."""
     time: Finite
+    """[s] When it starts: from the first communication point at or after it."""

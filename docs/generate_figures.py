@@ -1,0 +1,100 @@
+"""Run the tutorial's commands and keep what they print and draw, for the documentation to include
+(``docs/generated/``): figures and outputs of a run are never typed into a page.
+
+Runs, from the checkout's root with the installed ``amb-cosim``: the hammer run and its plot,
+the loop analysis, a controller design exported and swapped in, the gain sweep; with
+``--speed`` also the speed benchmarks (several minutes), whose tables the Speed page includes.
+Paths of this checkout are printed relative to it. Usage::
+
+    python docs/generate_figures.py [--speed]
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+DOCS = Path(__file__).resolve().parent
+ROOT = DOCS.parent
+OUT = DOCS / "generated"
+EXE = Path(sys.executable).with_name("amb-cosim")
+
+DESIGN = '''"""The Eq 34 controller of Lantto (1999) as a python-control object: y [m] -> i_ref [A]."""
+from amb_cosim import models
+from amb_cosim.components.controllers.position import ControllerDesign
+
+
+def design():
+    lantto = models.machine(models.SHIPPED)
+    eq34 = ControllerDesign.from_dict("eq34", lantto.load("controllers")["eq34"])
+    return -eq34.to_control()  # negative feedback: the minus is the controller's own
+'''
+
+#: the speed benchmarks the Speed page includes: (output name, script and arguments)
+BENCHMARKS = (
+    ("speed_native", ["benchmarks/native_speed.py", "--repeat", "3"]),
+    ("speed_masters", ["benchmarks/masters_speed.py", "--repeat", "3"]),
+    ("speed_recording", ["benchmarks/recording_speed.py", "--repeat", "3"]),
+    ("speed_sweep", ["benchmarks/sweep_speed.py"]),
+    ("speed_pacing", ["benchmarks/pacing_accuracy.py", "--repeat", "2"]),
+    ("speed_sustained", ["benchmarks/sustained_load.py", "--stop", "10"]),
+)
+
+
+def run(name: str, args: list[str], cwd: Path, program: list[str] | None = None) -> str:
+    """Run one command, keep its stdout as ``generated/<name>.txt`` (checkout paths made relative)."""
+    cmd = (program or [str(EXE)]) + args
+    print(f"$ {' '.join(args)}", file=sys.stderr, flush=True)
+    r = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True)
+    if r.returncode != 0:
+        raise SystemExit(f"{' '.join(cmd)} failed ({r.returncode}):\n{r.stderr}")
+    text = r.stdout.replace(f"{ROOT}/", "").replace(str(cwd) + "/", "")
+    (OUT / f"{name}.txt").write_text(text)
+    return text
+
+
+def tutorial() -> None:
+    with tempfile.TemporaryDirectory() as d:
+        work = Path(d)  # the commands run here, as a user's working folder
+        hammer = str(ROOT / "models" / "lantto" / "hammer.toml")
+        run("hammer_run", ["run", hammer, "-q"], work)
+        run("hammer_plot", ["plot", "hammer.mcap"], work)
+        shutil.copy2(work / "hammer.png", DOCS / "hammer.png")
+        run("hammer_info", ["info", "hammer.mcap"], work)
+        run("analyze", ["analyze", hammer, "-o", "analysis"], work)
+        for f in ("nyquist_0Hz.png", "sensitivity.png", "campbell.png"):
+            shutil.copy2(work / "analysis" / f, OUT / f"analyze_{f}")
+        (work / "design.py").write_text(DESIGN)
+        (OUT / "design.py").write_text(DESIGN)
+        channels = ["1x", "2x", "1y", "2y"]
+        export = ["export-controller", "design.py", "-o", "MyController.fmu", "--Ts", "1e-5"]
+        export += ["--inputs", ",".join(f"y_{c}" for c in channels)]
+        export += ["--outputs", ",".join(f"i_ref_{c}" for c in channels), "--input-unit", "m", "--output-unit", "A"]
+        run("export_controller", export, work)
+        swapped = ["run", hammer, "--swap", "controller=MyController.fmu", "--start", "settle", "-o", "swapped.mcap"]
+        run("swapped_run", [*swapped, "-q"], work)
+        run("sweep", ["sweep", str(ROOT / "models" / "lantto" / "sweeps" / "gain.toml"), "-o", "gain", "-q"], work)
+        shutil.copy2(work / "gain" / "stability_map.png", OUT / "sweep_stability_map.png")
+
+
+def speed() -> None:
+    for name, args in BENCHMARKS:
+        run(name, args, ROOT, program=[sys.executable])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--speed", action="store_true", help="also run the speed benchmarks (several minutes)")
+    args = ap.parse_args()
+    OUT.mkdir(exist_ok=True)
+    tutorial()
+    if args.speed:
+        speed()
+
+
+if __name__ == "__main__":
+    main()
