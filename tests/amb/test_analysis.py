@@ -257,6 +257,7 @@ def test_disjoint_is_a_correct_separation_test():
     assert list(disjoint(h, r)) == [False, True]
 
 
+@pytest.mark.slow
 def test_analyze_cli_writes_figures_and_json(tmp_path):
     import json as js
 

@@ -41,6 +41,7 @@ def test_retainer_contact_law():
     assert F[2] == pytest.approx(-0.2 * 1e7 * 50e-6, rel=1e-6)
 
 
+@pytest.mark.slow
 def test_limit_cycle_prediction_fig32():
     """Sec 3.5: with 150 V the small-signal limit comes first; with 75 V a limit cycle is possible
     at a lower gain than small-signal instability."""

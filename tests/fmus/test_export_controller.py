@@ -106,6 +106,7 @@ def test_the_eq34_controller_reexported_gives_the_hammer_bit_for_bit(tmp_path, f
     assert np.max(np.abs(ours["rotor"]["y_1x"])) > 1e-5  # the hammer moved the rotor
 
 
+@pytest.mark.slow
 def test_design_files_through_the_cli(tmp_path):
     A, B, C, D = (
         np.array([[0.9, 0.1], [0.0, 0.8]]),

@@ -169,6 +169,7 @@ def test_steady_start_and_an_integrator_without_one(tmp_path):
         g.close()
 
 
+@pytest.mark.slow
 def test_build_and_run_native(tmp_path, fmu_cache):
     """`amb-cosim build --native --machine` builds the machine's native FMUs into the cache's
     native/ folder; `run --native` uses them (recorded in the MCAP's run metadata) and gives the

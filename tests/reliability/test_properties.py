@@ -439,6 +439,7 @@ def damaged_file_is_refused_or_read(path: Path, tmp_path: Path, full_signals) ->
             np.testing.assert_array_equal(sig["t"], full_signals[topic]["t"][:n])
 
 
+@pytest.mark.slow
 @cases(300)
 @given(cut=st.floats(0.0, 1.0))
 def test_mcap_cut_anywhere(cut, recording, tmp_path):
@@ -448,6 +449,7 @@ def test_mcap_cut_anywhere(cut, recording, tmp_path):
     damaged_file_is_refused_or_read(p, tmp_path, full)
 
 
+@pytest.mark.slow
 @cases(200)
 @given(where=st.lists(st.floats(0.0, 1.0, exclude_max=True), min_size=1, max_size=4), byte=st.integers(0, 255))
 def test_mcap_with_overwritten_bytes(where, byte, recording, tmp_path):

@@ -91,6 +91,7 @@ def test_each_finding_is_one_line_naming_the_key(tmp_path, change, needle):
     assert needle in msg and msg.startswith(str(p)) and "\n" not in msg, msg
 
 
+@pytest.mark.slow
 def test_the_cli_refuses_before_loading_anything(tmp_path):
     cache = tmp_path / "empty_cache"
     cache.mkdir()

@@ -75,6 +75,7 @@ def test_robust_pd_over_the_uncertainty():
         assert np.max(z[1500:]) < 0.1 and np.max(z) > 0.1, k
 
 
+@pytest.mark.slow
 def test_design_reproduces_its_file(tmp_path):
     r = cli("design", "--machine", str(MSD), "-o", str(tmp_path / "d.toml"))
     assert r.returncode == 0, r.stderr
