@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
 import sys
 import tempfile
@@ -49,6 +50,7 @@ def _default(a: argparse.Action) -> str:
 
 
 def cli_page() -> str:
+    os.environ["COLUMNS"] = "100"  # argparse wraps usage lines to the terminal: one width for every machine
     from amb_cosim.orchestrator.cli.main import parser, subcommands
 
     top = parser()
