@@ -44,9 +44,12 @@ def _cell(text: str | None) -> str:
 
 
 def _default(a: argparse.Action) -> str:
+    from amb_cosim.models import DATA
+
     if a.nargs == 0 or a.default in (None, argparse.SUPPRESS) or a.required:
         return ""
-    return f"`{a.default}`"
+    installed = str(DATA.parent)  # the package's own files: the same path on every machine
+    return f"`{str(a.default).replace(installed, 'amb_cosim')}`"
 
 
 def cli_page() -> str:
