@@ -20,7 +20,7 @@ from pathlib import Path
 from .config.runfile import read_run
 from .errors import UserError
 from .load.ssp import NS
-from .run import Extensions, load
+from .run import Extensions, check_output, load, run_inputs
 
 OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 # every component's ParameterSet carries this name: masters that apply parameter sets by name
@@ -79,6 +79,7 @@ def export_ssp(
     """Write ``output`` (.ssp) for run file ``run``; returns what went in and what was left out."""
     cfg = read_run(run)
     output = Path(output)
+    check_output(output, run_inputs(cfg) + [Path(p) for p in (swap or {}).values()], new_folder=True)
     sim = load(cfg, swap=swap, extensions=extensions, strict=strict)
     system = sim.system
     try:
@@ -111,6 +112,7 @@ def export_ssp(
         )
         ET.indent(root)
         ssd = b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root)
+        check_output(output, list(files.values()), new_folder=True)  # the FMUs the .ssd named
     finally:
         system.close()
     output.parent.mkdir(parents=True, exist_ok=True)

@@ -87,12 +87,22 @@ def load(
     return sim
 
 
-def check_output(path: Path) -> None:
-    """Refuse an output path that cannot be written, before anything is loaded."""
+def check_output(path: Path, inputs: Sequence[Path] = (), new_folder: bool = False) -> None:
+    """Refuse an output path before anything is loaded: a directory, anything but a regular file
+    (a FIFO would block, a device would be replaced), one of the run's ``inputs`` (the same file
+    by path or inode: an output must never destroy what the run reads), a missing folder (unless
+    ``new_folder``: it is made) or a place that cannot be written."""
     if path.is_dir():
         raise UserError(f"output {path} is a directory; give a file name, e.g. {path / 'run.mcap'}")
+    if path.exists() and not path.is_file():
+        raise UserError(f"output {path} is not a regular file (a FIFO, device or socket); give a file name")
+    for f in inputs:
+        if path.resolve() == f.resolve() or (path.exists() and f.exists() and path.samefile(f)):
+            raise UserError(f"output {path} is an input of the run ({f}); give another file name")
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
+        if new_folder and not parent.exists():
+            return
         raise UserError(f"output {path}: the folder {parent} does not exist")
     existed = path.exists()
     try:
@@ -102,6 +112,11 @@ def check_output(path: Path) -> None:
         raise UserError(f"output {path}: not writable ({e.strerror})") from None
     if not existed:
         path.unlink()
+
+
+def run_inputs(cfg: RunConfig) -> list[Path]:
+    """The files a run reads before loading: the run file, its system, swapped-in FMUs, input tables."""
+    return [cfg.file, cfg.system, *cfg.swap.values(), *(t.table.file for t in cfg.inputs)]
 
 
 def run_file(
@@ -158,7 +173,7 @@ def run_config(
     and raises :class:`OutputFailure`, the chunks written so far left for ``recover``.
     """
     out = Path(out)
-    check_output(out)
+    check_output(out, run_inputs(cfg) + [Path(p) for p in (swap or {}).values()])
     own = stop is None  # the caller (the CLI) may have installed the handlers already
     if stop is None:
         stop = []
@@ -168,6 +183,7 @@ def run_config(
         sim.fast_path = fast_path
         sim.warn_stream = warn
         try:
+            check_output(out, [inst.path for inst in sim.system.instances.values()])  # the FMUs the .ssd named
             if warn is not None:
                 for w in sim.warnings:
                     print(f"amb-cosim: warning: {w}", file=warn)

@@ -111,3 +111,60 @@ def test_non_finite_numbers_are_refused(tmp_path, line):
     p.write_text(body.replace(text[key], line))
     r = cli("run", str(p))
     assert r.returncode == 2 and "must be a finite number" in r.stderr, r.stderr
+
+
+HAMMER_SHORT = "stop_time = 0.001\nstep = 1e-5\n"
+
+
+def test_an_output_that_is_an_input_is_refused_and_the_input_kept(run_file, tmp_path, fmu_dir):
+    """`run v.toml -o v.toml` (and the same through a hard link, the .ssd, a swapped-in FMU or an
+    FMU the .ssd names): exit 2, one line, the input byte for byte as it was."""
+    import os
+    import shutil
+
+    run = run_file(HAMMER_SHORT, name="v.toml")
+    swapped = tmp_path / "ctrl.fmu"
+    shutil.copy2(fmu_dir / "AmbController.fmu", swapped)
+    os.link(run, tmp_path / "hard.toml")
+    cases = [
+        (["run", str(run), "-o", str(run)], run),
+        (["run", str(run), "-o", str(tmp_path / "hard.toml")], run),
+        (["run", str(run), "-o", str(LANTTO / "system.ssd")], LANTTO / "system.ssd"),
+        (["run", str(run), "--swap", f"controller={swapped}", "-o", str(swapped)], swapped),
+        (["run", str(run), "-o", str(fmu_dir / "AmbRotor.fmu")], fmu_dir / "AmbRotor.fmu"),
+        (["export-ssp", str(run), "-o", str(run)], run),
+        (["export-ssp", str(run), "-o", str(fmu_dir / "AmbActuator.fmu")], fmu_dir / "AmbActuator.fmu"),
+    ]
+    for args, victim in cases:
+        before = victim.read_bytes()
+        r = cli(*args)
+        assert r.returncode == 2 and "is an input of the run" in r.stderr and "Traceback" not in r.stderr, (
+            args,
+            r.stderr,
+        )
+        assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+        assert victim.read_bytes() == before, args
+
+
+def test_special_files_and_folders_are_refused_as_outputs(run_file, tmp_path):
+    """A FIFO (which would block the open), a directory for export-ssp: one line, exit 2, at once."""
+    import os
+
+    run = run_file(HAMMER_SHORT)
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    for cmd in ("run", "export-ssp"):
+        r = cli(cmd, str(run), "-o", str(fifo))
+        assert r.returncode == 2 and "not a regular file" in r.stderr and "Traceback" not in r.stderr, r.stderr
+        assert fifo.exists() and not fifo.is_file()
+    r = cli("export-ssp", str(run), "-o", str(tmp_path))
+    assert r.returncode == 2 and "is a directory" in r.stderr and "Traceback" not in r.stderr, r.stderr
+
+
+def test_a_negative_start_time_is_refused_before_anything_runs(run_file, tmp_path):
+    """A recording's times are unsigned: a run from t < 0 is refused in one line (it used to run to
+    the end and then lose its whole recording)."""
+    out = tmp_path / "neg.mcap"
+    r = cli("run", str(run_file("start_time = -0.01\nstop_time = 0.001\nstep = 1e-5\n")), "-o", str(out))
+    assert r.returncode == 2 and "start_time = -0.01 s must be >= 0" in r.stderr and "Traceback" not in r.stderr
+    assert not out.exists()

@@ -80,7 +80,7 @@ class RunDoc(Table):
     description: str = ""
     """One line saying what the run is (recorded in the MCAP's metadata)."""
     start_time: Finite = 0.0
-    """[s] Simulation start time."""
+    """[s] Simulation start time (>= 0: a recording's times are unsigned nanoseconds)."""
     stop_time: Finite
     """[s] Simulation stop time: a whole number of steps after ``start_time``."""
     step: Positive
@@ -125,6 +125,10 @@ class RunDoc(Table):
 
     @model_validator(mode="after")
     def _times_in_order(self):
+        if self.start_time < 0:
+            raise ValueError(
+                f"start_time = {self.start_time:g} s must be >= 0 (a recording's times are unsigned nanoseconds)"
+            )
         span = self.stop_time - self.start_time
         if span <= 0:
             raise ValueError(f"stop_time = {self.stop_time:g} s must be after start_time = {self.start_time:g} s")
