@@ -86,4 +86,5 @@ nav:
       - Unbalance: explanation/unbalance.md
       - How the numbers are checked: explanation/checks.md
       - Reliability: explanation/reliability.md
+      - Security: explanation/security.md
       - Speed: explanation/speed.md

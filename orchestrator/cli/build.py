@@ -79,7 +79,8 @@ def add_export_controller(sub) -> None:
     ec.add_argument(
         "design",
         help=".npz (A, B, C, D[, dt]), .toml ([ss] or [tf] table) or .py (a design() function "
-        "returning a python-control StateSpace or TransferFunction)",
+        "returning a python-control StateSpace or TransferFunction; the file is executed as Python: "
+        "export only .py files you trust)",
     )
     ec.add_argument("-o", "--output", required=True, help="FMU file to write (its stem is the model identifier)")
     ec.add_argument("--inputs", help="comma-separated input names (default u_1,u_2,..)")
