@@ -33,7 +33,7 @@ def _read(f: Path) -> dict:
             return tomllib.load(fh)
     except OSError as e:
         raise MachineError(f"{f}: cannot read ({e.strerror})") from None
-    except tomllib.TOMLDecodeError as e:
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:  # TOML is UTF-8 text
         raise MachineError(f"{f}: malformed TOML ({e})") from None
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 from ...models import SHIPPED, machine
@@ -18,8 +19,10 @@ def _analyze(a) -> int:
     if a.speeds:
         try:
             speeds = [float(x) for x in a.speeds.split(",")]
+            if not all(math.isfinite(x) and x >= 0 for x in speeds):
+                raise ValueError
         except ValueError:
-            raise UserError(f"--speeds takes comma-separated speeds in Hz, got {a.speeds!r}") from None
+            raise UserError(f"--speeds takes comma-separated finite speeds >= 0 Hz, got {a.speeds!r}") from None
     else:
         speeds = sorted({0.0, desc["max_speed"]})
     res = analyze(loop, speeds, gain=gain, settings=desc["settings"])

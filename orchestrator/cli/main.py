@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import difflib
+import errno
 import sys
 from importlib.metadata import version
 
@@ -105,12 +106,19 @@ def main(argv: list[str] | None = None) -> int:
     except OutputFailure as e:
         print(f"amb-cosim: output failure: {e}", file=sys.stderr)
         return EXIT_OUTPUT_FAILURE
-    except KeyboardInterrupt:
-        print("amb-cosim: interrupted", file=sys.stderr)
-        return EXIT_SIGINT
     except BrokenPipeError:  # output piped into e.g. `head`: stop quietly
         sys.stderr.close()
         return 0
+    except OSError as e:  # a path given cannot be used (a figure or table to /proc, a full disk)
+        where = f"{e.filename}: " if e.filename else ""
+        if e.errno in (errno.ENOSPC, errno.EFBIG, errno.EDQUOT):
+            print(f"amb-cosim: output failure: {where}{e.strerror}", file=sys.stderr)
+            return EXIT_OUTPUT_FAILURE
+        print(f"amb-cosim: error: {where}{e.strerror or e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("amb-cosim: interrupted", file=sys.stderr)
+        return EXIT_SIGINT
 
 
 def entry() -> None:

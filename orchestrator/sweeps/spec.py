@@ -104,8 +104,8 @@ class SweepDoc(_Table):
     """Our native (C) FMUs where they exist."""
     n: int | None = Field(default=None, ge=1)
     """The number of drawn points (``random`` and ``latin`` only)."""
-    seed: int = 0
-    """Seed of the random generator of the draws."""
+    seed: int = Field(default=0, ge=0)
+    """Seed of the random generator of the draws (>= 0)."""
     parameters: Annotated[dict[str, Values | Range], Field(min_length=1)]
     """Per ``instance.parameter`` or run-file value (``stop_time``, ``step``, ``start_time``, ``start``,
     ``coupling``), a list of values or a range; a comma-separated key ties several names to one value."""

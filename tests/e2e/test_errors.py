@@ -93,3 +93,42 @@ def test_binding_to_unknown_parameter(tmp_path, fmu_dir):
     )
     (tmp_path / "r.toml").write_text(run_toml("s.ssd"))
     check(cli("run", str(tmp_path / "r.toml")), "'rotor'", "gravity_angel", "did you mean gravity_angle")
+
+
+@pytest.mark.parametrize("value", ["<ssv:Boolean/>", "<ssv:String/>", '<ssv:Real value="x"/>'])
+def test_a_parameter_value_without_a_value_is_one_line(tmp_path, fmu_dir, value):
+    """An ``ssv:`` value element without its value attribute (a Boolean was a traceback, a String
+    silently the text 'None')."""
+    (tmp_path / "s.ssd").write_text(with_our_fmus(SSD, fmu_dir).replace('<ssv:Real value="-90.0"/>', value))
+    (tmp_path / "r.toml").write_text(run_toml("s.ssd"))
+    tag = value.split(":")[1].split()[0].rstrip("/>")
+    check(cli("run", str(tmp_path / "r.toml")), "'gravity_angle'", f"ssv:{tag}")
+
+
+def test_a_machine_toml_that_is_not_utf8_is_one_line(tmp_path):
+    (tmp_path / "machine.toml").write_bytes(b'name = "\xff\xfe"\n')
+    check(cli("build", "--machine", str(tmp_path)), "machine.toml", "malformed TOML")
+
+
+def test_bad_speeds_and_seeds_are_one_line(tmp_path):
+    from amb_cosim.models import DATA
+
+    check(
+        cli("rotor-fem", str(DATA / "shafts" / "compressor.toml"), "-o", str(tmp_path / "m"), "--speed", "nan"),
+        "--speed",
+    )
+    check(cli("analyze", str(LANTTO / "hammer.toml"), "--speeds", "0,nan"), "--speeds")
+    sweep = tmp_path / "s.toml"
+    sweep.write_text(
+        f'run = "{(LANTTO / "hammer.toml").as_posix()}"\nmode = "random"\nn = 2\nseed = -1\n'
+        '[parameters]\n"controller.gain" = { from = 0.5, to = 1.5 }\n'
+    )
+    check(cli("sweep", str(sweep), "-o", str(tmp_path / "out")), "seed")
+
+
+def test_a_figure_that_cannot_be_written_is_one_line(tmp_path, fmu_dir):
+    out = tmp_path / "r.mcap"
+    (tmp_path / "s.ssd").write_text(with_our_fmus(SSD, fmu_dir))
+    (tmp_path / "r.toml").write_text(run_toml("s.ssd"))
+    assert cli("run", str(tmp_path / "r.toml"), "-o", str(out), "-q").returncode == 0
+    check(cli("plot", str(out), "-o", "/proc/x.png"), "/proc/x.png")

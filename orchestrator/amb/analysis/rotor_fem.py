@@ -13,6 +13,7 @@ with its stations and the first mode shapes, and the Campbell diagram (PNG).
 
 from __future__ import annotations
 
+import math
 import shutil
 import tomllib
 from pathlib import Path
@@ -176,6 +177,8 @@ def rotor_fem(
         raise UserError(str(e)) from None
     if bending < 1:
         raise UserError(f"--modes must be at least 1 bending mode, got {bending}")
+    if speed_hz is not None and not (math.isfinite(speed_hz) and speed_hz >= 0):
+        raise UserError(f"--speed must be a finite speed >= 0 Hz, got {speed_hz!r}")
     fem = RotorFem.assemble(sh)
     try:
         modal = fem.reduce(bending, residual=residual)

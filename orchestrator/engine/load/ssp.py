@@ -82,9 +82,11 @@ def _value(el: ET.Element, where: str) -> object:
         v = el.find(f"ssv:{tag}", NS)
         if v is not None:
             text = v.get("value")
+            if text is None:
+                raise UserError(f"{where}: parameter {el.get('name')!r}: ssv:{tag} has no value attribute")
             try:
-                return conv(text)  # type: ignore[arg-type]  # (None: a TypeError, reported below)
-            except (TypeError, ValueError):
+                return conv(text)
+            except ValueError:
                 raise UserError(
                     f"{where}: parameter {el.get('name')!r}: ssv:{tag} value must be {what}, got {text!r}"
                 ) from None
