@@ -30,15 +30,26 @@ from .spec import DRAW, RUN_KEYS
 _MATERIALIZED: dict[str, dict[str, Path]] = {}
 
 
+def _scratch() -> str | None:
+    """A Dask worker's own scratch folder (removed with the worker), or None (the temp folder)."""
+    try:
+        from distributed import get_worker
+
+        return get_worker().local_directory
+    except (ImportError, ValueError):  # not inside a Dask worker
+        return None
+
+
 def materialize(fmus: dict[str, tuple[str, bytes]]) -> dict[str, Path]:
     """{instance: local path} of the sweep's FMUs ({instance: (file name, bytes)} from the client),
-    written once per process into a temporary folder."""
+    written once per process into a temporary folder (in a Dask worker: inside its scratch
+    folder, which Dask removes with the worker)."""
     h = hashlib.sha256()
     for inst in sorted(fmus):
         h.update(inst.encode() + fmus[inst][0].encode() + hashlib.sha256(fmus[inst][1]).digest())
     key = h.hexdigest()[:16]
     if key not in _MATERIALIZED:
-        d = Path(tempfile.mkdtemp(prefix=f"amb-cosim-sweep-{key}-"))
+        d = Path(tempfile.mkdtemp(prefix=f"amb-cosim-sweep-{key}-", dir=_scratch()))
         paths = {}
         for inst, (name, data) in fmus.items():
             p = d / inst / name

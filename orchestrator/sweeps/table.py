@@ -38,9 +38,20 @@ class Results:
                 )
         else:
             ident.write_text(json.dumps(me, indent=1) + "\n")
+        self._cut_torn_line()
+
+    def _cut_torn_line(self) -> None:
+        """Drop a last line a killed sweep was writing (no newline yet), so that the next row starts
+        a line of its own; that point runs again."""
+        if not self.journal.is_file():
+            return
+        data = self.journal.read_bytes()
+        if data and not data.endswith(b"\n"):
+            with open(self.journal, "r+b") as f:
+                f.truncate(data.rfind(b"\n") + 1)
 
     def finished(self) -> dict[int, dict]:
-        """The rows already in the journal, by point index (a torn last line is ignored)."""
+        """The rows already in the journal, by point index (a line that does not parse is ignored)."""
         rows = {}
         if self.journal.is_file():
             for line in self.journal.read_text().splitlines():

@@ -168,6 +168,30 @@ def test_a_killed_sweep_resumes_to_the_same_table(gain_sweep, tmp_path):
 
 
 @pytest.mark.slow
+def test_a_torn_journal_line_is_run_again(gain_sweep, tmp_path):
+    """A sweep killed while it wrote a row leaves a line without its newline: the resumed sweep
+    runs that point again (before, the next row was glued to the torn line and lost), and the
+    table equals the uninterrupted one's."""
+    import shutil
+
+    out = tmp_path / "torn"
+    shutil.copytree(gain_sweep[0], out)
+    journal = out / "points.jsonl"
+    lines = journal.read_bytes().splitlines(keepends=True)
+    journal.write_bytes(b"".join(lines[:3]) + lines[3][: len(lines[3]) // 2])  # 3 rows and half of one
+    (out / "results.parquet").unlink()
+    r = cli("sweep", str(GAIN), "-o", str(out), "--workers", "1", "-q")
+    assert r.returncode == 0, r.stderr
+    assert "(3 from an earlier run, 2 run now)" in r.stdout, r.stdout
+
+    def strip(rows):
+        return [{k: v for k, v in x.items() if k not in VOLATILE} for x in rows]
+
+    assert strip(table(out)) == strip(gain_sweep[1])
+    assert all(line.endswith(b"\n") for line in journal.read_bytes().splitlines(keepends=True))
+
+
+@pytest.mark.slow
 def test_ctrl_c_keeps_the_finished_rows_and_an_existing_scheduler_finishes(tmp_path, fmu_cache):
     """SIGINT to the sweep's process group (a terminal's Ctrl-C) after the first row: exit 130,
     the finished rows in the table, no worker left running, one line saying how to resume; the
@@ -206,6 +230,22 @@ def test_ctrl_c_keeps_the_finished_rows_and_an_existing_scheduler_finishes(tmp_p
     assert r.returncode == 0, r.stderr
     assert f"({done} from an earlier run, {5 - done} run now)" in r.stdout
     assert [x["status"] for x in table(out)] == ["diverged", "ok", "ok", "ok", "diverged"]
+
+
+@pytest.mark.slow
+def test_a_sweep_leaves_no_folder_in_the_temp_directory(tmp_path, fmu_cache):
+    """The FMU copies each worker writes live in its Dask scratch folder and go with the worker."""
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    sweep = tmp_path / "two.toml"
+    sweep.write_text(
+        f'run = "{(SHIPPED / "hammer.toml").as_posix()}"\n[parameters]\n"stop_time" = [0.005]\n'
+        '"controller.gain" = [1.0, 1.1]\n'
+    )
+    r = cli("sweep", str(sweep), "-o", str(tmp_path / "out"), "--workers", "2", "-q", env={"TMPDIR": str(scratch)})
+    assert r.returncode == 0, r.stderr
+    left = [p.name for p in scratch.rglob("*") if p.name.startswith("amb-cosim-sweep-")]
+    assert left == [], left
 
 
 @pytest.mark.slow
