@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import difflib
 import errno
+import signal
 import sys
 from importlib.metadata import version
 
@@ -20,6 +21,7 @@ from ..engine.errors import (
     EXIT_FMU_FAILURE,
     EXIT_OUTPUT_FAILURE,
     EXIT_SIGINT,
+    EXIT_SIGTERM,
     FmuFailure,
     OutputFailure,
     UserError,
@@ -82,7 +84,10 @@ def unknown_command(p: argparse.ArgumentParser, argv: list[str]) -> str | None:
     return f"unknown command '{first}'{hint}"
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, early: list[str] | None = None) -> int:
+    """Run the command of ``argv`` (default: the process's arguments); its exit code. ``early``:
+    the signals the console script kept while the command started (:mod:`.command`)."""
+    early = [] if early is None else early
     p = parser()
     argv = sys.argv[1:] if argv is None else argv
     if (unknown := unknown_command(p, argv)) is not None:
@@ -90,12 +95,17 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     args = p.parse_args(argv)
     try:
-        if args.cmd == "run":  # signals from here on stop the run at a step boundary
+        signal.signal(signal.SIGINT, signal.default_int_handler)  # Python's own handlers again
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        if args.cmd == "run":  # signals from here on (and any kept at start) stop the run at a step boundary
             from ..engine.step.signals import deferred_signals
 
-            args.stop = []
+            args.stop = early
             with deferred_signals(args.stop):
                 return args.func(args)
+        if early:  # a signal while the command started: it does not run
+            print(f"amb-cosim: stopped by {early[0]} before {args.cmd} started", file=sys.stderr)
+            return EXIT_SIGTERM if early[0] == "SIGTERM" else EXIT_SIGINT
         return args.func(args)
     except (UserError, MachineError) as e:
         print(f"amb-cosim: error: {e}", file=sys.stderr)
@@ -121,8 +131,9 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_SIGINT
 
 
-def entry() -> None:
-    """The ``amb-cosim`` command: :func:`main`, then an exit without interpreter finalization.
+def entry(early: list[str] | None = None) -> None:
+    """The ``amb-cosim`` command (through :mod:`.command`): :func:`main`, then an exit without
+    interpreter finalization.
 
     pythonfmu's native loader frees memory at interpreter finalization that is no longer its own
     (``free(): corrupted unsorted chunks`` after a finished run, about 1 process in 12, seen in CI
@@ -135,7 +146,7 @@ def entry() -> None:
     import os
 
     try:
-        code = main()
+        code = main(early=early)
     except SystemExit as e:  # argparse: --help, usage errors
         code = e.code if isinstance(e.code, int) else (0 if e.code is None else 2)
     except BaseException:

@@ -58,3 +58,36 @@ def test_signal_stops_the_run_cleanly(tmp_path, fmu_dir, sig, code):
         events = [e["message"] for e in read_events(out)]
         assert any(f"stopped by {name} at t = " in e for e in events), events
         assert list(tmp.iterdir()) == [], (delay, list(tmp.iterdir()))
+
+
+@pytest.mark.slow
+def test_a_killed_run_leaves_its_scratch_folder_to_the_next_run(tmp_path, fmu_dir):
+    """SIGKILL leaves the run's scratch folder (the unpacked FMUs) behind, since no code of ours
+    runs again; the next run removes it, and removes its own when it ends."""
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    env = {**os.environ, "TMPDIR": str(tmp)}
+    out = tmp_path / "killed.mcap"
+    exe = Path(sys.executable).with_name("amb-cosim")
+    # paced at 0.05 x real time the 0.3 s run takes at least 6 s: killed once its recording is open
+    p = subprocess.Popen(
+        [str(exe), "run", str(LANTTO / "hammer.toml"), "-o", str(out), "-q", "--realtime", "0.05"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        cwd=tmp_path,
+        env=env,
+    )
+    deadline = time.time() + 120
+    while time.time() < deadline and not (out.is_file() and out.stat().st_size > 0):
+        time.sleep(0.05)
+    p.kill()
+    p.wait(timeout=60)
+    left = [d.name for d in tmp.iterdir()]
+    assert len(left) == 1 and left[0].startswith(f"amb-cosim-{p.pid}-"), left
+    run = tmp_path / "short.toml"
+    run.write_text(f'system = "{(LANTTO / "system.ssd").as_posix()}"\nstop_time = 0.001\nstep = 1e-5\n')
+    r = subprocess.run(
+        [str(exe), "run", str(run), "-o", str(tmp_path / "short.mcap"), "-q"], capture_output=True, text=True, env=env
+    )
+    assert r.returncode == 0, r.stderr
+    assert list(tmp.iterdir()) == []

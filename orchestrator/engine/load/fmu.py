@@ -13,6 +13,7 @@ from __future__ import annotations
 import ctypes
 import difflib
 import shutil
+import tempfile
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -33,6 +34,7 @@ from fmpy.fmi3 import FMU3Slave
 
 from ..errors import Terminated, UserError
 from .archives import check_archive
+from .scratch import scratch
 
 KIND = {
     "Real": "real",
@@ -268,7 +270,7 @@ class FmuInstance:
         #: wait in ``log_lines`` (those of instantiation)
         self.on_log: Callable[[int, str, str], None] | None = None
         self.log_lines: list[tuple[int, str, str]] = []
-        self._unzipdir = extract(str(self.path))
+        self._unzipdir = extract(str(self.path), unzipdir=tempfile.mkdtemp(prefix="fmu-", dir=scratch()))
         try:
             self._instantiate()
         except Exception as e:

@@ -9,9 +9,7 @@ is unpacked into a temporary folder (removed at exit) and its ``SystemStructure.
 
 from __future__ import annotations
 
-import atexit
 import math
-import shutil
 import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
@@ -20,6 +18,7 @@ from pathlib import Path
 
 from ..errors import UserError
 from .archives import check_archive
+from .scratch import scratch
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -103,14 +102,13 @@ def _named(el: ET.Element, attrs: tuple[str, ...], what: str, where: str) -> lis
 
 
 def _unpack(ssp: Path) -> Path:
-    """The SystemStructure.ssd of ``ssp``, unpacked into a folder that is removed at exit."""
+    """The SystemStructure.ssd of ``ssp``, unpacked into this process's scratch folder (removed at exit)."""
     try:
         with zipfile.ZipFile(ssp) as z:
             check_archive(ssp, "SSP archive")
             if "SystemStructure.ssd" not in z.namelist():
                 raise UserError(f"{ssp}: no SystemStructure.ssd in the archive")
-            d = Path(tempfile.mkdtemp(prefix="amb_cosim_ssp_"))
-            atexit.register(shutil.rmtree, d, True)
+            d = Path(tempfile.mkdtemp(prefix="ssp-", dir=scratch()))
             z.extractall(d)
     except zipfile.BadZipFile:
         raise UserError(f"{ssp}: not an SSP (zip) archive") from None
