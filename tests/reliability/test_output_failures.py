@@ -2,9 +2,10 @@
 one line, the FMUs are freed, no temp folder is left, and the chunks written before are recovered
 as a prefix of the complete run.
 
-The disk-full cases: ``/dev/full`` (every write fails with ENOSPC, a real device) and a file-size
-limit (RLIMIT_FSIZE of the child process: writes past it fail with EFBIG, mid-run, like a disk that
-fills up; Python ignores SIGXFSZ), which needs no privileges and no disk of a given size.
+The disk-full case: a file-size limit (RLIMIT_FSIZE of the child process: writes past it fail
+with EFBIG, mid-run, like a disk that fills up; Python ignores SIGXFSZ), which needs no
+privileges and no disk of a given size. A device as the output (``/dev/full``, whose every write
+fails with ENOSPC) is refused before anything is loaded: an output is a regular file or a new one.
 """
 
 import os
@@ -44,13 +45,12 @@ def run_limited(tmp_path: Path, out: str, fsize: int | None = None) -> tuple[sub
     return r, tmp
 
 
-def test_a_full_device_stops_the_run_with_exit_4(tmp_path, fmu_dir):
+def test_a_device_as_the_output_is_refused_before_loading(tmp_path, fmu_dir):
     r, tmp = run_limited(tmp_path, "/dev/full")
     lines = r.stderr.strip().splitlines()
-    assert r.returncode == 4 and len(lines) == 1, r.stderr
-    assert "output /dev/full: write failed at t = 0 s (No space left on device)" in lines[0]
-    assert "nothing of the recording was kept" in lines[0] and "Traceback" not in r.stderr
-    assert list(tmp.iterdir()) == []
+    assert r.returncode == 2 and len(lines) == 1, r.stderr
+    assert "output /dev/full is not a regular file" in lines[0] and "Traceback" not in r.stderr
+    assert list(tmp.iterdir()) == []  # nothing was unpacked
 
 
 @pytest.mark.slow
