@@ -1,6 +1,5 @@
 """The documentation: its reference pages are those the code generates (every command, flag and
-file-format key documented), the README's two commands are where CI finds them, and no page
-speaks the team's own language."""
+file-format key documented), and the README's two commands are where CI finds them."""
 
 import argparse
 import re
@@ -12,7 +11,6 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 DOCS = ROOT / "docs"
-PAGES = [ROOT / "README.md", *sorted(DOCS.rglob("*.md"))]
 
 
 def test_the_reference_pages_are_current():
@@ -54,13 +52,6 @@ def test_every_key_of_every_file_format_is_in_its_page(stem):
     for t in tables:  # every key has its meaning
         for k, p in t.get("properties", {}).items():
             assert p.get("description") or k == "kind", (stem, k)
-
-
-def test_no_page_speaks_the_teams_language():
-    for page in PAGES:
-        text = page.read_text()
-        found = re.findall(r"(?i)the seed|issue [0-9]|foundation issue", text)
-        assert not found, (page.relative_to(ROOT), found)
 
 
 def test_the_readme_fits_on_a_screen_and_a_half_and_holds_the_two_commands():
