@@ -160,3 +160,27 @@ def pytest_unconfigure(config):
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(_EXIT_STATUS[0])
+
+
+def kill_paced_hammer(out: Path, cwd: Path, min_bytes: int, env: dict | None = None) -> int:
+    """Run the shipped hammer test paced at 0.05 x real time (the 0.3 s run takes at least 6 s,
+    however fast the machine: the recorded values are those of the unpaced run, bit for bit) and
+    SIGKILL it once ``out`` holds more than ``min_bytes``: always mid-run. Returns its pid."""
+    import signal
+    import subprocess
+    import time
+
+    exe = Path(sys.executable).with_name("amb-cosim")
+    p = subprocess.Popen(
+        [str(exe), "run", str(LANTTO / "hammer.toml"), "-o", str(out), "-q", "--realtime", "0.05"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        cwd=cwd,
+        env={**os.environ, **(env or {})},
+    )
+    deadline = time.time() + 120
+    while time.time() < deadline and not (out.is_file() and out.stat().st_size > min_bytes):
+        time.sleep(0.05)
+    p.send_signal(signal.SIGKILL)
+    p.wait(timeout=60)
+    return p.pid

@@ -27,6 +27,11 @@ UNCERTAINTY = SHIPPED / "sweeps" / "uncertainty.toml"
 VOLATILE = ("wall_time", "mcap")  # what differs between two runs of the same point
 
 
+def stable(rows: list[dict]) -> list[dict]:
+    """The rows without what differs between two runs of the same point."""
+    return [{k: v for k, v in x.items() if k not in VOLATILE} for x in rows]
+
+
 def paced_gain_sweep(folder: Path) -> Path:
     """The shipped gain sweep over a copy of its run paced at 0.2 x real time: each 0.1 s point
     takes at least 0.5 s of wall time on any machine, so a test that sees the first row written
@@ -131,10 +136,7 @@ def test_a_batched_sweep_gives_the_same_table(gain_sweep, tmp_path):
     r = cli("sweep", str(GAIN), "-o", str(out), "--workers", "2", "--batch", "2", "-q")
     assert r.returncode == 0, r.stderr
 
-    def strip(rows):
-        return [{k: v for k, v in x.items() if k not in VOLATILE} for x in rows]
-
-    assert strip(table(out)) == strip(gain_sweep[1])
+    assert stable(table(out)) == stable(gain_sweep[1])
     r = cli("sweep", str(GAIN), "-o", str(tmp_path / "none"), "--batch", "0", "-q")
     assert r.returncode == 2 and "--batch must be a positive number" in r.stderr
 
@@ -161,10 +163,7 @@ def test_a_killed_sweep_resumes_to_the_same_table(gain_sweep, tmp_path):
     assert r.returncode == 0, r.stderr
     assert f"({before} from an earlier run, {5 - before} run now)" in r.stdout
 
-    def strip(rows):
-        return [{k: v for k, v in x.items() if k not in VOLATILE} for x in rows]
-
-    assert strip(table(out)) == strip(gain_sweep[1])
+    assert stable(table(out)) == stable(gain_sweep[1])
 
 
 @pytest.mark.slow
@@ -184,10 +183,7 @@ def test_a_torn_journal_line_is_run_again(gain_sweep, tmp_path):
     assert r.returncode == 0, r.stderr
     assert "(3 from an earlier run, 2 run now)" in r.stdout, r.stdout
 
-    def strip(rows):
-        return [{k: v for k, v in x.items() if k not in VOLATILE} for x in rows]
-
-    assert strip(table(out)) == strip(gain_sweep[1])
+    assert stable(table(out)) == stable(gain_sweep[1])
     assert all(line.endswith(b"\n") for line in journal.read_bytes().splitlines(keepends=True))
 
 

@@ -3,18 +3,13 @@ in one line and point to ``recover``; ``recover`` writes a valid indexed file wi
 chunk, whose messages are exactly the first messages of the complete run."""
 
 import random
-import signal
-import subprocess
-import sys
-import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from amb_cosim.orchestrator.engine.readback.readback import info, read_signals
 
-from conftest import LANTTO, cli
+from conftest import LANTTO, cli, kill_paced_hammer
 
 
 @pytest.fixture(scope="module")
@@ -23,21 +18,7 @@ def complete_and_killed(tmp_path_factory, fmu_dir):
     full = d / "full.mcap"
     assert cli("run", str(LANTTO / "hammer.toml"), "-o", str(full), "-q").returncode == 0
     killed = d / "killed.mcap"
-    exe = Path(sys.executable).with_name("amb-cosim")
-    # paced at 0.05 x real time, the 0.3 s run takes at least 6 s: killed once a few chunks are
-    # on disk, it is always killed mid-run, however fast this machine is (the recorded values are
-    # those of the unpaced run, bit for bit)
-    p = subprocess.Popen(
-        [str(exe), "run", str(LANTTO / "hammer.toml"), "-o", str(killed), "-q", "--realtime", "0.05"],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        cwd=d,
-    )
-    deadline = time.time() + 120
-    while time.time() < deadline and not (killed.is_file() and killed.stat().st_size > 300_000):
-        time.sleep(0.05)
-    p.send_signal(signal.SIGKILL)
-    p.wait(timeout=60)
+    kill_paced_hammer(killed, d, min_bytes=300_000)  # a few chunks on disk
     return full, killed
 
 

@@ -14,7 +14,7 @@ import pytest
 
 from amb_cosim.orchestrator.engine.readback.readback import info, read_events
 
-from conftest import LANTTO
+from conftest import LANTTO, kill_paced_hammer
 
 REPEATS = 20
 
@@ -67,25 +67,12 @@ def test_a_killed_run_leaves_its_scratch_folder_to_the_next_run(tmp_path, fmu_di
     tmp = tmp_path / "tmp"
     tmp.mkdir()
     env = {**os.environ, "TMPDIR": str(tmp)}
-    out = tmp_path / "killed.mcap"
-    exe = Path(sys.executable).with_name("amb-cosim")
-    # paced at 0.05 x real time the 0.3 s run takes at least 6 s: killed once its recording is open
-    p = subprocess.Popen(
-        [str(exe), "run", str(LANTTO / "hammer.toml"), "-o", str(out), "-q", "--realtime", "0.05"],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        cwd=tmp_path,
-        env=env,
-    )
-    deadline = time.time() + 120
-    while time.time() < deadline and not (out.is_file() and out.stat().st_size > 0):
-        time.sleep(0.05)
-    p.kill()
-    p.wait(timeout=60)
+    pid = kill_paced_hammer(tmp_path / "killed.mcap", tmp_path, min_bytes=0, env=env)  # once the recording is open
     left = [d.name for d in tmp.iterdir()]
-    assert len(left) == 1 and left[0].startswith(f"amb-cosim-{p.pid}-"), left
+    assert len(left) == 1 and left[0].startswith(f"amb-cosim-{pid}-"), left
     run = tmp_path / "short.toml"
     run.write_text(f'system = "{(LANTTO / "system.ssd").as_posix()}"\nstop_time = 0.001\nstep = 1e-5\n')
+    exe = Path(sys.executable).with_name("amb-cosim")
     r = subprocess.run(
         [str(exe), "run", str(run), "-o", str(tmp_path / "short.mcap"), "-q"], capture_output=True, text=True, env=env
     )
