@@ -219,3 +219,37 @@ def test_recordings_and_summaries_are_the_same_in_both_loops(tmp_path, fmu_cache
         for topic in ga:
             for k in ga[topic]:
                 np.testing.assert_array_equal(ga[topic][k], gb[topic][k], err_msg=f"{enc} {topic}.{k}")
+
+
+class StopAtFirstBlock(Observer):
+    """Requests a stop (as a signal handler does) when it sees the first point after point 0."""
+
+    def __init__(self, stop: list[str]):
+        self.stop = stop
+
+    def sample(self, t, k):
+        if k and not self.stop:
+            self.stop.append("SIGINT")
+
+
+@pytest.mark.parametrize("budget", [None, 0.0], ids=["default", "no-time"])
+def test_a_stop_request_ends_a_compiled_block_early(tmp_path, fmu_cache, monkeypatch, budget):
+    """A stop requested while the compiled loop runs a block ends the run after that call of the
+    C loop, not at the block's end: the call returns once its rows are full (1024 logged points)
+    or its wall-time budget is used (checked every 32 points; a budget of 0 returns at the first
+    check), and the stop is honoured there. Point 0 runs in Python."""
+    from amb_cosim.orchestrator.engine.step import fastpath
+
+    if budget is not None:
+        monkeypatch.setattr(fastpath, "BUDGET", budget)
+    f = write(tmp_path, "stop_time = 1.0\nstep = 1e-5\n")  # 100,000 points, blocks of 4096
+    sim = load(read_run(f), extensions=amb_extensions(native=True))
+    stop: list[str] = []
+    sim.stop_requested = stop
+    try:
+        res = sim.run([StopAtFirstBlock(stop)])
+    finally:
+        sim.system.close()
+    assert sim.loop == "compiled"
+    assert res.status == "interrupted" and "stopped by SIGINT" in res.message
+    assert 1 < res.steps <= (32 if budget == 0.0 else 1 + fastpath.ROWS), res.steps

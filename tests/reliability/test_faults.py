@@ -80,4 +80,11 @@ def test_an_fmu_that_kills_the_process_leaves_a_recoverable_file(tmp_path, fault
     assert r.returncode == 7
     fixed = tmp_path / "fixed.mcap"
     rr = cli("recover", str(out), "-o", str(fixed))
-    assert rr.returncode in (0, 2) and "Traceback" not in rr.stderr, rr.stderr
+    assert rr.returncode == 0 and "Traceback" not in rr.stderr, rr.stderr
+    # the header, the run's metadata and attachments, the channels and the first point were in
+    # the file before the first step; the 50 points up to the fault (well under a second) were not
+    d = info(fixed)
+    assert d["metadata"]["run"]["system"].endswith("f.ssd"), d["metadata"]
+    assert {"f.ssd", "f.toml"} <= set(d["attachments"]), d["attachments"]
+    rotor = read_signals(fixed)["/rotor"]
+    assert rotor["t"][0] == 0.0 and rotor["t"].size >= 1

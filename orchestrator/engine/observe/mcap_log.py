@@ -21,7 +21,13 @@
 * the file is always finished (summary section written), also when the run fails; when the
   file itself cannot be written (disk full, file size limit), the recorder raises
   :class:`OutputFailure` at that step, stops writing, and leaves the chunks written so far
-  (``amb-cosim recover`` makes a valid file of them).
+  (``amb-cosim recover`` makes a valid file of them);
+* what a killed process leaves (SIGKILL, a crash inside an FMU): the header, the ``run``
+  metadata and the attachments are in the file when the recording starts, the schemas and
+  channels with the first point's messages before the first step, and every chunk reaches the
+  operating system when it is complete. A chunk is complete at ``chunk_size`` bytes, or when
+  it would span ``chunk_seconds`` of simulated time, or after ``chunk_seconds`` of wall time
+  (seen within 32 points), whichever comes first: a kill loses at most that much.
 """
 
 from __future__ import annotations
@@ -116,8 +122,11 @@ class McapRecorder(Observer):
         attachments: dict[str, Path] | None = None,
         chunk_size: int = 1024 * 1024,
         encoding: str = "cdr",
+        chunk_seconds: float = 1.0,
     ):
-        """``chunk_size`` [B, uncompressed]: a killed run loses at most the chunk being filled;
+        """``chunk_size`` [B, uncompressed] and ``chunk_seconds`` [s of simulated and of wall
+        time]: a chunk is written when one is reached (a killed run loses at most the chunk
+        being filled);
         ``encoding``: ``cdr`` or ``json`` (see the module docstring)."""
         if encoding not in ENCODINGS:
             raise ValueError(f"encoding must be one of {', '.join(ENCODINGS)}, got {encoding!r}")
@@ -126,6 +135,7 @@ class McapRecorder(Observer):
             self.sample_rows = self._sample_rows
         self.path = Path(path)
         self.chunk_size = chunk_size
+        self.chunk_seconds = chunk_seconds
         self.attachments = attachments or {}
         self._f: Any = None  # the open file while recording
         self._w: Writer | None = None
@@ -141,6 +151,7 @@ class McapRecorder(Observer):
         self._realtime = getattr(run.config, "realtime", None)  # pacing factor, for the summary
         try:
             self._start(run)
+            self._f.flush()  # the header, metadata and attachments: in the file from now on
         except OSError as e:
             self._failed(e)
 
@@ -215,6 +226,23 @@ class McapRecorder(Observer):
             w.add_attachment(create_time=now, log_time=0, name=name, media_type=media, data=Path(file).read_bytes())
         self._seq = 0
         self._pending: list[tuple[int, bytes]] = []  # events not written yet: (log time [ns], JSON)
+        self._wall_due = self._sim_due = math.inf  # when the open chunk is written (see _next_chunk)
+
+    def _next_chunk(self, t: float) -> None:
+        """Write the open chunk (its last point is at ``t`` [s]) and hand it to the operating
+        system; the next one is written before ``chunk_seconds`` of wall or simulated time pass."""
+        assert self._w is not None
+        self._w.flush()  # (flushes the file too)
+        self._wall_due = _time.monotonic() + self.chunk_seconds
+        self._sim_due = t + self.chunk_seconds
+
+    def _by_wall_time(self, t: float) -> None:
+        """Every few points: the open chunk written when its wall time is up, else whatever the
+        writer has written (a chunk completed by size) handed to the operating system."""
+        if _time.monotonic() >= self._wall_due:
+            self._next_chunk(t)
+        else:
+            self._f.flush()
 
     @staticmethod
     def _cdr_channel(w: Writer, ch, names, units, descriptions):
@@ -258,6 +286,8 @@ class McapRecorder(Observer):
         lt = ns(t)
         add = self._w.add_message
         try:
+            if t >= self._sim_due:  # the open chunk holds chunk_seconds of simulated time
+                self._next_chunk(t)
             if self._pending:  # events reported since the last point, this one's included
                 self._write_events(lt, inclusive=True)
             for cid, pack, buf, idx, xbuf, xidx in self._chans:
@@ -266,10 +296,10 @@ class McapRecorder(Observer):
                     vals = vals + [xbuf[i] for i in xidx]
                 add(cid, lt, pack(t, vals), lt, self._seq)
             self._seq += 1
-            if not self._seq & 1023:
-                # hand what the writer has written (whole chunks) to the OS now and then: a process
-                # killed from inside an FMU (os._exit, a crash) then leaves them on disk, recoverable
-                self._f.flush()
+            if self._seq == 1:  # the schemas, channels and first point, before the first step
+                self._next_chunk(t)
+            elif not self._seq & 31:
+                self._by_wall_time(t)
         except OSError as e:
             self._t = t
             self._failed(e)
@@ -296,13 +326,16 @@ class McapRecorder(Observer):
         try:
             for r, t in enumerate(ts):
                 lt = ns(t)
+                if t >= self._sim_due:
+                    self._next_chunk(t)
                 if self._pending:  # the block's events, each after the point it came from
                     self._write_events(lt)
                 for cid, data, size in blocks:
                     add(cid, lt, data[r * size : (r + 1) * size], lt, self._seq)
                 self._seq += 1
-                if not self._seq & 1023:
-                    self._f.flush()
+                if self._seq == 1:
+                    self._next_chunk(t)
+            self._by_wall_time(t)
         except OSError as e:
             self._t = t
             try:

@@ -1,10 +1,12 @@
 """``amb-cosim recover``: salvage an unfinished MCAP file (a killed run, a full disk).
 
-The recorder writes messages in chunks; a killed process leaves every chunk written so far
-complete on disk, and no summary section. :func:`recover` streams the file record by record
-(mcap's StreamReader), stops at the first incomplete or corrupt record, and writes every schema,
-channel, message, metadata record and attachment read so far into a new, indexed file, plus a
-``recovered`` metadata record saying how much was salvaged.
+The recorder writes the header, metadata and attachments first and the messages in chunks; a
+killed process leaves every chunk written so far complete on disk, and no summary section.
+:func:`recover` streams the file record by record (mcap's StreamReader, chunk CRCs checked),
+writes every schema, channel, message, metadata record and attachment into a new, indexed file
+as it reads them, stops at the first incomplete or corrupt record, and adds a ``recovered``
+metadata record saying how much was salvaged. Memory holds one chunk at a time, whatever the
+size of the file.
 """
 
 from __future__ import annotations
@@ -18,34 +20,39 @@ from mcap.writer import Writer
 from ..errors import UserError
 
 
-class _Salvaged:
-    """The records read from an MCAP file up to its first incomplete or corrupt one."""
+class _Copy:
+    """Copies the records of an MCAP stream into ``w`` (ids renumbered), counting what it kept."""
 
-    def __init__(self, path: Path):
-        self.schemas: dict[int, Schema] = {}
-        self.channels: dict[int, Channel] = {}
-        self.messages: list[Message] = []
-        self.metadata: list[Metadata] = []
-        self.attachments: list[Attachment] = []
-        self.stopped = ""  # why reading stopped before the end ("": it did not)
-        with open(path, "rb") as f:
-            try:
-                for r in StreamReader(f, validate_crcs=True).records:
-                    self._keep(r)
-            except Exception as e:  # the truncated or corrupt tail: everything before it is kept
-                self.stopped = f"{type(e).__name__}: {e}" if str(e) else type(e).__name__
+    def __init__(self, w: Writer):
+        self.w = w
+        self.schemas: dict[int, int] = {}  # id in the broken file -> id in the new one
+        self.channels: dict[int, int] = {}
+        self.messages = self.attachments = self.records = 0
+        self.end = 0  # [ns] the latest log time kept
 
-    def _keep(self, r) -> None:
-        if isinstance(r, Schema):
-            self.schemas[r.id] = r
+    def keep(self, r) -> None:
+        w = self.w
+        if isinstance(r, Schema):  # (a finished file repeats them in its summary)
+            if r.id not in self.schemas:
+                self.schemas[r.id] = w.register_schema(r.name, r.encoding, r.data)
         elif isinstance(r, Channel):
-            self.channels[r.id] = r
+            if r.id in self.channels:
+                return
+            sid = self.schemas.get(r.schema_id, 0)
+            self.channels[r.id] = w.register_channel(r.topic, r.message_encoding, sid, dict(r.metadata))
         elif isinstance(r, Message):
-            self.messages.append(r)
+            if r.channel_id in self.channels:
+                w.add_message(self.channels[r.channel_id], r.log_time, r.data, r.publish_time, r.sequence)
+                self.messages += 1
+                self.end = max(self.end, r.log_time)
         elif isinstance(r, Metadata):
-            self.metadata.append(r)
+            w.add_metadata(r.name, dict(r.metadata))
         elif isinstance(r, Attachment):
-            self.attachments.append(r)
+            w.add_attachment(r.create_time, r.log_time, r.name, r.media_type, r.data)
+            self.attachments += 1
+        else:
+            return
+        self.records += 1
 
 
 def recover(broken: Path | str, fixed: Path | str) -> dict:
@@ -55,43 +62,41 @@ def recover(broken: Path | str, fixed: Path | str) -> dict:
         raise UserError(f"MCAP file not found: {broken}")
     if fixed.resolve() == broken.resolve():
         raise UserError("recover writes a new file: give another -o than the broken file")
-    got = _Salvaged(broken)
-    schemas, channels, messages = got.schemas, got.channels, got.messages
-    metadata, attachments, stopped = got.metadata, got.attachments, got.stopped
-    if not channels and not messages:
-        raise UserError(
-            f"{broken}: nothing recoverable (not an MCAP file, or cut before its first chunk"
-            f"{': ' + stopped if stopped else ''})"
-        )
     tmp = fixed.with_name(fixed.name + ".part")
-    with open(tmp, "wb") as out:
-        w = Writer(out)
-        w.start(profile="", library="amb-cosim recover")
-        sid = {i: w.register_schema(s.name, s.encoding, s.data) for i, s in schemas.items()}
-        cid = {
-            i: w.register_channel(c.topic, c.message_encoding, sid.get(c.schema_id, 0), dict(c.metadata))
-            for i, c in channels.items()
-        }
-        kept = 0
-        for m in sorted(messages, key=lambda m: m.log_time):  # chunks are in order; be sure
-            if m.channel_id in cid:
-                w.add_message(cid[m.channel_id], m.log_time, m.data, m.publish_time, m.sequence)
-                kept += 1
-        for md in metadata:
-            w.add_metadata(md.name, dict(md.metadata))
-        for a in attachments:
-            w.add_attachment(a.create_time, a.log_time, a.name, a.media_type, a.data)
-        w.add_metadata(
-            "recovered",
-            {"from": str(broken), "messages": str(kept), "stopped_at": stopped or "end of file (nothing was missing)"},
-        )
-        w.finish()
+    stopped = ""  # why reading stopped before the end ("": it did not)
+    try:
+        with open(broken, "rb") as f, open(tmp, "wb") as out:
+            w = Writer(out)
+            w.start(profile="", library="amb-cosim recover")
+            got = _Copy(w)
+            try:
+                for r in StreamReader(f, validate_crcs=True).records:
+                    got.keep(r)
+            except Exception as e:  # the truncated or corrupt tail: everything before it is kept
+                stopped = f"{type(e).__name__}: {e}" if str(e) else type(e).__name__
+            if not got.records:
+                raise UserError(
+                    f"{broken}: nothing recoverable (not an MCAP file, or cut before the recording "
+                    f"started{': ' + stopped if stopped else ''})"
+                )
+            w.add_metadata(
+                "recovered",
+                {
+                    "from": str(broken),
+                    "messages": str(got.messages),
+                    "stopped_at": stopped or "end of file (nothing was missing)",
+                },
+            )
+            w.finish()
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
     tmp.replace(fixed)
     return {
         "file": fixed,
-        "messages": kept,
-        "channels": len(cid),
-        "attachments": len(attachments),
+        "messages": got.messages,
+        "channels": len(got.channels),
+        "attachments": got.attachments,
         "stopped_at": stopped,
-        "end": max((m.log_time for m in messages), default=0) / 1e9,
+        "end": got.end / 1e9,
     }

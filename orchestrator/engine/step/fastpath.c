@@ -12,13 +12,16 @@
  * manipulation changes form).
  *
  * Returns 0 when every point ran, else what stopped it at point *k: 1 a set failed, 2 a get
- * failed, 3 a non-finite output, 4 a limit, 5 a doStep failed, 6 the rows are full (point *k not
- * run); *who is the instance (or limit) index, *batch the input batch of a failed set (early ones
- * first, then late ones) and *status the FMI status.
+ * failed, 3 a non-finite output, 4 a limit, 5 a doStep failed, 6 the rows are full or the call
+ * has used its wall-time budget (point *k not run: the caller continues there, after it has seen
+ * whether a stop was requested); *who is the instance (or limit) index, *batch the input batch of
+ * a failed set (early ones first, then late ones) and *status the FMI status.
  */
+#define _POSIX_C_SOURCE 199309L
 #include <math.h>
 #include <stddef.h>
 #include <string.h>
+#include <time.h>
 
 typedef int (*SetReal)(void *, const unsigned *, size_t, const double *);
 typedef int (*GetReal)(void *, const unsigned *, size_t, double *);
@@ -76,7 +79,16 @@ typedef struct {
     double *rows;               /* logged points, each the concatenated output buffers */
     long row_capacity;
     long rowlen;
+    double budget;              /* [s] wall time per call, checked every BUDGET_POINTS points */
 } Plan;
+
+#define BUDGET_POINTS 32
+
+static double seconds(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
 
 static int apply(const Inst *in, const Batch *b, int nb, double t, int *batch, int *status) {
     for (int i = 0; i < nb; i++) {
@@ -103,12 +115,14 @@ static int apply(const Inst *in, const Batch *b, int nb, double t, int *batch, i
 
 int fp_run(const Plan *p, long k0, long k1, long *k_out, int *who, int *batch, int *status, long *nrows) {
     long rows = 0;
+    double until = seconds() + p->budget;
     *status = 0;
     for (long k = k0; k < k1; k++) {
         double t = p->t0 + k * p->h;
         int log = k % p->every == 0;
         *k_out = k;
         if (log && rows == p->row_capacity) { *nrows = rows; return 6; }
+        if ((k - k0) % BUDGET_POINTS == BUDGET_POINTS - 1 && seconds() >= until) { *nrows = rows; return 6; }
         for (int i = 0; i < p->ninst; i++) {
             const Inst *in = &p->inst[i];
             if (k % in->multiple) continue;

@@ -36,9 +36,11 @@ from ..errors import Diverged, Terminated, mark_step
 from .plan import StepPlan
 
 SOURCE = Path(__file__).with_name("fastpath.c")
-#: points per block at most (a signal is seen between blocks) and logged rows per call
+#: points per block at most, logged rows per call, and the wall time [s] a call may take: the
+#: loop returns to Python within about that long (plus one point), where a stop request is seen
 MAX_BLOCK = 4096
 ROWS = 1024
+BUDGET = 0.005
 
 _lib: ctypes.CDLL | None = None
 _error: str | None = None
@@ -114,6 +116,7 @@ class Plan(ctypes.Structure):
         ("rows", ctypes.c_void_p),
         ("row_capacity", ctypes.c_long),
         ("rowlen", ctypes.c_long),
+        ("budget", ctypes.c_double),
     ]
 
 
@@ -247,6 +250,7 @@ class FastPath:
             ctypes.addressof(self.rows),
             ROWS,
             self.rowlen,
+            BUDGET,
         )
         #: the point being stepped, written by the C loop at every point (``point``: the caller's)
         self._k = point if point is not None else ctypes.c_long()
@@ -353,13 +357,21 @@ class FastPath:
         self._terms[id(ops), idx] = arr  # kept alive while the op points into it
         op.terms, op.nterms = ctypes.addressof(arr), len(terms)
 
-    def run(self, k0: int, k1: int, observers, before_replay: Callable[[], None] | None = None) -> None:
+    def run(
+        self,
+        k0: int,
+        k1: int,
+        observers,
+        before_replay: Callable[[], None] | None = None,
+        stop: list[str] | None = None,
+    ) -> int:
         """Run points k0 .. k1-1 and let ``observers`` sample their logged points; raise the Python
         loop's error at a failing point (its index in the exception's ``step``). ``before_replay``
         is called before the observers see a stretch of points (to report what happened in it
-        first: the FMUs' log lines, which an MCAP recorder then writes in time order)."""
+        first: the FMUs' log lines, which an MCAP recorder then writes in time order). Returns
+        the first point not run: k1, or earlier once ``stop`` (the signal names received) is not
+        empty, which is looked at every :data:`BUDGET` of wall time."""
         lib, plan = self.lib, self.c_plan
-        self.points += k1 - k0
         k = k0
         while k < k1:
             code = lib.fp_run(
@@ -372,15 +384,17 @@ class FastPath:
                 ctypes.byref(self._status),
                 ctypes.byref(self._nrows),
             )
-            reached = self._k.value
+            reached = k1 if code == 0 else self._k.value
+            self.points += reached - k
             if before_replay is not None:
                 before_replay()
             self._replay(k, self._nrows.value, observers)
-            if code == 0:
-                return
-            if code != 6:
+            if code not in (0, 6):
                 self._raise(code, reached)
             k = reached
+            if stop:
+                break
+        return k
 
     def _replay(self, k0: int, nrows: int, observers) -> None:
         """The block's logged points to the observers: point by point through the output buffers

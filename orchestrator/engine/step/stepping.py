@@ -93,14 +93,14 @@ class Stepping:
 
     def run(self, fast: FastPath | None, next_event: Callable[[], float], observers: list) -> int:
         """Every point from 0 to N, blocks of them in ``fast`` where it takes them (up to the next
-        scheduled event, ``next_event()``); returns N."""
+        scheduled event, ``next_event()``); returns N. Point 0 is always stepped here, so that the
+        observers have seen the start (a recorder has written its first chunk) before any FMU steps."""
         k, N = 0, self.nsteps
         while True:
-            if fast is not None and k < N and not self.stop:
+            if fast is not None and 0 < k < N and not self.stop:
                 k1 = fast.block_end(k, N, next_event())
-                if k1 > k:  # points k .. k1-1 in the compiled loop
-                    fast.run(k, k1, observers, self.report)
-                    k = self.k = k1
+                if k1 > k:  # points k .. k1-1 in the compiled loop (fewer once a stop is requested)
+                    k = self.k = fast.run(k, k1, observers, self.report, self.stop)
                     continue
             self.k = k
             if self.point(k):
