@@ -29,8 +29,8 @@ from amb_cosim.components.actuator import Actuator, ActuatorParams  # noqa: E402
 from amb_cosim.components.controllers.position import ControllerDesign, PositionController  # noqa: E402
 from amb_cosim.components.equilibrium import levitated_references  # noqa: E402
 from amb_cosim.components.rotor import Rotor, RotorModel  # noqa: E402
-from amb_cosim.fmus.packaging.builder import ensure  # noqa: E402
 from amb_cosim.orchestrator.amb.runtime.extensions import amb_extensions  # noqa: E402
+from amb_cosim.orchestrator.amb.runtime.our_fmus import ensure  # noqa: E402
 from amb_cosim.orchestrator.engine.config.runfile import read_run  # noqa: E402
 from amb_cosim.orchestrator.engine.observe.mcap_log import McapRecorder  # noqa: E402
 from amb_cosim.orchestrator.engine.readback.readback import read_signals  # noqa: E402

@@ -31,10 +31,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT / "tests")]  # tests/other_masters.py: how ecos and libcosim are driven
 
-from amb_cosim.fmus.packaging.builder import ensure
 from amb_cosim.fmus.packaging.bundle import cache_dir  # noqa: E402
 from amb_cosim.models import SHIPPED, machine  # noqa: E402
 from amb_cosim.orchestrator.amb.runtime.extensions import amb_extensions  # noqa: E402
+from amb_cosim.orchestrator.amb.runtime.our_fmus import ensure  # noqa: E402
 from amb_cosim.orchestrator.engine.config.runfile import read_run  # noqa: E402
 from amb_cosim.orchestrator.engine.export_ssp import export_ssp  # noqa: E402
 from amb_cosim.orchestrator.engine.observe.recorder import MemoryRecorder  # noqa: E402

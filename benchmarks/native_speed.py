@@ -29,8 +29,8 @@ import numpy as np
 from mcap.writer import Writer
 
 from amb_cosim import models
-from amb_cosim.fmus.packaging.builder import ensure
 from amb_cosim.orchestrator.amb.runtime.extensions import amb_extensions
+from amb_cosim.orchestrator.amb.runtime.our_fmus import ensure
 from amb_cosim.orchestrator.engine.config.runfile import read_run
 from amb_cosim.orchestrator.engine.observe.mcap_log import McapRecorder
 from amb_cosim.orchestrator.engine.observe.observer import Observer

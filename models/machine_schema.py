@@ -93,8 +93,9 @@ class MachineDoc(BaseModel):
 
     model_config = ConfigDict(strict=True, extra="allow", frozen=True, use_attribute_docstrings=True)
 
-    name: Annotated[str, Field(min_length=1)] | None = None
-    """The machine's name (default: the folder's); names the FMU cache folder."""
+    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_][A-Za-z0-9._-]{0,99}$")] | None = None
+    """The machine's name (default: the folder's); names its FMU cache folder, so it is a plain
+    name: letters, digits, ``.``, ``_`` and ``-``, not starting with ``.``."""
     description: str = ""
     """One line on the machine and its sources."""
     data: DataFiles = DataFiles()

@@ -67,8 +67,8 @@ def fmu_cache(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def fmu_dir(fmu_cache) -> Path:
     """The folder of the shipped machine's FMI 2.0 FMUs in the session cache."""
-    from amb_cosim.fmus.packaging.builder import ensure
     from amb_cosim.fmus.packaging.bundle import cache_dir
+    from amb_cosim.orchestrator.amb.runtime.our_fmus import ensure
 
     ensure(machine(SHIPPED))
     return cache_dir(machine(SHIPPED))
@@ -77,8 +77,8 @@ def fmu_dir(fmu_cache) -> Path:
 @pytest.fixture(scope="session")
 def fmu3_dir(fmu_cache) -> Path:
     """Our FMUs built for FMI 3.0 (pythonfmu3)."""
-    from amb_cosim.fmus.packaging.builder import ensure
     from amb_cosim.fmus.packaging.bundle import cache_dir
+    from amb_cosim.orchestrator.amb.runtime.our_fmus import ensure
 
     ensure(machine(SHIPPED), fmi=3)
     return cache_dir(machine(SHIPPED), fmi=3)

@@ -1,40 +1,19 @@
 """Build the FMUs of a machine: the pythonfmu builds of :mod:`.bundle`, the native C builds of
 :mod:`.native_machine`, and the design-file controllers of :mod:`.export_controller`, into the
-per-user cache (:func:`ensure`) or a folder (:func:`build`).
+folder (:func:`build`; the default folder is the machine's in the per-user cache, which the
+orchestrator keeps private and verified: ``orchestrator/amb/runtime/our_fmus.py``).
 
 This module sits above the three builders, so none of them imports another's dispatcher.
 """
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 from ...models import Machine
 from .bundle import FMUS, NATIVE, available, build_fmu, bundle_name, cache_dir, machine_sources
 from .export_controller import export_design_file
 from .native_machine import write_native_machine_fmu
-
-
-def ensure(
-    machine: Machine, only: list[str] | None = None, fmi: int = 2, quiet: bool = True, native: bool = False
-) -> dict[str, Path]:
-    """The cached FMUs ``only`` (default: all the machine has data for), built if missing."""
-    d = cache_dir(machine, fmi, native)
-    want = available(machine, native) if only is None else list(only)
-    if native and not want:
-        raise ValueError(f"machine {machine.name!r} has none of the FMUs with a native build ({', '.join(NATIVE)})")
-    missing = [i for i in want if not (d / f"{i}.fmu").is_file()]
-    if missing:
-        if not quiet:
-            kind = "native, FMI 2.0" if native else f"FMI {fmi}.0"
-            print(
-                f"building {', '.join(missing)} ({kind}, machine {machine.name}) into {d} ...",
-                file=sys.stderr,
-                flush=True,
-            )
-        build(machine, d, only=missing, fmi=fmi, native=native)
-    return {i: d / f"{i}.fmu" for i in want}
 
 
 def build(

@@ -14,6 +14,7 @@ import importlib.util
 import json
 import re
 import tomllib
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -182,6 +183,15 @@ def state_feedback(K, Ki=None):
 EXPORT_KEYS = {"Ts", "method", "inputs", "outputs", "input_unit", "output_unit", "steady_input", "description"}
 
 
+def _toml(file: Path) -> dict:
+    """The TOML document ``file``; ValueError (one line) for one that is not UTF-8 TOML."""
+    try:
+        with open(file, "rb") as f:
+            return tomllib.load(f)
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise ValueError(f"{file}: malformed TOML ({e})") from None
+
+
 def export_settings(file: Path | str) -> dict:
     """The ``[export]`` table of a ``.toml`` design file (keyword arguments of
     :func:`export_controller`: Ts, method, inputs, outputs, input_unit, output_unit,
@@ -189,10 +199,7 @@ def export_settings(file: Path | str) -> dict:
     file = Path(file)
     if file.suffix.lower() != ".toml":
         return {}
-    try:
-        doc = tomllib.loads(file.read_text()).get("export", {})
-    except tomllib.TOMLDecodeError as e:
-        raise ValueError(f"{file}: malformed TOML ({e})") from None
+    doc = _toml(file).get("export", {})
     unknown = set(doc) - EXPORT_KEYS
     if unknown:
         raise ValueError(
@@ -225,7 +232,11 @@ def read_design(file: Path | str):
         raise ValueError(f"design file not found: {file}")
     suffix = file.suffix.lower()
     if suffix == ".npz":
-        with np.load(file) as z:
+        try:
+            z = np.load(file)
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
+            raise ValueError(f"{file}: not a readable .npz archive ({e})") from None
+        with z:
             missing = {"A", "B", "C", "D"} - set(z.files)
             if missing:
                 raise ValueError(
@@ -233,10 +244,7 @@ def read_design(file: Path | str):
                 )
             return control.ss(z["A"], z["B"], z["C"], z["D"], float(z["dt"]) if "dt" in z.files else 0)
     if suffix == ".toml":
-        try:
-            doc = tomllib.loads(file.read_text())
-        except tomllib.TOMLDecodeError as e:
-            raise ValueError(f"{file}: malformed TOML ({e})") from None
+        doc = _toml(file)
         if "ss" in doc:
             t = doc["ss"]
             try:

@@ -7,7 +7,8 @@ from ..engine.errors import UserError
 
 
 def _build(a) -> int:
-    from ...fmus.packaging.builder import build, ensure
+    from ...fmus.packaging.builder import build
+    from ..amb.runtime.our_fmus import ensure
 
     m = machine(a.machine)
     try:

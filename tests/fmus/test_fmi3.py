@@ -38,7 +38,7 @@ def test_every_fmu_of_ours_is_built_for_a_shipped_machine():
 @pytest.mark.parametrize("name,ident", BUILDS, ids=[f"{m}-{i}" for m, i in BUILDS])
 def test_fmi3_fmus_validate_with_the_ports_of_the_fmi2_build(fmu_cache, name, ident):
     """fmpy validate passes; same names, causalities, units and feedthrough as the FMI 2.0 build."""
-    from amb_cosim.fmus.packaging.builder import ensure
+    from amb_cosim.orchestrator.amb.runtime.our_fmus import ensure
 
     m = machine(DATA / name)
     path, path2 = ensure(m, [ident], fmi=3)[ident], ensure(m, [ident], fmi=2)[ident]

@@ -163,7 +163,7 @@ def test_an_fmu_built_after_others_were_loaded_has_its_binaries(tmp_path):
         [
             sys.executable,
             "-c",
-            "from amb_cosim.fmus.packaging.builder import ensure\n"
+            "from amb_cosim.orchestrator.amb.runtime.our_fmus import ensure\n"
             "from amb_cosim.models import SHIPPED, machine\n"
             "ensure(machine(SHIPPED), ['AmbRotor', 'AmbActuator'])",
         ],

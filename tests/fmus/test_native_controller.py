@@ -52,7 +52,7 @@ def test_native_equals_its_pythonfmu_twin(tmp_path, fmu_cache, machine, run):
 def test_native_fmu_is_valid_with_the_ports_of_its_twin_and_no_python(tmp_path, fmu_cache):
     from fmpy.validation import validate_fmu
 
-    from amb_cosim.fmus.packaging.builder import ensure
+    from amb_cosim.orchestrator.amb.runtime.our_fmus import ensure
     from amb_cosim.orchestrator.engine.load.fmu import FmuInstance
 
     fmu = native_of("msd", tmp_path)

@@ -22,8 +22,8 @@ CH = ("1x", "2x", "1y", "2y")
 
 @pytest.fixture(scope="module")
 def native_dir(fmu_cache):
-    from amb_cosim.fmus.packaging.builder import ensure
     from amb_cosim.fmus.packaging.bundle import cache_dir
+    from amb_cosim.orchestrator.amb.runtime.our_fmus import ensure
 
     m = models.machine(LANTTO)
     ensure(m, list(MACHINE_FMUS), native=True)

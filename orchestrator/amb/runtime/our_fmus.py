@@ -1,5 +1,9 @@
-"""Our FMUs for the engine: the resolver that finds (and builds when needed) the FMUs of a
-machine in the per-user cache, for systems whose component sources are not files.
+"""Our FMUs for the engine: the FMU cache (:func:`ensure`), and the resolver that finds (and
+builds when needed) the FMUs of a machine in it, for systems whose component sources are not files.
+
+The cache (``$AMB_COSIM_FMU_DIR``, else the per-user cache folder) must be private to the user
+(:func:`~..engine.load.cache.private_folder`), and every FMU in it is used only while it has the
+SHA-256 stored beside it when it was built; a damaged, replaced or unsealed FMU is built anew.
 
 A component whose ``source`` is ``resources/<one of our model identifiers>.fmu`` (the .ssp layout,
 e.g. ``resources/AmbRotor.fmu``) and does not exist as a file is built for the machine folder that holds the system (its
@@ -8,13 +12,42 @@ e.g. ``resources/AmbRotor.fmu``) and does not exist as a file is built for the m
 
 from __future__ import annotations
 
+import os
+import sys
+import tempfile
 from pathlib import Path
 
-from ....fmus.packaging.builder import ensure
-from ....fmus.packaging.bundle import FMUS, NATIVE
-from ....models import MachineError, machine_of
+from ....fmus.packaging.builder import build
+from ....fmus.packaging.bundle import FMUS, NATIVE, available, cache_dir, cache_root
+from ....models import Machine, MachineError, machine_of
 from ...engine.errors import UserError
+from ...engine.load.cache import cached, private_folder, verified
 from ...engine.load.ssp import SystemStructure
+
+
+def ensure(
+    machine: Machine, only: list[str] | None = None, fmi: int = 2, quiet: bool = True, native: bool = False
+) -> dict[str, Path]:
+    """The cached FMUs ``only`` (default: all the machine has data for), built where missing or
+    not verified; {model identifier: path}. Raises :class:`UserError` for a cache that is not private."""
+    private_folder(cache_root(), "FMU cache")
+    d = cache_dir(machine, fmi, native)
+    want = available(machine, native) if only is None else list(only)
+    if native and not want:
+        raise ValueError(f"machine {machine.name!r} has none of the FMUs with a native build ({', '.join(NATIVE)})")
+    d.mkdir(parents=True, exist_ok=True)
+    out = {}
+    for ident in want:
+        if not quiet and not verified(d / f"{ident}.fmu"):
+            kind = "native, FMI 2.0" if native else f"FMI {fmi}.0"
+            print(f"building {ident} ({kind}, machine {machine.name}) into {d} ...", file=sys.stderr, flush=True)
+
+        def make(tmp: Path, ident: str = ident) -> None:
+            with tempfile.TemporaryDirectory(dir=d) as folder:
+                os.replace(build(machine, folder, only=[ident], fmi=fmi, native=native)[ident], tmp)
+
+        out[ident] = cached(d / f"{ident}.fmu", make)
+    return out
 
 
 class OurFmus:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import ctypes
 import difflib
+import re
 import shutil
 import tempfile
 from collections import deque
@@ -230,6 +231,12 @@ def _read_description(name: str, path: Path):
         raise UserError(
             f"component {name!r}: {path.name} is not an FMI 2.0 or 3.0 co-simulation FMU "
             f"(fmiVersion {md.fmiVersion}, co-simulation: {md.coSimulation is not None})"
+        )
+    ident = md.coSimulation.modelIdentifier
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", ident or ""):  # it names the binary to load
+        raise UserError(
+            f"component {name!r}: {path.name} has modelIdentifier {ident!r}, which is not a C identifier "
+            "(FMI 2.0/3.0: it names the FMU's functions and its binary file)"
         )
     return md
 

@@ -13,7 +13,8 @@ in order, as they would have in the loop (observers only read the buffers), or t
 block at its point with the error the Python loop raises there. The recordings of both loops are
 the same bit for bit (tests/test_fastpath.py).
 
-Why a small C file compiled at first use (``cc``, cached per source hash in the user cache)
+Why a small C file compiled at first use (``cc``, cached per source hash in the user cache, a
+private folder: :mod:`..load.cache`)
 rather than cffi or numba: it needs nothing but the compiler the native FMUs already need,
 ctypes calls it like the FMUs, and a machine without a compiler keeps the Python loop.
 """
@@ -26,13 +27,13 @@ import os
 import shutil
 import subprocess
 import sys
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import Diverged, Terminated, mark_step
+from ..errors import Diverged, Terminated, UserError, mark_step
+from ..load.cache import cached, private_folder
 from .plan import StepPlan
 
 SOURCE = Path(__file__).with_name("fastpath.c")
@@ -126,31 +127,31 @@ def cache_dir() -> Path:
     return Path(user_cache_dir("amb-cosim")) / "engine"
 
 
+def _compile(out: Path) -> None:
+    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
+    if not cc:
+        raise OSError("no C compiler ($CC, cc, gcc, clang)")
+    r = subprocess.run(
+        [cc, "-std=c99", "-O2", "-fPIC", "-shared", str(SOURCE), "-o", str(out), "-lm"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    if r.returncode != 0:
+        raise OSError(f"{cc} failed: {r.stderr.strip()[:300]}")
+
+
 def library() -> ctypes.CDLL | None:
-    """The compiled loop (built on first use); None when it cannot be built (see :func:`unavailable`)."""
+    """The compiled loop (built on first use into a private cache folder, verified by its hash
+    before every load); None when it cannot be built or the cache is not private (see :func:`unavailable`)."""
     global _lib, _error
     if _lib is not None or _error is not None:
         return _lib
     src = SOURCE.read_bytes()
     ext = {"darwin": ".dylib", "win32": ".dll"}.get(sys.platform, ".so")
-    lib = cache_dir() / f"fastpath-{hashlib.sha256(src).hexdigest()[:12]}{ext}"
     try:
-        if not lib.is_file():
-            cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
-            if not cc:
-                raise OSError("no C compiler ($CC, cc, gcc, clang)")
-            lib.parent.mkdir(parents=True, exist_ok=True)
-            with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
-                out = Path(tmp) / lib.name
-                r = subprocess.run(
-                    [cc, "-std=c99", "-O2", "-fPIC", "-shared", str(SOURCE), "-o", str(out), "-lm"],
-                    capture_output=True,
-                    text=True,
-                    check=False,
-                )
-                if r.returncode != 0:
-                    raise OSError(f"{cc} failed: {r.stderr.strip()[:300]}")
-                os.replace(out, lib)
+        folder = private_folder(cache_dir(), "compiled-loop cache")
+        lib = cached(folder / f"fastpath-{hashlib.sha256(src).hexdigest()[:12]}{ext}", _compile)
         _lib = ctypes.CDLL(str(lib))
         _lib.fp_run.restype = ctypes.c_int
         _lib.fp_run.argtypes = [
@@ -163,7 +164,7 @@ def library() -> ctypes.CDLL | None:
             ctypes.POINTER(ctypes.c_int),
             ctypes.POINTER(ctypes.c_long),
         ]
-    except OSError as e:
+    except (OSError, UserError) as e:
         _error = str(e)
     return _lib
 
