@@ -8,6 +8,7 @@ from pathlib import Path
 
 from ...models import SHIPPED, machine
 from ..engine.errors import UserError
+from ..engine.work_limits import SHAFT_ELEMENTS
 from .common import swaps
 
 
@@ -49,7 +50,15 @@ def _analyze(a) -> int:
 def _rotor_fem(a) -> int:
     from ..amb.analysis.rotor_fem import format_figures, rotor_fem
 
-    fig = rotor_fem(a.shaft, a.output, bending=a.modes, like=a.like, speed_hz=a.speed, residual=a.residual)
+    fig = rotor_fem(
+        a.shaft,
+        a.output,
+        bending=a.modes,
+        like=a.like,
+        speed_hz=a.speed,
+        residual=a.residual,
+        max_elements=a.max_elements,
+    )
     print(format_figures(fig))
     if a.json:
         Path(a.json).write_text(json.dumps(fig, indent=1))
@@ -180,6 +189,13 @@ def add_rotor_fem(sub) -> None:
         "--speed", type=float, help="speed [Hz] of the forward/backward split (default: --like's max_speed)"
     )
     rf.add_argument("--json", help="write the figures as JSON")
+    rf.add_argument(
+        "--max-elements",
+        type=int,
+        default=SHAFT_ELEMENTS,
+        metavar="N",
+        help=f"refuse a shaft of more elements than N, all sections together (default {SHAFT_ELEMENTS})",
+    )
     rf.set_defaults(func=_rotor_fem)
 
 

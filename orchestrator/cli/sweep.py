@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 from ..engine.errors import EXIT_OK, EXIT_SIGINT, UserError
+from ..engine.work_limits import SWEEP_POINTS
 from .common import EXIT_CODES
 
 
@@ -13,7 +14,7 @@ def _sweep(a) -> int:
     from ..sweeps.execute import run_sweep
     from ..sweeps.spec import read_sweep
 
-    sw = read_sweep(a.sweep)
+    sw = read_sweep(a.sweep, a.max_points)
     out = Path(a.output or Path(a.sweep).stem)
     if a.batch < 1:
         raise UserError(f"--batch must be a positive number of points per task, got {a.batch}")
@@ -46,5 +47,12 @@ def add_sweep(sub) -> None:
     sw.add_argument("--scheduler", help="address of an existing Dask scheduler (default: a local cluster)")
     sw.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
     sw.add_argument("--batch", type=int, default=1, help="points per Dask task (default 1; more for many short points)")
+    sw.add_argument(
+        "--max-points",
+        type=int,
+        default=SWEEP_POINTS,
+        metavar="N",
+        help=f"refuse a sweep of more points than N (default {SWEEP_POINTS:,})",
+    )
     sw.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     sw.set_defaults(func=_sweep)

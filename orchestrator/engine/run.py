@@ -74,6 +74,7 @@ def load(
         swap={**cfg.swap, **(swap or {})},
         allow_loops=cfg.coupling == "jacobi" or cfg.algebraic_loops == "iterate",
         strict=strict,
+        max_variables=cfg.max_fmu_variables,
     )
     try:
         sim = Simulation(system, cfg, extensions.initializers, extensions.limits, extensions.checks)

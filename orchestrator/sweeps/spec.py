@@ -48,6 +48,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from ..engine.config.runfile import read_toml
 from ..engine.errors import UserError
+from ..engine.work_limits import SWEEP_POINTS
 
 #: the point key of a [cross] sweep's draw index (not a parameter)
 DRAW = "draw"
@@ -231,8 +232,15 @@ def _plain(v):
     return float(v) if isinstance(v, (float, np.floating)) else v
 
 
-def read_sweep(file: Path | str) -> Sweep:
-    """Parse and check a sweep file; its points drawn."""
+def point_count(doc: SweepDoc) -> int:
+    """The number of points ``doc`` makes, counted before any is made."""
+    if doc.mode == "grid":
+        return math.prod(p.n if isinstance(p, Range) and p.n is not None else len(p) for p in doc.parameters.values())
+    return (doc.n or 0) * math.prod(len(v) for v in doc.cross.values())
+
+
+def read_sweep(file: Path | str, max_points: int = SWEEP_POINTS) -> Sweep:
+    """Parse and check a sweep file; its points drawn (at most ``max_points`` of them)."""
     file = Path(file)
     d = read_toml(file, "sweep")
     try:
@@ -251,6 +259,9 @@ def read_sweep(file: Path | str) -> Sweep:
                 isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in vals
             ):
                 raise UserError(f"{file}: parameters.{name}: must be numbers")
+    count = point_count(doc)
+    if count > max_points:
+        raise UserError(f"{file}: {count:,} points asked for, more than {max_points:,} (--max-points N allows more)")
     points = _grid(doc) if doc.mode == "grid" else _sampled(doc)
     keep = doc.record.keep_mcap
     names = [n for k in [*doc.parameters, *doc.cross] for n in names_of(k)]

@@ -26,6 +26,7 @@ from ....components.rotor import RotorModel
 from ....models import MANIFEST, machine
 from ...engine.config.runfile import read_toml
 from ...engine.errors import UserError
+from ...engine.work_limits import SHAFT_ELEMENTS
 from .shaft_schema import check_shaft
 
 #: free-free modes of the basis the whirl frequencies are computed in (rigid + bending)
@@ -165,12 +166,19 @@ def rotor_fem(
     like: Path | str | None = None,
     speed_hz: float | None = None,
     residual: bool = False,
+    max_elements: int = SHAFT_ELEMENTS,
 ) -> dict:
-    """Build the FEM of ``shaft_file``, write the rotor data into ``out`` (and the machine with
-    ``like``), draw the pictures; returns the figures."""
+    """Build the FEM of ``shaft_file`` (at most ``max_elements`` elements), write the rotor data
+    into ``out`` (and the machine with ``like``), draw the pictures; returns the figures."""
     shaft_file, out = Path(shaft_file), Path(out)
     doc = read_toml(shaft_file, "shaft")
     check_shaft(doc, str(shaft_file))
+    elements = sum(s.get("n", 1) for s in doc["section"])
+    if elements > max_elements:
+        raise UserError(
+            f"{shaft_file}: {elements:,} elements asked for, more than {max_elements:,} "
+            "(--max-elements N allows more; the eigenproblem grows with their cube)"
+        )
     try:
         sh = shaft_from_dict(doc, str(shaft_file))
     except ValueError as e:

@@ -16,6 +16,7 @@ Example (see ``models/lantto/hammer.toml``)::
                                    # resolver provides, where they exist (the AMB layer: run --native)
     realtime = 1.0                 # optional: pace the run to wall-clock time, x this factor (run --realtime)
     fmu_log = true                 # optional: the FMUs' debug logging on, all their log lines on /events (run --fmu-log)
+    max_fmu_variables = 100000     # optional: refuse an FMU that declares more variables (before parsing it)
     [settle]                       # optional, for start = "settle" (see settle.py)
     outputs = ["rotor.y_*"]
     tolerance = 1e-8
@@ -54,6 +55,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import UserError
+from ..work_limits import FMU_VARIABLES
 from .input_table import Table, read_table
 from .runfile_schema import validate
 
@@ -130,6 +132,7 @@ class RunConfig:
     native: bool = False  # resolve FMUs with the application's native resolver
     realtime: float | None = None  # pace to wall-clock time x this factor (None: as fast as it goes)
     fmu_log: bool = False  # the FMUs' debug logging on, every log line on /events (run --fmu-log)
+    max_fmu_variables: int = FMU_VARIABLES  # an FMU declaring more is refused before it is parsed
     settle: SettleConfig = field(default_factory=SettleConfig)
     limits: dict[str, float] = field(default_factory=dict)  # pattern -> bound on |value|
 
@@ -179,6 +182,7 @@ def read_run(file: Path | str) -> RunConfig:
         native=doc.native,
         realtime=doc.realtime,
         fmu_log=doc.fmu_log,
+        max_fmu_variables=doc.max_fmu_variables,
         settle=SettleConfig(doc.settle.outputs, doc.settle.tolerance, doc.settle.window, doc.settle.time_limit),
         limits=dict(doc.limits),
     )

@@ -17,6 +17,7 @@ from typing import Annotated, Any, Literal
 from pydantic import AfterValidator, Field, ValidationError, model_validator
 
 from ..errors import UserError
+from ..work_limits import FMU_VARIABLES
 from .event_kinds import EVENT_KINDS, EventDoc
 from .schema_types import Finite, Positive, PositiveInt, Scalar, Table, Target, _identifier
 
@@ -109,6 +110,8 @@ class RunDoc(Table):
     """Pace the run to wall-clock time x this factor (1 = real time; default: as fast as it goes)."""
     fmu_log: bool = False
     """The FMUs' debug logging on: every log line on ``/events`` and stderr (as ``run --fmu-log``)."""
+    max_fmu_variables: PositiveInt = FMU_VARIABLES
+    """Refuse an FMU whose modelDescription declares more variables than this (before it is parsed)."""
     parameters: dict[str, dict[str, Scalar]] = {}
     """Per instance, parameter and start values (over the ``.ssd``'s bindings), in the FMU's units."""
     events: list[EventDoc] = []

@@ -15,6 +15,7 @@ import difflib
 import re
 import shutil
 import tempfile
+import zipfile
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -34,6 +35,7 @@ from fmpy.fmi2 import (
 from fmpy.fmi3 import FMU3Slave
 
 from ..errors import Terminated, UserError
+from ..work_limits import FMU_VARIABLES
 from .archives import check_archive
 from .scratch import scratch
 
@@ -219,10 +221,36 @@ def _unit_defs(md) -> dict[str, UnitDef]:
     return out
 
 
-def _read_description(name: str, path: Path):
+_VR = b"valueReference="
+
+
+def _count_variables(name: str, path: Path) -> int:
+    """The variables the modelDescription of ``path`` declares (its ``valueReference`` attributes),
+    counted in the raw XML before anything is parsed."""
+    try:
+        with zipfile.ZipFile(path) as z, z.open("modelDescription.xml") as f:
+            count, carry = 0, b""
+            for block in iter(lambda: f.read(1 << 20), b""):
+                buf = carry + block
+                count += buf.count(_VR)
+                carry = buf[1 - len(_VR) :]  # shorter than the needle: one split between blocks is found next
+            return count
+    except KeyError:
+        raise UserError(f"component {name!r}: {path.name} has no modelDescription.xml") from None
+    except (zipfile.BadZipFile, OSError, EOFError) as e:
+        raise UserError(f"component {name!r}: cannot read {path}: {e}") from None
+
+
+def _read_description(name: str, path: Path, max_variables: int = FMU_VARIABLES):
     """The checked modelDescription of the FMU ``path`` of component ``name`` (FMI 2.0 or 3.0,
-    co-simulation), after the archive itself is checked."""
+    co-simulation), after the archive itself and the number of its variables are checked."""
     check_archive(path, f"component {name!r}")
+    n = _count_variables(name, path)
+    if n > max_variables:
+        raise UserError(
+            f"component {name!r}: {path.name} declares {n:,} variables, more than {max_variables:,} "
+            "(the run file's max_fmu_variables allows more)"
+        )
     try:
         md = read_model_description(str(path), validate=False)
     except Exception as e:  # fmpy raises various types for broken archives
@@ -244,12 +272,13 @@ def _read_description(name: str, path: Path):
 class FmuInstance:
     """A loaded and instantiated co-simulation FMU (FMI 2.0 or 3.0) named ``name`` in the system."""
 
-    def __init__(self, name: str, path: Path):
+    def __init__(self, name: str, path: Path, max_variables: int = FMU_VARIABLES):
+        """``max_variables``: an FMU that declares more is refused before its description is parsed."""
         self.name = name
         self.path = Path(path)
         if not self.path.is_file():
             raise UserError(f"component {name!r}: FMU not found: {self.path}")
-        self.md = _read_description(name, self.path)
+        self.md = _read_description(name, self.path, max_variables)
         self.fmi = 2 if self.md.fmiVersion == "2.0" else 3
         units = _unit_defs(self.md)
         self.variables: dict[str, Variable] = {}
@@ -277,7 +306,12 @@ class FmuInstance:
         #: wait in ``log_lines`` (those of instantiation)
         self.on_log: Callable[[int, str, str], None] | None = None
         self.log_lines: list[tuple[int, str, str]] = []
-        self._unzipdir = extract(str(self.path), unzipdir=tempfile.mkdtemp(prefix="fmu-", dir=scratch()))
+        unzipdir = tempfile.mkdtemp(prefix="fmu-", dir=scratch())
+        try:
+            self._unzipdir = extract(str(self.path), unzipdir=unzipdir)
+        except (zipfile.BadZipFile, OSError, EOFError, ValueError) as e:  # e.g. a member larger than declared
+            shutil.rmtree(unzipdir, ignore_errors=True)
+            raise UserError(f"component {name!r}: cannot unpack {self.path}: {e}") from None
         try:
             self._instantiate()
         except Exception as e:

@@ -21,6 +21,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
 from ..errors import UserError
+from ..work_limits import FMU_VARIABLES
 from .fmu import FmuInstance, accepts
 from .ssp import Connection, SystemStructure
 from .units import conversion
@@ -57,6 +58,7 @@ class System:
         swap: dict[str, Path] | None = None,
         allow_loops: bool = False,
         strict: bool = False,
+        max_variables: int = FMU_VARIABLES,
     ):
         self.structure = structure
         self.allow_loops = allow_loops
@@ -79,7 +81,7 @@ class System:
                     path = resolve(structure, name, comp.path) or comp.path
                 else:
                     path = comp.path
-                self.instances[name] = FmuInstance(name, path)
+                self.instances[name] = FmuInstance(name, path, max_variables)
             self.links = [self._check(c) for c in structure.connections]
             self._check_parameters()
             self.order = self._order()
