@@ -82,7 +82,7 @@ def machine(folder: Path | str, may_lack: tuple[str, ...] = ()) -> Machine:
         if not p.is_file():
             if role in may_lack:
                 continue
-            raise MachineError(f"{f}: [data] {role} = {name!r}, but {p} does not exist")
+            raise MachineError(f"{f}: [data] {role} = {name!r}: no such file in the machine folder")
         files[role] = p
     return Machine(folder, str(d.get("name", folder.name)), files, d)
 

@@ -235,7 +235,7 @@ def read_design(file: Path | str):
         try:
             z = np.load(file)
         except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
-            raise ValueError(f"{file}: not a readable .npz archive ({e})") from None
+            raise ValueError(f"{file}: not an .npz archive of arrays ({type(e).__name__})") from None
         with z:
             missing = {"A", "B", "C", "D"} - set(z.files)
             if missing:

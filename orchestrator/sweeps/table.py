@@ -26,6 +26,8 @@ class Results:
         self.folder = Path(folder)
         self.sweep = sweep
         self.journal = self.folder / "points.jsonl"
+        if self.folder.exists() and not self.folder.is_dir():
+            raise UserError(f"-o {self.folder}: exists and is not a folder (a sweep writes a results folder)")
         self.folder.mkdir(parents=True, exist_ok=True)
         ident = self.folder / "sweep.json"
         me = {"sweep": str(sweep.file), "digest": sweep.digest, "points": len(sweep.points)}

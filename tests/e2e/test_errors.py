@@ -132,3 +132,17 @@ def test_a_figure_that_cannot_be_written_is_one_line(tmp_path, fmu_dir):
     (tmp_path / "r.toml").write_text(run_toml("s.ssd"))
     assert cli("run", str(tmp_path / "r.toml"), "-o", str(out), "-q").returncode == 0
     check(cli("plot", str(out), "-o", "/proc/x.png"), "/proc/x.png")
+
+
+def test_design_files_that_are_not_toml_or_npz_are_one_line(tmp_path):
+    """A .toml design that is not UTF-8 and an .npz that is no archive of arrays (each was a
+    traceback): one line, and never the advice to unpickle the file."""
+    latin = tmp_path / "d.toml"
+    latin.write_bytes(b'[ss]\nA = "caf\xe9"\n')
+    check(cli("export-controller", str(latin), "-o", str(tmp_path / "x.fmu")), "d.toml", "malformed TOML")
+    npz = tmp_path / "d.npz"
+    npz.write_bytes(bytes(range(256)))
+    r = cli("export-controller", str(npz), "-o", str(tmp_path / "x.fmu"))
+    check(r, "d.npz", "not an .npz archive of arrays")
+    assert "pickle" not in r.stderr, r.stderr
+    assert not (tmp_path / "x.fmu").exists()

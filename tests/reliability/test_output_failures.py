@@ -20,7 +20,7 @@ import pytest
 from amb_cosim.orchestrator.engine.readback.readback import info, read_signals
 from amb_cosim.orchestrator.engine.readback.recover import recover
 
-from conftest import LANTTO
+from conftest import LANTTO, cli
 
 EXE = str(Path(sys.executable).with_name("amb-cosim"))
 
@@ -75,3 +75,14 @@ def test_a_file_size_limit_mid_run_leaves_a_recoverable_prefix(tmp_path, fmu_dir
         for k, v in b[topic].items():
             np.testing.assert_array_equal(v, a[topic][k][:n])  # bit for bit the first n samples
     assert kept["messages"] >= 3 * 5000 and info(tmp_path / "fixed.mcap")["metadata"]["recovered"]
+
+
+def test_a_sweep_output_that_is_not_a_folder_is_one_line(tmp_path):
+    """``sweep -o`` names a results folder: a device or a file there is one line, left as it was."""
+    keep = tmp_path / "notes.txt"
+    keep.write_text("mine\n")
+    for out in ("/dev/full", str(keep)):
+        r = cli("sweep", str(LANTTO / "sweeps" / "gain.toml"), "-o", out, "-q")
+        assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+        assert f"-o {out}: exists and is not a folder" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert keep.read_text() == "mine\n"

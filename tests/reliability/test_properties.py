@@ -1,9 +1,12 @@
-"""Property-based tests (hypothesis): hostile run files, ``.ssd`` documents and MCAP files never
-raise an uncaught exception. Each case ends as a valid result or one clean :class:`UserError`
-line (an FMU that refuses a value: :class:`FmuFailure`); any other exception fails the test.
+"""Property-based tests (hypothesis): hostile run files, ``.ssd`` documents, MCAP files, machine
+folders, shaft files, sweep files and command lines never raise an uncaught exception. Each case
+ends as a valid result or one clean :class:`UserError` line (an FMU that refuses a value:
+:class:`FmuFailure`; a command line: exit code 0 or 2); any other exception fails the test.
 
-3,020 generated cases in all: 1,520 run files (120 of them run through our FMUs), 1,000 .ssd
-documents (400 of them loaded and stepped with a real FMU), 500 damaged recordings. Deterministic
+10,520 generated cases in all: 1,520 run files (120 of them run through our FMUs), 1,000 .ssd
+documents (400 of them loaded and stepped with a real FMU), 500 damaged recordings, 2,500
+machine.toml files, 1,500 shaft files (assembled and reduced), 2,500 sweep files (their points
+made) and 1,000 command lines. Deterministic
 (``derandomize``): CI sees the same cases on every run; set ``AMB_COSIM_PROPERTY_SCALE`` (e.g. 5)
 locally to explore more cases with a fresh random seed. The module prints what the cases ended as.
 """
@@ -462,3 +465,150 @@ def test_mcap_with_overwritten_bytes(where, byte, recording, tmp_path):
     p = tmp_path / "flip.mcap"
     p.write_bytes(bytes(b))
     damaged_file_is_refused_or_read(p, tmp_path, {})
+
+
+# ---- machine folders, shaft files, sweep files ------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def machine_copy(tmp_path_factory):
+    """A copy of the shipped machine folder whose machine.toml (or a sweep file in it) the cases rewrite."""
+    import shutil
+
+    d = tmp_path_factory.mktemp("machine") / "m"
+    shutil.copytree(LANTTO, d)
+    return d
+
+
+SHIPPED_MACHINE = tomllib.loads((LANTTO / "machine.toml").read_text())
+
+
+@cases(2500)
+@given(data=st.data())
+def test_random_machine_files_are_read_or_refused_in_one_line(data, machine_copy):
+    """machine.toml mutated (values, types, deletions, added and renamed keys, cut or garbled
+    text): the machine and its [analysis] settings are read, or one line names the problem."""
+    from amb_cosim.models import MachineError, machine
+    from amb_cosim.orchestrator.amb.analysis.analyze import AnalysisSettings
+
+    (machine_copy / "machine.toml").write_text(text_of(data, mutate(data, SHIPPED_MACHINE)))
+    try:
+        m = machine(machine_copy)
+        for role in m.files:
+            m.load(role)
+        AnalysisSettings.from_dict(m.section("analysis"))
+    except (MachineError, UserError) as e:
+        one_line(e)
+        OUTCOMES["machine refused"] += 1
+        return
+    OUTCOMES["machine read"] += 1
+    assert m.name and all(f.is_file() for f in m.files.values())
+
+
+SHAFT_FILE = LANTTO.parent / "shafts" / "compressor.toml"
+SHAFT = tomllib.loads(SHAFT_FILE.read_text())
+
+
+@cases(1500)
+@given(data=st.data())
+def test_random_shaft_files_are_built_or_refused_in_one_line(data, tmp_path):
+    """The compressor shaft file mutated: read (at most 80 elements, so that the cases stay
+    quick), assembled and reduced to its modes, or one line."""
+    from amb_cosim.components.fem.model import RotorFem
+    from amb_cosim.orchestrator.amb.analysis.rotor_fem import read_shaft
+
+    p = tmp_path / "shaft.toml"
+    p.write_text(text_of(data, mutate(data, SHAFT)))
+    try:
+        sh = read_shaft(p, max_elements=80)
+    except UserError as e:
+        one_line(e)
+        OUTCOMES["shaft refused"] += 1
+        return
+    try:
+        modal = RotorFem.assemble(sh).reduce(2)
+    except ValueError as e:  # (rotor-fem turns these into one line too)
+        one_line(e)
+        OUTCOMES["shaft modes refused"] += 1
+        return
+    OUTCOMES["shaft built"] += 1
+    assert np.all(np.isfinite(modal.K)) and np.all(modal.M > 0)
+
+
+SWEEP = tomllib.loads((LANTTO / "sweeps" / "uncertainty.toml").read_text())
+
+
+@cases(2500)
+@given(data=st.data())
+def test_random_sweep_files_are_read_or_refused_in_one_line(data, machine_copy):
+    """The uncertainty sweep mutated: its points made (at most 20,000), or one line."""
+    from amb_cosim.orchestrator.sweeps.spec import read_sweep
+
+    p = machine_copy / "sweeps" / "fuzzed.toml"
+    p.write_text(text_of(data, mutate(data, SWEEP)))
+    try:
+        sw = read_sweep(p, max_points=20_000)
+    except UserError as e:
+        one_line(e)
+        OUTCOMES["sweep refused"] += 1
+        return
+    OUTCOMES["sweep read"] += 1
+    assert 1 <= len(sw.points) <= 20_000 and sw.run.is_file()
+
+
+# ---- command-line arguments -------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def cli_inputs(tmp_path_factory):
+    """Files a random command line may name: none of them a valid input of a heavy command."""
+    d = tmp_path_factory.mktemp("argv")
+    (d / "empty.toml").write_text("")
+    (d / "latin1.toml").write_bytes("name = 'caf\xe9'\n".encode("latin-1"))
+    (d / "garbage.mcap").write_bytes(b"\x89MCAP0\r\n" + bytes(range(256)))
+    (d / "folder").mkdir()
+    (d / "run.toml").write_text('system = "missing.ssd"\nstop_time = 0.1\nstep = 1e-5\n')
+    return [str(d / n) for n in ("empty.toml", "latin1.toml", "garbage.mcap", "folder", "run.toml", "nope.toml")]
+
+
+@cases(1000)
+@given(data=st.data())
+def test_random_command_lines_end_in_one_line(data, cli_inputs, tmp_path):
+    """A subcommand with random options (numbers: nan, inf, negative, huge; words; paths) and
+    positional files that are no valid input: an exit code of 0 or 2 (usage errors included),
+    never an uncaught exception."""
+    import contextlib
+    import io
+
+    from amb_cosim.orchestrator.cli.main import main, parser, subcommands
+
+    subs = subcommands(parser())
+    cmd = data.draw(st.sampled_from(sorted(subs)))
+    options = sorted({s for a in subs[cmd]._actions for s in a.option_strings if s not in ("-h", "--help")})
+    argv = [cmd]
+    word = st.sampled_from(
+        ["nan", "inf", "-inf", "-1", "0", "1", "2.5", "1e308", "99999999999999999999", "", "x", "a,b", "3,"]
+        + cli_inputs
+        + [str(tmp_path / "out")]
+    )
+    for _ in range(data.draw(st.integers(0, 4))):
+        argv.append(data.draw(st.sampled_from(options)) if options else data.draw(word))
+        if data.draw(st.booleans()):
+            argv.append(data.draw(word))
+    if "--machine" in options and "--machine" not in argv:
+        argv += ["--machine", data.draw(st.sampled_from(cli_inputs))]  # (never the shipped machine: seconds of work)
+    positionals = [a for a in subs[cmd]._actions if not a.option_strings and a.dest != "help"]
+    for _ in positionals:
+        argv.append(data.draw(st.sampled_from(cli_inputs)))
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main(argv)
+        except SystemExit as e:  # argparse: usage errors (2), --version and completion (0)
+            code = e.code
+    OUTCOMES[f"command line exit {code}"] += 1
+    assert code in (0, 2), (argv, code, err.getvalue())
+    assert "Traceback" not in err.getvalue(), (argv, err.getvalue())
+    if code == 2:
+        lines = [x for x in err.getvalue().splitlines() if x.startswith("amb-cosim: error")]
+        assert len(lines) <= 1, (argv, err.getvalue())

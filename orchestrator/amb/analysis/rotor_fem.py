@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ....components.fem.model import HZ, ModalRotor, RotorFem, whirl_modes
-from ....components.fem.shaft import shaft_from_dict
+from ....components.fem.shaft import Shaft, shaft_from_dict
 from ....components.rotor import RotorModel
 from ....models import MANIFEST, machine
 from ...engine.config.runfile import read_toml
@@ -159,6 +159,23 @@ def _new_machine(out: Path, like: Path, rotor_file: str) -> list[str]:
     return [MANIFEST] + written
 
 
+def read_shaft(shaft_file: Path, max_elements: int = SHAFT_ELEMENTS) -> Shaft:
+    """The checked shaft of ``shaft_file`` (at most ``max_elements`` elements); one
+    :class:`UserError` line for anything wrong with it."""
+    doc = read_toml(shaft_file, "shaft")
+    check_shaft(doc, str(shaft_file))
+    elements = sum(s.get("n", 1) for s in doc["section"])
+    if elements > max_elements:
+        raise UserError(
+            f"{shaft_file}: {elements:,} elements asked for, more than {max_elements:,} "
+            "(--max-elements N allows more; the eigenproblem grows with their cube)"
+        )
+    try:
+        return shaft_from_dict(doc, str(shaft_file))
+    except ValueError as e:
+        raise UserError(str(e)) from None
+
+
 def rotor_fem(
     shaft_file: Path | str,
     out: Path | str,
@@ -171,18 +188,7 @@ def rotor_fem(
     """Build the FEM of ``shaft_file`` (at most ``max_elements`` elements), write the rotor data
     into ``out`` (and the machine with ``like``), draw the pictures; returns the figures."""
     shaft_file, out = Path(shaft_file), Path(out)
-    doc = read_toml(shaft_file, "shaft")
-    check_shaft(doc, str(shaft_file))
-    elements = sum(s.get("n", 1) for s in doc["section"])
-    if elements > max_elements:
-        raise UserError(
-            f"{shaft_file}: {elements:,} elements asked for, more than {max_elements:,} "
-            "(--max-elements N allows more; the eigenproblem grows with their cube)"
-        )
-    try:
-        sh = shaft_from_dict(doc, str(shaft_file))
-    except ValueError as e:
-        raise UserError(str(e)) from None
+    sh = read_shaft(shaft_file, max_elements)
     if bending < 1:
         raise UserError(f"--modes must be at least 1 bending mode, got {bending}")
     if speed_hz is not None and not (math.isfinite(speed_hz) and speed_hz >= 0):
