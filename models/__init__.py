@@ -9,6 +9,8 @@ holds a machine's numbers.
 
 from __future__ import annotations
 
+import json
+import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -73,7 +75,10 @@ def machine(folder: Path | str, may_lack: tuple[str, ...] = ()) -> Machine:
         doc = MachineDoc.model_validate(d)
     except ValidationError as e:
         err = e.errors()[0]
-        where = ".".join(str(p) for p in err["loc"])
+        where = ".".join(
+            str(p) if re.fullmatch(r"[A-Za-z0-9_-]+", str(p)) else json.dumps(str(p), ensure_ascii=False)
+            for p in err["loc"]
+        )
         known = f" (known: {', '.join(ROLES)})" if err["type"] == "extra_forbidden" and err["loc"][0] == "data" else ""
         raise MachineError(f"{f}: {where}: {err['msg'].lower()}{known}") from None
     files = {}

@@ -47,6 +47,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from ..engine.config.runfile import read_toml
+from ..engine.config.schema_types import location
 from ..engine.errors import UserError
 from ..engine.work_limits import SWEEP_POINTS
 
@@ -247,11 +248,11 @@ def read_sweep(file: Path | str, max_points: int = SWEEP_POINTS) -> Sweep:
         doc = SweepDoc.model_validate(d)
     except ValidationError as e:
         err = e.errors()[0]
-        where = ".".join(str(x) for x in err["loc"])
+        where = location(err["loc"])
         raise UserError(f"{file}: {where}: {err['msg']}") from None
     run = (file.parent / doc.run).resolve()
     if not run.is_file():
-        raise UserError(f"{file}: run = {doc.run!r}: {run} does not exist")
+        raise UserError(f"{file}: run = {doc.run!r}: no such file (a path relative to the sweep file)")
     for key, p in [*doc.parameters.items(), *doc.cross.items()]:
         vals = [p.from_, p.to] if isinstance(p, Range) else p
         for name in names_of(key):

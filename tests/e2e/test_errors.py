@@ -146,3 +146,33 @@ def test_design_files_that_are_not_toml_or_npz_are_one_line(tmp_path):
     check(r, "d.npz", "not an .npz archive of arrays")
     assert "pickle" not in r.stderr, r.stderr
     assert not (tmp_path / "x.fmu").exists()
+
+
+def test_what_the_property_tests_found_at_scale_4_is_one_line(tmp_path):
+    """A key holding a newline (machine.toml, a sweep file), a shaft 10^77 m thick (an
+    OverflowError in the beam formulas) and ``recover -o ''``: each one line (each was a message
+    over two lines or a traceback)."""
+    import shutil
+    import tomllib
+
+    import tomli_w
+
+    from amb_cosim.models import DATA
+
+    m = tmp_path / "m"
+    shutil.copytree(LANTTO, m)
+    doc = tomllib.loads((LANTTO / "machine.toml").read_text())
+    doc["data"]["\n"] = False
+    (m / "machine.toml").write_text(tomli_w.dumps(doc))
+    check(cli("build", "--machine", str(m)), 'data."\\n"')
+    doc = tomllib.loads((LANTTO / "sweeps" / "gain.toml").read_text())
+    doc["\n"] = False
+    sweep = m / "sweeps" / "odd.toml"
+    sweep.write_text(tomli_w.dumps(doc))
+    check(cli("sweep", str(sweep), "-o", str(tmp_path / "s")), '"\\n"')
+    shaft = tmp_path / "thick.toml"
+    shaft.write_text(
+        (DATA / "shafts" / "compressor.toml").read_text().replace("outer_diameter = 0.083", "outer_diameter = 1e77", 1)
+    )
+    check(cli("rotor-fem", str(shaft), "-o", str(tmp_path / "f")), "outer_diameter")
+    check(cli("recover", str(shaft), "-o", ""), "give the name of the file to write")

@@ -10,10 +10,13 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from ...engine.config.schema_types import location
 from ...engine.errors import UserError
 
 Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+#: [m] a length or diameter of the shaft: at most 100 m (the beam formulas take its fourth power)
+Dimension = Annotated[float, Field(gt=0, le=100.0, allow_inf_nan=False)]
 Node = Annotated[int, Field(ge=0)]
 
 
@@ -41,11 +44,11 @@ class Material(_Table):
 class Section(_Table):
     """``[[section]]``: a piece of the shaft, in order from the 1-end, split into ``n`` equal elements."""
 
-    length: Positive
-    """[m] Axial length."""
-    outer_diameter: Positive
-    """[m] Outer diameter."""
-    inner_diameter: NonNegative = 0.0
+    length: Dimension
+    """[m] Axial length (at most 100 m)."""
+    outer_diameter: Dimension
+    """[m] Outer diameter (at most 100 m)."""
+    inner_diameter: Annotated[float, Field(ge=0, le=100.0, allow_inf_nan=False)] = 0.0
     """[m] Bore (below the outer diameter)."""
     n: Annotated[int, Field(ge=1)] = 1
     """Number of Timoshenko beam elements."""
@@ -122,5 +125,5 @@ def check_shaft(d: dict, source: str) -> None:
         ShaftDoc.model_validate(d)
     except ValidationError as e:
         err = e.errors()[0]
-        where = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in err["loc"]).lstrip(".")
+        where = location(err["loc"])
         raise UserError(f"{source}: {where}: {err['msg'].lower()}, got {err.get('input')!r}") from None

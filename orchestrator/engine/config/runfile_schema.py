@@ -11,7 +11,6 @@ and variable names, value types, the size of the recording) is checked by the ma
 
 from __future__ import annotations
 
-import re
 from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, Field, ValidationError, model_validator
@@ -19,7 +18,7 @@ from pydantic import AfterValidator, Field, ValidationError, model_validator
 from ..errors import UserError
 from ..work_limits import FMU_VARIABLES
 from .event_kinds import EVENT_KINDS, EventDoc
-from .schema_types import Finite, Positive, PositiveInt, Scalar, Table, Target, _identifier
+from .schema_types import Finite, Positive, PositiveInt, Scalar, Table, Target, _identifier, location
 
 #: more macro steps than this is refused at once (1e9 steps of 10 us is 2.8 h simulated)
 MAX_STEPS = 10**9
@@ -153,16 +152,10 @@ class RunDoc(Table):
 
 def _where(loc: tuple) -> str:
     """A pydantic error location as the run file spells it: ``events[0].time``, ``limits."rotor.y_*"``."""
-    parts = []
-    for i, p in enumerate(loc):
-        if isinstance(p, int):
-            parts.append(f"[{p}]")
-        elif p == "[key]" or (p in EVENT_KINDS and i and isinstance(loc[i - 1], int)):
-            continue  # pydantic's marks (a dict key, a union's tag), not keys of the file
-        else:
-            key = p if re.fullmatch(r"[A-Za-z0-9_-]+", p) else '"' + p.replace('"', '\\"') + '"'
-            parts.append(("." if parts else "") + key)
-    return "".join(parts)
+    kept = [
+        p for i, p in enumerate(loc) if not (p == "[key]" or (p in EVENT_KINDS and i and isinstance(loc[i - 1], int)))
+    ]  # (pydantic's marks: a dict key, a union's tag; not keys of the file)
+    return location(tuple(kept))
 
 
 def _message(err: Any) -> str:

@@ -4,7 +4,9 @@ unknown keys refused and the closest known names suggested."""
 from __future__ import annotations
 
 import difflib
+import json
 import math
+import re
 from typing import Annotated, Any
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
@@ -12,6 +14,20 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validat
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 PositiveInt = Annotated[int, Field(ge=1)]
+
+
+def location(loc: tuple) -> str:
+    """A pydantic error location as a TOML file spells it: ``events[0].time``,
+    ``limits."rotor.y_*"``; a key that is not a plain name is quoted with its escapes (a newline
+    in a key stays one line)."""
+    parts: list[str] = []
+    for p in loc:
+        if isinstance(p, int):
+            parts.append(f"[{p}]")
+        else:
+            key = str(p) if re.fullmatch(r"[A-Za-z0-9_-]+", str(p)) else json.dumps(str(p), ensure_ascii=False)
+            parts.append(("." if parts else "") + key)
+    return "".join(parts)
 
 
 def _target(s: str) -> str:

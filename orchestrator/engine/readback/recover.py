@@ -62,6 +62,8 @@ def recover(broken: Path | str, fixed: Path | str) -> dict:
         raise UserError(f"MCAP file not found: {broken}")
     if fixed.resolve() == broken.resolve():
         raise UserError("recover writes a new file: give another -o than the broken file")
+    if not fixed.name or fixed.is_dir():
+        raise UserError(f"recover -o {str(fixed)!r}: give the name of the file to write")
     tmp = fixed.with_name(fixed.name + ".part")
     stopped = ""  # why reading stopped before the end ("": it did not)
     try:
