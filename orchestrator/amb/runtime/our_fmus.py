@@ -21,7 +21,7 @@ from ....fmus.packaging.builder import build
 from ....fmus.packaging.bundle import FMUS, NATIVE, available, cache_dir, cache_root
 from ....models import Machine, MachineError, machine_of
 from ...engine.errors import UserError
-from ...engine.load.cache import cached, private_folder, verified
+from ...engine.load.cache import cached, private_folder
 from ...engine.load.ssp import SystemStructure
 
 
@@ -37,12 +37,12 @@ def ensure(
         raise ValueError(f"machine {machine.name!r} has none of the FMUs with a native build ({', '.join(NATIVE)})")
     d.mkdir(parents=True, exist_ok=True)
     out = {}
+    kind = "native, FMI 2.0" if native else f"FMI {fmi}.0"
     for ident in want:
-        if not quiet and not verified(d / f"{ident}.fmu"):
-            kind = "native, FMI 2.0" if native else f"FMI {fmi}.0"
-            print(f"building {ident} ({kind}, machine {machine.name}) into {d} ...", file=sys.stderr, flush=True)
 
         def make(tmp: Path, ident: str = ident) -> None:
+            if not quiet:
+                print(f"building {ident} ({kind}, machine {machine.name}) into {d} ...", file=sys.stderr, flush=True)
             with tempfile.TemporaryDirectory(dir=d) as folder:
                 os.replace(build(machine, folder, only=[ident], fmi=fmi, native=native)[ident], tmp)
 

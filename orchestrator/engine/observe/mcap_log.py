@@ -333,9 +333,7 @@ class McapRecorder(Observer):
                 for cid, data, size in blocks:
                     add(cid, lt, data[r * size : (r + 1) * size], lt, self._seq)
                 self._seq += 1
-                if self._seq == 1:
-                    self._next_chunk(t)
-            self._by_wall_time(t)
+            self._by_wall_time(t)  # (point 0, and its first chunk, came through sample)
         except OSError as e:
             self._t = t
             try:
