@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import json
 import os
+import re
+import shutil
 import sys
 from pathlib import Path
 
@@ -137,10 +139,14 @@ def build_python_fmu(source: str, module: str, dest: Path, model: str) -> Path:
     return Path(FmuBuilder.build_FMU(script, dest=dest / f"{model}.fmu"))
 
 
-def with_our_fmus(ssd_text: str, fmu_dir: Path) -> str:
-    """An .ssd text whose sources of our FMUs point into ``fmu_dir`` (for systems written outside
-    a machine folder, where there is no machine to build them for)."""
-    return ssd_text.replace('source="resources/Amb', f'source="{fmu_dir.as_posix()}/Amb')
+def with_our_fmus(ssd_text: str, fmu_dir: Path, folder: Path) -> str:
+    """``ssd_text``, for an .ssd written into ``folder`` outside a machine folder (where there is
+    no machine to build our FMUs for): the FMUs it names as ``resources/AmbX.fmu`` are copied
+    from ``fmu_dir`` into ``folder/resources/`` (a system names only FMUs in its own folder)."""
+    (folder / "resources").mkdir(parents=True, exist_ok=True)
+    for name in set(re.findall(r'source="resources/(Amb\w+\.fmu)"', ssd_text)):
+        shutil.copyfile(fmu_dir / name, folder / "resources" / name)
+    return ssd_text
 
 
 _EXIT_STATUS = [0]

@@ -1,5 +1,6 @@
 """Small SSP systems written by the tests: components of any FMUs and their connections."""
 
+import shutil
 from pathlib import Path
 
 SSD_HEAD = """<?xml version="1.0" encoding="UTF-8"?>
@@ -10,9 +11,12 @@ SSD_HEAD = """<?xml version="1.0" encoding="UTF-8"?>
 
 
 def small_system(tmp_path, name, components: dict, connections=(), params: dict | None = None):
-    """Write ``name``.ssd with components {name: fmu path} and connections (a.x, b.y)."""
+    """Write ``name``.ssd with components {name: fmu path} and connections (a.x, b.y). An FMU
+    outside ``tmp_path`` is copied into ``tmp_path/fmus/<component>/`` first: a system names only
+    FMUs in its own folder (as a user's does)."""
     body = ""
     for c, f in components.items():
+        f = inside(Path(f), Path(tmp_path), c)
         bind = ""
         for p, v in (params or {}).get(c, {}).items():
             tag = {str: "String", float: "Real", int: "Integer", bool: "Boolean"}[type(v)]
@@ -38,3 +42,14 @@ def small_system(tmp_path, name, components: dict, connections=(), params: dict 
         "</ssd:System></ssd:SystemStructureDescription>"
     )
     return p
+
+
+def inside(fmu: Path, folder: Path, component: str) -> Path:
+    """``fmu``, or its copy in ``folder/fmus/<component>/`` when it lies outside ``folder``;
+    the path relative to ``folder``."""
+    if fmu.resolve().is_relative_to(folder.resolve()):
+        return fmu.resolve().relative_to(folder.resolve())
+    dest = folder / "fmus" / component / fmu.name
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(fmu, dest)
+    return dest.relative_to(folder)

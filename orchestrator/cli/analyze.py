@@ -9,14 +9,14 @@ from pathlib import Path
 from ...models import SHIPPED, machine
 from ..engine.errors import UserError
 from ..engine.work_limits import SHAFT_ELEMENTS
-from .common import swaps
+from .common import external, swaps
 
 
 def _analyze(a) -> int:
     from ..amb.analysis import analysis_plots as ap
     from ..amb.analysis.analyze import analyze, format_table, loop_from_run, public
 
-    loop, gain, desc = loop_from_run(a.run, fmi=a.fmi, swap=swaps(a.swap))
+    loop, gain, desc = loop_from_run(a.run, fmi=a.fmi, swap=swaps(a.swap), external_fmus=a.allow_external_fmus)
     if a.speeds:
         try:
             speeds = [float(x) for x in a.speeds.split(",")]
@@ -79,7 +79,7 @@ def _describe(a) -> int:
         raise UserError("--vmax voltages must be positive")
     from ..amb.analysis.analyze import loop_from_run
 
-    loop, _, _ = loop_from_run(a.system)
+    loop, _, _ = loop_from_run(a.system, external_fmus=a.allow_external_fmus)
     res = describe(loop.actuator, vmax, loop)
     print(f"force bandwidth (Eq 4)   {res['force_bandwidth_hz']:.1f} Hz")
     print(f"static load capacity     {res['static_load_capacity_n']:.0f} N (one magnet at i_max, nominal gap)")
@@ -166,6 +166,7 @@ def add_analyze(sub) -> None:
         help="analyse with an instance's FMU replaced, e.g. controller=MyController.fmu "
         "(an export-controller FMU of a continuous design)",
     )
+    external(an)
     an.set_defaults(func=_analyze)
 
 
@@ -210,6 +211,7 @@ def add_describe(sub) -> None:
         default=str(SHIPPED / "system.ssd"),
         help="system (.ssd) or run file whose actuator and loop are described (default: the shipped Lantto system)",
     )
+    external(de)
     de.set_defaults(func=_describe)
 
 

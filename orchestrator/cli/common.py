@@ -1,4 +1,5 @@
-"""What several command families share: the exit codes' epilog, and ``--swap`` parsing."""
+"""What several command families share: the exit codes' epilog, ``--swap`` parsing and
+``--allow-external-fmus``."""
 
 from __future__ import annotations
 
@@ -21,6 +22,16 @@ EXIT_CODES = (
     f"{EXIT_FMU_FAILURE} FMU failure, {EXIT_OUTPUT_FAILURE} the recording could not be written (disk full), "
     f"{EXIT_SIGINT} stopped by SIGINT (Ctrl-C), {EXIT_SIGTERM} stopped by SIGTERM"
 )
+
+
+def external(parser) -> None:
+    """Add ``--allow-external-fmus`` to a command that loads a system."""
+    parser.add_argument(
+        "--allow-external-fmus",
+        action="store_true",
+        help="load FMUs that the .ssd names outside its own folder (absolute paths, ../, links leading out); "
+        "default: refused, so that a system from elsewhere runs only the FMUs it brings",
+    )
 
 
 def swaps(items) -> dict[str, Path]:

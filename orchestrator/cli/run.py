@@ -6,7 +6,7 @@ import json
 import sys
 
 from ..engine.errors import EXIT_DIVERGED, EXIT_OK, EXIT_SIGINT, EXIT_SIGTERM, UserError
-from .common import EXIT_CODES, swaps
+from .common import EXIT_CODES, external, swaps
 
 
 def _run(a) -> int:
@@ -31,6 +31,7 @@ def _run(a) -> int:
         fast_path=not a.python_loop,
         realtime=a.realtime,
         fmu_log=a.fmu_log,
+        external_fmus=a.allow_external_fmus,
     )
     print("\n".join([format_summary(summary), *format_figures(summary)]))
     print(f"recording        {out}")
@@ -47,7 +48,12 @@ def _export_ssp(a) -> int:
 
     swap = swaps(a.swap)
     d = export_ssp(
-        a.run, a.output, swap=swap, strict=a.strict, extensions=amb_extensions(a.fmi, quiet=False, native=a.native)
+        a.run,
+        a.output,
+        swap=swap,
+        strict=a.strict,
+        extensions=amb_extensions(a.fmi, quiet=False, native=a.native),
+        external_fmus=a.allow_external_fmus,
     )
     print(
         f"wrote {d['file']}: {len(d['components'])} components ({', '.join(d['components'])}), "
@@ -145,6 +151,7 @@ def add_run(sub) -> None:
         help="switch the FMUs' debug logging on (all categories): every log line to stderr and /events "
         "(default: their warnings and errors, on /events)",
     )
+    external(r)
     r.set_defaults(func=_run)
 
 
@@ -156,6 +163,7 @@ def add_export_ssp(sub) -> None:
     ex.add_argument("--strict", action="store_true", help="refuse bindings a swapped-in FMU does not have")
     ex.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version of our own FMUs")
     ex.add_argument("--native", action="store_true", help="pack the native (C) builds of our FMUs where they exist")
+    external(ex)
     ex.set_defaults(func=_export_ssp)
 
 

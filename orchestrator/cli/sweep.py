@@ -2,19 +2,20 @@
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from pathlib import Path
 
 from ..engine.errors import EXIT_OK, EXIT_SIGINT, UserError
 from ..engine.work_limits import SWEEP_POINTS
-from .common import EXIT_CODES
+from .common import EXIT_CODES, external
 
 
 def _sweep(a) -> int:
     from ..sweeps.execute import run_sweep
     from ..sweeps.spec import read_sweep
 
-    sw = read_sweep(a.sweep, a.max_points)
+    sw = dataclasses.replace(read_sweep(a.sweep, a.max_points), external_fmus=a.allow_external_fmus)
     out = Path(a.output or Path(a.sweep).stem)
     if a.batch < 1:
         raise UserError(f"--batch must be a positive number of points per task, got {a.batch}")
@@ -55,4 +56,5 @@ def add_sweep(sub) -> None:
         help=f"refuse a sweep of more points than N (default {SWEEP_POINTS:,})",
     )
     sw.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    external(sw)
     sw.set_defaults(func=_sweep)

@@ -75,12 +75,14 @@ def export_ssp(
     swap: dict[str, Path] | None = None,
     extensions: Extensions = Extensions(),
     strict: bool = False,
+    external_fmus: bool = False,
 ) -> dict:
-    """Write ``output`` (.ssp) for run file ``run``; returns what went in and what was left out."""
+    """Write ``output`` (.ssp) for run file ``run``; returns what went in and what was left out.
+    ``external_fmus`` as in :func:`.run.load`."""
     cfg = read_run(run)
     output = Path(output)
     check_output(output, run_inputs(cfg) + [Path(p) for p in (swap or {}).values()], new_folder=True)
-    sim = load(cfg, swap=swap, extensions=extensions, strict=strict)
+    sim = load(cfg, swap=swap, extensions=extensions, strict=strict, external_fmus=external_fmus)
     system = sim.system
     try:
         st = system.structure

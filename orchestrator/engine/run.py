@@ -59,12 +59,17 @@ def summary_dict(cfg: RunConfig, result: RunResult, observers: list[Observer], s
 
 
 def load(
-    cfg: RunConfig, swap: dict[str, Path] | None = None, extensions: Extensions = Extensions(), strict: bool = False
+    cfg: RunConfig,
+    swap: dict[str, Path] | None = None,
+    extensions: Extensions = Extensions(),
+    strict: bool = False,
+    external_fmus: bool = False,
 ) -> Simulation:
     """Load the system of ``cfg`` and return an initialized :class:`Simulation`.
 
     ``swap`` (instance -> FMU path) replaces components over the run file's ``[swap]``;
-    ``strict`` refuses bindings and run parameters a swapped-in FMU does not have.
+    ``strict`` refuses bindings and run parameters a swapped-in FMU does not have;
+    ``external_fmus`` allows .ssd sources outside the system's folder (see :class:`System`).
     """
     structure = read_ssd(cfg.system)
     resolve = extensions.native_resolve if cfg.native and extensions.native_resolve else extensions.resolve
@@ -75,6 +80,7 @@ def load(
         allow_loops=cfg.coupling == "jacobi" or cfg.algebraic_loops == "iterate",
         strict=strict,
         max_variables=cfg.max_fmu_variables,
+        external_fmus=external_fmus,
     )
     try:
         sim = Simulation(system, cfg, extensions.initializers, extensions.limits, extensions.checks)
@@ -133,6 +139,7 @@ def run_file(
     fast_path: bool = True,
     realtime: float | None = None,
     fmu_log: bool = False,
+    external_fmus: bool = False,
 ) -> tuple[dict, Path]:
     """Run ``run`` (a run TOML) and write its MCAP; returns (summary dict, MCAP path).
 
@@ -147,7 +154,7 @@ def run_file(
         cfg.realtime = realtime
     cfg.fmu_log = cfg.fmu_log or fmu_log
     out = Path(output) if output else (cfg.output or Path(Path(run).stem + ".mcap"))
-    return run_config(cfg, out, observers, swap, extensions, strict, warn, stop, fast_path)
+    return run_config(cfg, out, observers, swap, extensions, strict, warn, stop, fast_path, external_fmus)
 
 
 def run_config(
@@ -160,6 +167,7 @@ def run_config(
     warn=sys.stderr,
     stop: list[str] | None = None,
     fast_path: bool = True,
+    external_fmus: bool = False,
 ) -> tuple[dict, Path]:
     """Run a checked run configuration and write its MCAP ``out``; returns (summary dict, MCAP path).
 
@@ -169,7 +177,7 @@ def run_config(
     loaded; SIGINT/SIGTERM stop the run at the next communication point with the recording
     finished (``summary["signal"]`` names the signal); ``stop`` is the list a caller's
     :func:`deferred_signals` fills (else the handlers are installed here); ``fast_path`` False keeps
-    every point in the Python loop (:mod:`.fastpath`). A failing FMU raises :class:`FmuFailure`
+    every point in the Python loop (:mod:`.fastpath`); ``external_fmus`` as in :func:`load`. A failing FMU raises :class:`FmuFailure`
     after the recording is finished; a recording that cannot be written (disk full) stops the run
     and raises :class:`OutputFailure`, the chunks written so far left for ``recover``.
     """
@@ -179,7 +187,7 @@ def run_config(
     if stop is None:
         stop = []
     with deferred_signals(stop) if own else nullcontext():
-        sim = load(cfg, swap=swap, extensions=extensions, strict=strict)
+        sim = load(cfg, swap=swap, extensions=extensions, strict=strict, external_fmus=external_fmus)
         sim.stop_requested = stop  # a signal during loading stops the run before its first step
         sim.fast_path = fast_path
         sim.warn_stream = warn

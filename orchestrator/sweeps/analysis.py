@@ -38,9 +38,9 @@ def speed_tag(speed_hz: float) -> str:
     return f"{speed_hz:.4g}Hz"
 
 
-def point_analysis(run: Path | str, values: dict) -> tuple[dict, dict]:
+def point_analysis(run: Path | str, values: dict, external_fmus: bool = False) -> tuple[dict, dict]:
     """(figures, {speed tag: sigma_max(S) at :data:`FREQUENCIES`}) of one point."""
-    loop, gain, desc = loop_from_run(run, parameters=instance_parameters(values))
+    loop, gain, desc = loop_from_run(run, parameters=instance_parameters(values), external_fmus=external_fmus)
     om = desc["omega"]
     w = HZ * FREQUENCIES
     lo, hi = gain_range(loop, om)

@@ -31,7 +31,7 @@ def system_fmus(sweep: Sweep) -> dict[str, tuple[str, bytes]]:
     """{instance: (file name, bytes)} of the FMUs the base run's system uses (ours built if needed)."""
     cfg = configure(sweep.run, sweep.points[0] if sweep.points else {})
     cfg.native = cfg.native or sweep.native
-    sim = load(cfg, extensions=amb_extensions(quiet=False))
+    sim = load(cfg, extensions=amb_extensions(quiet=False), external_fmus=sweep.external_fmus)
     try:
         return {n: (i.path.name, i.path.read_bytes()) for n, i in sim.system.instances.items()}
     finally:
@@ -45,10 +45,13 @@ def run_batch(
     saturation: list[str],
     fmus: dict[str, tuple[str, bytes]],
     analysis: bool,
+    external_fmus: bool = False,
 ) -> list[dict]:
     """The rows of several points (index, values, MCAP folder or None) run one after another in
     one task: fewer tasks for the scheduler where points are short."""
-    return [run_point(run, i, values, peak, saturation, fmus, mcap, analysis) for i, values, mcap in points]
+    return [
+        run_point(run, i, values, peak, saturation, fmus, mcap, analysis, external_fmus) for i, values, mcap in points
+    ]
 
 
 def run_sweep(
@@ -137,6 +140,7 @@ def _run_points(
                 sweep.saturation_time,
                 shipped,
                 sweep.analysis,
+                sweep.external_fmus,
                 key=f"points-{sweep.digest}-{b[0][0]}-{len(b)}",
                 pure=False,
             )
@@ -200,7 +204,7 @@ def _pictures(sweep: Sweep, results: Results, table: list[dict]) -> dict:
     out = {"picture": None, "envelope": None}
     axes = axes_of(sweep.names, table)
     if axes:
-        boundary = gain_boundary(sweep.run) if GAIN in axes else None
+        boundary = gain_boundary(sweep.run, sweep.external_fmus) if GAIN in axes else None
         out["picture"] = str(
             stability_map(
                 table,

@@ -39,14 +39,15 @@ def axes_of(names: list[str], rows: list[dict]) -> tuple[str, str] | None:
     return None
 
 
-def gain_boundary(run: Path) -> tuple[float, float] | None:
-    """The analysis' gain range of the base run's loop at zero speed, or None if it has no such loop."""
+def gain_boundary(run: Path, external_fmus: bool = False) -> tuple[float, float] | None:
+    """The analysis' gain range of the base run's loop at zero speed, or None if it has no such loop
+    (``external_fmus`` as in :func:`~amb_cosim.orchestrator.engine.run.load`)."""
     from ...components.analysis.margins import gain_range
     from ..amb.analysis.analyze import loop_from_run
     from ..engine.errors import UserError
 
     try:
-        loop, _, _ = loop_from_run(run)
+        loop, _, _ = loop_from_run(run, external_fmus=external_fmus)
     except (UserError, ValueError, KeyError):
         return None
     return gain_range(loop, 0.0)

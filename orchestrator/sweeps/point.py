@@ -213,10 +213,12 @@ def run_point(
     fmus: dict[str, tuple[str, bytes]],
     mcap_dir: str | None,
     analysis: bool = False,
+    external_fmus: bool = False,
 ) -> dict:
     """The row of one point: index, values, status, reason, wall time [s], the figures, and the
     MCAP file (if ``mcap_dir``: written there as ``point_<index>.mcap``); with ``analysis`` the
-    point's linear analysis (:mod:`.analysis`; its sensitivity curves under ``_sigma``)."""
+    point's linear analysis (:mod:`.analysis`; its sensitivity curves under ``_sigma``; its loop from
+    the system's own FMUs, ``external_fmus`` as in :func:`~amb_cosim.orchestrator.engine.run.load`)."""
     row = {"index": index, **values, "status": "ok", "reason": "", "wall_time": 0.0}
     t0 = time.perf_counter()
     mcap = Path(mcap_dir) / f"point_{index}.mcap" if mcap_dir else None
@@ -245,7 +247,7 @@ def run_point(
         from .analysis import point_analysis
 
         try:
-            figures, row["_sigma"] = point_analysis(run, values)
+            figures, row["_sigma"] = point_analysis(run, values, external_fmus)
             row.update(figures)
         except (UserError, RuntimeError, ValueError, OSError, np.linalg.LinAlgError) as e:
             row["analysis.error"] = " ".join(str(e).split())

@@ -157,6 +157,7 @@ class Sweep:
     keep_mcap: str | frozenset
     native: bool = False
     analysis: bool = False
+    external_fmus: bool = False  # the caller's choice, never the file's: .ssd sources outside its folder
 
     @property
     def digest(self) -> str:

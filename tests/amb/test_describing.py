@@ -10,6 +10,7 @@ from amb_cosim.components.actuator import ActuatorParams
 from amb_cosim.components.analysis.describing import first_harmonic, relative_response, step_grid, with_vmax
 
 from conftest import cli, simulate
+from systems import inside
 
 P = ActuatorParams.from_dict(models.load("lantto", "actuator"))
 
@@ -53,7 +54,7 @@ def test_actuator_fmu_gives_the_same_first_harmonic(tmp_path, fmu_dir):
     (tmp_path / "act.ssd").write_text(f"""<?xml version="1.0" encoding="UTF-8"?>
 <ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
   version="1.0" name="act"><ssd:System name="act"><ssd:Elements>
-  <ssd:Component name="actuator" source="{(fmu_dir / "AmbActuator.fmu").as_posix()}"/></ssd:Elements></ssd:System>
+  <ssd:Component name="actuator" source="{inside(fmu_dir / "AmbActuator.fmu", tmp_path, "ours").as_posix()}"/></ssd:Elements></ssd:System>
 </ssd:SystemStructureDescription>""")
     run = tmp_path / "df.toml"
     run.write_text(f"""system = "act.ssd"

@@ -22,7 +22,7 @@ def run_toml(system: str, extra: str = "") -> str:
 
 def test_missing_fmu(tmp_path, fmu_dir):
     (tmp_path / "s.ssd").write_text(
-        with_our_fmus(SSD.replace("resources/AmbController.fmu", "nowhere/ThirdParty.fmu"), fmu_dir)
+        with_our_fmus(SSD.replace("resources/AmbController.fmu", "nowhere/ThirdParty.fmu"), fmu_dir, tmp_path)
     )
     (tmp_path / "r.toml").write_text(run_toml("s.ssd"))
     check(
@@ -36,7 +36,7 @@ def test_missing_fmu(tmp_path, fmu_dir):
 
 def test_connection_to_unknown_variable(tmp_path, fmu_dir):
     (tmp_path / "s.ssd").write_text(
-        with_our_fmus(SSD, fmu_dir).replace('endConnector="i_ref_2y"', 'endConnector="i_ref_2z"')
+        with_our_fmus(SSD, fmu_dir, tmp_path).replace('endConnector="i_ref_2y"', 'endConnector="i_ref_2z"')
     )
     (tmp_path / "r.toml").write_text(run_toml("s.ssd"))
     check(cli("run", str(tmp_path / "r.toml")), "i_ref_2z", "did you mean i_ref_2y", "Its variables:", "V_max")
@@ -87,7 +87,7 @@ def test_system_that_is_not_an_ssp_archive(tmp_path, fmu_dir):
 
 def test_binding_to_unknown_parameter(tmp_path, fmu_dir):
     (tmp_path / "s.ssd").write_text(
-        with_our_fmus(SSD, fmu_dir).replace(
+        with_our_fmus(SSD, fmu_dir, tmp_path).replace(
             '<ssv:Parameter name="gravity_angle">', '<ssv:Parameter name="gravity_angel">'
         )
     )
@@ -99,7 +99,7 @@ def test_binding_to_unknown_parameter(tmp_path, fmu_dir):
 def test_a_parameter_value_without_a_value_is_one_line(tmp_path, fmu_dir, value):
     """An ``ssv:`` value element without its value attribute (a Boolean was a traceback, a String
     silently the text 'None')."""
-    (tmp_path / "s.ssd").write_text(with_our_fmus(SSD, fmu_dir).replace('<ssv:Real value="-90.0"/>', value))
+    (tmp_path / "s.ssd").write_text(with_our_fmus(SSD, fmu_dir, tmp_path).replace('<ssv:Real value="-90.0"/>', value))
     (tmp_path / "r.toml").write_text(run_toml("s.ssd"))
     tag = value.split(":")[1].split()[0].rstrip("/>")
     check(cli("run", str(tmp_path / "r.toml")), "'gravity_angle'", f"ssv:{tag}")
@@ -128,7 +128,7 @@ def test_bad_speeds_and_seeds_are_one_line(tmp_path):
 
 def test_a_figure_that_cannot_be_written_is_one_line(tmp_path, fmu_dir):
     out = tmp_path / "r.mcap"
-    (tmp_path / "s.ssd").write_text(with_our_fmus(SSD, fmu_dir))
+    (tmp_path / "s.ssd").write_text(with_our_fmus(SSD, fmu_dir, tmp_path))
     (tmp_path / "r.toml").write_text(run_toml("s.ssd"))
     assert cli("run", str(tmp_path / "r.toml"), "-o", str(out), "-q").returncode == 0
     check(cli("plot", str(out), "-o", "/proc/x.png"), "/proc/x.png")

@@ -9,6 +9,7 @@ import pytest
 
 from conftest import build_python_fmu, cli, simulate
 from gain_fmu import GAIN
+from systems import inside
 
 
 @pytest.fixture(scope="module")
@@ -19,7 +20,7 @@ def gain_fmu(tmp_path_factory):
 def loop_system(tmp_path, gain_fmu, extra: str, k1=0.5, b1=1.0, k2=-0.8, b2=2.0, closed=True):
     def comp(name, k, b):
         return (
-            f'<ssd:Component name="{name}" source="{gain_fmu}"><ssd:ParameterBindings><ssd:ParameterBinding>'
+            f'<ssd:Component name="{name}" source="{inside(gain_fmu, tmp_path, name).as_posix()}"><ssd:ParameterBindings><ssd:ParameterBinding>'
             f'<ssd:ParameterValues><ssv:ParameterSet version="1.0" name="p"><ssv:Parameters>'
             f'<ssv:Parameter name="k"><ssv:Real value="{k}"/></ssv:Parameter>'
             f'<ssv:Parameter name="b"><ssv:Real value="{b}"/></ssv:Parameter>'

@@ -8,6 +8,7 @@ from mcap.reader import make_reader
 
 from conftest import cli
 from reference_fmus import reference_fmus
+from systems import inside
 
 SSD = """<?xml version="1.0" encoding="UTF-8"?>
 <ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" version="1.0" name="d">
@@ -16,7 +17,7 @@ SSD = """<?xml version="1.0" encoding="UTF-8"?>
 
 
 def dahlquist(tmp_path, body: str):
-    (tmp_path / "d.ssd").write_text(SSD.format(fmu=reference_fmus()["Dahlquist_2.0"].as_posix()))
+    (tmp_path / "d.ssd").write_text(SSD.format(fmu=inside(reference_fmus()["Dahlquist_2.0"], tmp_path, "d").as_posix()))
     run = tmp_path / "d.toml"
     run.write_text('system = "d.ssd"\nstep = 1e-3\n' + body)
     return run

@@ -13,9 +13,9 @@ from amb_cosim.orchestrator.engine.errors import UserError
 from amb_cosim.orchestrator.engine.readback.readback import read_signals
 from amb_cosim.orchestrator.engine.run import load
 
-from conftest import LANTTO, cli, hammer_toml, simulate
+from conftest import LANTTO, cli, hammer_toml, simulate, with_our_fmus
 from reference_fmus import reference_fmus
-from systems import small_system
+from systems import inside, small_system
 
 
 @pytest.fixture(scope="module")
@@ -71,9 +71,10 @@ def with_units(src, dst, unit_in: str, unit_out: str, defs: str):
 
 def loop_with_ft(tmp_path, fmu_dir, ft_paths: dict, name: str) -> Path:
     """The Lantto system with FMU ft_<c> between controller.i_ref_<c> and actuator.i_ref_<c>."""
-    ssd = (LANTTO / "system.ssd").read_text().replace('source="resources/', f'source="{(fmu_dir).as_posix()}/')
+    ssd = with_our_fmus((LANTTO / "system.ssd").read_text(), fmu_dir, tmp_path)
     comps = "".join(
-        f'      <ssd:Component name="ft_{c}" source="{Path(f).as_posix()}"/>\n' for c, f in ft_paths.items()
+        f'      <ssd:Component name="ft_{c}" source="{inside(Path(f), tmp_path, c).as_posix()}"/>\n'
+        for c, f in ft_paths.items()
     )
     ssd = ssd.replace("    </ssd:Elements>", comps + "    </ssd:Elements>")
     for c in ft_paths:

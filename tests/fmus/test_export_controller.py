@@ -17,6 +17,7 @@ from amb_cosim.components.controllers.position import ControllerDesign
 from amb_cosim.fmus.packaging.export_controller import export_controller, read_design
 
 from conftest import LANTTO, cli, hammer_toml, simulate
+from systems import inside
 
 STEP = 1e-3
 N = 400
@@ -29,7 +30,7 @@ def drive(tmp_path, fmu, m: int, rng, gain: float = 1.0):
     levels = rng.normal(size=m)
     (tmp_path / "c.ssd").write_text(
         '<?xml version="1.0"?><ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
-        f'version="1.0" name="c"><ssd:System name="c"><ssd:Elements><ssd:Component name="ctrl" source="{fmu.as_posix()}"/>'
+        f'version="1.0" name="c"><ssd:System name="c"><ssd:Elements><ssd:Component name="ctrl" source="{inside(fmu, tmp_path, "ctrl").as_posix()}"/>'
         "</ssd:Elements></ssd:System></ssd:SystemStructureDescription>"
     )
     events = "".join(
@@ -175,7 +176,7 @@ def test_an_exported_controller_runs_in_other_masters(tmp_path, master):
     fmu = export_controller(sys, tmp_path / "Ctrl.fmu")
     (tmp_path / "c.ssd").write_text(
         '<?xml version="1.0"?><ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
-        f'version="1.0" name="c"><ssd:System name="c"><ssd:Elements><ssd:Component name="ctrl" source="{fmu.as_posix()}"/>'
+        f'version="1.0" name="c"><ssd:System name="c"><ssd:Elements><ssd:Component name="ctrl" source="{inside(fmu, tmp_path, "ctrl").as_posix()}"/>'
         "</ssd:Elements></ssd:System></ssd:SystemStructureDescription>"
     )
     (tmp_path / "c.toml").write_text(f'system = "c.ssd"\nstop_time = {N * STEP!r}\nstep = {STEP!r}\n')

@@ -11,6 +11,7 @@ from amb_cosim import models
 from amb_cosim.components.actuator import Actuator, ActuatorParams
 
 from conftest import simulate
+from systems import inside
 
 HZ = 2 * np.pi
 IDENTS = ["AmbRotor", "AmbActuator", "AmbController", "AmbCompensator"]
@@ -54,7 +55,7 @@ def _rotor_alone(tmp_path, fmu_dir, omega):
 <ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
   xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="free">
   <ssd:System name="free"><ssd:Elements>
-    <ssd:Component name="rotor" source="{(fmu_dir / "AmbRotor.fmu").as_posix()}"/>
+    <ssd:Component name="rotor" source="{inside(fmu_dir / "AmbRotor.fmu", tmp_path, "ours").as_posix()}"/>
   </ssd:Elements></ssd:System></ssd:SystemStructureDescription>""")
     run = tmp_path / "free.toml"
     run.write_text(f"""system = "rotor.ssd"
@@ -112,7 +113,7 @@ def test_actuator_fmu_equals_its_component(tmp_path, fmu_dir):
     ssd.write_text(f"""<?xml version="1.0" encoding="UTF-8"?>
 <ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
   version="1.0" name="act"><ssd:System name="act"><ssd:Elements>
-  <ssd:Component name="actuator" source="{(fmu_dir / "AmbActuator.fmu").as_posix()}"/></ssd:Elements></ssd:System>
+  <ssd:Component name="actuator" source="{inside(fmu_dir / "AmbActuator.fmu", tmp_path, "ours").as_posix()}"/></ssd:Elements></ssd:System>
 </ssd:SystemStructureDescription>""")
     run = tmp_path / "act.toml"
     run.write_text("""system = "act.ssd"

@@ -65,7 +65,7 @@ def test_a_missing_source_named_like_ours_is_an_error(tmp_path, fmu_dir):
     ssd = (
         (LANTTO / "system.ssd")
         .read_text()
-        .replace('source="resources/AmbController.fmu"', 'source="../vendor/AmbController.fmu"')
+        .replace('source="resources/AmbController.fmu"', 'source="vendor/AmbController.fmu"')
     )
     d = tmp_path / "machine"
     d.mkdir()

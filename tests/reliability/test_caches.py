@@ -14,7 +14,7 @@ import pytest
 
 from amb_cosim.orchestrator.engine.step import fastpath
 
-from conftest import LANTTO, cli
+from conftest import LANTTO, cli, with_our_fmus
 
 SHORT = "stop_time = 0.002\nstep = 1e-5\n"
 
@@ -148,8 +148,7 @@ def test_a_model_identifier_that_is_a_path_is_refused(tmp_path, fmu_dir):
             dst.writestr(item, data)
     ssd = (LANTTO / "system.ssd").read_text()
     ssd = ssd.replace('source="resources/AmbRotor.fmu"', f'source="{evil.as_posix()}"')
-    ssd = ssd.replace('source="resources/Amb', f'source="{fmu_dir.as_posix()}/Amb')
-    (tmp_path / "s.ssd").write_text(ssd)
+    (tmp_path / "s.ssd").write_text(with_our_fmus(ssd, fmu_dir, tmp_path))
     run = tmp_path / "r.toml"
     run.write_text(f'system = "s.ssd"\n{SHORT}')
     r = cli("run", str(run), "-o", str(tmp_path / "x.mcap"))

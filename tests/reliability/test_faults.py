@@ -11,6 +11,7 @@ from amb_cosim.orchestrator.engine.readback.readback import info, read_events, r
 
 from conftest import cli
 from fault_fmu import build
+from systems import inside
 
 REPEATS = 20
 
@@ -25,8 +26,8 @@ def system(tmp_path: Path, fault: Path, fmu_dir: Path, mode: int) -> Path:
 <ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
   xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="f">
   <ssd:System name="f"><ssd:Elements>
-    <ssd:Component name="rotor" source="{(fmu_dir / "AmbRotor.fmu").as_posix()}"/>
-    <ssd:Component name="fault" source="{fault.as_posix()}"><ssd:ParameterBindings><ssd:ParameterBinding>
+    <ssd:Component name="rotor" source="{inside(fmu_dir / "AmbRotor.fmu", tmp_path, "ours").as_posix()}"/>
+    <ssd:Component name="fault" source="{inside(fault, tmp_path, "fault").as_posix()}"><ssd:ParameterBindings><ssd:ParameterBinding>
       <ssd:ParameterValues><ssv:ParameterSet version="1.0" name="p"><ssv:Parameters>
         <ssv:Parameter name="mode"><ssv:Integer value="{mode}"/></ssv:Parameter>
         <ssv:Parameter name="t_fault"><ssv:Real value="0.005"/></ssv:Parameter>

@@ -36,6 +36,7 @@ from amb_cosim.orchestrator.engine.run import load, run_file
 
 from conftest import LANTTO, build_python_fmu
 from gain_fmu import GAIN
+from systems import inside
 
 SCALE = float(os.environ.get("AMB_COSIM_PROPERTY_SCALE", "1"))
 
@@ -305,11 +306,12 @@ NAMES = st.sampled_from(["g1", "g2", "g3"] * 4 + ["", "g 1", "&amp;"])
 VARS = st.sampled_from(["u", "y", "k", "b", "tag", "tagged"] * 3 + ["nope", ""])
 
 
-def ssd_document(data, fmu: Path) -> str:
-    """A random SSP 1.0 system of Gain FMUs: random names, sources, connectors, connections and
-    typed parameter values (well-formed XML; the values may be anything)."""
+def ssd_document(data, fmu: str, elsewhere: Path) -> str:
+    """A random SSP 1.0 system of Gain FMUs: random names, sources (mostly ``fmu``, relative to the
+    .ssd; the same FMU ``elsewhere``, outside the .ssd's folder), connectors, connections and typed
+    parameter values (well-formed XML; the values may be anything)."""
     sources = st.sampled_from(
-        [fmu.as_posix()] * 8 + ["missing.fmu", "/etc/passwd", "../../x.fmu", "", fmu.parent.as_posix()]
+        [fmu] * 8 + ["missing.fmu", "/etc/passwd", "../../x.fmu", "", Path(fmu).parent.as_posix(), elsewhere.as_posix()]
     )
     comps = []
     for _ in range(data.draw(st.integers(0, 3))):
@@ -348,7 +350,7 @@ def ssd_document(data, fmu: Path) -> str:
 @given(data=st.data())
 def test_random_ssd_systems_run_or_are_refused(data, tmp_path, prop_gain):
     """Random systems of a real FMU, loaded, initialized and stepped by the bare engine."""
-    (tmp_path / "s.ssd").write_text(ssd_document(data, prop_gain))
+    (tmp_path / "s.ssd").write_text(ssd_document(data, inside(prop_gain, tmp_path, "g").as_posix(), prop_gain))
     coupling = data.draw(st.sampled_from(["gauss-seidel", "jacobi"]))
     (tmp_path / "r.toml").write_text(f'system = "s.ssd"\nstop_time = 0.003\nstep = 0.001\ncoupling = "{coupling}"\n')
     try:
@@ -378,6 +380,7 @@ def test_a_billion_laughs_ssd_is_refused(tmp_path):
 def recording(tmp_path_factory, prop_gain):
     """A real recording of several chunks (5,000 steps of two Gain FMUs, 64 KiB chunks), and its signals."""
     d = tmp_path_factory.mktemp("rec")
+    gain = inside(prop_gain, d, "g").as_posix()
     comp = (
         '<ssd:Component name="{n}" source="{s}"><ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>'
         '<ssv:ParameterSet version="1.0" name="p"><ssv:Parameters><ssv:Parameter name="k"><ssv:Real value="0.5"/>'
@@ -387,7 +390,7 @@ def recording(tmp_path_factory, prop_gain):
     (d / "s.ssd").write_text(
         '<?xml version="1.0"?><ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
         'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="rec"><ssd:System name="rec">'
-        f"<ssd:Elements>{comp.format(n='g1', s=prop_gain)}{comp.format(n='g2', s=prop_gain)}</ssd:Elements><ssd:Connections>"
+        f"<ssd:Elements>{comp.format(n='g1', s=gain)}{comp.format(n='g2', s=gain)}</ssd:Elements><ssd:Connections>"
         '<ssd:Connection startElement="g1" startConnector="y" endElement="g2" endConnector="u"/></ssd:Connections>'
         "</ssd:System></ssd:SystemStructureDescription>"
     )

@@ -8,6 +8,7 @@ import time
 import zipfile
 
 from conftest import LANTTO, cli
+from systems import inside
 
 SHORT = "stop_time = 0.001\nstep = 1e-5\n"
 
@@ -80,7 +81,7 @@ def system_with(tmp_path, fmu, extra: str = ""):
     (tmp_path / "s.ssd").write_text(
         '<?xml version="1.0" encoding="UTF-8"?>\n<ssd:SystemStructureDescription '
         'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" version="1.0" name="s">'
-        f'<ssd:System name="s"><ssd:Elements><ssd:Component name="big" source="{fmu.as_posix()}"/>'
+        f'<ssd:System name="s"><ssd:Elements><ssd:Component name="big" source="{inside(fmu, tmp_path, "big").as_posix()}"/>'
         "</ssd:Elements></ssd:System></ssd:SystemStructureDescription>"
     )
     run = tmp_path / "r.toml"

@@ -94,7 +94,11 @@ def _exported_design(ctl, dname: str) -> ControllerDesign:
 
 
 def loop_from_run(
-    run: Path | str, fmi: int = 2, swap: dict[str, Path] | None = None, parameters: dict[str, dict] | None = None
+    run: Path | str,
+    fmi: int = 2,
+    swap: dict[str, Path] | None = None,
+    parameters: dict[str, dict] | None = None,
+    external_fmus: bool = False,
 ) -> tuple[LinearLoop, float, dict]:
     """(loop, controller gain, description) for the system of a run file (or an ``.ssd``).
 
@@ -103,6 +107,7 @@ def loop_from_run(
     ``[parameters]`` applied to the real instances, then ``parameters``: {instance: {name:
     value}}, e.g. a sweep point's), so the analysis and the co-simulation share every number.
     The description holds the rotor's start speed ``omega`` [rad/s] among others.
+    ``external_fmus`` allows .ssd sources outside the system's folder (see ``System``).
     """
     run = Path(run)
     if run.suffix in (".ssd", ".ssp"):  # a system file: its bindings only
@@ -112,7 +117,7 @@ def loop_from_run(
         structure, overrides = read_ssd(cfg.system), {k: dict(v) for k, v in cfg.parameters.items()}
     for inst, vals in (parameters or {}).items():
         overrides.setdefault(inst, {}).update(vals)
-    system = System(structure, resolve=OurFmus(fmi), allow_loops=True, swap=swap)
+    system = System(structure, resolve=OurFmus(fmi), allow_loops=True, swap=swap, external_fmus=external_fmus)
     try:
         inst = system.instances
         found = {m: find(inst, m, "analyze") for m in ("AmbRotor", "AmbActuator", "AmbController")}

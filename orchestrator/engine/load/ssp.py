@@ -1,8 +1,8 @@
 """Read an SSP 1.0 system structure description (``.ssd``, or an ``.ssp`` archive) into dataclasses.
 
 Supported: one ``ssd:System`` with ``ssd:Component`` elements (``source`` relative to the
-.ssd), their ``ssd:Connectors`` (kind input/output/parameter, optional ``ssc:Real unit``),
-``ssd:ParameterBindings`` with ``ssv:Real/Integer/Boolean/String`` values, inline or in an
+.ssd; whether it lies in the .ssd's folder is kept), their ``ssd:Connectors`` (kind
+input/output/parameter, optional ``ssc:Real unit``), ``ssd:ParameterBindings`` with ``ssv:Real/Integer/Boolean/String`` values, inline or in an
 ``.ssv`` file (``source``), and ``ssd:Connections`` between component connectors. An ``.ssp``
 is unpacked into a temporary folder (removed at exit) and its ``SystemStructure.ssd`` read.
 """
@@ -34,6 +34,7 @@ class Component:
     name: str
     source: str  # as written in the .ssd
     path: Path  # resolved against the .ssd folder
+    inside: bool = True  # path (symbolic links followed) lies in the .ssd's folder or below it
     connectors: dict[str, tuple[str, str]] = field(default_factory=dict)  # name -> (kind, unit)
     parameters: dict[str, object] = field(default_factory=dict)
 
@@ -161,7 +162,8 @@ def _component(c: ET.Element, file: Path) -> Component:
     name, source = c.get("name"), c.get("source")
     if not name or not source:
         raise UserError(f"{file}: a component needs both name and source")
-    comp = Component(name=name, source=source, path=(file.parent / source).resolve())
+    path, folder = (file.parent / source).resolve(), file.parent.resolve()
+    comp = Component(name=name, source=source, path=path, inside=path.is_relative_to(folder))
     for k in c.iterfind("ssd:Connectors/ssd:Connector", NS):
         cname, kind = _named(k, ("name", "kind"), f"a connector of {name!r}", str(file))
         if kind not in CONNECTOR_KINDS:

@@ -48,7 +48,10 @@ class System:
 
     ``swap`` replaces instances' FMUs; a swapped-in FMU's bindings to parameters it does not
     have are dropped with one warning in ``self.warnings`` (``strict``: an error). ``resolve``
-    finds FMUs whose source is not a file (see :data:`Resolver`).
+    finds FMUs whose source is not a file (see :data:`Resolver`). A source outside the
+    structure's folder (absolute, ``../``, or a symbolic link leading out) is refused unless
+    ``external_fmus``: a system received from elsewhere must not run an FMU that happens to lie
+    elsewhere on this machine. Swapped-in FMUs are named by the caller and always allowed.
     """
 
     def __init__(
@@ -59,6 +62,7 @@ class System:
         allow_loops: bool = False,
         strict: bool = False,
         max_variables: int = FMU_VARIABLES,
+        external_fmus: bool = False,
     ):
         self.structure = structure
         self.allow_loops = allow_loops
@@ -81,6 +85,13 @@ class System:
                     path = resolve(structure, name, comp.path) or comp.path
                 else:
                     path = comp.path
+                if path == comp.path and not comp.inside and not external_fmus:
+                    home = structure.file
+                    where = f"the archive {home}" if home.suffix.lower() == ".ssp" else f"the folder of {home}"
+                    raise UserError(
+                        f"component {name!r}: source {comp.source!r} lies outside {where}; move the FMU "
+                        "there, or allow FMUs from elsewhere with --allow-external-fmus (Python: external_fmus=True)"
+                    )
                 self.instances[name] = FmuInstance(name, path, max_variables)
             self.links = [self._check(c) for c in structure.connections]
             self._check_parameters()
