@@ -9,7 +9,7 @@ start, 2.5 N s hammer at the 1-end), all in one process, interleaved, the best o
 2. the shipped hammer (0.3 s at 10 us) with native FMUs in the compiled loop: every point logged,
    every 10th logged, nothing logged -- real-time factors;
 3. where the time of the fastest logged run goes: the compiled loop alone (no observers) against
-   the same run logged, and the MCAP writer's cost per message measured on its own.
+   the same run logged (``benchmarks/recording_cost.py`` takes the recording apart further).
 
 Unlogged runs have no observer at all; every logged variant's peak displacement is checked
 against the baseline's. Usage:
@@ -20,13 +20,11 @@ against the baseline's. Usage:
 from __future__ import annotations
 
 import argparse
-import io
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
-from mcap.writer import Writer
 
 from amb_cosim import models
 from amb_cosim.orchestrator.amb.runtime.extensions import amb_extensions
@@ -85,20 +83,6 @@ class PeakY(Observer):
         self.value = max(self.value, float(np.max(np.abs(rows[:, column(self.buf) + self.i]))))
 
 
-def writer_cost(n: int = 30000) -> float:
-    """Seconds per message of the mcap library's writer alone (a 124-byte CDR message, zstd chunks)."""
-    w = Writer(io.BytesIO())
-    w.start()
-    sid = w.register_schema("x", "ros2msg", b"float64 a")
-    cid = w.register_channel("/a", "cdr", sid)
-    data = bytes(124)
-    t0 = time.perf_counter()
-    for k in range(n):
-        w.add_message(cid, k, data, k, k)
-    w.finish()
-    return (time.perf_counter() - t0) / n
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeat", type=int, default=3, help="runs per variant, interleaved; the best is printed")
@@ -120,7 +104,6 @@ def main() -> None:
                     keep((1, name, logged), run(native, fast, mcap if logged else None, stop=0.5, step=1e-4))
             for every in (1, 10, 0):
                 keep((2, every), run(True, True, mcap if every else None, every=every or 1))
-        per_msg = min(writer_cost() for _ in range(a.repeat))
     base_peak = best[(1, "pythonfmu, Python loop", True)][1]
     print("1. hammer 0.5 s at 100 us (5000 steps), nonlinear actuator, best of", a.repeat)
     print(
@@ -142,9 +125,6 @@ def main() -> None:
     print("\n3. where the time of the logged native run goes (100 us steps, 3 channels = 3 messages per point)")
     print(f"  stepping the FMUs in the compiled loop      {w_free / n * 1e6:6.2f} us/step")
     print(f"  recording (the observers at each point)     {(w_log - w_free) / n * 1e6:6.2f} us/step")
-    print(
-        f"  of which the mcap writer alone (measured)   {3 * per_msg * 1e6:6.2f} us/step ({per_msg * 1e6:.2f} us/message)"
-    )
 
 
 if __name__ == "__main__":

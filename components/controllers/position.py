@@ -20,6 +20,7 @@ default, or ``zoh``, any :func:`scipy.signal.cont2discrete` method).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from math import cos, radians, sin
 
 import numpy as np
@@ -90,7 +91,12 @@ class ControllerDesign:
         return rotation(self.alpha1_deg), rotation(self.alpha2_deg)
 
     def continuous(self) -> StateSpace:
-        """Continuous 4x4 state space y -> C y (without the minus sign and the gain)."""
+        """Continuous 4x4 state space y -> C y (without the minus sign and the gain); built once
+        per design, its arrays read-only."""
+        return self._continuous
+
+    @cached_property
+    def _continuous(self) -> StateSpace:
         if self.matrices is not None:
             return self.matrices
         blocks = self.blocks if self.structure == "rotation" else self.blocks * 2
@@ -103,8 +109,10 @@ class ControllerDesign:
         # both planes: channels (1x, 2x) then (1y, 2y)
         Rin4 = block_diag(R_in, R_in)
         Rout4 = block_diag(R_out, R_out)
-        A4 = block_diag(A, A)
-        return A4, block_diag(B, B) @ Rin4, Rout4 @ block_diag(C, C), Rout4 @ block_diag(D, D) @ Rin4
+        out = (block_diag(A, A), block_diag(B, B) @ Rin4, Rout4 @ block_diag(C, C), Rout4 @ block_diag(D, D) @ Rin4)
+        for m in out:
+            m.setflags(write=False)
+        return out
 
     def frequency_response(self, w: np.ndarray) -> np.ndarray:
         """(len(w), 4, 4) complex response of C (positive sign, gain 1)."""

@@ -64,12 +64,14 @@ def load(
     extensions: Extensions = Extensions(),
     strict: bool = False,
     external_fmus: bool = False,
+    reuse: bool = False,
 ) -> Simulation:
     """Load the system of ``cfg`` and return an initialized :class:`Simulation`.
 
     ``swap`` (instance -> FMU path) replaces components over the run file's ``[swap]``;
     ``strict`` refuses bindings and run parameters a swapped-in FMU does not have;
-    ``external_fmus`` allows .ssd sources outside the system's folder (see :class:`System`).
+    ``external_fmus`` allows .ssd sources outside the system's folder, ``reuse`` keeps the FMUs
+    unpacked for the next load in this process (see :class:`System`).
     """
     structure = read_ssd(cfg.system)
     resolve = extensions.native_resolve if cfg.native and extensions.native_resolve else extensions.resolve
@@ -81,6 +83,7 @@ def load(
         strict=strict,
         max_variables=cfg.max_fmu_variables,
         external_fmus=external_fmus,
+        reuse=reuse,
     )
     try:
         sim = Simulation(system, cfg, extensions.initializers, extensions.limits, extensions.checks)

@@ -227,7 +227,7 @@ def run_point(
         if peak or saturation:
             cfg.log_variables = log_patterns(peak + saturation)
         figures = Figures(peak, saturation)
-        sim = load(cfg, swap=materialize(fmus), extensions=amb_extensions())
+        sim = load(cfg, swap=materialize(fmus), extensions=amb_extensions(), reuse=True)
         try:
             observers = [figures] + ([McapRecorder(mcap, encoding=cfg.log_encoding)] if mcap else [])
             res = sim.run(observers)

@@ -187,8 +187,8 @@ def test_what_stays_in_the_python_loop(tmp_path, fmu_cache):
 
 def test_recordings_and_summaries_are_the_same_in_both_loops(tmp_path, fmu_cache):
     """A saturating hammer (Fig 33's medium impulse at 75 V, +50 % gain) recorded as a user runs
-    it (the MCAP recorder and the statistics take the compiled loop's blocks at once, the flag
-    events point by point): the same decoded signals, the same events, the same summary figures;
+    it (the MCAP recorder, the statistics and the flag events take the compiled loop's blocks at
+    once): the same decoded signals, the same events, the same summary figures;
     the json recording (point by point) too; both files are in log-time order."""
     from mcap.reader import make_reader
 

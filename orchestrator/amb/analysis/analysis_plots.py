@@ -101,12 +101,21 @@ def campbell_plot(res: dict, out: Path) -> Path:
     c = res["campbell"]
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 8), sharex=True, constrained_layout=True)
     colors = {"forward": "tab:red", "backward": "tab:blue", "planar": "0.4"}
+    closed: dict[str, list[tuple[float, float, float]]] = {w: [] for w in colors}  # (speed, f, damping)
+    free: dict[str, list[tuple[float, float]]] = {w: [] for w in colors}
     for sp, cl, ff in zip(c["speeds"], c["closed_loop"], c["free_free"]):
         for m in cl:
-            a1.plot(sp, m["frequency"], "o", ms=3, color=colors[m["whirl"]])
-            a2.plot(sp, m["damping"], "o", ms=3, color=colors[m["whirl"]])
+            closed[m["whirl"]].append((sp, m["frequency"], m["damping"]))
         for m in ff:
-            a1.plot(sp, m["frequency"], "x", ms=3, color=colors[m["whirl"]], alpha=0.5)
+            free[m["whirl"]].append((sp, m["frequency"]))
+    for whirl, col in colors.items():  # one line of markers per whirl kind (not one per mode)
+        if closed[whirl]:
+            x, fr, dmp = np.array(closed[whirl]).T
+            a1.plot(x, fr, "o", ms=3, color=col, ls="none")
+            a2.plot(x, dmp, "o", ms=3, color=col, ls="none")
+        if free[whirl]:
+            x, fr = np.array(free[whirl]).T
+            a1.plot(x, fr, "x", ms=3, color=col, alpha=0.5, ls="none")
     sp = np.array(c["speeds"])
     a1.plot(sp, sp, "k--", lw=0.8, label="1x speed")
     for fc in res.get("unsupported_critical_speeds_hz", []):

@@ -8,6 +8,8 @@ are reported.
 
 from __future__ import annotations
 
+import numpy as np
+
 from ...engine.observe.observer import Observer, RunInfo
 
 MESSAGES = {
@@ -18,13 +20,16 @@ MESSAGES = {
 
 
 class FlagEvents(Observer):
+    """Reports flag onsets; ``quiet`` [s] of the flag at 0 before an onset counts again, at most
+    ``limit`` onsets per flag."""
+
     def __init__(self, quiet: float = 2e-3, limit: int = 100):
         self.quiet = quiet
         self.limit = limit
 
     def start(self, run: RunInfo) -> None:
         self.emit = run.emit
-        self.watch = []
+        self.watch = []  # [buffer, index, kind, instance, channel, last time on [s], onsets, on at the last point]
         for ch in run.channels:
             for j, n in enumerate(ch.names):
                 kind = n.split("_", 1)[0]
@@ -35,12 +40,32 @@ class FlagEvents(Observer):
 
     def sample(self, t: float, k: int) -> None:
         for w in self.watch:
-            buf, i, kind, inst, chn, last_on, count, was = w
-            on = buf[i] >= 0.5
-            if on and not was and t - last_on > self.quiet and count < self.limit:
-                level = "WARNING" if kind in ("contact", "stator") else "INFO"
-                self.emit(t, level, MESSAGES[kind].format(inst=inst, ch=chn))
-                w[6] = count + 1
-            if on:
-                w[5] = t
-            w[7] = on
+            self._point(w, t, w[0][w[1]] >= 0.5)
+
+    def _point(self, w: list, t: float, on: bool) -> None:
+        """One point of flag ``w``: report an onset that counts; remember the state."""
+        _, _, kind, inst, chn, last_on, count, was = w
+        if on and not was and t - last_on > self.quiet and count < self.limit:
+            level = "WARNING" if kind in ("contact", "stator") else "INFO"
+            self.emit(t, level, MESSAGES[kind].format(inst=inst, ch=chn))
+            w[6] = count + 1
+        if on:
+            w[5] = t
+        w[7] = on
+
+    def sample_rows(self, ts, ks, rows, column) -> None:
+        """A block of points: only the points where a flag changes go through :meth:`_point`
+        (the same events as point by point)."""
+        if not self.watch:
+            return
+        for w in self.watch:
+            on = rows[:, column(w[0]) + w[1]] >= 0.5
+            changes = np.flatnonzero(on[1:] != on[:-1]) + 1
+            if on[0] != w[7]:
+                changes = np.concatenate(([0], changes))
+            for r in changes:
+                if not on[r] and r:  # falls to 0: it was on until the point before
+                    w[5] = ts[r - 1]
+                self._point(w, ts[r], bool(on[r]))
+            if on[-1]:
+                w[5] = ts[-1]

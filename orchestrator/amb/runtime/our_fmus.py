@@ -17,7 +17,6 @@ import sys
 import tempfile
 from pathlib import Path
 
-from ....fmus.packaging.builder import build
 from ....fmus.packaging.bundle import FMUS, NATIVE, available, cache_dir, cache_root
 from ....models import Machine, MachineError, machine_of
 from ...engine.errors import UserError
@@ -43,6 +42,8 @@ def ensure(
         def make(tmp: Path, ident: str = ident) -> None:
             if not quiet:
                 print(f"building {ident} ({kind}, machine {machine.name}) into {d} ...", file=sys.stderr, flush=True)
+            from ....fmus.packaging.builder import build  # (scipy and the build tools: only to build)
+
             with tempfile.TemporaryDirectory(dir=d) as folder:
                 os.replace(build(machine, folder, only=[ident], fmi=fmi, native=native)[ident], tmp)
 

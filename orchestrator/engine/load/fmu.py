@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import ctypes
 import difflib
+import hashlib
 import re
 import shutil
 import tempfile
@@ -33,6 +34,7 @@ from fmpy.fmi2 import (
     free,
 )
 from fmpy.fmi3 import FMU3Slave
+from fmpy.model_description import ModelDescription
 
 from ..errors import Terminated, UserError
 from ..work_limits import FMU_VARIABLES
@@ -269,16 +271,27 @@ def _read_description(name: str, path: Path, max_variables: int = FMU_VARIABLES)
     return md
 
 
+#: FMUs unpacked once in this process and kept until it exits (``FmuInstance(reuse=True)``):
+#: (SHA-256 of the FMU file, variable limit) -> (unpacked folder, its checked description)
+_UNPACKED: dict[tuple[str, int], tuple[str, ModelDescription]] = {}
+
+
 class FmuInstance:
     """A loaded and instantiated co-simulation FMU (FMI 2.0 or 3.0) named ``name`` in the system."""
 
-    def __init__(self, name: str, path: Path, max_variables: int = FMU_VARIABLES):
-        """``max_variables``: an FMU that declares more is refused before its description is parsed."""
+    def __init__(self, name: str, path: Path, max_variables: int = FMU_VARIABLES, reuse: bool = False):
+        """``max_variables``: an FMU that declares more is refused before its description is parsed.
+        ``reuse``: the FMU is unpacked and its description read once per process (keyed by the
+        file's content) and the folder kept for the next instance of it, which FMI allows (a
+        sweep point instantiates the same FMUs again); else each instance unpacks its own copy
+        and removes it when closed."""
         self.name = name
         self.path = Path(path)
         if not self.path.is_file():
             raise UserError(f"component {name!r}: FMU not found: {self.path}")
-        self.md = _read_description(name, self.path, max_variables)
+        key = (hashlib.sha256(self.path.read_bytes()).hexdigest(), max_variables) if reuse else None
+        kept = _UNPACKED.get(key) if key else None
+        self.md = kept[1] if kept else _read_description(name, self.path, max_variables)
         self.fmi = 2 if self.md.fmiVersion == "2.0" else 3
         units = _unit_defs(self.md)
         self.variables: dict[str, Variable] = {}
@@ -306,16 +319,24 @@ class FmuInstance:
         #: wait in ``log_lines`` (those of instantiation)
         self.on_log: Callable[[int, str, str], None] | None = None
         self.log_lines: list[tuple[int, str, str]] = []
-        unzipdir = tempfile.mkdtemp(prefix="fmu-", dir=scratch())
-        try:
-            self._unzipdir = extract(str(self.path), unzipdir=unzipdir)
-        except (zipfile.BadZipFile, OSError, EOFError, ValueError) as e:  # e.g. a member larger than declared
-            shutil.rmtree(unzipdir, ignore_errors=True)
-            raise UserError(f"component {name!r}: cannot unpack {self.path}: {e}") from None
+        self._owns_folder = not reuse  # removed by close
+        self._key = key
+        if kept:
+            self._unzipdir = kept[0]
+        else:
+            unzipdir = tempfile.mkdtemp(prefix="fmu-", dir=scratch())
+            try:
+                self._unzipdir = extract(str(self.path), unzipdir=unzipdir)
+            except (zipfile.BadZipFile, OSError, EOFError, ValueError) as e:  # e.g. a member larger than declared
+                shutil.rmtree(unzipdir, ignore_errors=True)
+                raise UserError(f"component {name!r}: cannot unpack {self.path}: {e}") from None
+            if key:
+                _UNPACKED[key] = (self._unzipdir, self.md)
         try:
             self._instantiate()
         except Exception as e:
-            shutil.rmtree(self._unzipdir, ignore_errors=True)
+            if self._owns_folder:
+                shutil.rmtree(self._unzipdir, ignore_errors=True)
             raise UserError(
                 f"component {name!r}: {self.path.name} failed to load or instantiate "
                 f"({type(e).__name__}: {e}){self.last_message()}"
@@ -332,6 +353,11 @@ class FmuInstance:
         #: "ok", or "error"/"fatal" once a call returned that status (FMI 2.0/3.0 state machines:
         #: after Error only FreeInstance may follow, after Fatal nothing)
         self.state = "ok"
+
+    @property
+    def folder(self) -> Path:
+        """Where the FMU is unpacked."""
+        return Path(self._unzipdir)
 
     def _instantiate(self) -> None:
         """Load the FMU's binary and instantiate it with logging on (the log callbacks are ours)."""
@@ -527,7 +553,9 @@ class FmuInstance:
         raise self.failure(status, f"fmi{self.fmi}DoStep", f" at t = {t:.9g} s")
 
     def close(self) -> None:
-        """Terminate and free the instance as its state allows, and remove its extracted folder.
+        """Terminate and free the instance as its state allows, and remove its extracted folder
+        (unless it is kept for reuse; after an Error or Fatal the next instance of the FMU
+        unpacks a fresh copy).
 
         After Fatal no call at all goes into the instance (its binary stays loaded until the
         process ends); after Error only FreeInstance.
@@ -541,4 +569,7 @@ class FmuInstance:
             if self.state != "fatal":
                 self.slave.freeInstance()
         finally:
-            shutil.rmtree(self._unzipdir, ignore_errors=True)
+            if self._owns_folder:
+                shutil.rmtree(self._unzipdir, ignore_errors=True)
+            elif self.state != "ok" and self._key:  # the next instance unpacks a fresh copy
+                _UNPACKED.pop(self._key, None)

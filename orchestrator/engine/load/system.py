@@ -52,6 +52,8 @@ class System:
     structure's folder (absolute, ``../``, or a symbolic link leading out) is refused unless
     ``external_fmus``: a system received from elsewhere must not run an FMU that happens to lie
     elsewhere on this machine. Swapped-in FMUs are named by the caller and always allowed.
+    ``reuse``: each FMU is unpacked once per process and its folder kept for the next system
+    that loads it (see :class:`FmuInstance`).
     """
 
     def __init__(
@@ -63,6 +65,7 @@ class System:
         strict: bool = False,
         max_variables: int = FMU_VARIABLES,
         external_fmus: bool = False,
+        reuse: bool = False,
     ):
         self.structure = structure
         self.allow_loops = allow_loops
@@ -92,7 +95,7 @@ class System:
                         f"component {name!r}: source {comp.source!r} lies outside {where}; move the FMU "
                         "there, or allow FMUs from elsewhere with --allow-external-fmus (Python: external_fmus=True)"
                     )
-                self.instances[name] = FmuInstance(name, path, max_variables)
+                self.instances[name] = FmuInstance(name, path, max_variables, reuse)
             self.links = [self._check(c) for c in structure.connections]
             self._check_parameters()
             self.order = self._order()

@@ -44,10 +44,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from mcap.writer import Writer
 
 from .. import __version__
 from ..errors import OutputFailure, UserError, mark_step
+from .mcap_file import McapFile, message_dtype
 from .observer import Observer, RunInfo, RunResult
 
 LEVELS = {"DEBUG": 1, "INFO": 2, "WARNING": 3, "ERROR": 4, "FATAL": 5}
@@ -116,6 +116,8 @@ def ns(t: float) -> int:
 class McapRecorder(Observer):
     """Writes the logged channels of a run to ``path``."""
 
+    records = True
+
     def __init__(
         self,
         path: Path | str,
@@ -138,7 +140,8 @@ class McapRecorder(Observer):
         self.chunk_seconds = chunk_seconds
         self.attachments = attachments or {}
         self._f: Any = None  # the open file while recording
-        self._w: Writer | None = None
+        self._w: McapFile | None = None
+        self._block_dtype: np.dtype | None = None  # a point's message records in the compiled loop's blocks
 
     def start(self, run: RunInfo) -> None:
         try:
@@ -151,13 +154,16 @@ class McapRecorder(Observer):
         self._realtime = getattr(run.config, "realtime", None)  # pacing factor, for the summary
         try:
             self._start(run)
-            self._f.flush()  # the header, metadata and attachments: in the file from now on
+            assert self._w is not None
+            self._w.sync()  # the header, metadata and attachments: in the file from now on
         except OSError as e:
             self._failed(e)
 
     def _failed(self, e: OSError) -> None:
         """Stop writing after a write error; raise it as :class:`OutputFailure`."""
         self.error = f"output {self.path}: write failed at t = {self._t:.9g} s ({e.strerror or e})"
+        if self._w is not None:
+            self._w.abandon()
         self._w = None
         try:
             if self._f is not None:
@@ -168,8 +174,7 @@ class McapRecorder(Observer):
 
     def _start(self, run: RunInfo) -> None:
         assert self._f is not None
-        w = self._w = Writer(self._f, chunk_size=self.chunk_size)
-        w.start(profile="", library=f"amb-cosim {__version__}")
+        w = self._w = McapFile(self._f, library=f"amb-cosim {__version__}")
         self._chans = []
         for ch in run.channels:
             names = ch.names + ch.extra_names
@@ -186,10 +191,10 @@ class McapRecorder(Observer):
             self._chans.append(
                 (*pack, ch.buffer, len(ch.index) if prefix else ch.index, ch.extra_buffer, ch.extra_index)
             )
-        sid = w.register_schema("foxglove.Log", "jsonschema", json.dumps(FOXGLOVE_LOG_SCHEMA).encode())
-        self._log = w.register_channel("/events", "json", sid)
+        sid = w.schema("foxglove.Log", "jsonschema", json.dumps(FOXGLOVE_LOG_SCHEMA).encode())
+        self._log = w.channel("/events", "json", sid)
         sysfile = run.system.structure.file
-        w.add_metadata(
+        w.metadata(
             "run",
             {
                 "tool": f"amb-cosim {__version__}",
@@ -223,35 +228,33 @@ class McapRecorder(Observer):
             media = {".ssd": "application/xml", ".ssp": "application/zip", ".csv": "text/csv"}.get(
                 Path(file).suffix, "application/toml"
             )
-            w.add_attachment(create_time=now, log_time=0, name=name, media_type=media, data=Path(file).read_bytes())
+            w.attachment(name, media, Path(file).read_bytes(), create_time=now, log_time=0)
         self._seq = 0
         self._pending: list[tuple[int, bytes]] = []  # events not written yet: (log time [ns], JSON)
         self._wall_due = self._sim_due = math.inf  # when the open chunk is written (see _next_chunk)
 
     def _next_chunk(self, t: float) -> None:
-        """Write the open chunk (its last point is at ``t`` [s]) and hand it to the operating
-        system; the next one is written before ``chunk_seconds`` of wall or simulated time pass."""
+        """Write the open chunk (the next point is at ``t`` [s]; the writer hands it to the
+        operating system); the next one is written before ``chunk_seconds`` of wall or simulated
+        time pass."""
         assert self._w is not None
-        self._w.flush()  # (flushes the file too)
+        self._w.write_chunk()
         self._wall_due = _time.monotonic() + self.chunk_seconds
         self._sim_due = t + self.chunk_seconds
 
     def _by_wall_time(self, t: float) -> None:
-        """Every few points: the open chunk written when its wall time is up, else whatever the
-        writer has written (a chunk completed by size) handed to the operating system."""
+        """Every few points: the open chunk written when its wall time is up."""
         if _time.monotonic() >= self._wall_due:
             self._next_chunk(t)
-        else:
-            self._f.flush()
 
     @staticmethod
-    def _cdr_channel(w: Writer, ch, names, units, descriptions):
+    def _cdr_channel(w: McapFile, ch, names, units, descriptions):
         """Register a ros2msg/cdr channel; returns (channel id, pack(t, *values) -> bytes)."""
         fields = ros2_field_names(["t"] + names)
         lines = ["# amb-cosim: one logged step of instance " + ch.instance, "float64 t  # simulation time [s]"]
         lines += [f"float64 {f}  # {n}: {d} [{u or '1'}]" for f, n, u, d in zip(fields[1:], names, units, descriptions)]
-        sid = w.register_schema(ros2_type_name(ch.instance), "ros2msg", ("\n".join(lines) + "\n").encode())
-        cid = w.register_channel(
+        sid = w.schema(ros2_type_name(ch.instance), "ros2msg", ("\n".join(lines) + "\n").encode())
+        cid = w.channel(
             f"/{ch.instance}",
             "cdr",
             sid,
@@ -265,16 +268,14 @@ class McapRecorder(Observer):
         return cid, lambda t, vals: CDR_HEADER + packer(t, *vals)
 
     @staticmethod
-    def _json_channel(w: Writer, ch, names, units, descriptions):
+    def _json_channel(w: McapFile, ch, names, units, descriptions):
         """Register a jsonschema/json channel; returns (channel id, pack(t, *values) -> bytes)."""
         props = {"t": {"type": "number", "description": "simulation time [s]"}}
         for n, u, d in zip(names, units, descriptions):
             props[n] = {"type": "number", "description": f"{d} [{u or '1'}]".strip()}
         schema = {"title": f"amb_cosim.{ch.instance}", "type": "object", "properties": props}
-        sid = w.register_schema(f"amb_cosim.{ch.instance}", "jsonschema", json.dumps(schema).encode())
-        cid = w.register_channel(
-            f"/{ch.instance}", "json", sid, metadata={"units": json.dumps(dict(zip(names, units)))}
-        )
+        sid = w.schema(f"amb_cosim.{ch.instance}", "jsonschema", json.dumps(schema).encode())
+        cid = w.channel(f"/{ch.instance}", "json", sid, metadata={"units": json.dumps(dict(zip(names, units)))})
         # 17 significant digits round-trip every double exactly, and '%.17g' is faster than
         # repr's shortest form; valid JSON for finite values (the master stops on non-finite).
         fmt = "{" + ",".join(['"t":%.17g'] + [f'"{n}":%.17g' for n in names]) + "}"
@@ -284,7 +285,8 @@ class McapRecorder(Observer):
         if self._w is None:
             raise OutputFailure(self.error)
         lt = ns(t)
-        add = self._w.add_message
+        w = self._w
+        add = w.add_message
         try:
             if t >= self._sim_due:  # the open chunk holds chunk_seconds of simulated time
                 self._next_chunk(t)
@@ -294,10 +296,13 @@ class McapRecorder(Observer):
                 vals = buf[:idx] if idx.__class__ is int else [buf[i] for i in idx]
                 if xidx:
                     vals = vals + [xbuf[i] for i in xidx]
-                add(cid, lt, pack(t, vals), lt, self._seq)
+                add(cid, lt, pack(t, vals), self._seq)
             self._seq += 1
-            if self._seq == 1:  # the schemas, channels and first point, before the first step
+            if self._seq == 1:  # the first point, in the file before the first step
                 self._next_chunk(t)
+                w.sync()
+            elif w.open_bytes >= self.chunk_size:
+                w.write_chunk()
             elif not self._seq & 31:
                 self._by_wall_time(t)
         except OSError as e:
@@ -305,41 +310,70 @@ class McapRecorder(Observer):
             self._failed(e)
 
     def _sample_rows(self, ts: list[float], ks: list[int], rows: np.ndarray, column) -> None:
-        """The cdr messages of a block of points (see :class:`.observer.Observer`), packed per
-        channel with numpy, written in :meth:`sample`'s order."""
-        if self._w is None:
+        """The cdr messages of a block of points (see :class:`.observer.Observer`): their records
+        built for the whole block at once (:meth:`.McapFile.add_block`), in :meth:`sample`'s order,
+        split into chunks by the same rules, each queued event after the point it came from."""
+        w = self._w
+        if w is None:
             raise OutputFailure(self.error)
         n = len(ts)
+        if not n:
+            return
+        if not self._chans:  # nothing logged: the events so far
+            try:
+                if self._pending:
+                    self._write_events(ns(ts[-1]))
+                self._seq += n
+                self._by_wall_time(ts[-1])
+            except OSError as e:
+                self._t = ts[-1]
+                self._failed(e)
+            return
         tcol = np.asarray(ts, "<f8")
-        blocks = []
-        for cid, _, buf, idx, _, _ in self._chans:
-            cols = column(buf) + (np.arange(idx) if idx.__class__ is int else np.asarray(idx, int))
-            vals = np.empty((n, 1 + cols.size), "<f8")
-            vals[:, 0] = tcol
-            vals[:, 1:] = rows[:, cols]
-            msg = np.empty((n, 4 + 8 * vals.shape[1]), np.uint8)
-            msg[:, :4] = np.frombuffer(CDR_HEADER, np.uint8)
-            msg[:, 4:] = vals.view(np.uint8)
-            blocks.append((cid, msg.tobytes(), msg.shape[1]))
-        add = self._w.add_message
-        r, t = 0, ts[0] if ts else 0.0
+        lts = np.rint(tcol * 1e9).astype(np.uint64)  # as :func:`ns`: round half to even
+        cols = [
+            column(buf) + (np.arange(idx) if idx.__class__ is int else np.asarray(idx, int))
+            for _, _, buf, idx, _, _ in self._chans
+        ]
+        if self._block_dtype is None:
+            self._block_dtype = message_dtype([4 + 8 * (1 + c.size) for c in cols])
+        rec = np.empty(n, self._block_dtype)
+        seqs = np.arange(self._seq, self._seq + n, dtype=np.uint32)
+        t_bytes = tcol.view(np.uint8).reshape(n, 8)
+        for i, c in enumerate(cols):
+            data = rec[f"data{i}"]
+            data[:, :4] = np.frombuffer(CDR_HEADER, np.uint8)
+            data[:, 4:12] = t_bytes
+            data[:, 12:] = np.ascontiguousarray(rows[:, c], "<f8").view(np.uint8).reshape(n, -1)
+            rec[f"seq{i}"] = seqs
+        ids = [ch[0] for ch in self._chans]
+        per_point = self._block_dtype.itemsize
+        r = 0
         try:
-            for r, t in enumerate(ts):
-                lt = ns(t)
-                if t >= self._sim_due:
-                    self._next_chunk(t)
-                if self._pending:  # the block's events, each after the point it came from
-                    self._write_events(lt)
-                for cid, data, size in blocks:
-                    add(cid, lt, data[r * size : (r + 1) * size], lt, self._seq)
-                self._seq += 1
-            self._by_wall_time(t)  # (point 0, and its first chunk, came through sample)
+            while r < n:
+                if ts[r] >= self._sim_due:  # the open chunk holds chunk_seconds of simulated time
+                    self._next_chunk(ts[r])
+                if self._pending and self._pending[0][0] < lts[r]:  # events before this point
+                    self._write_events(int(lts[r]))
+                stop = min(
+                    n,
+                    r + max(1, -(-(self.chunk_size - w.open_bytes) // per_point)),  # to the chunk size
+                    max(r + 1, int(np.searchsorted(tcol, self._sim_due, "left"))),
+                )
+                if self._pending:
+                    stop = min(stop, int(np.searchsorted(lts, np.uint64(self._pending[0][0]), "right")))
+                w.add_block(rec[r:stop], ids, lts[r:stop])
+                r = stop
+                if w.open_bytes >= self.chunk_size:
+                    w.write_chunk()
+            self._seq += n
+            self._by_wall_time(ts[-1])  # (point 0, and its first chunk, came through sample)
         except OSError as e:
-            self._t = t
+            self._t = ts[min(r, n - 1)]
             try:
                 self._failed(e)
             except OutputFailure as f:
-                mark_step(f, ks[r])  # where the loop stops
+                mark_step(f, ks[min(r, n - 1)])  # where the loop stops
                 raise
 
     def event(self, t: float, level: str, message: str, origin: dict[str, str] | None = None) -> None:
@@ -370,7 +404,7 @@ class McapRecorder(Observer):
             before is None or pending[n][0] < before or (inclusive and pending[n][0] == before)
         ):
             lt, data = pending[n]
-            self._w.add_message(self._log, lt, data, lt, 0)
+            self._w.add_message(self._log, lt, data, 0)
             n += 1
         if n:
             del pending[:n]
@@ -380,7 +414,7 @@ class McapRecorder(Observer):
             return
         try:
             self._write_events()
-            self._w.add_metadata(
+            self._w.metadata(
                 "summary",
                 {
                     "status": result.status,
@@ -406,6 +440,7 @@ class McapRecorder(Observer):
             self._f.close()
         except OSError as e:  # the end cannot be written: the run's result stands,
             self.error = f"output {self.path}: could not be finished ({e.strerror or e})"  # the file is unfinished
+            self._w.abandon()
             try:
                 self._f.close()
             except OSError:

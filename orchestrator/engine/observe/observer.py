@@ -80,10 +80,13 @@ class Observer:
     points of the compiled loop at once instead of one ``sample`` per point: ``ts``, ``ks`` their
     times [s] and indices, ``rows`` (points x values) every instance's output buffer side by side,
     ``column(buffer)`` the column where a channel's buffer starts. It must leave what ``sample``
-    per point would (the same messages in the same order, the same statistics).
+    per point would (the same messages in the same order, the same statistics). A recorder
+    (``records`` True) sees a block after every other observer, so that what they report about
+    the block's points reaches it before it writes them.
     """
 
     sample_rows: Callable[..., None] | None = None
+    records: bool = False
 
     def start(self, run: RunInfo) -> None: ...
     def sample(self, t: float, k: int) -> None: ...

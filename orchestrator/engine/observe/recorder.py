@@ -12,6 +12,8 @@ from .observer import Observer, RunInfo, RunResult
 class MemoryRecorder(Observer):
     """Keeps every logged sample: ``rec[instance][variable]`` -> array, ``rec.t`` -> times [s]."""
 
+    records = True
+
     def start(self, run: RunInfo) -> None:
         self._chans: list[tuple[str, list[str], Any, list[int], Any, list[int]]] = [
             (ch.instance, ch.names + ch.extra_names, ch.buffer, ch.index, ch.extra_buffer, ch.extra_index)

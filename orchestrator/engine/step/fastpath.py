@@ -399,25 +399,28 @@ class FastPath:
 
     def _replay(self, k0: int, nrows: int, observers) -> None:
         """The block's logged points to the observers: point by point through the output buffers
-        (restored afterwards) for ``sample``, the rows at once for ``sample_rows``."""
+        (restored afterwards) for ``sample``, the rows at once for ``sample_rows``; the recorders
+        (``records``) after the others, so that what those report about a point is recorded in
+        time order."""
         if not nrows or not observers:
             return
         every, t0, h = self.every, self.t0, self.h
         first = k0 + (-k0) % every
         ks = [first + r * every for r in range(nrows)]
         ts = [t0 + k * h for k in ks]
-        per_point = [o.sample for o in observers if not getattr(o, "sample_rows", None)]
-        blocks = [o.sample_rows for o in observers if getattr(o, "sample_rows", None)]
-        if per_point:
-            self._replay_points(ks, ts, per_point)
-        if blocks:
-            rows = np.ctypeslib.as_array(self.rows)[: nrows * self.rowlen].reshape(nrows, self.rowlen)
-            for take in blocks:
-                try:
-                    take(ts, ks, rows, self._column)
-                except BaseException as e:
-                    mark_step(e, ks[-1])
-                    raise
+        rows = np.ctypeslib.as_array(self.rows)[: nrows * self.rowlen].reshape(nrows, self.rowlen)
+        for recorders in (False, True):
+            group = [o for o in observers if getattr(o, "records", False) == recorders]
+            per_point = [o.sample for o in group if not getattr(o, "sample_rows", None)]
+            if per_point:
+                self._replay_points(ks, ts, per_point)
+            for o in group:
+                if getattr(o, "sample_rows", None):
+                    try:
+                        o.sample_rows(ts, ks, rows, self._column)
+                    except BaseException as e:
+                        mark_step(e, ks[-1])
+                        raise
 
     def _replay_points(self, ks: list[int], ts: list[float], samplers) -> None:
         """Each logged row through the output buffers to ``samplers``, as the Python loop samples

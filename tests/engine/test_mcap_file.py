@@ -1,0 +1,97 @@
+"""The MCAP writer of the recorder (orchestrator/engine/observe/mcap_file.py), read back by the
+``mcap`` package: single messages and numpy-built blocks in one file, every record's CRC, the
+statistics and indexes of the summary, and every message index entry pointing at its message."""
+
+import io
+import struct
+import zlib
+
+import numpy as np
+import zstandard
+from mcap.reader import make_reader
+from mcap.records import Chunk, DataEnd, MessageIndex
+from mcap.stream_reader import StreamReader
+
+from amb_cosim.orchestrator.engine.observe.mcap_file import McapFile, message_dtype
+
+
+def write_sample(f) -> list[tuple[int, int, int, bytes]]:
+    """A file of two channels of fixed-size messages in blocks, single messages on a third
+    channel between them, three chunks; returns the messages (channel, log time, sequence, data)
+    in the order written."""
+    w = McapFile(f, library="test")
+    s = w.schema("a", "ros2msg", b"float64 x\n")
+    a, b = w.channel("/a", "cdr", s), w.channel("/b", "cdr", s, {"k": "v"})
+    ev = w.channel("/events", "json", w.schema("log", "jsonschema", b"{}"))
+    w.metadata("run", {"x": "1"})
+    w.attachment("run.toml", "application/toml", b"stop_time = 1\n", create_time=5, log_time=0)
+    rng = np.random.default_rng(1)
+    sent = []
+    seq = 0
+    for block, n in enumerate((7, 1, 300, 40)):
+        w.add_message(ev, 1000 * block, f'{{"n": {block}}}'.encode(), 0)
+        sent.append((ev, 1000 * block, 0, f'{{"n": {block}}}'.encode()))
+        rec = np.empty(n, message_dtype([12, 20]))
+        times = np.arange(n, dtype=np.uint64) + 1000 * block
+        payload = [rng.integers(0, 256, (n, 12), dtype=np.uint8), rng.integers(0, 256, (n, 20), dtype=np.uint8)]
+        for i in (0, 1):
+            rec[f"data{i}"] = payload[i]
+            rec[f"seq{i}"] = np.arange(seq, seq + n)
+        w.add_block(rec, [a, b], times)
+        for r in range(n):
+            sent += [
+                (a, int(times[r]), seq + r, payload[0][r].tobytes()),
+                (b, int(times[r]), seq + r, payload[1][r].tobytes()),
+            ]
+        seq += n
+        if block != 1:
+            w.write_chunk()
+    w.finish()
+    return sent
+
+
+def test_the_mcap_reader_reads_back_every_message_and_the_summary():
+    f = io.BytesIO()
+    sent = write_sample(f)
+    f.seek(0)
+    r = make_reader(f, validate_crcs=True)
+    got = [(c.id, m.log_time, m.sequence, m.data) for _, c, m in r.iter_messages(log_time_order=False)]
+    assert got == sent
+    assert all(m.publish_time == m.log_time for _, _, m in make_reader(io.BytesIO(f.getvalue())).iter_messages())
+    summary = r.get_summary()
+    st = summary.statistics
+    assert st.message_count == len(sent) and st.chunk_count == 3 and st.channel_count == 3 and st.schema_count == 2
+    assert st.channel_message_counts == {1: 348, 2: 348, 3: 4}
+    assert (st.message_start_time, st.message_end_time) == (0, 3039)
+    assert st.attachment_count == 1 and st.metadata_count == 1
+    assert summary.channels[2].metadata == {"k": "v"} and summary.channels[3].topic == "/events"
+    (att,) = r.iter_attachments()
+    assert (att.name, att.data, att.create_time) == ("run.toml", b"stop_time = 1\n", 5)
+    assert [(m.name, m.metadata) for m in r.iter_metadata()] == [("run", {"x": "1"})]
+    # time-ordered reading goes through the chunk indexes
+    ordered = [m.log_time for _, _, m in r.iter_messages(log_time_order=True)]
+    assert ordered == sorted(ordered) and len(ordered) == len(sent)
+
+
+def test_every_message_index_entry_points_at_its_message_and_the_data_crc_holds():
+    f = io.BytesIO()
+    write_sample(f)
+    raw = f.getvalue()
+    chunk, entries, data_end = None, 0, None
+    for record in StreamReader(io.BytesIO(raw), skip_magic=False, emit_chunks=True).records:
+        if isinstance(record, Chunk):
+            chunk = zstandard.ZstdDecompressor().decompress(record.data, max_output_size=record.uncompressed_size)
+            assert zlib.crc32(chunk) == record.uncompressed_crc and len(chunk) == record.uncompressed_size
+        elif isinstance(record, MessageIndex):
+            assert chunk is not None
+            for log_time, offset in record.records:
+                op, _, channel, _, t = struct.unpack_from("<BQHIQ", chunk, offset)
+                assert (op, channel, t) == (0x05, record.channel_id, log_time)
+                entries += 1
+        elif isinstance(record, DataEnd):
+            data_end = record
+    assert entries == 348 * 2 + 4
+    (summary_start,) = struct.unpack_from("<Q", raw, len(raw) - 8 - 29 + 9)  # the footer's first field
+    data_end_at = summary_start - 13  # DataEnd: opcode, length, CRC
+    assert raw[data_end_at] == 0x0F
+    assert data_end is not None and data_end.data_section_crc == zlib.crc32(raw[:data_end_at])
