@@ -7,6 +7,7 @@ import struct
 import zlib
 
 import numpy as np
+import pytest
 import zstandard
 from mcap.reader import make_reader
 from mcap.records import Chunk, DataEnd, MessageIndex
@@ -95,3 +96,37 @@ def test_every_message_index_entry_points_at_its_message_and_the_data_crc_holds(
     data_end_at = summary_start - 13  # DataEnd: opcode, length, CRC
     assert raw[data_end_at] == 0x0F
     assert data_end is not None and data_end.data_section_crc == zlib.crc32(raw[:data_end_at])
+
+
+@pytest.mark.parametrize("size, seconds", [(64 * 1024, 1.0), (1024 * 1024, 0.005)], ids=["by-size", "by-time"])
+def test_the_compiled_loop_recording_keeps_the_chunk_rules(tmp_path, fmu_cache, size, seconds):
+    """The hammer in the compiled loop (native FMUs), 0.05 s, recorded with chunks bounded by
+    size (64 KiB) or by simulated time (5 ms): blocks of points are split inside so that no
+    chunk passes the bound, and the chunks hold every point once, in order."""
+    from amb_cosim import models
+    from amb_cosim.orchestrator.amb.runtime.extensions import amb_extensions
+    from amb_cosim.orchestrator.engine.config.runfile import read_run
+    from amb_cosim.orchestrator.engine.observe.mcap_log import McapRecorder
+    from amb_cosim.orchestrator.engine.run import load
+
+    cfg = read_run(models.SHIPPED / "hammer.toml")
+    cfg.stop_time = 0.05
+    ext = amb_extensions(native=True)
+    sim = load(cfg, extensions=ext)
+    out = tmp_path / "h.mcap"
+    try:
+        res = sim.run([McapRecorder(out, chunk_size=size, chunk_seconds=seconds), *ext.observers()])
+    finally:
+        sim.system.close()
+    assert res.status == "ok" and sim.loop == "compiled"
+    with open(out, "rb") as f:
+        r = make_reader(f, validate_crcs=True)
+        chunks = r.get_summary().chunk_indexes
+        per_point = sum(39 + 8 * (1 + len(ch.names)) for ch in sim.log_channels)  # header 31 + CDR 4 + doubles
+        total = sum(c.uncompressed_size for c in chunks)
+        assert len(chunks) >= min(total / size, cfg.stop_time / seconds), len(chunks)
+        for c in chunks:
+            assert c.uncompressed_size < size + per_point + 4096, c  # (+ the events of a chunk)
+            assert c.message_end_time - c.message_start_time < seconds * 1e9, c
+        rotor = [m.log_time for _, ch, m in r.iter_messages(topics=["/rotor"], log_time_order=False)]
+    assert rotor == [round(k * cfg.step * 1e9) for k in range(res.steps + 1)]
