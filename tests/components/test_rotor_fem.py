@@ -363,7 +363,11 @@ def test_the_shaft_schema_names_the_key():
     for change, msg in (
         (lambda d: d["section"][1].update(lenght=0.1), r"shaft: section\[1\].lenght: extra inputs are not permitted"),
         (lambda d: d["station"][0].update(kind="magnet"), r"station\[0\].kind: input should be 'bearing', 'sensor'"),
-        (lambda d: d["material"].update(rho=-1.0), r"material.rho: input should be greater than 0"),
+        (lambda d: d["material"].update(rho=-1.0), r"material.rho: input should be greater than or equal to 1"),
+        (
+            lambda d: d["section"][0].update(length=6e-209),
+            r"section\[0\].length: input should be greater than or equal to 0.000001, got 6e-209",
+        ),
     ):
         d = json.loads(json.dumps(base))
         change(d)

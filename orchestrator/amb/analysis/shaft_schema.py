@@ -15,8 +15,13 @@ from ...engine.errors import UserError
 
 Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
-#: [m] a length or diameter of the shaft: at most 100 m (the beam formulas take its fourth power)
-Dimension = Annotated[float, Field(gt=0, le=100.0, allow_inf_nan=False)]
+#: [m] a length or diameter of the shaft: 1 um to 100 m (the beam formulas take its fourth power;
+#: beyond these, squares and fourth powers leave the range of a double)
+Dimension = Annotated[float, Field(ge=1e-6, le=100.0, allow_inf_nan=False)]
+#: [Pa] a Young's or shear modulus: 1 kPa to 10 TPa (soft rubber to beyond diamond)
+Modulus = Annotated[float, Field(ge=1e3, le=1e13, allow_inf_nan=False)]
+#: [kg/m^3] a density: 1 to 100,000 (beyond any solid)
+Density = Annotated[float, Field(ge=1.0, le=1e5, allow_inf_nan=False)]
 Node = Annotated[int, Field(ge=0)]
 
 
@@ -29,14 +34,14 @@ class _Table(BaseModel):
 class Material(_Table):
     """``[material]``: the default of every section (a section may override E, G or nu, rho)."""
 
-    E: Positive
-    """[Pa] Young's modulus."""
+    E: Modulus
+    """[Pa] Young's modulus (1 kPa to 10 TPa)."""
     nu: Annotated[float, Field(ge=0, lt=0.5)] | None = None
     """Poisson's ratio (give nu or G)."""
-    G: Positive | None = None
+    G: Modulus | None = None
     """[Pa] Shear modulus (give nu or G)."""
-    rho: Positive
-    """[kg/m^3] Density."""
+    rho: Density
+    """[kg/m^3] Density (1 to 100,000)."""
     damping_ratio: NonNegative = 0.0
     """Modal damping ratio of every bending mode (also Eq 8's rotating damping; Lantto 1999)."""
 
@@ -45,20 +50,20 @@ class Section(_Table):
     """``[[section]]``: a piece of the shaft, in order from the 1-end, split into ``n`` equal elements."""
 
     length: Dimension
-    """[m] Axial length (at most 100 m)."""
+    """[m] Axial length (1 um to 100 m)."""
     outer_diameter: Dimension
-    """[m] Outer diameter (at most 100 m)."""
+    """[m] Outer diameter (1 um to 100 m)."""
     inner_diameter: Annotated[float, Field(ge=0, le=100.0, allow_inf_nan=False)] = 0.0
     """[m] Bore (below the outer diameter)."""
     n: Annotated[int, Field(ge=1)] = 1
     """Number of Timoshenko beam elements."""
-    E: Positive | None = None
+    E: Modulus | None = None
     """[Pa] Young's modulus of this section (default: the material's)."""
-    G: Positive | None = None
+    G: Modulus | None = None
     """[Pa] Shear modulus of this section."""
     nu: Annotated[float, Field(ge=0, lt=0.5)] | None = None
     """Poisson's ratio of this section."""
-    rho: Positive | None = None
+    rho: Density | None = None
     """[kg/m^3] Density of this section."""
 
 
@@ -67,13 +72,13 @@ class Disk(_Table):
 
     node: Node
     """Node index: 0 = the 1-end face, one node between each two elements."""
-    mass: Positive
-    """[kg] Mass."""
-    polar_inertia: NonNegative = 0.0
+    mass: Annotated[float, Field(gt=0, le=1e6, allow_inf_nan=False)]
+    """[kg] Mass (at most 1000 t)."""
+    polar_inertia: Annotated[float, Field(ge=0, le=1e6, allow_inf_nan=False)] = 0.0
     """[kg m^2] Moment of inertia about the shaft axis."""
-    transverse_inertia: NonNegative = 0.0
+    transverse_inertia: Annotated[float, Field(ge=0, le=1e6, allow_inf_nan=False)] = 0.0
     """[kg m^2] Moment of inertia about a diameter through the disk's centre of mass."""
-    offset: Annotated[float, Field(allow_inf_nan=False)] = 0.0
+    offset: Annotated[float, Field(ge=-100.0, le=100.0, allow_inf_nan=False)] = 0.0
     """[m] The disk's centre of mass along the axis from its node (+ towards the 2-end)."""
 
 
