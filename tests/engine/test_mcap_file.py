@@ -130,3 +130,31 @@ def test_the_compiled_loop_recording_keeps_the_chunk_rules(tmp_path, fmu_cache, 
             assert c.message_end_time - c.message_start_time < seconds * 1e9, c
         rotor = [m.log_time for _, ch, m in r.iter_messages(topics=["/rotor"], log_time_order=False)]
     assert rotor == [round(k * cfg.step * 1e9) for k in range(res.steps + 1)]
+
+
+class FullDisk(io.BytesIO):
+    """A stream that takes ``limit`` bytes, then fails as a full disk does."""
+
+    def __init__(self, limit: int):
+        super().__init__()
+        self.limit = limit
+
+    def write(self, b) -> int:
+        if self.tell() + len(b) > self.limit:
+            raise OSError(28, "No space left on device")
+        return super().write(b)
+
+
+def test_a_write_error_of_the_writer_thread_reaches_the_caller_and_nothing_hangs():
+    w = McapFile(FullDisk(20_000), library="test")
+    ch = w.channel("/a", "cdr", w.schema("a", "ros2msg", b"float64 x\n"))
+    payload = np.random.default_rng(2).integers(0, 256, 2048, dtype=np.uint8).tobytes()  # (incompressible)
+    with pytest.raises(OSError) as e:
+        for k in range(1000):  # chunks of 20 messages: the limit is passed after a few
+            w.add_message(ch, k, payload, k)
+            if k % 20 == 19:
+                w.write_chunk()
+    assert e.value.errno == 28  # (raised by a later call: the writer thread met it)
+    with pytest.raises(OSError):
+        w.finish()  # the error stays; the writer thread has ended
+    assert not w._thread.is_alive()

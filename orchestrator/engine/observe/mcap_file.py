@@ -97,7 +97,7 @@ class McapFile:
         self._chunk_start: int | None = None
         self._chunk_end = 0
         self._jobs: queue.Queue[Callable[[], object] | None] = queue.Queue(maxsize=QUEUED)
-        self._error: OSError | None = None  # the writer thread's, raised by the next call
+        self._error: Exception | None = None  # the writer thread's, raised by the next call
         self._thread = threading.Thread(target=self._work, name="mcap-writer", daemon=True)
         self._thread.start()
         self._put(lambda: self._write(MAGIC))
@@ -257,10 +257,13 @@ class McapFile:
         self._raise()
 
     def finish(self) -> None:
-        """Write the open chunk, the data end, the summary and the footer; end the writer thread."""
-        self.write_chunk()
-        self._put(self._summary)
-        self._end_thread()
+        """Write the open chunk, the data end, the summary and the footer; end the writer thread
+        (also when an earlier write failed: then its error is raised)."""
+        try:
+            self.write_chunk()
+            self._put(self._summary)
+        finally:
+            self._end_thread()
         self._raise()
 
     def abandon(self) -> None:
@@ -330,13 +333,14 @@ class McapFile:
             raise self._error
 
     def _work(self) -> None:
-        """The writer thread: run the queued writes in order until ``None``; after a write error
-        the rest is dropped."""
+        """The writer thread: run the queued writes in order until ``None``; after an error (a
+        write's ``OSError``, or any other, raised as it is in the caller's thread) the rest is
+        dropped, so the thread never ends before it is told to and never blocks a caller."""
         while (job := self._jobs.get()) is not None:
             try:
                 if self._error is None:
                     job()
-            except OSError as e:
+            except Exception as e:
                 self._error = e
             finally:
                 self._jobs.task_done()
