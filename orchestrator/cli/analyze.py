@@ -75,8 +75,8 @@ def _describe(a) -> int:
         vmax = [float(x) for x in a.vmax.split(",")]
     except ValueError:
         raise UserError(f"--vmax takes comma-separated voltages, got {a.vmax!r}") from None
-    if any(v <= 0 for v in vmax):
-        raise UserError("--vmax voltages must be positive")
+    if not all(math.isfinite(v) and v > 0 for v in vmax):
+        raise UserError(f"--vmax voltages must be positive finite numbers, got {a.vmax!r}")
     from ..amb.analysis.analyze import loop_from_run
 
     loop, _, _ = loop_from_run(a.system, external_fmus=a.allow_external_fmus)

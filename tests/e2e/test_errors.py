@@ -176,3 +176,8 @@ def test_what_the_property_tests_found_at_scale_4_is_one_line(tmp_path):
     )
     check(cli("rotor-fem", str(shaft), "-o", str(tmp_path / "f")), "outer_diameter")
     check(cli("recover", str(shaft), "-o", ""), "give the name of the file to write")
+
+
+@pytest.mark.parametrize("vmax", ["nan", "inf", "150,-1", "0"])
+def test_describe_voltages_that_are_not_positive_finite_are_one_line(tmp_path, vmax):
+    check(cli("describe", "--vmax", vmax, "-o", str(tmp_path / "d")), "--vmax voltages must be positive finite")
