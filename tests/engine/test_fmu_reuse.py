@@ -1,5 +1,5 @@
 """FMUs unpacked once per process for the systems that load them again (a sweep's points): the
-folder is kept and shared by the next instance of the same file content, a plain instance
+folder is kept and shared by the next instance of the same file, a plain instance
 unpacks and removes its own, and an instance that ended in Error or Fatal is not reused."""
 
 import zipfile

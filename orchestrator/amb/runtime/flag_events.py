@@ -56,8 +56,6 @@ class FlagEvents(Observer):
     def sample_rows(self, ts, ks, rows, column) -> None:
         """A block of points: only the points where a flag changes go through :meth:`_point`
         (the same events as point by point)."""
-        if not self.watch:
-            return
         for w in self.watch:
             on = rows[:, column(w[0]) + w[1]] >= 0.5
             changes = np.flatnonzero(on[1:] != on[:-1]) + 1

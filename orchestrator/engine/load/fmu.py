@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import ctypes
 import difflib
-import hashlib
 import re
 import shutil
 import tempfile
@@ -272,8 +271,9 @@ def _read_description(name: str, path: Path, max_variables: int = FMU_VARIABLES)
 
 
 #: FMUs unpacked once in this process and kept until it exits (``FmuInstance(reuse=True)``):
-#: (SHA-256 of the FMU file, variable limit) -> (unpacked folder, its checked description)
-_UNPACKED: dict[tuple[str, int], tuple[str, ModelDescription]] = {}
+#: (the FMU file: path, inode, size, modification time [ns]; variable limit) -> (unpacked
+#: folder, its checked description)
+_UNPACKED: dict[tuple, tuple[str, ModelDescription]] = {}
 
 
 class FmuInstance:
@@ -282,14 +282,17 @@ class FmuInstance:
     def __init__(self, name: str, path: Path, max_variables: int = FMU_VARIABLES, reuse: bool = False):
         """``max_variables``: an FMU that declares more is refused before its description is parsed.
         ``reuse``: the FMU is unpacked and its description read once per process (keyed by the
-        file's content) and the folder kept for the next instance of it, which FMI allows (a
+        file: a file rewritten or replaced is another FMU) and the folder kept for the next instance of it, which FMI allows (a
         sweep point instantiates the same FMUs again); else each instance unpacks its own copy
         and removes it when closed."""
         self.name = name
         self.path = Path(path)
         if not self.path.is_file():
             raise UserError(f"component {name!r}: FMU not found: {self.path}")
-        key = (hashlib.sha256(self.path.read_bytes()).hexdigest(), max_variables) if reuse else None
+        key = None
+        if reuse:
+            st = self.path.stat()
+            key = (str(self.path.resolve()), st.st_ino, st.st_size, st.st_mtime_ns, max_variables)
         kept = _UNPACKED.get(key) if key else None
         self.md = kept[1] if kept else _read_description(name, self.path, max_variables)
         self.fmi = 2 if self.md.fmiVersion == "2.0" else 3

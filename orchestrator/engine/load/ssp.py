@@ -2,8 +2,8 @@
 
 Supported: one ``ssd:System`` with ``ssd:Component`` elements (``source`` relative to the
 .ssd; whether it lies in the .ssd's folder is kept), their ``ssd:Connectors`` (kind
-input/output/parameter, optional ``ssc:Real unit``), ``ssd:ParameterBindings`` with ``ssv:Real/Integer/Boolean/String`` values, inline or in an
-``.ssv`` file (``source``), and ``ssd:Connections`` between component connectors. An ``.ssp``
+input/output/parameter, optional ``ssc:Real unit``), ``ssd:ParameterBindings`` with
+``ssv:Real/Integer/Boolean/String`` values, inline or in an ``.ssv`` file (``source``), and ``ssd:Connections`` between component connectors. An ``.ssp``
 is unpacked into a temporary folder (removed at exit) and its ``SystemStructure.ssd`` read.
 """
 

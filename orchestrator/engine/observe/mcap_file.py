@@ -93,7 +93,10 @@ class McapFile:
         self._end: int | None = None
         self._pieces: list[bytes] = []  # the open chunk's records
         self._size = 0  # their length [B]
-        self._index: defaultdict[int, list[np.ndarray]] = defaultdict(list)  # channel -> (log time, offset)
+        self._index: defaultdict[int, list[np.ndarray]] = defaultdict(list)  # channel -> (log time, offset) rows
+        self._singles: defaultdict[int, list[int]] = defaultdict(
+            list
+        )  # channel -> log time, offset, ... not in _index yet
         self._chunk_start: int | None = None
         self._chunk_end = 0
         self._jobs: queue.Queue[Callable[[], object] | None] = queue.Queue(maxsize=QUEUED)
@@ -160,7 +163,7 @@ class McapFile:
 
     def add_message(self, channel: int, log_time: int, data: bytes, sequence: int) -> None:
         """One message (publish time = log time)."""
-        self._index[channel].append(np.array([[log_time, self._size]], np.uint64))
+        self._singles[channel] += (log_time, self._size)
         head = MESSAGE_HEAD.pack(
             Opcode.MESSAGE, MESSAGE_HEAD_SIZE - 9 + len(data), channel, sequence, log_time, log_time
         )
@@ -186,10 +189,15 @@ class McapFile:
             entries = np.empty((n, 2), np.uint64)
             entries[:, 0] = log_times
             entries[:, 1] = self._size + dt.fields[f"op{i}"][1] + dt.itemsize * np.arange(n, dtype=np.uint64)
+            self._flush_singles(ch)  # (the entries stay in the order of the messages)
             self._index[ch].append(entries)
             self._counted(ch, n, int(log_times[0]), int(log_times[-1]))
         self._pieces.append(records.tobytes())
         self._size += n * dt.itemsize
+
+    def _flush_singles(self, channel: int) -> None:
+        if singles := self._singles.pop(channel, None):
+            self._index[channel].append(np.array(singles, np.uint64).reshape(-1, 2))
 
     def _counted(self, channel: int, n: int, first: int, last: int) -> None:
         self._counts[channel] += n
@@ -203,6 +211,8 @@ class McapFile:
             return
         assert self._chunk_start is not None
         data = b"".join(self._pieces)
+        for ch in list(self._singles):
+            self._flush_singles(ch)
         start, end = self._chunk_start, self._chunk_end
         index = {ch: np.concatenate(parts) for ch, parts in self._index.items()}
         self._start = start if self._start is None else min(self._start, start)
