@@ -63,6 +63,7 @@ nav:
       - The MBC500 with LMI control: howto/mbc500.md
       - Robust-control studies: howto/robust-control-studies.md
       - Sweeps on Dask: howto/sweeps.md
+      - Watch a run live: howto/live-view.md
       - Recover a killed run: howto/recover.md
       - The Python API: howto/python-api.md
       - Run the tests: howto/tests.md

@@ -1,6 +1,7 @@
-"""The independent TypeScript MCAP reader (@mcap/core, with @foxglove/cdr and fzstd) run by Node
-(test setup helper): the npm packages are installed from the registry once into a cache outside
-git ($AMB_COSIM_CACHE or ~/.cache/amb-cosim/node-mcap), then ``node/read_mcap.mjs`` reads a file."""
+"""Independent TypeScript readers run by Node (test setup helper): the MCAP reader (@mcap/core, with
+@foxglove/cdr and fzstd) and Foxglove's WebSocket protocol client with the viewer's ros2msg
+decoders. Each package set is installed from the npm registry once into a cache outside git
+($AMB_COSIM_CACHE or ~/.cache/amb-cosim/node-*), then a script of ``node/`` runs in it."""
 
 from __future__ import annotations
 
@@ -11,25 +12,33 @@ import subprocess
 from pathlib import Path
 
 PACKAGES = ["@mcap/core@2.2.2", "@foxglove/cdr@3.5.0", "fzstd@0.1.1"]
+LIVE_PACKAGES = [
+    "@foxglove/ws-protocol@0.8.0",
+    "@foxglove/rosmsg@5.0.5",
+    "@foxglove/rosmsg2-serialization@3.1.0",
+    "ws@8.23.4",
+]
 SCRIPT = Path(__file__).resolve().parent / "node" / "read_mcap.mjs"
+LIVE_SCRIPT = Path(__file__).resolve().parent / "node" / "live_client.mjs"
 
 
-def cache_dir() -> Path:
-    return Path(os.environ.get("AMB_COSIM_CACHE", Path.home() / ".cache" / "amb-cosim")) / "node-mcap"
+def cache_dir(name: str = "mcap") -> Path:
+    return Path(os.environ.get("AMB_COSIM_CACHE", Path.home() / ".cache" / "amb-cosim")) / f"node-{name}"
 
 
-def node_modules() -> Path:
-    d = cache_dir()
+def node_modules(packages: list[str] = PACKAGES, name: str = "mcap") -> Path:
+    """The folder where ``packages`` are installed (installed first if they are not)."""
+    d = cache_dir(name)
     stamp = d / "complete"
-    if not stamp.is_file() or stamp.read_text() != " ".join(PACKAGES):
+    if not stamp.is_file() or stamp.read_text() != " ".join(packages):
         if shutil.which("node") is None or shutil.which("npm") is None:
             raise RuntimeError("the independent MCAP reader needs Node.js and npm on PATH")
         d.mkdir(parents=True, exist_ok=True)
         (d / "package.json").write_text('{"name": "amb-cosim-mcap-check", "private": true}\n')
         subprocess.run(
-            ["npm", "install", "--no-audit", "--no-fund", "--silent", *PACKAGES], cwd=d, check=True, timeout=600
+            ["npm", "install", "--no-audit", "--no-fund", "--silent", *packages], cwd=d, check=True, timeout=600
         )
-        stamp.write_text(" ".join(PACKAGES))
+        stamp.write_text(" ".join(packages))
     return d
 
 
@@ -42,3 +51,12 @@ def read_with_node(mcap: Path) -> dict:
     if r.returncode != 0:
         raise AssertionError(f"@mcap/core could not read {mcap}: {r.stderr}")
     return json.loads(r.stdout)
+
+
+def live_client(url: str, topic: str) -> subprocess.Popen:
+    """Start Foxglove's protocol client (``node/live_client.mjs``) on ``url``, subscribing to
+    ``topic``; its stdout is the JSON it prints when the server closes the connection."""
+    d = node_modules(LIVE_PACKAGES, "live")
+    return subprocess.Popen(
+        ["node", str(LIVE_SCRIPT), url, topic], cwd=d, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )

@@ -42,6 +42,7 @@ COMMANDS = (
     run.add_info,
     run.add_recover,
     run.add_plot,
+    run.add_layouts,
     analyze.add_analyze,
     analyze.add_rotor_fem,
     analyze.add_describe,

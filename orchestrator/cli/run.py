@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import sys
 
 from ..engine.errors import EXIT_DIVERGED, EXIT_OK, EXIT_SIGINT, EXIT_SIGTERM, UserError
@@ -19,20 +20,32 @@ def _run(a) -> int:
     obs = [Progress()] if sys.stderr.isatty() and not a.quiet and not a.fmu_log else []
     if a.realtime is not None and not a.realtime > 0:
         raise UserError(f"--realtime takes a positive factor (1 = real time), got {a.realtime}")
-    summary, out = run_file(
-        a.run,
-        a.output,
-        observers=obs,
-        swap=swap,
-        strict=a.strict,
-        start=a.start,
-        extensions=amb_extensions(a.fmi, quiet=False, native=a.native),
-        stop=a.stop,
-        fast_path=not a.python_loop,
-        realtime=a.realtime,
-        fmu_log=a.fmu_log,
-        external_fmus=a.allow_external_fmus,
-    )
+    if a.live_wait is not None and not a.live_wait > 0:
+        raise UserError(f"--live-wait takes a positive number of seconds, got {a.live_wait}")
+    live = None
+    if a.live is not None or a.live_wait is not None:
+        from ..engine.observe.live import LiveView
+
+        live = LiveView(a.live or None, wait=a.live_wait, stop=a.stop)
+        obs.append(live)
+    try:
+        summary, out = run_file(
+            a.run,
+            a.output,
+            observers=obs,
+            swap=swap,
+            strict=a.strict,
+            start=a.start,
+            extensions=amb_extensions(a.fmi, quiet=False, native=a.native),
+            stop=a.stop,
+            fast_path=not a.python_loop,
+            realtime=a.realtime,
+            fmu_log=a.fmu_log,
+            external_fmus=a.allow_external_fmus,
+        )
+    finally:
+        if live is not None:
+            live.close()
     print("\n".join([format_summary(summary), *format_figures(summary)]))
     print(f"recording        {out}")
     if summary["status"] not in ("ok", "terminated"):  # an FMU asking to end the run is a normal end
@@ -112,6 +125,23 @@ def _plot(a) -> int:
     return 0
 
 
+def _layouts(a) -> int:
+    from ..amb.analysis.viewer_layouts import write_layouts
+
+    for f in write_layouts(a.output):
+        print(f"wrote {f}")
+    return 0
+
+
+def add_layouts(sub) -> None:
+    la = sub.add_parser(
+        "layouts",
+        help="write Foxglove and PlotJuggler layouts of the standard views (hammer test: Fig 31; run-up: Fig 44)",
+    )
+    la.add_argument("-o", "--output", default="layouts", help="folder to write them to (default: layouts)")
+    la.set_defaults(func=_layouts)
+
+
 def add_run(sub) -> None:
     r = sub.add_parser("run", help="run a run file (TOML) and record it to MCAP", epilog=EXIT_CODES)
     r.add_argument("run", help="run file, e.g. models/lantto/hammer.toml")
@@ -150,6 +180,23 @@ def add_run(sub) -> None:
         action="store_true",
         help="switch the FMUs' debug logging on (all categories): every log line to stderr and /events "
         "(default: their warnings and errors, on /events)",
+    )
+    r.add_argument(
+        "--live",
+        nargs="?",
+        const="",
+        metavar="ADDRESS",
+        help="serve the run over the Foxglove WebSocket protocol while it steps, at HOST:PORT, :PORT or PORT "
+        "(default 127.0.0.1:8765, Foxglove's default connection); a client slower than the run loses the "
+        "oldest messages, counted in the summary; the recording is written as usual",
+    )
+    r.add_argument(
+        "--live-wait",
+        nargs="?",
+        type=float,
+        const=math.inf,
+        metavar="SECONDS",
+        help="with --live: wait for a client to subscribe before the first step (at most SECONDS; default: until one does)",
     )
     external(r)
     r.set_defaults(func=_run)

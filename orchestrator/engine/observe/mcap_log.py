@@ -39,6 +39,8 @@ import platform
 import re
 import struct
 import time as _time
+from collections.abc import Callable
+from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -48,7 +50,7 @@ import numpy as np
 from .. import __version__
 from ..errors import OutputFailure, UserError, mark_step
 from .mcap_file import McapFile, message_dtype
-from .observer import Observer, RunInfo, RunResult
+from .observer import Channel, Observer, RunInfo, RunResult
 
 LEVELS = {"DEBUG": 1, "INFO": 2, "WARNING": 3, "ERROR": 4, "FATAL": 5}
 
@@ -113,6 +115,87 @@ def ns(t: float) -> int:
     return int(round(t * 1e9))
 
 
+@dataclass(frozen=True)
+class ChannelSchema:
+    """How one instance's logged outputs are published, in the recording and in the live view:
+    topic, schema (name, encoding, text), message encoding, channel metadata, and ``pack(t,
+    values) -> bytes`` (a point's message)."""
+
+    topic: str
+    schema_name: str
+    schema_encoding: str  # ros2msg | jsonschema
+    schema: bytes
+    message_encoding: str  # cdr | json
+    metadata: dict[str, str]
+    pack: Callable[[float, list], bytes]
+
+
+def channel_schema(ch: Channel, encoding: str) -> ChannelSchema:
+    """The channel of one instance's logged outputs in ``encoding`` (see the module docstring)."""
+    names = ch.names + ch.extra_names
+    units = ch.units + ch.extra_units
+    descriptions = ch.descriptions + ch.extra_descriptions
+    if encoding == "cdr":
+        fields = ros2_field_names(["t"] + names)
+        lines = ["# amb-cosim: one logged step of instance " + ch.instance, "float64 t  # simulation time [s]"]
+        lines += [f"float64 {f}  # {n}: {d} [{u or '1'}]" for f, n, u, d in zip(fields[1:], names, units, descriptions)]
+        packer = struct.Struct("<" + "d" * (1 + len(names))).pack
+        return ChannelSchema(
+            f"/{ch.instance}",
+            ros2_type_name(ch.instance),
+            "ros2msg",
+            ("\n".join(lines) + "\n").encode(),
+            "cdr",
+            {
+                "fields": json.dumps(["t"] + names),
+                "units": json.dumps(dict(zip(names, units))),
+                "descriptions": json.dumps(dict(zip(names, descriptions))),
+            },
+            lambda t, vals: CDR_HEADER + packer(t, *vals),
+        )
+    props = {"t": {"type": "number", "description": "simulation time [s]"}}
+    for n, u, d in zip(names, units, descriptions):
+        props[n] = {"type": "number", "description": f"{d} [{u or '1'}]".strip()}
+    schema = {"title": f"amb_cosim.{ch.instance}", "type": "object", "properties": props}
+    # 17 significant digits round-trip every double exactly, and '%.17g' is faster than
+    # repr's shortest form; valid JSON for finite values (the master stops on non-finite).
+    fmt = "{" + ",".join(['"t":%.17g'] + [f'"{n}":%.17g' for n in names]) + "}"
+    return ChannelSchema(
+        f"/{ch.instance}",
+        f"amb_cosim.{ch.instance}",
+        "jsonschema",
+        json.dumps(schema).encode(),
+        "json",
+        {"units": json.dumps(dict(zip(names, units)))},
+        lambda t, vals: (fmt % (t, *vals)).encode(),
+    )
+
+
+def fill_cdr(out: np.ndarray, t_bytes: np.ndarray, values: np.ndarray) -> None:
+    """A block's cdr messages of one channel into ``out`` (points x bytes, uint8): the
+    encapsulation header, the time ``t_bytes`` (points x 8, little-endian doubles), the values
+    (points x variables)."""
+    out[:, :4] = np.frombuffer(CDR_HEADER, np.uint8)
+    out[:, 4:12] = t_bytes
+    out[:, 12:] = np.ascontiguousarray(values, "<f8").view(np.uint8).reshape(len(out), -1)
+
+
+def log_message(lt: int, level: str, message: str, origin: dict[str, str] | None = None) -> bytes:
+    """An event as a ``foxglove.Log`` JSON message at log time ``lt`` [ns]; an FMU's log line
+    (``origin``) is named by its instance and carries its category and FMI status."""
+    sec, nsec = divmod(lt, 1_000_000_000)
+    msg = {
+        "timestamp": {"sec": sec, "nsec": nsec},
+        "level": LEVELS[level],
+        "message": message,
+        "name": "amb-cosim",
+        "file": "",
+        "line": 0,
+        **(origin or {}),
+    }
+    return json.dumps(msg).encode()
+
+
 class McapRecorder(Observer):
     """Writes the logged channels of a run to ``path``."""
 
@@ -175,21 +258,16 @@ class McapRecorder(Observer):
     def _start(self, run: RunInfo) -> None:
         assert self._f is not None
         w = self._w = McapFile(self._f, library=f"amb-cosim {__version__}")
-        self._chans = []
+        self._chans: list[tuple[Any, ...]] = []
         for ch in run.channels:
-            names = ch.names + ch.extra_names
-            units = ch.units + ch.extra_units
-            descriptions = ch.descriptions + ch.extra_descriptions
             # logged outputs lead their instance's buffer (Simulation puts them first), so one
             # C-level slice converts them; fall back to indexing otherwise
             prefix = ch.index == list(range(len(ch.index)))
-            pack = (
-                self._cdr_channel(w, ch, names, units, descriptions)
-                if self.encoding == "cdr"
-                else self._json_channel(w, ch, names, units, descriptions)
-            )
+            c = channel_schema(ch, self.encoding)
+            sid = w.schema(c.schema_name, c.schema_encoding, c.schema)
+            cid = w.channel(c.topic, c.message_encoding, sid, metadata=c.metadata)
             self._chans.append(
-                (*pack, ch.buffer, len(ch.index) if prefix else ch.index, ch.extra_buffer, ch.extra_index)
+                (cid, c.pack, ch.buffer, len(ch.index) if prefix else ch.index, ch.extra_buffer, ch.extra_index)
             )
         sid = w.schema("foxglove.Log", "jsonschema", json.dumps(FOXGLOVE_LOG_SCHEMA).encode())
         self._log = w.channel("/events", "json", sid)
@@ -246,40 +324,6 @@ class McapRecorder(Observer):
         """Every few points: the open chunk written when its wall time is up."""
         if _time.monotonic() >= self._wall_due:
             self._next_chunk(t)
-
-    @staticmethod
-    def _cdr_channel(w: McapFile, ch, names, units, descriptions):
-        """Register a ros2msg/cdr channel; returns (channel id, pack(t, *values) -> bytes)."""
-        fields = ros2_field_names(["t"] + names)
-        lines = ["# amb-cosim: one logged step of instance " + ch.instance, "float64 t  # simulation time [s]"]
-        lines += [f"float64 {f}  # {n}: {d} [{u or '1'}]" for f, n, u, d in zip(fields[1:], names, units, descriptions)]
-        sid = w.schema(ros2_type_name(ch.instance), "ros2msg", ("\n".join(lines) + "\n").encode())
-        cid = w.channel(
-            f"/{ch.instance}",
-            "cdr",
-            sid,
-            metadata={
-                "fields": json.dumps(["t"] + names),
-                "units": json.dumps(dict(zip(names, units))),
-                "descriptions": json.dumps(dict(zip(names, descriptions))),
-            },
-        )
-        packer = struct.Struct("<" + "d" * (1 + len(names))).pack
-        return cid, lambda t, vals: CDR_HEADER + packer(t, *vals)
-
-    @staticmethod
-    def _json_channel(w: McapFile, ch, names, units, descriptions):
-        """Register a jsonschema/json channel; returns (channel id, pack(t, *values) -> bytes)."""
-        props = {"t": {"type": "number", "description": "simulation time [s]"}}
-        for n, u, d in zip(names, units, descriptions):
-            props[n] = {"type": "number", "description": f"{d} [{u or '1'}]".strip()}
-        schema = {"title": f"amb_cosim.{ch.instance}", "type": "object", "properties": props}
-        sid = w.schema(f"amb_cosim.{ch.instance}", "jsonschema", json.dumps(schema).encode())
-        cid = w.channel(f"/{ch.instance}", "json", sid, metadata={"units": json.dumps(dict(zip(names, units)))})
-        # 17 significant digits round-trip every double exactly, and '%.17g' is faster than
-        # repr's shortest form; valid JSON for finite values (the master stops on non-finite).
-        fmt = "{" + ",".join(['"t":%.17g'] + [f'"{n}":%.17g' for n in names]) + "}"
-        return cid, lambda t, vals: (fmt % (t, *vals)).encode()
 
     def sample(self, t: float, k: int) -> None:
         if self._w is None:
@@ -341,10 +385,7 @@ class McapRecorder(Observer):
         seqs = np.arange(self._seq, self._seq + n, dtype=np.uint32)
         t_bytes = tcol.view(np.uint8).reshape(n, 8)
         for i, c in enumerate(cols):
-            data = rec[f"data{i}"]
-            data[:, :4] = np.frombuffer(CDR_HEADER, np.uint8)
-            data[:, 4:12] = t_bytes
-            data[:, 12:] = np.ascontiguousarray(rows[:, c], "<f8").view(np.uint8).reshape(n, -1)
+            fill_cdr(rec[f"data{i}"], t_bytes, rows[:, c])
             rec[f"seq{i}"] = seqs
         ids = [ch[0] for ch in self._chans]
         per_point = self._block_dtype.itemsize
@@ -384,17 +425,7 @@ class McapRecorder(Observer):
         if self._w is None:  # writing failed: the event is reported, not recorded
             return
         lt = ns(t)
-        sec, nsec = divmod(lt, 1_000_000_000)
-        msg = {
-            "timestamp": {"sec": sec, "nsec": nsec},
-            "level": LEVELS[level],
-            "message": message,
-            "name": "amb-cosim",
-            "file": "",
-            "line": 0,
-            **(origin or {}),
-        }
-        self._pending.append((lt, json.dumps(msg).encode()))
+        self._pending.append((lt, log_message(lt, level, message, origin)))
 
     def _write_events(self, before: int | None = None, inclusive: bool = False) -> None:
         """Write the queued events logged before ``before`` [ns] (all if None; ``inclusive``: at it too)."""

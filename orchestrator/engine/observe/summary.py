@@ -152,6 +152,15 @@ def format_summary(info: dict) -> str:
             f"FMU log          {info.get('fmu_log_lines', 0)} line(s) on /events"
             + (" (debug logging on)" if info.get("fmu_log") else " (warnings and errors)")
         )
+    live = info.get("live")
+    if live:
+        lines.append(f"live view        {live['url']}: {len(live['clients'])} client(s)")
+        for c in live["clients"]:
+            lines.append(
+                f"  {c['address']:<21} {c['sent']} message(s) sent, {c['dropped']} dropped"
+                + (" (it read slower than the run)" if c["dropped"] else "")
+                + (f"  [{', '.join(c['topics'])}]" if c["topics"] else "  [no subscription]")
+            )
     if info.get("settle_time"):
         lines.append(f"settled          {info['settle_time']:.6g} s before the start (start = settle)")
     return "\n".join(lines)
