@@ -7,8 +7,8 @@ first Fourier coefficient of the force over N periods gives g(a, w) = a_f1 / a [
 reference is held over each step at its mid-step value, which cancels the zero-order-hold lag);
 g_rel = g / g(0, w) and g_relA = g / |g(0, w)|, where g(0, w) is the small-signal response of the
 same actuator linearized at zero load: h_f (k_cf + r) / (L_dyn0 j w + k_cf + r), h_f its static
-current stiffness (:meth:`Actuator.linearization`). The four axes of one actuator run four
-amplitudes at once.
+current stiffness (:meth:`Actuator.linearization`). Every amplitude, voltage limit and
+disturbance level of one frequency runs at once, on numpy arrays (:class:`CoilBank`).
 """
 
 from __future__ import annotations
@@ -34,44 +34,123 @@ def small_signal(params: ActuatorParams, f: float) -> complex:
 
 def first_harmonic(
     params: ActuatorParams,
-    amplitudes: list[float],
+    amplitudes,
     f: float,
-    a_rel: float = 0.0,
+    a_rel=0.0,
     min_time: float = 0.1,
     settle: float = 0.02,
     h: float | None = None,
     mid_step: bool = True,
+    vmax=None,
 ) -> np.ndarray:
-    """g(a, w) [N/A] for up to four amplitudes a [A] at frequency f [Hz] (Eq 7).
+    """g(a, w) [N/A] for any number of amplitudes a [A] at frequency f [Hz] (Eq 7), all at once.
 
-    ``mid_step=False`` samples the reference at the start of each step, as a co-simulation master
-    applying a sine event does (used to check the FMU against this function).
+    Each amplitude drives one axis of a bank of coil pairs with the actuator's equations
+    (:class:`CoilBank`); ``a_rel`` (the 500 Hz disturbance level) and ``vmax`` (the voltage limit
+    [V], default the actuator's) may be given per amplitude. ``mid_step=False`` samples the
+    reference at the start of each step, as a co-simulation master applying a sine event does
+    (used to check the FMU against this function).
     """
-    if not 1 <= len(amplitudes) <= 4:
-        raise ValueError("one actuator runs 1 to 4 amplitudes at once")
+    amps = np.asarray(amplitudes, float).ravel()
+    if not amps.size:
+        raise ValueError("no amplitude given")
+    rel = np.broadcast_to(np.asarray(a_rel, float), amps.shape)
     T = 1.0 / f
     h, n_settle, n_per = step_grid(f, h, min_time, settle)  # a whole number of steps per period
     steps_per = int(round(T / h))
-    amps = np.zeros(4)
-    amps[: len(amplitudes)] = amplitudes
-    act = Actuator(params)
-    act.set_steady(np.zeros(4))
+    bank = CoilBank(params, np.broadcast_to(np.asarray(params.V_max if vmax is None else vmax, float), amps.shape))
     w, whf = 2 * math.pi * f, 2 * math.pi * F_HF
-    zero = [0.0] * 4
-    acc = np.zeros(4, complex)
+    hf_amp = rel * A1_500HZ
+    acc = np.zeros(amps.size, complex)
     n_total = (n_settle + n_per) * steps_per
+    first = n_settle * steps_per
     for k in range(n_total):
         t = k * h
         tm = t + 0.5 * h if mid_step else t  # mid-step reference: no half-step ZOH lag
-        hf = a_rel * A1_500HZ * math.cos(whf * tm)
-        i_ref = [a * math.cos(w * tm) + hf for a in amps]
-        if k >= n_settle * steps_per:
-            acc += np.exp(-1j * w * t) * act.force(zero)  # force at t_k
-        act.step(h, i_ref, zero, zero)
+        i_ref = amps * math.cos(w * tm) + hf_amp * math.cos(whf * tm)
+        if k >= first:
+            acc += np.exp(-1j * w * t) * bank.force()  # force at t_k
+        bank.step(h, i_ref)
     a_f1 = 2.0 * acc / (n_per * steps_per)
     with np.errstate(invalid="ignore", divide="ignore"):
-        g = a_f1 / amps
-    return g[: len(amplitudes)]
+        return a_f1 / amps
+
+
+class CoilBank:
+    """Axes of the saturating actuator with the rotor held at the magnet centre, any number at
+    once: per axis an upper and a lower coil, each the current-controlled coil of
+    :meth:`Actuator.step` (the same closed-form update, voltage and current limits, dynamic
+    inductance, eddy-current lag) on numpy arrays, the motion voltage zero. Every axis has the
+    force factor of axis 1x and no x-y coupling (that couples axes, not amplitudes). ``vmax``:
+    the voltage limit of each axis [V]."""
+
+    def __init__(self, params: ActuatorParams, vmax: np.ndarray):
+        self.p = p = params
+        self.act = act = Actuator(params)
+        self.Vm = np.concatenate([vmax, vmax])
+        n = vmax.size
+        ref = np.clip(p.i_bias, 0.0, p.i_max)
+        i0 = min(max(p.k_cf * ref / (p.k_cf + p.r), 0.0), p.i_max)  # set_steady(0)
+        self.i = np.full(2 * n, i0)
+        self.L_prev = np.full(2 * n, act.inductance(i0))
+        self.i_force = self.i.copy()
+
+    def inductance(self, i: np.ndarray) -> np.ndarray:
+        p, act = self.p, self.act
+        if not p.variable_inductance:
+            return np.full_like(i, p.L)
+        n = p.saturation_order
+        r = (np.maximum(i, 0.0) / act.s0 / act.x_s) ** n
+        return p.L / ((1.0 + r) ** (1.0 / n) * (1.0 + r))
+
+    def force(self) -> np.ndarray:
+        """Force per axis [N] (upper minus lower magnet) at the present currents."""
+        act, n = self.act, self.p.saturation_order
+        x = (self.i_force if self.p.eddy_lag_deg else self.i) / act.s0
+        rx = (x / act.x_s) ** n
+        den = (1.0 + rx) ** (1.0 / n)
+        xe = x / den
+        F = act.k_m * xe * xe
+        half = F.size // 2
+        ff = self.p.force_factor[0]
+        return (F[:half] - F[half:]) * ff if ff != 1.0 else F[:half] - F[half:]
+
+    def step(self, h: float, i_ref: np.ndarray) -> None:
+        """Advance every coil by ``h`` [s] with the axes' references ``i_ref`` [A] held."""
+        p = self.p
+        k_cf, r, imax, Vm = p.k_cf, p.r, p.i_max, self.Vm
+        rc = np.concatenate([np.clip(p.i_bias + i_ref, 0.0, imax), np.clip(p.i_bias - i_ref, 0.0, imax)])
+        i0 = self.i
+        i_ss = (k_cf * rc - 0.0) / (k_cf + r)
+        if p.variable_inductance:
+            V0 = np.minimum(np.maximum(k_cf * (rc - i0), -Vm), Vm)
+            i_half = i0 + 0.5 * h * (V0 - r * i0 - 0.0) / self.L_prev
+            i_half = np.where(
+                i_half > i0, np.minimum(i_half, np.maximum(i0, i_ss)), np.maximum(i_half, np.minimum(i0, i_ss))
+            )
+            self.L_prev = L = self.inductance(i_half)
+        else:
+            L = np.full_like(i0, p.L)
+        V0 = k_cf * (rc - i0)
+        sat = np.abs(V0) > Vm
+        i_mid, t_sat = i0, np.zeros_like(i0)
+        if sat.any():
+            Vs = np.where(V0 > 0.0, Vm, -Vm)
+            i_inf = (Vs - 0.0) / r
+            with np.errstate(invalid="ignore", divide="ignore"):
+                ratio = (rc - Vs / k_cf - i_inf) / (i0 - i_inf)
+                inside = (ratio > 0.0) & (ratio < 1.0)
+                t_in = np.minimum(-(L / r) * np.log(np.where(inside, ratio, 0.5)), h)
+            t_sat = np.where(sat, np.where(inside, t_in, h), 0.0)
+            i_mid = np.where(sat, i_inf + (i0 - i_inf) * np.exp(-t_sat * r / L), i0)
+        i1 = i_ss + (i_mid - i_ss) * np.exp(-(h - t_sat) * (k_cf + r) / L)
+        i1 = np.where(i1 <= 0.0, 0.0, np.where(i1 >= imax, imax, i1))
+        if p.eddy_lag_deg:
+            tau = p.lag_tau()
+            a = math.exp(-h / tau)
+            b = tau / h * (1.0 - a)
+            self.i_force = i1 + (self.i_force - i0) * a + (i0 - i1) * b
+        self.i = i1
 
 
 def step_grid(f: float, h: float | None = None, min_time: float = 0.1, settle: float = 0.02) -> tuple[float, int, int]:
@@ -81,13 +160,10 @@ def step_grid(f: float, h: float | None = None, min_time: float = 0.1, settle: f
     return T / steps_per, int(math.ceil(settle / T)), max(int(math.ceil(min_time / T)), 1)
 
 
-def relative_response(
-    params: ActuatorParams, amplitudes: list[float], f: float, a_rel: float = 0.0, **kw
-) -> tuple[np.ndarray, np.ndarray]:
-    """(g_rel, g_relA) for the amplitudes at frequency f (four at a time)."""
-    g = np.concatenate(
-        [first_harmonic(params, amplitudes[i : i + 4], f, a_rel, **kw) for i in range(0, len(amplitudes), 4)]
-    )
+def relative_response(params: ActuatorParams, amplitudes, f: float, a_rel=0.0, **kw) -> tuple[np.ndarray, np.ndarray]:
+    """(g_rel, g_relA) for the amplitudes at frequency f (all at once; ``a_rel`` and ``vmax`` as
+    in :func:`first_harmonic`)."""
+    g = first_harmonic(params, amplitudes, f, a_rel, **kw)
     g0 = small_signal(params, f)
     return g / g0, g / abs(g0)
 

@@ -127,3 +127,58 @@ def test_xy_cross_coupling_option():
     a = Actuator(dataclasses.replace(P, xy_coupling=0.05))
     F = a.static_force(np.array([2.0, 0.0, 0.0, 0.0]), np.zeros(4)) - a.static_force(np.zeros(4), np.zeros(4))
     assert F[2] == pytest.approx(0.05 * F[0]) and F[1] == 0.0 and F[3] == 0.0
+
+
+def _scalar_first_harmonic(params, amplitudes, f, a_rel):
+    """Eq 7 the plain way: the Actuator component stepped one step at a time, four amplitudes
+    on its four axes, the rotor held at the magnet centre (the reference of the coil bank)."""
+    import math
+
+    from amb_cosim.components.actuator import Actuator
+
+    h, n_settle, n_per = step_grid(f)
+    spp = int(round(1 / f / h))
+    act = Actuator(params)
+    act.set_steady(np.zeros(4))
+    amps = np.zeros(4)
+    amps[: len(amplitudes)] = amplitudes
+    acc, zero = np.zeros(4, complex), [0.0] * 4
+    w = 2 * math.pi * f
+    for k in range((n_settle + n_per) * spp):
+        t = k * h
+        tm = t + 0.5 * h
+        hf = a_rel * 1.37 * math.cos(2 * math.pi * 500.0 * tm)
+        if k >= n_settle * spp:
+            acc += np.exp(-1j * w * t) * act.force(zero)
+        act.step(h, [a * math.cos(w * tm) + hf for a in amps], zero, zero)
+    return (2.0 * acc / (n_per * spp) / amps)[: len(amplitudes)]
+
+
+@pytest.mark.parametrize(
+    ("change", "f", "a_rel"),
+    [
+        ({}, 50.0, 0.0),
+        ({}, 300.0, 0.0),
+        ({}, 75.0, 2.0),
+        ({"V_max": 75.0}, 150.0, 0.0),
+        ({"variable_inductance": False}, 100.0, 1.0),
+        ({"eddy_lag_deg": 5.0}, 100.0, 0.0),
+        ({"force_factor": (1.2, 1.2, 1.2, 1.2)}, 200.0, 0.0),
+    ],
+)
+def test_coil_bank_equals_the_actuator_component(change, f, a_rel):
+    """The describing functions of many amplitudes at once (numpy coil bank) equal the Actuator
+    component stepped four amplitudes at a time, from the linear range into voltage and current
+    saturation; voltage limits given per amplitude equal separate runs."""
+    import dataclasses
+
+    params = dataclasses.replace(P, **change)
+    amps = [0.05, 1.0, 3.0, 10.0, 20.0, 50.0, 0.5, 2.0]
+    ref = np.concatenate([_scalar_first_harmonic(params, amps[i : i + 4], f, a_rel) for i in (0, 4)])
+    bank = first_harmonic(params, amps, f, a_rel)
+    np.testing.assert_allclose(bank, ref, rtol=1e-9)
+    assert np.ptp(np.abs(ref)) > 0.1  # the amplitudes reach saturation: the test sees the nonlinearity
+    mixed = first_harmonic(P, [3.0, 3.0], 300.0, vmax=[75.0, 150.0])
+    np.testing.assert_allclose(
+        mixed, [first_harmonic(with_vmax(P, V), [3.0], 300.0)[0] for V in (75.0, 150.0)], rtol=1e-12
+    )

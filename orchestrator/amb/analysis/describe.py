@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from ....components.actuator import Actuator, ActuatorParams
-from ....components.analysis.describing import relative_response, with_vmax
+from ....components.analysis.describing import relative_response
 
 FIG9_FREQS = [50, 75, 100, 150, 200, 250, 300]  # [Hz]
 FIG9_AMPS = [0.05, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 15.0, 20.0, 30.0, 50.0]
@@ -42,9 +42,15 @@ def describe(params: ActuatorParams, vmax: list[float], loop=None) -> dict:
         "fig10_small": {},
         "fig10_75hz": {},
     }
+    # every response of one frequency in one run of the coil bank: Fig 9 for each V_max, Fig 10
+    resp = _responses(
+        params,
+        [(f, a, 0.0, V) for V in vmax for f in FIG9_FREQS for a in FIG9_AMPS]
+        + [(f, 0.2, lvl, params.V_max) for lvl in FIG10_LEVELS for f in FIG10_FREQS]
+        + [(75.0, a, lvl, params.V_max) for lvl in FIG10_LEVELS for a in FIG9_AMPS[:12]],
+    )
     for V in vmax:
-        p = with_vmax(params, V)
-        out["fig9"][f"{V:g}"] = {f"{f}": relative_response(p, FIG9_AMPS, f)[0].tolist() for f in FIG9_FREQS}
+        out["fig9"][f"{V:g}"] = {f"{f}": [resp[(f, a, 0.0, V)][0] for a in FIG9_AMPS] for f in FIG9_FREQS}
     if loop is not None:
         from ....components.analysis.large_signal import limit_cycle_gains, small_signal_limit
 
@@ -62,10 +68,23 @@ def describe(params: ActuatorParams, vmax: list[float], loop=None) -> dict:
                 "limit_cycle_before_small_signal_instability": bool(kmin < k_ss),
             }
         out["_loop"] = loop
-    p = params
     for lvl in FIG10_LEVELS:
-        out["fig10_small"][f"{lvl:g}"] = [complex(relative_response(p, [0.2], f, a_rel=lvl)[1][0]) for f in FIG10_FREQS]
-        out["fig10_75hz"][f"{lvl:g}"] = relative_response(p, FIG9_AMPS[:12], 75.0, a_rel=lvl)[1].tolist()
+        out["fig10_small"][f"{lvl:g}"] = [resp[(f, 0.2, lvl, params.V_max)][1] for f in FIG10_FREQS]
+        out["fig10_75hz"][f"{lvl:g}"] = [resp[(75.0, a, lvl, params.V_max)][1] for a in FIG9_AMPS[:12]]
+    return out
+
+
+def _responses(params: ActuatorParams, wanted: list[tuple[float, float, float, float]]) -> dict:
+    """{(f [Hz], a [A], a_rel, V_max [V]): (g_rel, g_relA)} of the describing function, one
+    :func:`relative_response` per frequency for all its amplitudes, levels and voltage limits."""
+    by_f: dict[float, list[tuple[float, float, float]]] = {}
+    for f, a, rel, V in dict.fromkeys(wanted):
+        by_f.setdefault(f, []).append((a, rel, V))
+    out = {}
+    for f, rows in by_f.items():
+        a, rel, V = (np.array(c, float) for c in zip(*rows))
+        g_rel, g_rel_a = relative_response(params, a, f, rel, vmax=V)
+        out.update({(f, *row): (complex(x), complex(y)) for row, x, y in zip(rows, g_rel, g_rel_a)})
     return out
 
 
