@@ -40,6 +40,7 @@ BENCHMARKS = (
     ("speed_masters", ["benchmarks/masters_speed.py", "--repeat", "3"]),
     ("speed_recording", ["benchmarks/recording_speed.py", "--repeat", "3"]),
     ("speed_logging", ["benchmarks/recording_cost.py", "--repeat", "5"]),
+    ("speed_live", ["benchmarks/live_view_cost.py", "--repeat", "3"]),
     ("speed_sweep", ["benchmarks/sweep_speed.py"]),
     ("speed_pacing", ["benchmarks/pacing_accuracy.py", "--repeat", "2"]),
     ("speed_sustained", ["benchmarks/sustained_load.py", "--stop", "10"]),

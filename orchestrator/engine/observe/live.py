@@ -146,7 +146,13 @@ class LiveView(Observer):
             "live": {
                 "url": self.url,
                 "clients": [
-                    {"address": c.address, "topics": sorted(c.topics), "sent": c.sent, "dropped": c.dropped}
+                    {
+                        "address": c.address,
+                        "topics": sorted(c.topics),
+                        "sent": c.sent,
+                        "dropped": c.dropped,
+                        "cut": c.cut,
+                    }
                     for c in self.clients or []
                 ],
             }

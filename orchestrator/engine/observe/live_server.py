@@ -14,7 +14,13 @@ messages of the channels that client subscribed to, at most ``backlog`` of them.
 reads slower than the run produces loses the oldest messages queued for it, and every one is
 counted (:class:`ClientStats`): a slow viewer never slows the run down, and it is told how much
 it missed. The queues, not foxglove-sdk's server, because that one drops for a slow client
-without saying how many; the transport is the ``websockets`` package.
+without saying how many.
+
+The ``websockets`` package does the handshake, the control frames, the clients' requests and the
+closing; the message data it does not send one message at a time (about 10 us of Python each,
+holding the interpreter lock the stepping loop needs): a block's frames are built with numpy and
+written to the connection's transport as runs of whole WebSocket frames (RFC 6455, unmasked,
+unfragmented), a time frame after each run.
 """
 
 from __future__ import annotations
@@ -31,8 +37,27 @@ import numpy as np
 
 SUBPROTOCOL = "foxglove.websocket.v1"
 MESSAGE_DATA, TIME = 1, 2
-_TIME_FRAME = struct.Struct("<BQ")
 _DATA_HEADER = struct.Struct("<BIQ")
+RUN_BYTES = 1 << 16  # frames written to a connection at once, about
+HIGH_WATER = 1 << 20  # bytes a connection may hold that its client has not taken yet
+
+
+def ws_header(size: int) -> bytes:
+    """The header of an unmasked, unfragmented binary WebSocket frame of ``size`` bytes (RFC 6455
+    Sec 5.2; a server's frames are never masked)."""
+    if size < 126:
+        return bytes((0x82, size))
+    if size < 1 << 16:
+        return bytes((0x82, 126)) + size.to_bytes(2, "big")
+    return bytes((0x82, 127)) + size.to_bytes(8, "big")
+
+
+_TIME = struct.Struct("<BQ")
+
+
+def time_frame(t: int) -> bytes:
+    """A time frame (opcode 2) of timestamp ``t`` [ns] as a WebSocket frame."""
+    return ws_header(_TIME.size) + _TIME.pack(TIME, t)
 
 
 @dataclass(frozen=True)
@@ -67,35 +92,39 @@ class ClientStats:
     topics: set[str] = field(default_factory=set)
     sent: int = 0
     dropped: int = 0
+    cut: bool = False  # the connection was cut at the end with sent messages still on their way
 
 
 class _Client:
-    """One connection: its subscriptions (channel id -> subscription id) and its queue of frames."""
+    """One connection: its subscriptions (channel id -> subscription id) and its queue of runs of
+    frames: (WebSocket frames, messages in them, timestamp of the newest [ns])."""
 
     def __init__(self, ws, backlog: int):
         self.ws = ws
         self.subs: dict[int, int] = {}
         self.queue: collections.deque = collections.deque()
-        self.in_flight = 0  # 1 while a message is being handed to the connection
+        self.queued = 0  # messages in the queue
         self.backlog = backlog
         self.wake = asyncio.Event()
         peer = getattr(ws, "remote_address", None) or ("?", 0)
         self.stats = ClientStats(address=f"{peer[0]}:{peer[1]}")
 
-    def put(self, frames: list) -> None:
-        """Queue data frames, the oldest dropped (and counted) beyond the backlog."""
+    def put(self, runs: list[tuple[bytes, int, int]]) -> None:
+        """Queue runs of frames; the oldest runs dropped (and their messages counted) beyond the backlog."""
         q = self.queue
-        over = len(q) + len(frames) - self.backlog
-        if over > 0:
-            self.stats.dropped += over
-            if over >= len(q):
-                q.clear()
-                frames = frames[len(frames) - self.backlog :]
-            else:
-                for _ in range(over):
-                    q.popleft()
-        q.extend(frames)
+        q.extend(runs)
+        self.queued += sum(n for _, n, _ in runs)
+        while self.queued > self.backlog and len(q) > 1:
+            _, n, _ = q.popleft()
+            self.queued -= n
+            self.stats.dropped += n
         self.wake.set()
+
+    def drop_queued(self) -> None:
+        """Count what is still queued as dropped (the connection ends)."""
+        self.stats.dropped += self.queued
+        self.queue.clear()
+        self.queued = 0
 
 
 class LiveServer:
@@ -177,9 +206,7 @@ class LiveServer:
         finally:
             sender.cancel()
             self.clients.remove(client)
-            client.stats.dropped += len(client.queue) + client.in_flight
-            client.queue.clear()
-            client.in_flight = 0
+            client.drop_queued()
             self.finished.append(client.stats)
 
     def _request(self, client: _Client, text: str) -> None:
@@ -202,26 +229,22 @@ class LiveServer:
             client.subs = {c: s for c, s in client.subs.items() if s not in gone}
 
     async def _send(self, client: _Client) -> None:
-        """Send a client's queue in order, a time frame after every stretch; waits on the
-        connection when the client reads slowly (its queue then fills and drops)."""
-        q, ws, st = client.queue, client.ws, client.stats
-        newest = -1
-        while True:
+        """Write a client's queue in order, each run of frames at once, a time frame after each;
+        waits while the connection holds more than :data:`HIGH_WATER` bytes the client has not
+        taken (its queue then fills and drops)."""
+        q, transport, st = client.queue, client.ws.transport, client.stats
+        while not transport.is_closing():
             if not q:
-                if newest >= 0:
-                    await ws.send(_TIME_FRAME.pack(TIME, newest))
-                    newest = -1
                 client.wake.clear()
                 await client.wake.wait()
                 continue
-            frame = q.popleft()
-            client.in_flight = 1
-            await ws.send(frame)
-            client.in_flight = 0
-            st.sent += 1
-            newest = max(newest, int.from_bytes(frame[5:13], "little"))
-            if not st.sent & 255:
-                await ws.send(_TIME_FRAME.pack(TIME, newest))
+            if transport.get_write_buffer_size() > HIGH_WATER:
+                await asyncio.sleep(0.002)
+                continue
+            frames, n, newest = q.popleft()
+            client.queued -= n
+            transport.write(frames + time_frame(newest))
+            st.sent += n
 
     def _drain(self) -> None:
         """The inbox into the clients' queues (on the server thread)."""
@@ -233,31 +256,40 @@ class LiveServer:
                 if kind == "one":
                     sub = client.subs.get(channel)
                     if sub is not None:
-                        client.put([_DATA_HEADER.pack(MESSAGE_DATA, sub, lt) + payload])
+                        body = _DATA_HEADER.pack(MESSAGE_DATA, sub, lt) + payload
+                        client.put([(ws_header(len(body)) + body, 1, lt)])
                 else:
                     self._put_block(client, lt, payload)
 
     @staticmethod
     def _put_block(client: _Client, lts: np.ndarray, payloads: list[tuple[int, np.ndarray]]) -> None:
-        """A block's frames for one client, point by point (its channels in order within a point)."""
+        """A block's frames for one client, point by point (its channels in order within a point),
+        built at once and cut into runs of about :data:`RUN_BYTES`."""
         n = len(lts)
-        views = []
+        parts = []
         for channel, data in payloads:
             sub = client.subs.get(channel)
             if sub is None:
                 continue
-            frames = np.empty((n, 13 + data.shape[1]), np.uint8)
-            frames[:, 0] = MESSAGE_DATA
-            frames[:, 1:5] = np.frombuffer(struct.pack("<I", sub), np.uint8)
-            frames[:, 5:13] = lts.astype("<u8").view(np.uint8).reshape(n, 8)
-            frames[:, 13:] = data
-            size = frames.shape[1]
-            views.append((memoryview(frames.tobytes()), size))
-        if not views:
+            head = np.frombuffer(ws_header(13 + data.shape[1]), np.uint8)
+            k = head.size
+            frames = np.empty((n, k + 13 + data.shape[1]), np.uint8)
+            frames[:, :k] = head
+            frames[:, k] = MESSAGE_DATA
+            frames[:, k + 1 : k + 5] = np.frombuffer(struct.pack("<I", sub), np.uint8)
+            frames[:, k + 5 : k + 13] = lts.astype("<u8").view(np.uint8).reshape(n, 8)
+            frames[:, k + 13 :] = data
+            parts.append(frames)
+        if not parts:
             return
-        keep = range(max(0, n - -(-client.backlog // len(views))), n)  # what can stay queued at most
-        client.stats.dropped += (n - len(keep)) * len(views)
-        client.put([mv[r * size : (r + 1) * size] for r in keep for mv, size in views])
+        rows = np.concatenate(parts, axis=1)  # one point's frames per row
+        per = max(1, RUN_BYTES // rows.shape[1])
+        client.put(
+            [
+                (rows[r : r + per].tobytes(), min(per, n - r) * len(parts), int(lts[min(r + per, n) - 1]))
+                for r in range(0, n, per)
+            ]
+        )
 
     # -- the publisher's side ---------------------------------------------------------
 
@@ -312,14 +344,13 @@ class LiveServer:
             while any(c.queue or _unsent(c.ws) for c in self.clients) and time.monotonic() < deadline:
                 await asyncio.sleep(0.01)
             for c in list(self.clients):
-                c.stats.dropped += len(c.queue) + c.in_flight  # what it did not take in time
-                c.queue.clear()
-                c.in_flight = 0
+                c.drop_queued()  # what it did not take in time
                 try:  # a client still behind cannot take the closing handshake either: cut
                     if _unsent(c.ws):
                         raise TimeoutError
                     await asyncio.wait_for(c.ws.close(), 1.0)
                 except TimeoutError:
+                    c.stats.cut = True
                     c.ws.transport.abort()
             self._stop.set()
 

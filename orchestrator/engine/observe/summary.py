@@ -159,6 +159,7 @@ def format_summary(info: dict) -> str:
             lines.append(
                 f"  {c['address']:<21} {c['sent']} message(s) sent, {c['dropped']} dropped"
                 + (" (it read slower than the run)" if c["dropped"] else "")
+                + ("; cut at the end with messages still on their way" if c.get("cut") else "")
                 + (f"  [{', '.join(c['topics'])}]" if c["topics"] else "  [no subscription]")
             )
     if info.get("settle_time"):
