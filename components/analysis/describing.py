@@ -8,7 +8,7 @@ reference is held over each step at its mid-step value, which cancels the zero-o
 g_rel = g / g(0, w) and g_relA = g / |g(0, w)|, where g(0, w) is the small-signal response of the
 same actuator linearized at zero load: h_f (k_cf + r) / (L_dyn0 j w + k_cf + r), h_f its static
 current stiffness (:meth:`Actuator.linearization`). Every amplitude, voltage limit and
-disturbance level of one frequency runs at once, on numpy arrays (:class:`CoilBank`).
+disturbance level and frequency runs at once, on numpy arrays (:class:`CoilBank`).
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ def small_signal(params: ActuatorParams, f: float) -> complex:
 def first_harmonic(
     params: ActuatorParams,
     amplitudes,
-    f: float,
+    f,
     a_rel=0.0,
     min_time: float = 0.1,
     settle: float = 0.02,
@@ -43,34 +43,39 @@ def first_harmonic(
     mid_step: bool = True,
     vmax=None,
 ) -> np.ndarray:
-    """g(a, w) [N/A] for any number of amplitudes a [A] at frequency f [Hz] (Eq 7), all at once.
+    """g(a, w) [N/A] for any number of amplitudes a [A] (Eq 7), all at once.
 
     Each amplitude drives one axis of a bank of coil pairs with the actuator's equations
-    (:class:`CoilBank`); ``a_rel`` (the 500 Hz disturbance level) and ``vmax`` (the voltage limit
-    [V], default the actuator's) may be given per amplitude. ``mid_step=False`` samples the
-    reference at the start of each step, as a co-simulation master applying a sine event does
-    (used to check the FMU against this function).
+    (:class:`CoilBank`), on its own time grid (:func:`step_grid` of its frequency); the frequency
+    ``f`` [Hz], ``a_rel`` (the 500 Hz disturbance level) and ``vmax`` (the voltage limit [V],
+    default the actuator's) may be given per amplitude. ``mid_step=False`` samples the reference
+    at the start of each step, as a co-simulation master applying a sine event does (used to
+    check the FMU against this function).
     """
     amps = np.asarray(amplitudes, float).ravel()
     if not amps.size:
         raise ValueError("no amplitude given")
+    freqs = np.broadcast_to(np.asarray(f, float), amps.shape)
     rel = np.broadcast_to(np.asarray(a_rel, float), amps.shape)
-    T = 1.0 / f
-    h, n_settle, n_per = step_grid(f, h, min_time, settle)  # a whole number of steps per period
-    steps_per = int(round(T / h))
-    bank = CoilBank(params, np.broadcast_to(np.asarray(params.V_max if vmax is None else vmax, float), amps.shape))
-    w, whf = 2 * math.pi * f, 2 * math.pi * F_HF
+    grids = {fi: step_grid(fi, h, min_time, settle) for fi in set(freqs.tolist())}  # whole steps per period
+    hs = np.array([grids[fi][0] for fi in freqs.tolist()])
+    steps_per = np.rint(1.0 / freqs / hs).astype(int)
+    first = np.array([grids[fi][1] for fi in freqs.tolist()]) * steps_per  # settled from this step on
+    n_per = np.array([grids[fi][2] for fi in freqs.tolist()])
+    last = first + n_per * steps_per  # integrated up to this step
+    bank = CoilBank(params, np.broadcast_to(np.asarray(params.V_max if vmax is None else vmax, float), amps.shape), hs)
+    w, whf = 2 * math.pi * freqs, 2 * math.pi * F_HF
     hf_amp = rel * A1_500HZ
     acc = np.zeros(amps.size, complex)
-    n_total = (n_settle + n_per) * steps_per
-    first = n_settle * steps_per
-    for k in range(n_total):
-        t = k * h
-        tm = t + 0.5 * h if mid_step else t  # mid-step reference: no half-step ZOH lag
-        i_ref = amps * math.cos(w * tm) + hf_amp * math.cos(whf * tm)
-        if k >= first:
-            acc += np.exp(-1j * w * t) * bank.force()  # force at t_k
-        bank.step(h, i_ref)
+    start = int(first.min())
+    for k in range(int(last.max())):
+        t = k * hs
+        tm = t + 0.5 * hs if mid_step else t  # mid-step reference: no half-step ZOH lag
+        i_ref = amps * np.cos(w * tm) + hf_amp * np.cos(whf * tm)
+        if k >= start:
+            on = (k >= first) & (k < last)
+            acc += np.where(on, np.exp(-1j * w * t) * bank.force(), 0.0)  # force at t_k
+        bank.step(i_ref)
     a_f1 = 2.0 * acc / (n_per * steps_per)
     with np.errstate(invalid="ignore", divide="ignore"):
         return a_f1 / amps
@@ -82,12 +87,13 @@ class CoilBank:
     :meth:`Actuator.step` (the same closed-form update, voltage and current limits, dynamic
     inductance, eddy-current lag) on numpy arrays, the motion voltage zero. Every axis has the
     force factor of axis 1x and no x-y coupling (that couples axes, not amplitudes). ``vmax``:
-    the voltage limit of each axis [V]."""
+    the voltage limit of each axis [V], ``h`` its step [s]."""
 
-    def __init__(self, params: ActuatorParams, vmax: np.ndarray):
+    def __init__(self, params: ActuatorParams, vmax: np.ndarray, h: np.ndarray):
         self.p = p = params
         self.act = act = Actuator(params)
         self.Vm = np.concatenate([vmax, vmax])
+        self.h = np.concatenate([h, h])
         n = vmax.size
         ref = np.clip(p.i_bias, 0.0, p.i_max)
         i0 = min(max(p.k_cf * ref / (p.k_cf + p.r), 0.0), p.i_max)  # set_steady(0)
@@ -115,10 +121,10 @@ class CoilBank:
         ff = self.p.force_factor[0]
         return (F[:half] - F[half:]) * ff if ff != 1.0 else F[:half] - F[half:]
 
-    def step(self, h: float, i_ref: np.ndarray) -> None:
-        """Advance every coil by ``h`` [s] with the axes' references ``i_ref`` [A] held."""
+    def step(self, i_ref: np.ndarray) -> None:
+        """Advance every coil by its axis' step with the axes' references ``i_ref`` [A] held."""
         p = self.p
-        k_cf, r, imax, Vm = p.k_cf, p.r, p.i_max, self.Vm
+        k_cf, r, imax, Vm, h = p.k_cf, p.r, p.i_max, self.Vm, self.h
         rc = np.concatenate([np.clip(p.i_bias + i_ref, 0.0, imax), np.clip(p.i_bias - i_ref, 0.0, imax)])
         i0 = self.i
         i_ss = (k_cf * rc - 0.0) / (k_cf + r)
@@ -147,7 +153,7 @@ class CoilBank:
         i1 = np.where(i1 <= 0.0, 0.0, np.where(i1 >= imax, imax, i1))
         if p.eddy_lag_deg:
             tau = p.lag_tau()
-            a = math.exp(-h / tau)
+            a = np.exp(-h / tau)
             b = tau / h * (1.0 - a)
             self.i_force = i1 + (self.i_force - i0) * a + (i0 - i1) * b
         self.i = i1
@@ -160,11 +166,13 @@ def step_grid(f: float, h: float | None = None, min_time: float = 0.1, settle: f
     return T / steps_per, int(math.ceil(settle / T)), max(int(math.ceil(min_time / T)), 1)
 
 
-def relative_response(params: ActuatorParams, amplitudes, f: float, a_rel=0.0, **kw) -> tuple[np.ndarray, np.ndarray]:
-    """(g_rel, g_relA) for the amplitudes at frequency f (all at once; ``a_rel`` and ``vmax`` as
-    in :func:`first_harmonic`)."""
+def relative_response(params: ActuatorParams, amplitudes, f, a_rel=0.0, **kw) -> tuple[np.ndarray, np.ndarray]:
+    """(g_rel, g_relA) for the amplitudes (all at once; ``f``, ``a_rel`` and ``vmax`` per
+    amplitude or shared, as in :func:`first_harmonic`)."""
     g = first_harmonic(params, amplitudes, f, a_rel, **kw)
-    g0 = small_signal(params, f)
+    freqs = np.broadcast_to(np.asarray(f, float), g.shape)
+    at = {fi: small_signal(params, fi) for fi in set(freqs.tolist())}
+    g0 = np.array([at[fi] for fi in freqs.tolist()])
     return g / g0, g / abs(g0)
 
 

@@ -42,7 +42,7 @@ def describe(params: ActuatorParams, vmax: list[float], loop=None) -> dict:
         "fig10_small": {},
         "fig10_75hz": {},
     }
-    # every response of one frequency in one run of the coil bank: Fig 9 for each V_max, Fig 10
+    # every response in one run of the coil bank: Fig 9 for each V_max, Fig 10
     resp = _responses(
         params,
         [(f, a, 0.0, V) for V in vmax for f in FIG9_FREQS for a in FIG9_AMPS]
@@ -75,17 +75,12 @@ def describe(params: ActuatorParams, vmax: list[float], loop=None) -> dict:
 
 
 def _responses(params: ActuatorParams, wanted: list[tuple[float, float, float, float]]) -> dict:
-    """{(f [Hz], a [A], a_rel, V_max [V]): (g_rel, g_relA)} of the describing function, one
-    :func:`relative_response` per frequency for all its amplitudes, levels and voltage limits."""
-    by_f: dict[float, list[tuple[float, float, float]]] = {}
-    for f, a, rel, V in dict.fromkeys(wanted):
-        by_f.setdefault(f, []).append((a, rel, V))
-    out = {}
-    for f, rows in by_f.items():
-        a, rel, V = (np.array(c, float) for c in zip(*rows))
-        g_rel, g_rel_a = relative_response(params, a, f, rel, vmax=V)
-        out.update({(f, *row): (complex(x), complex(y)) for row, x, y in zip(rows, g_rel, g_rel_a)})
-    return out
+    """{(f [Hz], a [A], a_rel, V_max [V]): (g_rel, g_relA)} of the describing function, all in
+    one :func:`relative_response`."""
+    rows = list(dict.fromkeys(wanted))
+    f, a, rel, V = (np.array(c, float) for c in zip(*rows))
+    g_rel, g_rel_a = relative_response(params, a, f, rel, vmax=V)
+    return {row: (complex(x), complex(y)) for row, x, y in zip(rows, g_rel, g_rel_a)}
 
 
 def inductance_models(params: ActuatorParams) -> dict:
@@ -228,12 +223,14 @@ def _fig32(res: dict, out: Path, plt) -> list[Path]:
     _, pts = symmetric_hull(loop.open_loop(0.0, w, "input")[None], 180)
     fig, axes = plt.subplots(1, len(vm), figsize=(6 * len(vm), 5.5), constrained_layout=True, squeeze=False)
     cmap = plt.get_cmap("viridis")
+    from matplotlib.collections import PolyCollection
+
     for ax, V in zip(axes[0], vm):
         for i, f in enumerate(FIG9_FREQS):
-            for g in res["fig9"][V][f"{f}"]:
-                z = pts[i] * g
-                ax.fill(z.real, z.imag, color=cmap(i / len(FIG9_FREQS)), alpha=0.15, lw=0)
-            ax.plot([], [], "s", color=cmap(i / len(FIG9_FREQS)), label=f"{f} Hz")
+            z = pts[i][None, :] * np.asarray(res["fig9"][V][f"{f}"])[:, None]  # one range per amplitude
+            color = cmap(i / len(FIG9_FREQS))
+            ax.add_collection(PolyCollection(np.stack([z.real, z.imag], -1), facecolors=color, alpha=0.15, lw=0))
+            ax.plot([], [], "s", color=color, label=f"{f} Hz")
         ax.plot([-1], [0], "r+", ms=14)
         ls = res["large_signal"]["vmax"][V]
         ax.set(
