@@ -21,7 +21,7 @@ R including the sensor gains.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -38,12 +38,22 @@ class LinearLoop:
     sensor_gain: tuple = (1.0, 1.0, 1.0, 1.0)  # [-] sensitivity factor per sensor (rotor FMU's sensor_gain_*)
 
     # ---- state-space blocks -------------------------------------------------------------
+    _plants: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
     def plant(self, omega: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(A, B, C) of R(s) at speed ``omega`` [rad/s], position stiffness included."""
-        A, B = self.rotor.state_space(omega)
-        out = self.rotor.output_matrices()
-        A = A + B @ (self.actuator.c0 * out["p"])
-        return A, B, np.asarray(self.sensor_gain, float)[:, None] * out["y"]
+        """(A, B, C) of R(s) at speed ``omega`` [rad/s], position stiffness included (kept per
+        speed, read-only: the stability maps ask for the same speed thousands of times)."""
+        kept = self._plants.get(omega)
+        if kept is None:
+            A, B = self.rotor.state_space(omega)
+            out = self.rotor.output_matrices()
+            A = A + B @ (self.actuator.c0 * out["p"])
+            kept = (A, B, np.asarray(self.sensor_gain, float)[:, None] * out["y"])
+            for m in kept:
+                m.setflags(write=False)
+            if len(self._plants) < 64:
+                self._plants[omega] = kept
+        return kept
 
     def closed_loop_matrix(
         self, omega: float, gain: float = 1.0, K_in: np.ndarray | None = None, K_out: np.ndarray | None = None
@@ -129,9 +139,12 @@ class LinearLoop:
         """R(jw): (len(w), 4, 4) [m/N]."""
         A, B, C = self.plant(omega)
         n = A.shape[0]
+        w = np.asarray(w, float)
         out = np.empty((len(w), 4, 4), complex)
-        for i, wi in enumerate(np.asarray(w, float)):
-            out[i] = C @ np.linalg.solve(1j * wi * np.eye(n) - A, B)
+        eye = np.eye(n)
+        for k in range(0, len(w), 64):  # stacked solves, 64 frequencies at a time
+            jw = 1j * w[k : k + 64, None, None]
+            out[k : k + 64] = C @ np.linalg.solve(jw * eye - A, B)
         return out
 
     def actuator_response(self, w: np.ndarray) -> np.ndarray:

@@ -28,9 +28,19 @@ def _save(fig, axes, out: Path) -> Path:
     return out
 
 
+def _polygons(ax, polys: list[np.ndarray], faces: list, edges: list, lw: float) -> None:
+    """Filled polygons (complex vertices) in one collection, drawn in list order."""
+    from matplotlib.collections import PolyCollection
+
+    verts = [np.column_stack([p.real, p.imag]) for p in polys]
+    ax.add_collection(PolyCollection(verts, facecolors=faces, edgecolors=edges, linewidths=lw))
+
+
 def nyquist(res: dict, speed_key: str, out: Path) -> Path:
     """Numerical ranges (hull over the sensor-error vertices) at the GND frequencies."""
     plt = _plt()
+    from matplotlib.colors import to_rgba
+
     s = res["speeds"][speed_key]
     fig, ax = plt.subplots(figsize=(8, 7), constrained_layout=True)
     forb = forbidden_region()
@@ -42,10 +52,14 @@ def nyquist(res: dict, speed_key: str, out: Path) -> Path:
         ax.plot(c.real, c.imag, "r" + style, lw=0.8, label=f"|T| = {val:g}")
     cmap = plt.get_cmap("viridis")
     n = len(s["_ranges"])
+    faces, edges = [], []
     for i, (fq, r) in enumerate(s["_ranges"].items()):
         filled = fq % 100 == 0
-        ax.fill(r.real, r.imag, color="k" if filled else cmap(i / n), alpha=0.8 if filled else 0.35, lw=0.5, ec="k")
+        alpha = 0.8 if filled else 0.35
+        faces.append(to_rgba("k" if filled else cmap(i / n), alpha))
+        edges.append(to_rgba("k", alpha))
         ax.annotate(f"{fq}", (r.real.mean(), r.imag.mean()), fontsize=7, ha="center")
+    _polygons(ax, list(s["_ranges"].values()), faces, edges, 0.5)
     ax.plot([-1], [0], "r+", ms=12)
     ax.set(
         xlim=(-4, 1.5),
@@ -65,6 +79,8 @@ def nyquist(res: dict, speed_key: str, out: Path) -> Path:
 def bending_nyquist(res: dict, speed_key: str, out: Path) -> Path:
     """Structured numerical ranges around the first bending mode (right-hand plots of Fig 29)."""
     plt = _plt()
+    from matplotlib.colors import to_rgba
+
     s = res["speeds"][speed_key]
     freqs, polys = s["_bending"]
     fig, ax = plt.subplots(figsize=(8, 7), constrained_layout=True)
@@ -72,15 +88,8 @@ def bending_nyquist(res: dict, speed_key: str, out: Path) -> Path:
     ax.fill(forb.real, forb.imag, color="0.3", alpha=0.6, label="forbidden region -phi(K_in)")
     cmap = plt.get_cmap("plasma")
     order = np.argsort(-np.array([np.ptp(p.real) for p in polys]))  # large ranges first (Fig 29 note)
-    for i in order:
-        ax.fill(
-            polys[i].real,
-            polys[i].imag,
-            color=cmap((freqs[i] - freqs[0]) / (freqs[-1] - freqs[0] + 1e-9)),
-            alpha=0.35,
-            lw=0.3,
-            ec="k",
-        )
+    faces = [to_rgba(cmap((freqs[i] - freqs[0]) / (freqs[-1] - freqs[0] + 1e-9)), 0.35) for i in order]
+    _polygons(ax, [polys[i] for i in order], faces, [to_rgba("k", 0.35)] * len(order), 0.3)
     ax.plot([-1], [0], "r+", ms=12)
     sm = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(freqs[0], freqs[-1]))
     fig.colorbar(sm, ax=ax, label="frequency [Hz]")
