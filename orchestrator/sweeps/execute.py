@@ -1,7 +1,7 @@
 """Run a sweep on Dask: a LocalCluster of processes by default, or an existing scheduler.
 
-The client loads the base system once (building our FMUs into the cache as a run would) and
-ships the FMU files' bytes to every worker once (``Client.scatter(..., broadcast=True)``); each
+The client loads the base system once (building our FMUs into the cache as a run would, while
+the worker processes start) and ships the FMU files' bytes to every worker once (``Client.scatter(..., broadcast=True)``); each
 point then runs in a worker process with fresh FMU instances of those files (worker reuse with
 clean instances: no rebuild, no process start per point; measured in benchmarks/sweep_speed.py).
 A task runs ``batch`` points one after another (default 1; more where points are so short that
@@ -113,13 +113,28 @@ def _run_points(
 ) -> None:
     """Run the points ``todo`` on Dask, each row into the journal as it arrives; a Ctrl-C cancels
     what is left (``summary["interrupted"]``)."""
-    fmus = system_fmus(sweep)
+    from concurrent.futures import ThreadPoolExecutor
+
     mcap_dir = None
     if sweep.keep_mcap != "none":
         mcap_dir = results.folder / "mcap"
         mcap_dir.mkdir(exist_ok=True)
     t0 = time.perf_counter()
-    client, cluster = _client(scheduler, workers)
+    # the base system is loaded (our FMUs built) while the worker processes start
+    with ThreadPoolExecutor(1) as pool:
+        loading = pool.submit(system_fmus, sweep)
+        try:
+            client, cluster = _client(scheduler, workers)
+        except BaseException:
+            loading.cancel()
+            raise
+        try:
+            fmus = loading.result()
+        except BaseException:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+            raise
     futures = []
     try:
         shipped = client.scatter(fmus, broadcast=True)
