@@ -18,7 +18,9 @@ LIVE_PACKAGES = [
     "@foxglove/rosmsg2-serialization@3.1.0",
     "ws@8.23.4",
 ]
+DECODE_PACKAGES = ["@mcap/core@2.2.2", "fzstd@0.1.1", "@foxglove/rosmsg@5.0.5", "@foxglove/rosmsg2-serialization@3.1.0"]
 SCRIPT = Path(__file__).resolve().parent / "node" / "read_mcap.mjs"
+DECODE_SCRIPT = Path(__file__).resolve().parent / "node" / "decode_mcap.mjs"
 LIVE_SCRIPT = Path(__file__).resolve().parent / "node" / "live_client.mjs"
 
 
@@ -60,3 +62,15 @@ def live_client(url: str, topic: str) -> subprocess.Popen:
     return subprocess.Popen(
         ["node", str(LIVE_SCRIPT), url, topic], cwd=d, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
+
+
+def decode_with_foxglove(mcap: Path) -> dict:
+    """{topic: {fields, rows}} of every ros2msg/cdr channel as the Foxglove viewer decodes it
+    (``node/decode_mcap.mjs``; 64-bit integers as decimal strings)."""
+    d = node_modules(DECODE_PACKAGES, "decode")
+    r = subprocess.run(
+        ["node", str(DECODE_SCRIPT), str(mcap)], cwd=d, capture_output=True, text=True, timeout=300, check=False
+    )
+    if r.returncode != 0:
+        raise AssertionError(f"Foxglove's decoders could not read {mcap}: {r.stderr}")
+    return json.loads(r.stdout)

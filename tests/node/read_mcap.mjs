@@ -1,22 +1,12 @@
 // Read an amb-cosim MCAP file with the independent TypeScript reader (@mcap/core), decode every
 // CDR message with @foxglove/cdr and print {topic: {schema, encoding, fields, values}} as JSON.
 // Usage: node read_mcap.mjs FILE   (the modules resolved from NODE_PATH or the working folder)
-import { readFile } from "node:fs/promises";
 import { createRequire } from "node:module";
+import { openMcap } from "./open_mcap.mjs";
 const require = createRequire(process.cwd() + "/");
-const { McapIndexedReader } = require("@mcap/core");
 const { CdrReader } = require("@foxglove/cdr");
-const fzstd = require("fzstd");
 
-const data = await readFile(process.argv[2]);
-const readable = {
-  size: async () => BigInt(data.length),
-  read: async (offset, length) => data.subarray(Number(offset), Number(offset + length)),
-};
-const reader = await McapIndexedReader.Initialize({
-  readable,
-  decompressHandlers: { zstd: (buf, size) => fzstd.decompress(buf, new Uint8Array(Number(size))) },
-});
+const reader = await openMcap(process.argv[2]);
 const out = {};
 for (const [id, ch] of reader.channelsById) {
   const schema = reader.schemasById.get(ch.schemaId);

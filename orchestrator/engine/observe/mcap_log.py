@@ -5,13 +5,16 @@
   ``[log] encoding``):
 
   - ``cdr`` (the default): ROS 2 messages, schema encoding ``ros2msg`` (``float64 t``, then one
-    ``float64`` field per variable, schema name ``amb_cosim/msg/<Instance>``), message encoding
-    ``cdr`` (little-endian encapsulation header ``00 01 00 00``, then the doubles: 4 + 8 n
-    bytes). Foxglove and PlotJuggler decode it without configuration. ROS 2 field names are
+    ``float64`` field per variable -- ``int64`` / ``uint64`` for 64-bit integers, which a double
+    does not hold exactly -- schema name ``amb_cosim/msg/<Instance>``), message encoding ``cdr``
+    (little-endian encapsulation header ``00 01 00 00``, then the 8-byte fields: 4 + 8 n bytes;
+    the channel metadata ``types`` lists the field types where one is not ``float64``, in field
+    order); Foxglove and PlotJuggler decode it without configuration. ROS 2 field names are
     lowercase identifiers, so a variable name is lowercased and cleaned (``V_up_1x`` ->
     ``v_up_1x``, clashes numbered); the channel metadata ``fields`` lists the variable names in
     field order, ``units`` and ``descriptions`` map them, and :mod:`.readback` uses the names;
-  - ``json``: ``{"t": .., <var>: ..}`` with a titled jsonschema (units and descriptions);
+  - ``json``: ``{"t": .., <var>: ..}`` with a titled jsonschema (units and descriptions; 64-bit
+    integers as JSON integers, ``integer`` in the schema, and the metadata ``types`` maps them);
 
 * ``log_time = publish_time =`` simulation time in integer nanoseconds, non-decreasing;
 * events on ``/events`` with the ``foxglove.Log`` schema;
@@ -104,6 +107,16 @@ def ros2_field_names(names: list[str]) -> list[str]:
     return out
 
 
+def comment_text(text: str) -> str:
+    """``text`` as the rest of one ros2msg comment line: every character that is not printable
+    (line breaks of any kind, tabs, other control characters) written as its Python escape
+    (``\\n``, ``\\x1b``, ``\\u2028``), so that a parser reading the schema line by line sees one
+    line."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii") for c in text)
+
+
 def ros2_type_name(instance: str) -> str:
     """``amb_cosim/msg/<Instance>``: the instance name as a ROS 2 type name (CamelCase)."""
     camel = "".join(w[:1].upper() + w[1:] for w in re.split(r"[^A-Za-z0-9]+", instance) if w)
@@ -130,16 +143,36 @@ class ChannelSchema:
     pack: Callable[[float, list], bytes]
 
 
+#: ROS 2 field types of FMI types that a float64 does not hold exactly (every other one does)
+EXACT_TYPES = {"Int64": ("int64", "q"), "UInt64": ("uint64", "Q")}
+
+
+def field_types(ch: Channel) -> list[str]:
+    """The ROS 2 type of each logged variable of ``ch`` (doubles, then the others): ``int64`` /
+    ``uint64`` for 64-bit integers, ``float64`` for every other type (exact for them all)."""
+    extra = [EXACT_TYPES.get(t, ("float64", "d"))[0] for t in ch.extra_types] or ["float64"] * len(ch.extra_names)
+    return ["float64"] * len(ch.names) + extra
+
+
 def channel_schema(ch: Channel, encoding: str) -> ChannelSchema:
     """The channel of one instance's logged outputs in ``encoding`` (see the module docstring)."""
     names = ch.names + ch.extra_names
     units = ch.units + ch.extra_units
     descriptions = ch.descriptions + ch.extra_descriptions
+    types = field_types(ch)
+    exact = any(t != "float64" for t in types)  # then the channel metadata names the types
     if encoding == "cdr":
         fields = ros2_field_names(["t"] + names)
-        lines = ["# amb-cosim: one logged step of instance " + ch.instance, "float64 t  # simulation time [s]"]
-        lines += [f"float64 {f}  # {n}: {d} [{u or '1'}]" for f, n, u, d in zip(fields[1:], names, units, descriptions)]
-        packer = struct.Struct("<" + "d" * (1 + len(names))).pack
+        lines = [
+            "# amb-cosim: one logged step of instance " + comment_text(ch.instance),
+            "float64 t  # simulation time [s]",
+        ]
+        lines += [
+            f"{ty} {f}  # {comment_text(f'{n}: {d} [{u or 1}]')}"
+            for ty, f, n, u, d in zip(types, fields[1:], names, units, descriptions)
+        ]
+        codes = {"float64": "d", "int64": "q", "uint64": "Q"}
+        packer = struct.Struct("<d" + "".join(codes[t] for t in types)).pack
         return ChannelSchema(
             f"/{ch.instance}",
             ros2_type_name(ch.instance),
@@ -150,23 +183,33 @@ def channel_schema(ch: Channel, encoding: str) -> ChannelSchema:
                 "fields": json.dumps(["t"] + names),
                 "units": json.dumps(dict(zip(names, units))),
                 "descriptions": json.dumps(dict(zip(names, descriptions))),
+                **({"types": json.dumps(["float64"] + types)} if exact else {}),
             },
             lambda t, vals: CDR_HEADER + packer(t, *vals),
         )
     props = {"t": {"type": "number", "description": "simulation time [s]"}}
-    for n, u, d in zip(names, units, descriptions):
-        props[n] = {"type": "number", "description": f"{d} [{u or '1'}]".strip()}
+    for n, u, d, ty in zip(names, units, descriptions, types):
+        kind = "integer" if ty != "float64" else "number"
+        props[n] = {"type": kind, "description": f"{d} [{u or '1'}]".strip()}
     schema = {"title": f"amb_cosim.{ch.instance}", "type": "object", "properties": props}
     # 17 significant digits round-trip every double exactly, and '%.17g' is faster than
-    # repr's shortest form; valid JSON for finite values (the master stops on non-finite).
-    fmt = "{" + ",".join(['"t":%.17g'] + [f'"{n}":%.17g' for n in names]) + "}"
+    # repr's shortest form; valid JSON for finite values (the master stops on non-finite);
+    # 64-bit integers as integers
+    fmt = (
+        "{"
+        + ",".join(['"t":%.17g'] + [f'"{n}":%{"d" if ty != "float64" else ".17g"}' for n, ty in zip(names, types)])
+        + "}"
+    )
     return ChannelSchema(
         f"/{ch.instance}",
         f"amb_cosim.{ch.instance}",
         "jsonschema",
         json.dumps(schema).encode(),
         "json",
-        {"units": json.dumps(dict(zip(names, units)))},
+        {
+            "units": json.dumps(dict(zip(names, units))),
+            **({"types": json.dumps(dict(zip(names, types)))} if exact else {}),
+        },
         lambda t, vals: (fmt % (t, *vals)).encode(),
     )
 
@@ -308,6 +351,7 @@ class McapRecorder(Observer):
             )
             w.attachment(name, media, Path(file).read_bytes(), create_time=now, log_time=0)
         self._seq = 0
+        self._event_seq = 0  # the sequence numbers of /events
         self._pending: list[tuple[int, bytes]] = []  # events not written yet: (log time [ns], JSON)
         self._wall_due = self._sim_due = math.inf  # when the open chunk is written (see _next_chunk)
 
@@ -435,7 +479,8 @@ class McapRecorder(Observer):
             before is None or pending[n][0] < before or (inclusive and pending[n][0] == before)
         ):
             lt, data = pending[n]
-            self._w.add_message(self._log, lt, data, 0)
+            self._w.add_message(self._log, lt, data, self._event_seq)
+            self._event_seq += 1
             n += 1
         if n:
             del pending[:n]

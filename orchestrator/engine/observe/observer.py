@@ -21,7 +21,8 @@ class Channel:
     """What is logged of one instance: names and positions in its output buffers.
 
     ``buffer[index[j]]`` is the current value of the double ``names[j]``;
-    ``extra_buffer[extra_index[j]]`` that of the Integer/Boolean/Float32 ``extra_names[j]``.
+    ``extra_buffer[extra_index[j]]`` that of the Integer/Boolean/Float32 ``extra_names[j]``, whose
+    FMI type (``Int64``, ``Boolean``, ...) is ``extra_types[j]``.
     """
 
     instance: str
@@ -35,6 +36,7 @@ class Channel:
     extra_buffer: list = field(default_factory=list)
     extra_units: list[str] = field(default_factory=list)
     extra_descriptions: list[str] = field(default_factory=list)
+    extra_types: list[str] = field(default_factory=list)
 
 
 @dataclass

@@ -1,8 +1,9 @@
 """Read an MCAP file written by a run back: channels, signals, duration, the run summary.
 
 Both encodings of :mod:`.mcap_log`: a ``cdr`` channel's messages are joined and read as one
-float64 array (the payload after the 4-byte header, ``1 + n`` doubles per message) and named by
-the channel's ``fields`` metadata; a ``json`` channel is decoded message by message.
+numpy record array (the payload after the 4-byte header, ``1 + n`` 8-byte fields per message:
+float64, or the int64 / uint64 its ``types`` metadata names) and named by the channel's
+``fields`` metadata; a ``json`` channel is decoded message by message.
 
 Where every signal channel read is ``cdr`` and the file is chunked (ours always are), the
 messages are not decoded one by one through the mcap reader (some 10 us each): each chunk listed
@@ -79,14 +80,31 @@ def _cdr_fields(channel) -> list[str]:
     return fields
 
 
+DTYPES = {"float64": "<f8", "int64": "<i8", "uint64": "<u8"}
+
+
+def _cdr_dtype(channel) -> np.dtype:
+    """The numpy record of one message of a cdr channel (after the 4-byte header): its fields,
+    float64 each unless the ``types`` metadata says int64 or uint64."""
+    fields = _cdr_fields(channel)
+    types = json.loads(channel.metadata.get("types", "null")) or ["float64"] * len(fields)
+    if len(types) != len(fields) or not all(t in DTYPES for t in types):
+        raise ValueError(f"channel {channel.topic}: its 'types' metadata does not match its fields")
+    return np.dtype([(f"f{i}", DTYPES[t]) for i, t in enumerate(types)])
+
+
+def _columns(channel, records: np.ndarray) -> dict[str, np.ndarray]:
+    """{field: array} of a channel's records (:func:`_cdr_dtype`)."""
+    return {n: records[f"f{i}"].copy() for i, n in enumerate(_cdr_fields(channel))}
+
+
 def _cdr_arrays(channel, payloads: list[bytes]) -> dict[str, np.ndarray]:
     """{field: array} of a cdr channel's messages (each 4 + 8 n bytes)."""
-    fields = _cdr_fields(channel)
-    size = 4 + 8 * len(fields)
+    dt = _cdr_dtype(channel)
+    size = 4 + dt.itemsize
     if any(len(p) != size or p[:4] != CDR_HEADER for p in payloads):
         raise ValueError(f"channel {channel.topic}: a message is not {size} bytes of little-endian CDR")
-    arr = np.frombuffer(b"".join(p[4:] for p in payloads), "<f8").reshape(-1, len(fields))
-    return {n: arr[:, i].copy() for i, n in enumerate(fields)}
+    return _columns(channel, np.frombuffer(b"".join(p[4:] for p in payloads), dt))
 
 
 _FRAME = struct.Struct("<BQ")  # record opcode, content length
@@ -131,7 +149,8 @@ def _message_starts(data: bytes, channels: dict, size: dict[int, int]) -> dict[i
 
 def _cdr_by_chunk(f, summary, channels: dict) -> dict[str, dict[str, np.ndarray]]:
     """{topic: {field: array}} of the cdr ``channels`` (id -> channel), chunk by chunk in file order."""
-    size = {cid: 4 + 8 * len(_cdr_fields(ch)) for cid, ch in channels.items()}
+    dtypes = {cid: _cdr_dtype(ch) for cid, ch in channels.items()}
+    size = {cid: 4 + dt.itemsize for cid, dt in dtypes.items()}
     parts: dict[int, list[np.ndarray]] = {cid: [] for cid in channels}
     header = np.frombuffer(CDR_HEADER, np.uint8)
     for ci in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
@@ -145,12 +164,11 @@ def _cdr_by_chunk(f, summary, channels: dict) -> dict[str, dict[str, np.ndarray]
                 rows = buf[np.asarray(st)[:, None] + np.arange(size[cid])]
                 if np.any(rows[:, :4] != header):
                     raise ValueError(f"channel {channels[cid].topic}: a message is not little-endian CDR")
-                parts[cid].append(rows[:, 4:].copy().view("<f8"))
+                parts[cid].append(rows[:, 4:].copy().view(dtypes[cid]).ravel())
     out = {}
     for cid, ch in channels.items():
         if parts[cid]:  # (a channel without messages is absent, as in the message path)
-            arr = np.concatenate(parts[cid])
-            out[ch.topic] = {n: arr[:, i].copy() for i, n in enumerate(_cdr_fields(ch))}
+            out[ch.topic] = _columns(ch, np.concatenate(parts[cid]))
     return out
 
 
@@ -181,6 +199,7 @@ def read_signals(path: Path | str, topics: list[str] | None = None) -> dict[str,
     if out is not None:
         return _time_ordered(out)
     data: dict[str, dict[str, list]] = {}
+    exact: dict[str, dict[str, str]] = {}  # json channels: {field: int64 | uint64}
     cdr: dict[str, tuple] = {}
     for channel, msg in _messages(path, topics, ordered=False):
         if channel.topic == "/events":
@@ -188,11 +207,13 @@ def read_signals(path: Path | str, topics: list[str] | None = None) -> dict[str,
         if isinstance(msg, bytes):
             cdr.setdefault(channel.topic, (channel, []))[1].append(msg)
         elif isinstance(msg, dict):
+            if channel.topic not in data:
+                exact[channel.topic] = json.loads(channel.metadata.get("types", "{}"))
             d = data.setdefault(channel.topic, {})
             for k, v in msg.items():
                 d.setdefault(k, []).append(v)
     try:
-        out = {t: {k: np.asarray(v, float) for k, v in d.items()} for t, d in data.items()}
+        out = {t: {k: np.asarray(v, DTYPES[exact[t].get(k, "float64")]) for k, v in d.items()} for t, d in data.items()}
     except (TypeError, ValueError) as e:
         raise UserError(f"{path}: a channel holds values that are not numbers ({e})") from None
     try:

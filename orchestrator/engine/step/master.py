@@ -220,6 +220,11 @@ class Simulation:
                 raise UserError(f"log.variables: no instance named {name!r} (instances: {', '.join(inst)})")
         for name, fmu in inst.items():
             outputs = [n for n in fmu.names("output") if fmu.var(n).kind in ("real", "integer", "boolean")]
+            skipped = [f"{n} ({fmu.var(n).type})" for n in fmu.names("output") if n not in set(outputs)]
+            if skipped and (spec is None or name in spec):
+                self.warnings.append(
+                    f"{name}: outputs not recorded (only numbers and Booleans are): {', '.join(skipped)}"
+                )
             if spec is None:
                 out[name] = outputs
                 continue
@@ -288,6 +293,7 @@ class Simulation:
             extra_buffer=typed_out.values,
             extra_units=[fmu.var(v).unit for v in typed],
             extra_descriptions=[fmu.var(v).description for v in typed],
+            extra_types=[fmu.var(v).type for v in typed],
         )
 
     # ---- initialization ----------------------------------------------------------------
