@@ -4,7 +4,8 @@ The archive holds ``SystemStructure.ssd``, the FMUs under ``resources/`` and, pe
 its parameter values as an SSV file (``resources/<component>.ssv``) bound by
 ``ssd:ParameterBinding source=...``, each set named ``run``: the ``.ssd`` bindings, the run file's ``[parameters]``
 and the start values of a levitated start (computed here, so that another master starts
-from the same equilibrium without knowing about it). ``DefaultExperiment`` carries the run's
+from the same equilibrium without knowing about it). ``ssd:Units`` defines every unit the
+connectors name (SI base-unit exponents and factor). ``DefaultExperiment`` carries the run's
 start and stop time, and an Open Simulation Platform annotation its macro step.
 
 Not expressible in SSP and therefore not exported: the run's events (hammer impulses,
@@ -19,6 +20,8 @@ from pathlib import Path
 
 from .config.runfile import read_run
 from .errors import UserError
+from .load.fmu import UnitDef
+from .load.si_units import parse_unit
 from .load.ssp import NS
 from .run import Extensions, check_output, load, run_inputs
 
@@ -27,6 +30,7 @@ OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 # (ecos: ``EcosSimulation.init(parameter_set="run")``) apply all of them at once
 PARAMETER_SET = "run"
 _TAG = {"real": "Real", "integer": "Integer", "boolean": "Boolean", "string": "String"}
+BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")  # the exponents of a UnitDef, in order
 for _prefix, _uri in {**NS, "osp": OSP_NS}.items():  # the prefixes written out
     ET.register_namespace(_prefix, _uri)
 
@@ -101,6 +105,7 @@ def export_ssp(
                 _ssd("Connection"),
                 {"startElement": l.src, "startConnector": l.src_var, "endElement": l.dst, "endConnector": l.dst_var},
             )
+        undefined = _units(root, system)
         exp = ET.SubElement(
             root, _ssd("DefaultExperiment"), {"startTime": repr(cfg.start_time), "stopTime": repr(cfg.stop_time)}
         )
@@ -134,7 +139,7 @@ def export_ssp(
         "parameter_set": PARAMETER_SET,
         "connections": len(system.links),
         "step": cfg.step,
-        "left_out": _left_out(cfg, sim.mult),
+        "left_out": _left_out(cfg, sim.mult) + undefined,
     }
 
 
@@ -162,6 +167,29 @@ def _component(elements: ET.Element, sim, name: str, inst, files: dict[str, Path
         binds = ET.SubElement(comp, _ssd("ParameterBindings"))
         ET.SubElement(binds, _ssd("ParameterBinding"), {"source": f"resources/{name}.ssv"})
     return len(values)
+
+
+def _units(root: ET.Element, system) -> list[str]:
+    """``ssd:Units``: every unit a connector names, with its SI base-unit exponents and factor (as
+    the FMU defines it, else read from the name, :func:`.load.si_units.parse_unit`); returns what
+    could not be defined."""
+    used: dict[str, UnitDef | None] = {}
+    for inst in system.instances.values():
+        for v in inst.variables.values():
+            if v.causality in ("input", "output") and v.kind == "real" and v.unit and used.get(v.unit) is None:
+                used[v.unit] = v.unit_def or parse_unit(v.unit)
+    if used:
+        units = ET.SubElement(root, _ssd("Units"))
+        for name, d in sorted(used.items()):
+            if d is None:
+                continue
+            base = {b: str(e) for b, e in zip(BASE_UNITS, d.exponents) if e}
+            if d.factor != 1.0:
+                base["factor"] = repr(d.factor)
+            if d.offset != 0.0:
+                base["offset"] = repr(d.offset)
+            ET.SubElement(ET.SubElement(units, _ssc("Unit"), {"name": name}), _ssc("BaseUnit"), base)
+    return [f"unit {u!r}: not read as SI units, left out of ssd:Units" for u, d in sorted(used.items()) if d is None]
 
 
 def _left_out(cfg, mult: dict[str, int]) -> list[str]:
