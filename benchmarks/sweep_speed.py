@@ -7,7 +7,10 @@ of actuator.sat_* per point, no MCAP kept. Measured, in one run:
 * loop      : the 200 points one after another in this process (``run_point``, no Dask);
 * 1 worker  : ``run_sweep`` on a LocalCluster of one worker process (cluster start included);
 * 2 workers : the same on two;
-* 2 workers, batch 10: the same with 10 points per Dask task (``--batch 10``).
+* 2 workers, batch 10: the same with 10 points per Dask task (``--batch 10``);
+* 2 workers, batch 10, running cluster: the same on a cluster of two workers that is already
+  running and has run a sweep of the same system (``--scheduler ADDRESS``: a cluster kept for
+  many sweeps), so that neither process start nor the workers' first imports are in the time.
 
 Prints wall times, points per second, the speed-up, the Dask overhead per point (1 worker against
 the loop), and checks that all three give the same rows. Usage:
@@ -18,11 +21,13 @@ the loop), and checks that all three give the same rows. Usage:
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+from dask.distributed import LocalCluster
 
 from amb_cosim.models import SHIPPED
 from amb_cosim.orchestrator.sweeps.execute import run_sweep, system_fmus
@@ -60,16 +65,25 @@ def main() -> None:
             walls[key] = time.perf_counter() - t0
             phases[key] = (n, res["start_seconds"], res["points_seconds"])
             tables[key] = Results(tmp / f"w{n}b{batch}", sw).finished()
+        key = "2 workers x10, running cluster"
+        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+            warm = dataclasses.replace(sw, points=sw.points[:4])  # the workers' first points before the clock
+            run_sweep(warm, tmp / "warm", scheduler=cluster.scheduler_address, progress=False, batch=2)
+            t0 = time.perf_counter()
+            res = run_sweep(sw, tmp / "running", scheduler=cluster.scheduler_address, progress=False, batch=10)
+            walls[key] = time.perf_counter() - t0
+            phases[key] = (2, res["start_seconds"], res["points_seconds"])
+            tables[key] = Results(tmp / "running", sw).finished()
     in_point = float(np.mean([r["wall_time"] for r in loop]))
     print(f"{a.points} hammer points of 0.05 s (5000 steps of 10 us), native FMUs, linear actuator")
     print(f"mean time inside a point (load, initialize, run, close): {in_point * 1e3:.1f} ms")
-    print(f"{'variant':<16}{'wall [s]':>10}{'points/s':>10}{'speed-up':>10}")
+    print(f"{'variant':<32}{'wall [s]':>10}{'points/s':>10}{'vs 1 worker':>12}{'vs loop':>9}")
     for k, w in walls.items():
-        print(f"{k:<16}{w:>10.2f}{a.points / w:>10.1f}{walls['1 worker'] / w:>10.2f}")
+        print(f"{k:<32}{w:>10.2f}{a.points / w:>10.1f}{walls['1 worker'] / w:>12.2f}{walls['loop'] / w:>9.2f}")
     for k, (n, start, pts) in phases.items():
         print(
-            f"{k}: cluster start and FMU shipping {start:.2f} s, points {pts:.2f} s: "
-            f"{(pts * n / a.points - in_point) * 1e3:.1f} ms of Dask overhead per point and worker"
+            f"{k}: cluster {'connection' if 'running' in k else 'start'} and FMU shipping {start:.2f} s, "
+            f"points {pts:.2f} s: {(pts * n / a.points - in_point) * 1e3:.1f} ms of Dask overhead per point and worker"
         )
     ref = tables["loop"]
     for k, t in tables.items():
