@@ -90,13 +90,12 @@ class CoilBank:
     the voltage limit of each axis [V], ``h`` its step [s]."""
 
     def __init__(self, params: ActuatorParams, vmax: np.ndarray, h: np.ndarray):
-        self.p = p = params
+        self.p = params
         self.act = act = Actuator(params)
         self.Vm = np.concatenate([vmax, vmax])
         self.h = np.concatenate([h, h])
         n = vmax.size
-        ref = np.clip(p.i_bias, 0.0, p.i_max)
-        i0 = min(max(p.k_cf * ref / (p.k_cf + p.r), 0.0), p.i_max)  # set_steady(0)
+        i0 = act.steady_currents(np.zeros(4))[0]  # every coil at the steady current of no reference
         self.i = np.full(2 * n, i0)
         self.L_prev = np.full(2 * n, act.inductance(i0))
         self.i_force = self.i.copy()

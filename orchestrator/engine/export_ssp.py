@@ -21,7 +21,7 @@ from pathlib import Path
 from .config.runfile import read_run
 from .errors import UserError
 from .load.fmu import UnitDef
-from .load.si_units import parse_unit
+from .load.si_units import BASE_UNITS, parse_unit
 from .load.ssp import NS
 from .run import Extensions, check_output, load, run_inputs
 
@@ -30,7 +30,6 @@ OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 # (ecos: ``EcosSimulation.init(parameter_set="run")``) apply all of them at once
 PARAMETER_SET = "run"
 _TAG = {"real": "Real", "integer": "Integer", "boolean": "Boolean", "string": "String"}
-BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")  # the exponents of a UnitDef, in order
 for _prefix, _uri in {**NS, "osp": OSP_NS}.items():  # the prefixes written out
     ET.register_namespace(_prefix, _uri)
 

@@ -15,7 +15,8 @@ import re
 
 from .fmu import UnitDef
 
-_BASES = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+#: the SI base units of a :class:`UnitDef`'s exponents, in order (as FMI and SSP write them)
+BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
 # symbol -> (exponents of kg, m, s, A, K, mol, cd, rad; factor to SI)
 _SYMBOLS: dict[str, tuple[tuple[int, ...], float]] = {
@@ -65,11 +66,11 @@ def parse_unit(unit: str) -> UnitDef | None:
     """The SI dimension and factor of ``unit`` (see the module docstring), or None."""
     text = unit.strip()
     if not text or text == "1":
-        return UnitDef((0,) * len(_BASES), 1.0, 0.0)
+        return UnitDef((0,) * len(BASE_UNITS), 1.0, 0.0)
     num, _, den = text.partition("/")
     if "/" in den:
         return None
-    exps = [0] * len(_BASES)
+    exps = [0] * len(BASE_UNITS)
     factor = 1.0
     for part, sign in ((num, 1), (den, -1)):
         part = part.strip()

@@ -243,7 +243,8 @@ class LiveServer:
                 continue
             frames, n, newest = q.popleft()
             client.queued -= n
-            transport.write(frames + time_frame(newest))
+            transport.write(frames)
+            transport.write(time_frame(newest))
             st.sent += n
 
     def _drain(self) -> None:

@@ -143,14 +143,16 @@ class ChannelSchema:
     pack: Callable[[float, list], bytes]
 
 
-#: ROS 2 field types of FMI types that a float64 does not hold exactly (every other one does)
-EXACT_TYPES = {"Int64": ("int64", "q"), "UInt64": ("uint64", "Q")}
+#: the ROS 2 field types of a recorded message: (struct code, numpy dtype), 8 bytes each
+FIELD_TYPES = {"float64": ("d", "<f8"), "int64": ("q", "<i8"), "uint64": ("Q", "<u8")}
+#: FMI types that a float64 does not hold exactly (every other one it does), as field types
+EXACT_TYPES = {"Int64": "int64", "UInt64": "uint64"}
 
 
 def field_types(ch: Channel) -> list[str]:
     """The ROS 2 type of each logged variable of ``ch`` (doubles, then the others): ``int64`` /
     ``uint64`` for 64-bit integers, ``float64`` for every other type (exact for them all)."""
-    extra = [EXACT_TYPES.get(t, ("float64", "d"))[0] for t in ch.extra_types] or ["float64"] * len(ch.extra_names)
+    extra = [EXACT_TYPES.get(t, "float64") for t in ch.extra_types] or ["float64"] * len(ch.extra_names)
     return ["float64"] * len(ch.names) + extra
 
 
@@ -171,8 +173,7 @@ def channel_schema(ch: Channel, encoding: str) -> ChannelSchema:
             f"{ty} {f}  # {comment_text(f'{n}: {d} [{u or 1}]')}"
             for ty, f, n, u, d in zip(types, fields[1:], names, units, descriptions)
         ]
-        codes = {"float64": "d", "int64": "q", "uint64": "Q"}
-        packer = struct.Struct("<d" + "".join(codes[t] for t in types)).pack
+        packer = struct.Struct("<d" + "".join(FIELD_TYPES[t][0] for t in types)).pack
         return ChannelSchema(
             f"/{ch.instance}",
             ros2_type_name(ch.instance),

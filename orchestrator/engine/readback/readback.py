@@ -28,7 +28,7 @@ from mcap.reader import make_reader
 from mcap.records import Chunk
 
 from ..errors import UserError
-from ..observe.mcap_log import CDR_HEADER
+from ..observe.mcap_log import CDR_HEADER, FIELD_TYPES
 
 MAGIC = b"\x89MCAP0\r\n"
 
@@ -80,7 +80,7 @@ def _cdr_fields(channel) -> list[str]:
     return fields
 
 
-DTYPES = {"float64": "<f8", "int64": "<i8", "uint64": "<u8"}
+DTYPES = {t: dtype for t, (_, dtype) in FIELD_TYPES.items()}
 
 
 def _cdr_dtype(channel) -> np.dtype:

@@ -220,7 +220,8 @@ class Simulation:
                 raise UserError(f"log.variables: no instance named {name!r} (instances: {', '.join(inst)})")
         for name, fmu in inst.items():
             outputs = [n for n in fmu.names("output") if fmu.var(n).kind in ("real", "integer", "boolean")]
-            skipped = [f"{n} ({fmu.var(n).type})" for n in fmu.names("output") if n not in set(outputs)]
+            numeric = set(outputs)
+            skipped = [f"{n} ({fmu.var(n).type})" for n in fmu.names("output") if n not in numeric]
             if skipped and (spec is None or name in spec):
                 self.warnings.append(
                     f"{name}: outputs not recorded (only numbers and Booleans are): {', '.join(skipped)}"
