@@ -94,15 +94,17 @@ def main() -> None:
         with open(tmp / "probe.mcap", "rb") as f:
             stats = make_reader(f, validate_crcs=True).get_summary().statistics
         assert all(stats.channel_message_counts[c] == points for c in (1, 2, 3)), stats
-        for _ in range(a.repeat):
-            for key, run in (
-                ("unlogged", lambda: hammer(None)),
-                ("logged", lambda: hammer(tmp / "run.mcap")),
-                ("nothing logged", lambda: hammer(tmp / "none.mcap", nothing=True)),
+        for i in range(a.repeat):  # a new file each run, as every run of amb-cosim writes one
+            for key, mcap, nothing in (
+                ("unlogged", None, False),
+                ("logged", tmp / f"run{i}.mcap", False),
+                ("nothing logged", tmp / f"none{i}.mcap", True),
             ):
-                best[key] = min(best.get(key, float("inf")), run()[0])
+                best[key] = min(best.get(key, float("inf")), hammer(mcap, nothing)[0])
             t0 = time.perf_counter()
-            subprocess.run([str(exe), str(points), str(doubles), str(tmp / "c.bin")], check=True, capture_output=True)
+            subprocess.run(
+                [str(exe), str(points), str(doubles), str(tmp / f"c{i}.bin")], check=True, capture_output=True
+            )
             best["C loop"] = min(best.get("C loop", float("inf")), time.perf_counter() - t0)
     us = {k: v / points * 1e6 for k, v in best.items()}
     print(f"the shipped hammer: {points} points, {doubles} doubles per point recorded; best of {a.repeat}")

@@ -4,7 +4,8 @@ The shipped hammer (10 us steps, levitated, 2.5 N s at the 1-end, linear actuato
 point, 200 loop gains from 0.5 to 2.5, our native FMUs, peaks of rotor.y_* and saturation times
 of actuator.sat_* per point, no MCAP kept. Measured, in one run:
 
-* loop      : the 200 points one after another in this process (``run_point``, no Dask);
+* loop      : the 200 points one after another in this process (``run_point``, no Dask), their
+  rows into a journal, then the same table and pictures as a sweep's (``finish_sweep``);
 * 1 worker  : ``run_sweep`` on a LocalCluster of one worker process (cluster start included);
 * 2 workers : the same on two;
 * 2 workers, batch 10: the same with 10 points per Dask task (``--batch 10``);
@@ -30,7 +31,7 @@ import numpy as np
 from dask.distributed import LocalCluster
 
 from amb_cosim.models import SHIPPED
-from amb_cosim.orchestrator.sweeps.execute import run_sweep, system_fmus
+from amb_cosim.orchestrator.sweeps.execute import finish_sweep, run_sweep, system_fmus
 from amb_cosim.orchestrator.sweeps.point import run_point
 from amb_cosim.orchestrator.sweeps.spec import read_sweep
 from amb_cosim.orchestrator.sweeps.table import Results
@@ -53,8 +54,16 @@ def main() -> None:
         )
         sw = read_sweep(f)
         fmus = system_fmus(sw)  # built (if needed) outside the timing
+        warm = Results(tmp / "warm-loop", dataclasses.replace(sw, points=sw.points[:4]))
+        for i, p in enumerate(sw.points[:4]):  # and the first imports of a point and of the pictures
+            warm.append(run_point(str(sw.run), i, p, sw.peak, sw.saturation_time, fmus, None))
+        finish_sweep(warm.sweep, warm)
         t0 = time.perf_counter()
         loop = [run_point(str(sw.run), i, p, sw.peak, sw.saturation_time, fmus, None) for i, p in enumerate(sw.points)]
+        journal = Results(tmp / "loop", sw)
+        for row in loop:
+            journal.append(row)
+        finish_sweep(sw, journal)
         walls = {"loop": time.perf_counter() - t0}
         tables = {"loop": {r["index"]: r for r in loop}}
         phases = {}

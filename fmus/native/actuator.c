@@ -82,6 +82,24 @@ static int params(Instance *c, Actuator *a) {
     return 1;
 }
 
+/* y^n and y^(1/n) for the saturation order n: for a whole power of two up to 64 (the shipped 8) by
+ * squaring and square roots, within a few ulps of pow and several times faster (the force law is
+ * evaluated for every coil at every step); else pow. The loops fold at compile time. */
+#define ORDER_BY_SQUARING (SATURATION_ORDER == 2.0 || SATURATION_ORDER == 4.0 || SATURATION_ORDER == 8.0 || \
+                           SATURATION_ORDER == 16.0 || SATURATION_ORDER == 32.0 || SATURATION_ORDER == 64.0)
+
+static double pow_order(double y) {
+    if (!ORDER_BY_SQUARING) return pow(y, SATURATION_ORDER);
+    for (double m = SATURATION_ORDER; m > 1.0; m /= 2.0) y *= y;
+    return y;
+}
+
+static double root_order(double y) {
+    if (!ORDER_BY_SQUARING) return pow(y, 1.0 / SATURATION_ORDER);
+    for (double m = SATURATION_ORDER; m > 1.0; m /= 2.0) y = sqrt(y);
+    return y;
+}
+
 /* s0, k_m, x_s of the force law (actuator.nonlinear_constants) */
 static int constants(Instance *c, Actuator *a) {
     char b1[32];
@@ -106,7 +124,7 @@ static int coil_force(Instance *c, const Actuator *a, double i, double gap, doub
         *dFdi = 0.0;
         return 1;
     }
-    double n = SATURATION_ORDER, x = i / gap, rx = pow(x / a->x_s, n), den = pow(1.0 + rx, 1.0 / n), xe = x / den;
+    double x = i / gap, rx = pow_order(x / a->x_s), den = root_order(1.0 + rx), xe = x / den;
     *F = a->k_m * xe * xe;
     *dFdi = 2.0 * a->k_m * xe / (den * (1.0 + rx) * gap);
     return 1;
@@ -114,8 +132,8 @@ static int coil_force(Instance *c, const Actuator *a, double i, double gap, doub
 
 static double inductance(const Actuator *a, double i) {
     if (!a->variable) return a->L;
-    double n = SATURATION_ORDER, r = pow((i > 0.0 ? i : 0.0) / a->s0 / a->x_s, n);
-    return a->L / (pow(1.0 + r, 1.0 / n) * (1.0 + r));
+    double r = pow_order((i > 0.0 ? i : 0.0) / a->s0 / a->x_s);
+    return a->L / (root_order(1.0 + r) * (1.0 + r));
 }
 
 /* force per axis and dF/di per coil for coil currents cur (8) and displacements pos (4) */

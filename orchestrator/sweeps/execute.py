@@ -72,12 +72,19 @@ def run_sweep(
     summary = {"points": len(sweep.points), "resumed": len(done), "run": 0, "interrupted": False}
     if todo:
         _run_points(sweep, results, todo, len(done), summary, scheduler, workers, progress, batch)
-    rows = results.finished()
-    summary["status"] = {s: sum(1 for r in rows.values() if r["status"] == s) for s in COLOURS}
-    summary["finished"] = len(rows)
-    summary["parquet"], summary["csv"] = (str(p) for p in results.write_table())
-    summary.update(_pictures(sweep, results, [r for _, r in sorted(rows.items())]))
+    summary.update(finish_sweep(sweep, results))
     return summary
+
+
+def finish_sweep(sweep: Sweep, results: Results) -> dict:
+    """What a sweep leaves of its finished points (the journal's rows): the counts per status,
+    the table (Parquet and CSV) and the pictures; returns their counts and paths."""
+    rows = results.finished()
+    out: dict = {"status": {s: sum(1 for r in rows.values() if r["status"] == s) for s in COLOURS}}
+    out["finished"] = len(rows)
+    out["parquet"], out["csv"] = (str(p) for p in results.write_table())
+    out.update(_pictures(sweep, results, [r for _, r in sorted(rows.items())]))
+    return out
 
 
 def _client(scheduler: str | None, workers: int | None):

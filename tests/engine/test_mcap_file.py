@@ -13,7 +13,7 @@ from mcap.reader import make_reader
 from mcap.records import Chunk, DataEnd, MessageIndex
 from mcap.stream_reader import StreamReader
 
-from amb_cosim.orchestrator.engine.observe.mcap_file import McapFile, message_dtype
+from amb_cosim.orchestrator.engine.observe.mcap_file import McapFile, message_dtype, message_template
 
 
 def write_sample(f) -> list[tuple[int, int, int, bytes]]:
@@ -29,16 +29,19 @@ def write_sample(f) -> list[tuple[int, int, int, bytes]]:
     rng = np.random.default_rng(1)
     sent = []
     seq = 0
+    dtype = message_dtype([np.dtype((np.uint8, (12,))), np.dtype((np.uint8, (20,)))])
     for block, n in enumerate((7, 1, 300, 40)):
         w.add_message(ev, 1000 * block, f'{{"n": {block}}}'.encode(), 0)
         sent.append((ev, 1000 * block, 0, f'{{"n": {block}}}'.encode()))
-        rec = np.empty(n, message_dtype([12, 20]))
         times = np.arange(n, dtype=np.uint64) + 1000 * block
         payload = [rng.integers(0, 256, (n, 12), dtype=np.uint8), rng.integers(0, 256, (n, 20), dtype=np.uint8)]
+
+        rec = np.repeat(message_template(dtype, [a, b]), n)
         for i in (0, 1):
+            rec[f"times{i}"] = times[:, None]
             rec[f"data{i}"] = payload[i]
             rec[f"seq{i}"] = np.arange(seq, seq + n)
-        w.add_block(rec, [a, b], times)
+        w.add_block(rec.tobytes(), dtype, [a, b], times)
         for r in range(n):
             sent += [
                 (a, int(times[r]), seq + r, payload[0][r].tobytes()),

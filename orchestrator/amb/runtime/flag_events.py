@@ -37,6 +37,7 @@ class FlagEvents(Observer):
                     self.watch.append(
                         [ch.buffer, ch.index[j], kind, ch.instance, n.rsplit("_", 1)[1], -1e300, 0, False]
                     )
+        self._columns: np.ndarray | None = None  # the flags' columns in the compiled loop's rows
 
     def sample(self, t: float, k: int) -> None:
         for w in self.watch:
@@ -56,14 +57,19 @@ class FlagEvents(Observer):
     def sample_rows(self, ts, ks, rows, column) -> None:
         """A block of points: only the points where a flag changes go through :meth:`_point`
         (the same events as point by point)."""
-        for w in self.watch:
-            on = rows[:, column(w[0]) + w[1]] >= 0.5
-            changes = np.flatnonzero(on[1:] != on[:-1]) + 1
-            if on[0] != w[7]:
-                changes = np.concatenate(([0], changes))
-            for r in changes:
-                if not on[r] and r:  # falls to 0: it was on until the point before
-                    w[5] = ts[r - 1]
-                self._point(w, ts[r], bool(on[r]))
-            if on[-1]:
-                w[5] = ts[-1]
+        if not self.watch:
+            return
+        if self._columns is None:
+            self._columns = np.array([column(w[0]) + w[1] for w in self.watch])
+        on = rows[:, self._columns] >= 0.5  # points x flags
+        changed = np.empty_like(on)
+        changed[0] = on[0] != np.array([w[7] for w in self.watch])
+        np.not_equal(on[1:], on[:-1], out=changed[1:])
+        for j in np.flatnonzero(changed.any(axis=0)):
+            w = self.watch[j]
+            for r in np.flatnonzero(changed[:, j]):
+                if not on[r, j] and r:  # falls to 0: it was on until the point before
+                    w[5] = float(ts[r - 1])
+                self._point(w, float(ts[r]), bool(on[r, j]))
+        for j in np.flatnonzero(on[-1]):
+            self.watch[j][5] = float(ts[-1])

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..errors import UserError
 from .live_server import Advertised, ClientStats, LiveServer
-from .mcap_log import FOXGLOVE_LOG_SCHEMA, channel_schema, fill_cdr, log_message, ns
+from .mcap_log import FOXGLOVE_LOG_SCHEMA, cdr_items, cdr_template, channel_schema, log_message, ns
 from .observer import Observer, RunInfo, RunResult
 
 DEFAULT_HOST, DEFAULT_PORT = "127.0.0.1", 8765
@@ -91,6 +91,8 @@ class LiveView(Observer):
             (i + 1, c.pack, ch.buffer, ch.index, ch.extra_buffer, ch.extra_index)
             for i, (c, ch) in enumerate(zip(schemas, run.channels))
         ]
+        self._layouts: list | None = None  # the cdr messages of the compiled loop's rows
+        self._row_layout = run.row_layout
         if encoding == "cdr":
             self.sample_rows = self._sample_rows
         if self.wait is not None:
@@ -112,20 +114,19 @@ class LiveView(Observer):
             vals = [buf[i] for i in idx] + [xbuf[i] for i in xidx]
             self.server.publish(cid, lt, pack(t, vals))
 
-    def _sample_rows(self, ts: list[float], ks: list[int], rows: np.ndarray, column) -> None:
-        """A block of the compiled loop: every channel's cdr messages built at once (as the recording's)."""
-        if not self._watched() or not ts:
+    def _sample_rows(self, ts: np.ndarray, ks: np.ndarray, rows: np.ndarray, column) -> None:
+        """A block of the compiled loop: every channel's cdr messages laid out at once (as the
+        recording's, :attr:`.observer.RunInfo.row_layout`)."""
+        if not self._watched() or not len(ts):
             return
-        n = len(ts)
-        tcol = np.asarray(ts, "<f8")
-        t_bytes = tcol.view(np.uint8).reshape(n, 8)
-        payloads = []
-        for cid, _, buf, idx, _, _ in self._chans:
-            cols = column(buf) + np.asarray(idx, int)
-            data = np.empty((n, 12 + 8 * cols.size), np.uint8)
-            fill_cdr(data, t_bytes, rows[:, cols])
-            payloads.append((cid, data))
-        self.server.publish_block(np.rint(tcol * 1e9).astype(np.uint64), payloads)
+        if self._layouts is None:
+            self._layouts = []
+            for _, _, buf, idx, _, _ in self._chans:
+                cols = column(buf) + np.asarray(idx, int)
+                self._layouts.append(self._row_layout(cdr_template(cols.size), *cdr_items(0, cols), [], []))
+        lts = np.rint(np.asarray(ts) * 1e9).astype(np.uint64)
+        payloads = [(ch[0], layout.records(rows, ts, lts, 0)) for ch, layout in zip(self._chans, self._layouts)]
+        self.server.publish_block(lts, payloads)
 
     def event(self, t: float, level: str, message: str, origin: dict[str, str] | None = None) -> None:
         if self._watched():

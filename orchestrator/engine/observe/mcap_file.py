@@ -10,16 +10,16 @@ offsets), the footer with the summary's CRC-32, the magic.
 
 A chunk holds message records in the order they were added, compressed with zstd (level 1: the
 ratio of the default level 3 on recorded doubles, at about twice its speed) in one call, with the
-CRC-32 of its uncompressed records. Messages of a block are added as one ``numpy`` array of
-records (:meth:`McapFile.add_block`): their headers are filled in for all points together, and
-their index entries are computed, not appended one by one.
+CRC-32 of its uncompressed records. Messages of a block of points are added at once as their
+records, built by the caller (:meth:`McapFile.add_block`): their index entries are computed, not
+appended one by one.
 
-The stream belongs to one writer thread: the caller's thread builds records and chunks and
-queues them (at most :data:`QUEUED` writes ahead, so memory stays bounded); the writer thread
-compresses and writes them in order and hands each chunk to the operating system, so that
-compression runs beside the simulation on a second core (zstd and file writes release the
-GIL). A write error (disk full) is raised as its ``OSError`` by the caller's next call; nothing
-is written after it.
+The stream belongs to one writer thread: the caller's thread counts the messages, computes
+their offsets and queues whole chunks (at most :data:`QUEUED` writes ahead, so memory stays
+bounded); the writer thread joins, compresses and writes them in order and hands each chunk to
+the operating system, so that compression runs beside the simulation on a second core (zstd
+and file writes release the GIL). A write error (disk full) is raised as its ``OSError`` by the
+caller's next call; nothing is written after it.
 """
 
 from __future__ import annotations
@@ -59,15 +59,26 @@ MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # opcode, record length, channel, seque
 MESSAGE_HEAD_SIZE = MESSAGE_HEAD.size  # 31 bytes before a message's data
 
 
-def message_dtype(sizes: list[int]) -> np.dtype:
+def message_dtype(payloads: list[np.dtype]) -> np.dtype:
     """The packed record layout of one point: a message record per channel, each the MCAP message
-    header (fields ``op<i>``, ``len<i>``, ``ch<i>``, ``seq<i>``, ``log<i>``, ``pub<i>``) followed by
-    its ``sizes[i]`` data bytes (``data<i>``)."""
+    header (fields ``op<i>``, ``len<i>``, ``ch<i>``, ``seq<i>``, ``times<i>``: log and publish
+    time) followed by its data of layout ``payloads[i]`` (field ``data<i>``)."""
     fields: list[tuple] = []
-    for i, size in enumerate(sizes):
+    for i, payload in enumerate(payloads):
         fields += [(f"op{i}", "u1"), (f"len{i}", "<u8"), (f"ch{i}", "<u2"), (f"seq{i}", "<u4")]
-        fields += [(f"log{i}", "<u8"), (f"pub{i}", "<u8"), (f"data{i}", "u1", (size,))]
+        fields += [(f"times{i}", "<u8", (2,)), (f"data{i}", payload)]
     return np.dtype(fields)
+
+
+def message_template(dtype: np.dtype, channels: list[int]) -> np.ndarray:
+    """One :func:`message_dtype` record with what is the same at every point filled in: the
+    opcodes, the record lengths, the channel ids (the rest zero)."""
+    record = np.zeros(1, dtype)
+    for i, ch in enumerate(channels):
+        record[f"op{i}"] = Opcode.MESSAGE
+        record[f"len{i}"] = MESSAGE_HEAD_SIZE - 9 + dtype[f"data{i}"].itemsize
+        record[f"ch{i}"] = ch
+    return record
 
 
 class McapFile:
@@ -91,7 +102,7 @@ class McapFile:
         self._counts: defaultdict[int, int] = defaultdict(int)  # messages per channel
         self._start: int | None = None  # first and last log time of the file
         self._end: int | None = None
-        self._pieces: list[bytes] = []  # the open chunk's records
+        self._pieces: list[bytes | memoryview] = []  # the open chunk's records
         self._size = 0  # their length [B]
         self._index: defaultdict[int, list[np.ndarray]] = defaultdict(list)  # channel -> (log time, offset) rows
         self._singles: defaultdict[int, list[int]] = defaultdict(
@@ -171,29 +182,28 @@ class McapFile:
         self._size += MESSAGE_HEAD_SIZE + len(data)
         self._counted(channel, 1, log_time, log_time)
 
-    def add_block(self, records: np.ndarray, channels: list[int], log_times: np.ndarray) -> None:
-        """Points of :func:`message_dtype` records whose headers are filled in here but for the
-        sequence numbers (publish time = log time = ``log_times``, one per point, ascending)."""
-        n = len(records)
+    def add_block(
+        self, records: bytes | memoryview, dtype: np.dtype, channels: list[int], log_times: np.ndarray
+    ) -> None:
+        """Points of :func:`message_dtype` records, complete (``records``: their bytes, points x
+        ``dtype.itemsize``), one message per channel each, logged at ``log_times`` [ns] (one per
+        point, ascending): their index entries computed here, the records kept as they are."""
+        n = len(log_times)
         if not n:
             return
-        dt = records.dtype
-        assert dt.fields is not None
-        for i, ch in enumerate(channels):
-            size = dt[f"data{i}"].shape[0]
-            records[f"op{i}"] = Opcode.MESSAGE
-            records[f"len{i}"] = MESSAGE_HEAD_SIZE - 9 + size
-            records[f"ch{i}"] = ch
-            records[f"log{i}"] = log_times
-            records[f"pub{i}"] = log_times
-            entries = np.empty((n, 2), np.uint64)
-            entries[:, 0] = log_times
-            entries[:, 1] = self._size + dt.fields[f"op{i}"][1] + dt.itemsize * np.arange(n, dtype=np.uint64)
+        assert dtype.fields is not None
+        entries = np.empty((len(channels), n, 2), np.uint64)  # per channel: (log time, offset) rows
+        entries[:, :, 0] = log_times
+        entries[:, :, 1] = np.arange(0, n * dtype.itemsize, dtype.itemsize, dtype=np.uint64)
+        starts = [self._size + dtype.fields[f"op{i}"][1] for i in range(len(channels))]
+        entries[:, :, 1] += np.array(starts, np.uint64)[:, None]
+        first, last = int(log_times[0]), int(log_times[-1])
+        for ch, rows in zip(channels, entries):
             self._flush_singles(ch)  # (the entries stay in the order of the messages)
-            self._index[ch].append(entries)
-            self._counted(ch, n, int(log_times[0]), int(log_times[-1]))
-        self._pieces.append(records.tobytes())
-        self._size += n * dt.itemsize
+            self._index[ch].append(rows)
+            self._counted(ch, n, first, last)
+        self._pieces.append(records)
+        self._size += n * dtype.itemsize
 
     def _flush_singles(self, channel: int) -> None:
         if singles := self._singles.pop(channel, None):
@@ -210,7 +220,7 @@ class McapFile:
         if not self._size:
             return
         assert self._chunk_start is not None
-        data = b"".join(self._pieces)
+        pieces = self._pieces
         for ch in list(self._singles):
             self._flush_singles(ch)
         start, end = self._chunk_start, self._chunk_end
@@ -219,11 +229,12 @@ class McapFile:
         self._end = end if self._end is None else max(self._end, end)
         self._pieces, self._size, self._index = [], 0, defaultdict(list)
         self._chunk_start, self._chunk_end = None, 0
-        self._put(lambda: self._chunk(data, start, end, index))
+        self._put(lambda: self._chunk(pieces, start, end, index))
 
-    def _chunk(self, data: bytes, start: int, end: int, index: dict[int, np.ndarray]) -> None:
-        """Write a chunk of the records ``data`` (messages from ``start`` to ``end`` [ns]) and its
+    def _chunk(self, pieces: list[bytes | memoryview], start: int, end: int, index: dict[int, np.ndarray]) -> None:
+        """Write a chunk of the records ``pieces`` (messages from ``start`` to ``end`` [ns]) and its
         message indexes ({channel: rows of (log time, offset)}); hand the file to the OS."""
+        data = b"".join(pieces)
         chunk = Chunk(
             compression="zstd",
             data=zstandard.ZstdCompressor(level=LEVEL).compress(data),

@@ -52,7 +52,7 @@ import numpy as np
 
 from .. import __version__
 from ..errors import OutputFailure, UserError, mark_step
-from .mcap_file import McapFile, message_dtype
+from .mcap_file import McapFile, message_dtype, message_template
 from .observer import Channel, Observer, RunInfo, RunResult
 
 LEVELS = {"DEBUG": 1, "INFO": 2, "WARNING": 3, "ERROR": 4, "FATAL": 5}
@@ -215,13 +215,24 @@ def channel_schema(ch: Channel, encoding: str) -> ChannelSchema:
     )
 
 
-def fill_cdr(out: np.ndarray, t_bytes: np.ndarray, values: np.ndarray) -> None:
-    """A block's cdr messages of one channel into ``out`` (points x bytes, uint8): the
-    encapsulation header, the time ``t_bytes`` (points x 8, little-endian doubles), the values
-    (points x variables)."""
-    out[:, :4] = np.frombuffer(CDR_HEADER, np.uint8)
-    out[:, 4:12] = t_bytes
-    out[:, 12:] = np.ascontiguousarray(values, "<f8").view(np.uint8).reshape(len(out), -1)
+def cdr_dtype(values: int) -> np.dtype:
+    """The packed layout of a cdr message of ``values`` doubles: fields ``cdr`` (the encapsulation
+    header), ``t`` (the time [s]) and ``v`` (the values)."""
+    return np.dtype([("cdr", "u1", (4,)), ("t", "<f8"), ("v", "<f8", (values,))])
+
+
+def cdr_template(values: int) -> np.ndarray:
+    """A :func:`cdr_dtype` message with its encapsulation header (time and values zero)."""
+    message = np.zeros(1, cdr_dtype(values))
+    message["cdr"] = np.frombuffer(CDR_HEADER, np.uint8)
+    return message
+
+
+def cdr_items(at: int, columns: np.ndarray) -> tuple[list[tuple[int, int]], list[int]]:
+    """Where a point's items go in a :func:`cdr_dtype` message of the row ``columns`` that starts
+    at byte ``at`` of a record (as :attr:`.observer.RunInfo.row_layout` takes them): (the values
+    as (offset, column), the time's offset)."""
+    return [(at + 12 + 8 * j, int(c)) for j, c in enumerate(columns)], [at + 4]
 
 
 def log_message(lt: int, level: str, message: str, origin: dict[str, str] | None = None) -> bytes:
@@ -268,7 +279,7 @@ class McapRecorder(Observer):
         self.attachments = attachments or {}
         self._f: Any = None  # the open file while recording
         self._w: McapFile | None = None
-        self._block_dtype: np.dtype | None = None  # a point's message records in the compiled loop's blocks
+        self._block: tuple[np.dtype, Any] | None = None  # the compiled loop's blocks: their record layout
 
     def start(self, run: RunInfo) -> None:
         try:
@@ -279,6 +290,7 @@ class McapRecorder(Observer):
         self.error: str | None = None  # why writing failed (the file is then left as it is)
         self._t = run.t0
         self._realtime = getattr(run.config, "realtime", None)  # pacing factor, for the summary
+        self._row_layout = run.row_layout
         try:
             self._start(run)
             assert self._w is not None
@@ -355,6 +367,7 @@ class McapRecorder(Observer):
         self._event_seq = 0  # the sequence numbers of /events
         self._pending: list[tuple[int, bytes]] = []  # events not written yet: (log time [ns], JSON)
         self._wall_due = self._sim_due = math.inf  # when the open chunk is written (see _next_chunk)
+        self._block = None
 
     def _next_chunk(self, t: float) -> None:
         """Write the open chunk (the next point is at ``t`` [s]; the writer hands it to the
@@ -398,7 +411,7 @@ class McapRecorder(Observer):
             self._t = t
             self._failed(e)
 
-    def _sample_rows(self, ts: list[float], ks: list[int], rows: np.ndarray, column) -> None:
+    def _sample_rows(self, ts: np.ndarray, ks: np.ndarray, rows: np.ndarray, column) -> None:
         """The cdr messages of a block of points (see :class:`.observer.Observer`): their records
         built for the whole block at once (:meth:`.McapFile.add_block`), in :meth:`sample`'s order,
         split into chunks by the same rules, each queued event after the point it came from."""
@@ -415,25 +428,17 @@ class McapRecorder(Observer):
                 self._seq += n
                 self._by_wall_time(ts[-1])
             except OSError as e:
-                self._t = ts[-1]
+                self._t = float(ts[-1])
                 self._failed(e)
             return
         tcol = np.asarray(ts, "<f8")
         lts = np.rint(tcol * 1e9).astype(np.uint64)  # as :func:`ns`: round half to even
-        cols = [
-            column(buf) + (np.arange(idx) if idx.__class__ is int else np.asarray(idx, int))
-            for _, _, buf, idx, _, _ in self._chans
-        ]
-        if self._block_dtype is None:
-            self._block_dtype = message_dtype([4 + 8 * (1 + c.size) for c in cols])
-        rec = np.empty(n, self._block_dtype)
-        seqs = np.arange(self._seq, self._seq + n, dtype=np.uint32)
-        t_bytes = tcol.view(np.uint8).reshape(n, 8)
-        for i, c in enumerate(cols):
-            fill_cdr(rec[f"data{i}"], t_bytes, rows[:, c])
-            rec[f"seq{i}"] = seqs
         ids = [ch[0] for ch in self._chans]
-        per_point = self._block_dtype.itemsize
+        if self._block is None:
+            self._block = self._layout(ids, column)
+        dtype, layout = self._block
+        records = layout.records(rows, tcol, lts, self._seq).reshape(-1)
+        per_point = dtype.itemsize
         r = 0
         try:
             while r < n:
@@ -448,19 +453,40 @@ class McapRecorder(Observer):
                 )
                 if self._pending:
                     stop = min(stop, int(np.searchsorted(lts, np.uint64(self._pending[0][0]), "right")))
-                w.add_block(rec[r:stop], ids, lts[r:stop])
+                w.add_block(records[r * per_point : stop * per_point].data, dtype, ids, lts[r:stop])
                 r = stop
                 if w.open_bytes >= self.chunk_size:
                     w.write_chunk()
             self._seq += n
             self._by_wall_time(ts[-1])  # (point 0, and its first chunk, came through sample)
         except OSError as e:
-            self._t = ts[min(r, n - 1)]
+            self._t = float(ts[min(r, n - 1)])
             try:
                 self._failed(e)
             except OutputFailure as f:
-                mark_step(f, ks[min(r, n - 1)])  # where the loop stops
+                mark_step(f, int(ks[min(r, n - 1)]))  # where the loop stops
                 raise
+
+    def _layout(self, ids: list[int], column) -> tuple[np.dtype, Any]:
+        """The records of a point of the compiled loop's rows, one cdr message per channel
+        (``column(buffer)``: the row column where an instance's output buffer starts)."""
+        cols = [  # each channel's columns of the row
+            column(buf) + (np.arange(idx) if idx.__class__ is int else np.asarray(idx, int))
+            for _, _, buf, idx, _, _ in self._chans
+        ]
+        dtype = message_dtype([cdr_dtype(c.size) for c in cols])
+        template = message_template(dtype, ids)
+        assert dtype.fields is not None
+        values, times, nanoseconds, counters = [], [], [], []
+        for i, c in enumerate(cols):
+            template[f"data{i}"] = cdr_template(c.size)
+            v, t = cdr_items(dtype.fields[f"data{i}"][1], c)
+            values += v
+            times += t
+            at = dtype.fields[f"times{i}"][1]
+            nanoseconds += [at, at + 8]  # log and publish time
+            counters.append(dtype.fields[f"seq{i}"][1])
+        return dtype, self._row_layout(template, values, times, nanoseconds, counters)
 
     def event(self, t: float, level: str, message: str, origin: dict[str, str] | None = None) -> None:
         """Queue an event for the /events channel; it is written before the next logged point

@@ -68,6 +68,9 @@ class RunInfo:
     nsteps: int
     multiples: dict[str, int]  # instance -> step multiple
     emit: Callable[..., None]  # report (t, level, message[, origin]) to every observer
+    #: lays the compiled loop's rows out as records, in C (``row_layout(template, values, times,
+    #: nanoseconds, counters).records(rows, ts, lts, first)``: :class:`..step.row_layout.RowLayout`)
+    row_layout: Callable[..., Any]
 
     @property
     def log_interval(self) -> float:
@@ -80,8 +83,10 @@ class Observer:
 
     ``sample_rows(ts, ks, rows, column)``, where an observer defines it, takes a block of logged
     points of the compiled loop at once instead of one ``sample`` per point: ``ts``, ``ks`` their
-    times [s] and indices, ``rows`` (points x values) every instance's output buffer side by side,
-    ``column(buffer)`` the column where a channel's buffer starts. It must leave what ``sample``
+    times [s] and indices (numpy arrays, float64 and int64), ``rows`` (points x values) every
+    instance's output buffer side by side,
+    ``column(buffer)`` the column where a channel's buffer starts (:attr:`RunInfo.row_layout`
+    turns such rows into records of bytes in C). It must leave what ``sample``
     per point would (the same messages in the same order, the same statistics). A recorder
     (``records`` True) sees a block after every other observer, so that what they report about
     the block's points reaches it before it writes them.

@@ -51,6 +51,7 @@ class StatsObserver(Observer):
             tr = self.track(ch.instance, ch.names)
             if tr:
                 self._tracked.append((ch.buffer, [(ch.index[i], kind, key) for i, kind, key in tr]))
+        self._columns: tuple | None = None  # see sample_rows
 
     def sample(self, t: float, k: int) -> None:
         for buf, tr in self._tracked:
@@ -60,15 +61,25 @@ class StatsObserver(Observer):
     def sample_rows(self, ts, ks, rows, column) -> None:
         """A block of points at once: the same peaks, and the same sums of the logging interval."""
         st = self.stats
-        for buf, tr in self._tracked:
-            c0 = column(buf)
-            for i, kind, key in tr:
-                col = rows[:, c0 + i]
-                if kind == "peak":
-                    st.peak[key] = max(st.peak[key], float(np.max(np.abs(col))))
-                else:
-                    for _ in range(int(np.count_nonzero(col >= 0.5))):
-                        st.flag_time[key] += st.dt_log  # added one by one, as per point
+        if self._columns is None:  # the tracked outputs' columns in the rows: (peaks, flags)
+            tracked = [(column(buf) + i, kind, key) for buf, tr in self._tracked for i, kind, key in tr]
+            self._columns = tuple(
+                (
+                    np.array([c for c, k, _ in tracked if (k == "peak") == peak], int),
+                    [key for _, k, key in tracked if (k == "peak") == peak],
+                )
+                for peak in (True, False)
+            )
+        (peak_cols, peak_keys), (flag_cols, flag_keys) = self._columns
+        if peak_keys:
+            highest = np.max(np.abs(rows[:, peak_cols]), axis=0)
+            for key, v in zip(peak_keys, highest.tolist()):
+                st.peak[key] = max(st.peak[key], v)
+        if flag_keys:
+            counts = np.count_nonzero(rows[:, flag_cols] >= 0.5, axis=0)
+            for key, count in zip(flag_keys, counts.tolist()):
+                for _ in range(count):
+                    st.flag_time[key] += st.dt_log  # added one by one, as per point
         st.samples += len(ts)
 
 

@@ -165,3 +165,25 @@ int fp_run(const Plan *p, long k0, long k1, long *k_out, int *who, int *batch, i
     *nrows = rows;
     return 0;
 }
+
+/* Logged rows laid out as records (row_layout.py): for each of n rows, the `size` bytes of
+   `templ`, then at byte offset at[j] an item of kind[j]: 0 the row's value in column src[j],
+   1 the row's time ts[r] [s], 2 its integer time ns[r] (8 bytes each), 3 the counter first + r
+   (4 bytes); in the machine's byte order. */
+void fp_layout(long n, long size, const unsigned char *templ, int nitems, const long *at, const int *kind,
+               const long *src, const double *rows, long rowlen, const double *ts,
+               const unsigned long long *ns, unsigned int first, unsigned char *out) {
+    for (long r = 0; r < n; r++) {
+        unsigned char *rec = out + r * size;
+        const double *row = rows + r * rowlen;
+        unsigned int count = first + (unsigned int)r;
+        memcpy(rec, templ, size);
+        for (int j = 0; j < nitems; j++) {
+            unsigned char *p = rec + at[j];
+            if (kind[j] == 0) memcpy(p, row + src[j], 8);
+            else if (kind[j] == 1) memcpy(p, ts + r, 8);
+            else if (kind[j] == 2) memcpy(p, ns + r, 8);
+            else memcpy(p, &count, 4);
+        }
+    }
+}

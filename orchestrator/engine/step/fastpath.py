@@ -9,7 +9,7 @@ calls the FMUs' FMI 2.0 functions through their pointers with the same buffers, 
 order, with the same sample-and-hold and multirate rule, and checks the limits and finite outputs
 the same way. Logged points are copied into rows; after the block the observers sample each row
 in order, as they would have in the loop (observers only read the buffers), or take the rows at once
-(``Observer.sample_rows``: the MCAP recorder packs a block's messages with numpy). A failure stops the
+(``Observer.sample_rows``: the MCAP recorder lays a block's messages out in C, :mod:`.row_layout`). A failure stops the
 block at its point with the error the Python loop raises there. The recordings of both loops are
 the same bit for bit (tests/test_fastpath.py).
 
@@ -164,6 +164,10 @@ def library() -> ctypes.CDLL | None:
             ctypes.POINTER(ctypes.c_int),
             ctypes.POINTER(ctypes.c_long),
         ]
+        _lib.fp_layout.restype = None
+        _lib.fp_layout.argtypes = [ctypes.c_long, ctypes.c_long, ctypes.c_void_p, ctypes.c_int]
+        _lib.fp_layout.argtypes += [ctypes.c_void_p] * 3 + [ctypes.c_void_p, ctypes.c_long, ctypes.c_void_p]
+        _lib.fp_layout.argtypes += [ctypes.c_void_p, ctypes.c_uint, ctypes.c_void_p]
     except (OSError, UserError) as e:
         _error = str(e)
     return _lib
@@ -404,22 +408,21 @@ class FastPath:
         time order."""
         if not nrows or not observers:
             return
-        every, t0, h = self.every, self.t0, self.h
-        first = k0 + (-k0) % every
-        ks = [first + r * every for r in range(nrows)]
-        ts = [t0 + k * h for k in ks]
+        first = k0 + (-k0) % self.every
+        ks = first + self.every * np.arange(nrows, dtype=np.int64)
+        ts = self.t0 + ks * self.h  # (each as the Python loop's t0 + k * h)
         rows = np.ctypeslib.as_array(self.rows)[: nrows * self.rowlen].reshape(nrows, self.rowlen)
         for recorders in (False, True):
             group = [o for o in observers if getattr(o, "records", False) == recorders]
             per_point = [o.sample for o in group if not getattr(o, "sample_rows", None)]
             if per_point:
-                self._replay_points(ks, ts, per_point)
+                self._replay_points(ks.tolist(), ts.tolist(), per_point)
             for o in group:
                 if getattr(o, "sample_rows", None):
                     try:
                         o.sample_rows(ts, ks, rows, self._column)
                     except BaseException as e:
-                        mark_step(e, ks[-1])
+                        mark_step(e, int(ks[-1]))
                         raise
 
     def _replay_points(self, ks: list[int], ts: list[float], samplers) -> None:

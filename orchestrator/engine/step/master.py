@@ -36,6 +36,7 @@ from .limits import Limits, bound_of
 from .pacing import Pacer
 from .plan import StepPlan
 from .plan_builder import build_plan
+from .row_layout import RowLayout
 from .settle import settle
 from .stepping import Stepping
 
@@ -394,7 +395,15 @@ class Simulation:
         """Start the observers and announce the run's warnings; the result of a run whose
         recording cannot begin (every observer started is finished), else None."""
         info = RunInfo(
-            self.system, self.cfg, self.log_channels, self.h, self.t0, self.nsteps, dict(self.mult), self.emit
+            self.system,
+            self.cfg,
+            self.log_channels,
+            self.h,
+            self.t0,
+            self.nsteps,
+            dict(self.mult),
+            self.emit,
+            RowLayout,
         )
         started = []
         try:
