@@ -114,19 +114,20 @@ class McapFile:
         self._error: Exception | None = None  # the writer thread's, raised by the next call
         self._thread = threading.Thread(target=self._work, name="mcap-writer", daemon=True)
         self._thread.start()
-        self._put(lambda: self._write(MAGIC))
-        self._put(lambda: self._records(Header(profile="", library=library)))
+        self._staged: list[Callable[[], object]] = []  # small writes, queued with the next write
+        self._stage(lambda: self._write(MAGIC))
+        self._stage(lambda: self._records(Header(profile="", library=library)))
 
     # -- what the data section holds outside chunks ------------------------------------------
     def schema(self, name: str, encoding: str, data: bytes) -> int:
-        """Register a schema (queued for writing at once); returns its id (1, 2, ...)."""
+        """Register a schema (written with the next write queued); returns its id (1, 2, ...)."""
         s = Schema(id=len(self._schemas) + 1, data=data, encoding=encoding, name=name)
         self._schemas.append(s)
-        self._put(lambda: self._records(s))
+        self._stage(lambda: self._records(s))
         return s.id
 
     def channel(self, topic: str, encoding: str, schema_id: int, metadata: dict[str, str] | None = None) -> int:
-        """Register a channel (queued for writing at once); returns its id (1, 2, ...)."""
+        """Register a channel (written with the next write queued); returns its id (1, 2, ...)."""
         c = Channel(
             id=len(self._channels) + 1,
             topic=topic,
@@ -135,16 +136,16 @@ class McapFile:
             metadata=metadata or {},
         )
         self._channels.append(c)
-        self._put(lambda: self._records(c))
+        self._stage(lambda: self._records(c))
         return c.id
 
     def metadata(self, name: str, data: dict[str, str]) -> None:
         m = Metadata(name=name, metadata=data)
-        self._put(lambda: self._metadata(m))
+        self._stage(lambda: self._metadata(m))
 
     def attachment(self, name: str, media_type: str, data: bytes, create_time: int, log_time: int) -> None:
         a = Attachment(create_time=create_time, log_time=log_time, name=name, media_type=media_type, data=data)
-        self._put(lambda: self._attachment(a))
+        self._stage(lambda: self._attachment(a))
 
     def _metadata(self, m: Metadata) -> None:
         offset = self._f.tell()
@@ -345,8 +346,17 @@ class McapFile:
         self._f.flush()
 
     # -- the writer thread -------------------------------------------------------------------
+    def _stage(self, job: Callable[[], object]) -> None:
+        """A small write (a schema, channel, metadata, attachment record): queued with the next
+        write, so that registering a run's records costs one hand-over, not one each."""
+        self._raise()
+        self._staged.append(job)
+
     def _put(self, job: Callable[[], object]) -> None:
         self._raise()
+        if self._staged:
+            staged, self._staged = self._staged, []
+            self._jobs.put(lambda: [j() for j in staged])
         self._jobs.put(job)
 
     def _raise(self) -> None:
