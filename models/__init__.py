@@ -23,6 +23,7 @@ DATA = Path(__file__).resolve().parent
 #: the machine shipped with the package (Lantto 1999)
 SHIPPED = DATA / "lantto"
 MANIFEST = "machine.toml"
+EXPERIMENT = "experiment.toml"  # the default experiment's run file, as our FMUs carry it
 
 
 class MachineError(ValueError):
@@ -59,8 +60,26 @@ class Machine:
         return dict(self.settings.get(name, {}))
 
     def hashed_files(self) -> list[tuple[str, Path]]:
-        """(name inside an FMU, file) of everything our FMUs carry of this machine."""
-        return [(MANIFEST, self.folder / MANIFEST)] + [(f"{r}.toml", f) for r, f in sorted(self.files.items())]
+        """(name inside an FMU, file) of everything our FMUs carry of this machine: machine.toml,
+        the data files, the run file of the default experiment."""
+        out = [(MANIFEST, self.folder / MANIFEST)] + [(f"{r}.toml", f) for r, f in sorted(self.files.items())]
+        run = self.settings.get("fmus", {}).get("default_experiment")
+        return out + ([(EXPERIMENT, self.folder / run)] if run else [])
+
+    def default_experiment(self) -> tuple[float, float, float] | None:
+        """(start time, stop time, step) [s] of the run file ``[fmus] default_experiment`` names,
+        or None where it names none."""
+        run = self.settings.get("fmus", {}).get("default_experiment")
+        if not run:
+            return None
+        d = _read(self.folder / run)
+        try:
+            return float(d.get("start_time", 0.0)), float(d["stop_time"]), float(d["step"])
+        except (KeyError, TypeError, ValueError):
+            raise MachineError(
+                f"{self.folder / MANIFEST}: [fmus] default_experiment = {run!r}: the run file needs numbers "
+                "stop_time and step (and start_time, default 0)"
+            ) from None
 
 
 def machine(folder: Path | str, may_lack: tuple[str, ...] = ()) -> Machine:
@@ -89,6 +108,9 @@ def machine(folder: Path | str, may_lack: tuple[str, ...] = ()) -> Machine:
                 continue
             raise MachineError(f"{f}: [data] {role} = {name!r}: no such file in the machine folder")
         files[role] = p
+    run = doc.fmus.default_experiment
+    if run and not (folder / run).is_file():
+        raise MachineError(f"{f}: [fmus] default_experiment = {run!r}: no such file in the machine folder")
     return Machine(folder, str(d.get("name", folder.name)), files, d)
 
 

@@ -86,6 +86,14 @@ class LimitSettings(_Table):
     """Stop a run where ``|y_*|`` or ``|p_*|`` exceeds this multiple of the retainer clearance."""
 
 
+class FmuSettings(_Table):
+    """``[fmus]``: what the machine's FMUs say of themselves."""
+
+    default_experiment: FileName | None = None
+    """A run file of this folder whose start time, stop time and step are the FMUs'
+    ``DefaultExperiment`` (what a tool runs when told nothing else); carried and hashed with the data."""
+
+
 class MachineDoc(BaseModel):
     """A machine folder's ``machine.toml``: its name, data files and the settings of our FMUs and
     commands. Other tables are a study's own settings (``[design]`` of ``amb-cosim design``,
@@ -108,5 +116,7 @@ class MachineDoc(BaseModel):
     """Defaults of ``amb-cosim balance``."""
     limits: LimitSettings = LimitSettings()
     """Default divergence limits."""
+    fmus: FmuSettings = FmuSettings()
+    """What the machine's FMUs declare (their default experiment)."""
     design: dict[str, Any] | None = None
     """Settings of ``amb-cosim design``: ``method`` (``two_loop_mixsyn``, ``robust_pd`` or ``acker``) and its keys."""

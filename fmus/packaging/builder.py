@@ -64,6 +64,7 @@ def build(
                 bundle_name(ident, machine, fmi),
                 dest / f"{ident}.fmu",
                 fmi,
+                machine.default_experiment(),
             )
         if not quiet:
             print(f"built {built[ident]}")

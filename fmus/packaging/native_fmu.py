@@ -199,6 +199,7 @@ def write_native_fmu(
     root.set("generationTool", tool)
     root.attrib.pop("generationDateAndTime", None)
     cs = root.find("CoSimulation")
+    cs.set("needsExecutionTool", "false")  # (the twin's says true: it needs a Python)
     for old in cs.findall("SourceFiles"):
         cs.remove(old)
     sf = ET.SubElement(cs, "SourceFiles")  # FMI 2.0's source list

@@ -126,7 +126,7 @@ def twin_model_description(ident: str, machine: Machine) -> bytes:
     ):
         probe = probe_slave(ident, *FMUS[ident][:2], name, bundle)
         xml = ET.tostring(probe.to_xml(), encoding="UTF-8", xml_declaration=True)
-        return complete_model_description(xml, probe.si_units, probe.DEPENDS)
+        return complete_model_description(xml, probe.si_units, probe.DEPENDS, machine.default_experiment())
 
 
 def write_native_machine_fmu(ident: str, machine: Machine, path: Path | str) -> Path:

@@ -38,7 +38,9 @@ class ActuatorSlave(AmbSlave):
         self.out_Vu = [self.real(f"V_up_{c}", "output", "V", 0.0, f"UP coil voltage {c}") for c in CHANNELS]
         self.out_Vd = [self.real(f"V_dn_{c}", "output", "V", 0.0, f"DOWN coil voltage {c}") for c in CHANNELS]
         self.out_sat = [
-            self.real(f"sat_{c}", "output", "", 0.0, f"1 if axis {c} hit a voltage/current limit in the last step")
+            self.real(
+                f"sat_{c}", "output", "", 0.0, f"1 if axis {c} hit a voltage/current limit in the last step", flag=True
+            )
             for c in CHANNELS
         ]
         self.out_stator = [
@@ -48,6 +50,7 @@ class ActuatorSlave(AmbSlave):
                 "",
                 0.0,
                 f"1 while end {k} is at or beyond the air gap (on the stator poles)",
+                flag=True,
             )
             for k in (1, 2)
         ]

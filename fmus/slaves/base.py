@@ -83,9 +83,17 @@ class AmbSlave(SlaveBase):
 
     # ---- declaration ----------------------------------------------------------------
     def real(
-        self, name: str, causality: str, unit: str, start: float = 0.0, description: str = "", tunable: bool = False
+        self,
+        name: str,
+        causality: str,
+        unit: str,
+        start: float = 0.0,
+        description: str = "",
+        tunable: bool = False,
+        flag: bool = False,
     ) -> int:
-        """Register a Real with SI ``unit`` ('' = dimensionless); returns its value reference."""
+        """Register a Real with SI ``unit`` ('' = dimensionless); returns its value reference.
+        ``flag``: an output that is 0 or 1 and changes only at communication points (discrete)."""
         vr = len(self.vars)
         while len(self.values) <= vr:
             self.values.append(0.0)
@@ -94,6 +102,8 @@ class AmbSlave(SlaveBase):
         kw = {}
         if causality == "parameter":
             kw["variability"] = Variability.tunable if tunable else Variability.fixed
+        elif flag:
+            kw["variability"] = Variability.discrete
         values = self.values
 
         def getter(vr=vr):
@@ -111,9 +121,10 @@ class AmbSlave(SlaveBase):
         self.si_units[name] = unit
         return vr
 
-    def reals(self, prefix: str, causality: str, unit: str, what: str, names) -> list[int]:
-        """One Real ``<prefix>_<name>`` per name (e.g. per axis), described as ``<what> <name>``."""
-        return [self.real(f"{prefix}_{n}", causality, unit, 0.0, f"{what} {n}") for n in names]
+    def reals(self, prefix: str, causality: str, unit: str, what: str, names, flag: bool = False) -> list[int]:
+        """One Real ``<prefix>_<name>`` per name (e.g. per axis), described as ``<what> <name>``
+        (``flag``: see :meth:`real`)."""
+        return [self.real(f"{prefix}_{n}", causality, unit, 0.0, f"{what} {n}", flag=flag) for n in names]
 
     @staticmethod
     def block(*groups: list[int]) -> slice:

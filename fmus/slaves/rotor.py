@@ -49,7 +49,9 @@ class RotorSlave(AmbSlave):
         self.out_v = [self.real(f"v_{c}", "output", "m/s", 0.0, f"velocity at magnet {c}") for c in CHANNELS]
         self.out_beta = self.real("beta", "output", "rad", 0.0, "rotation angle")
         self.out_contact = [
-            self.real(f"contact_{k}", "output", "", 0.0, f"1 while end {k} is at or beyond the retainer clearance")
+            self.real(
+                f"contact_{k}", "output", "", 0.0, f"1 while end {k} is at or beyond the retainer clearance", flag=True
+            )
             for k in (1, 2)
         ]
         self.par_g = self.real("g", "parameter", "m/s2", 9.81, "gravitational acceleration (0 = no gravity)")

@@ -34,7 +34,9 @@ class VoltagePlantSlave(AmbSlave):
         self.out_g = self.reals("g", "output", "m", "air-gap deviation", AXES)
         self.out_gd = self.reals("gdot", "output", "m/s", "air-gap rate", AXES)
         self.out_i = self.reals("i", "output", "A", "coil-current deviation", AXES)
-        self.out_sat = self.reals("sat", "output", "", "1 if the voltage was clipped in the last step, axis", AXES)
+        self.out_sat = self.reals(
+            "sat", "output", "", "1 if the voltage was clipped in the last step, axis", AXES, flag=True
+        )
         self.par_Omega = self.real("Omega", "parameter", "rad/s", 0.0, "spin speed")
         self.par_R = self.real("R", "parameter", "Ohm", m.R, "coil resistance")
         self.par_M = self.real("M", "parameter", "kg", m.M, "rotor mass (the bias point stays)")

@@ -49,6 +49,63 @@ def test_every_port_has_an_si_unit(fmu_dir, ident):
     )
 
 
+@pytest.mark.parametrize("ident", IDENTS)
+def test_fmus_declare_the_hammer_as_default_experiment_display_units_and_discrete_flags(fmu_dir, ident):
+    """fmpy reads each FMU's DefaultExperiment as the times of the run file machine.toml names
+    (read here from that file), every displacement shows in um and every speed in rpm, and the
+    0/1 flags are discrete outputs."""
+    import tomllib
+
+    from fmpy import read_model_description
+
+    lantto = models.machine(models.SHIPPED)
+    run = tomllib.loads((lantto.folder / lantto.settings["fmus"]["default_experiment"]).read_text())
+    md = read_model_description(str(fmu_dir / f"{ident}.fmu"))
+    de = md.defaultExperiment
+    assert (float(de.startTime), float(de.stopTime), float(de.stepSize)) == (
+        run["start_time"],
+        run["stop_time"],
+        run["step"],
+    )
+    shown = {u.name: {d.name: d.factor for d in u.displayUnits} for u in md.unitDefinitions}
+    for v in md.modelVariables:
+        if v.unit == "m":
+            assert v.displayUnit == "um" and shown["m"]["um"] == 1e6, v.name
+        if v.unit == "rad/s":
+            assert v.displayUnit == "rpm" and abs(shown["rad/s"]["rpm"] * 2 * np.pi / 60 - 1) < 1e-15, v.name
+        if v.name.startswith(("sat_", "contact_", "stator_contact_")):
+            assert v.causality == "output" and v.variability == "discrete", v.name
+    assert any(v.name.startswith(("sat_", "contact_")) for v in md.modelVariables) == (
+        ident in ("AmbRotor", "AmbActuator")
+    )
+
+
+def test_fmi3_and_native_builds_declare_what_they_can(tmp_path, fmu_cache):
+    """The FMI 3.0 builds handle a variable communication step (as their FMI 2.0 twins say), the
+    native builds need no execution tool, and both carry the default experiment."""
+    from fmpy import read_model_description
+
+    from amb_cosim.fmus.packaging.builder import build
+
+    lantto = models.machine(models.SHIPPED)
+    fmi3 = build(lantto, tmp_path / "fmi3", only=["AmbActuator"], fmi=3)["AmbActuator"]
+    native = build(lantto, tmp_path / "native", only=["AmbActuator"], native=True)["AmbActuator"]
+    for fmu in (fmi3, native):
+        assert validate_fmu(str(fmu)) == []
+        assert read_model_description(str(fmu)).defaultExperiment.stopTime is not None
+    assert read_model_description(str(fmi3)).coSimulation.canHandleVariableCommunicationStepSize
+    assert not read_model_description(str(native)).coSimulation.needsExecutionTool
+
+
+def test_a_default_experiment_that_is_not_there_is_refused(tmp_path):
+    (tmp_path / "machine.toml").write_text('name = "m"\n[fmus]\ndefault_experiment = "gone.toml"\n')
+    with pytest.raises(models.MachineError, match=r"default_experiment = 'gone.toml': no such file"):
+        models.machine(tmp_path)
+    (tmp_path / "gone.toml").write_text("stop_time = 1.0\n")
+    with pytest.raises(models.MachineError, match="needs numbers stop_time and step"):
+        models.machine(tmp_path).default_experiment()
+
+
 def _rotor_alone(tmp_path, fmu_dir, omega):
     ssd = tmp_path / "rotor.ssd"
     ssd.write_text(f"""<?xml version="1.0" encoding="UTF-8"?>
