@@ -110,23 +110,33 @@ def complete_resource(fmi: str) -> Path:
     return rebuilt("Resource", fmi, "rebuilt", add_resources)
 
 
+#: the end of the shipped fmi3DoStep: it never asks to terminate
+DO_STEP_END = "    *terminateSimulation = fmi3False;\n\n    *lastSuccessfulTime = S->time;"
+
+
+def _terminating(name: str, kind: str, condition: str) -> Path:
+    """``name`` 3.0 rebuilt with its fmi3DoStep returning ``terminateSimulation = condition``."""
+
+    def edit(d: Path) -> None:
+        src = d / "sources" / "fmi3Functions.c"
+        text = src.read_text()
+        assert text.count(DO_STEP_END) == 1, f"fmi3DoStep of the shipped {name} sources changed"
+        src.write_text(text.replace(DO_STEP_END, DO_STEP_END.replace("fmi3False", condition)))
+
+    return rebuilt(name, "3.0", kind, edit)
+
+
 def terminating_stair() -> Path:
     """Stair 3.0 that asks to end the simulation from its 10th count on, as Stair 2.0 does: the
     shipped ``fmi3DoStep`` always returns ``terminateSimulation = false`` although the model sets
     its flag (model.c); this build passes the flag on."""
+    return _terminating("Stair", "terminating", "S->terminateSimulation")
 
-    def pass_the_flag(d: Path) -> None:
-        src = d / "sources" / "fmi3Functions.c"
-        text = src.read_text()
-        old = "    *terminateSimulation = fmi3False;\n\n    *lastSuccessfulTime = S->time;"
-        assert text.count(old) == 1, "fmi3DoStep of the shipped Stair sources changed"
-        src.write_text(
-            text.replace(
-                old, "    *terminateSimulation = S->terminateSimulation;\n\n    *lastSuccessfulTime = S->time;"
-            )
-        )
 
-    return rebuilt("Stair", "3.0", "terminating", pass_the_flag)
+def ending_dahlquist() -> Path:
+    """Dahlquist 3.0 (one Float64 state and output) whose fmi3DoStep asks to end the simulation
+    from t = 0.5 s on (terminateSimulation), for a run that ends in the compiled loop."""
+    return _terminating("Dahlquist", "ending", "S->time >= 0.5 - 1e-9")
 
 
 def discarding_stair() -> Path:

@@ -14,6 +14,8 @@ from amb_cosim.orchestrator.engine.observe.recorder import MemoryRecorder
 from amb_cosim.orchestrator.engine.run import load
 
 from conftest import LANTTO
+from reference_fmus import ending_dahlquist
+from systems import small_system
 
 
 class Log(Observer):
@@ -29,14 +31,14 @@ class Log(Observer):
         self.events.append((t, level, message))
 
 
-def run_both(run_file, native=False, **changes):
+def run_both(run_file, native=False, fmi=2, **changes):
     """(result, recorder, log, loop) of the Python loop and of the compiled loop."""
     out = []
     for fast in (False, True):
         cfg = read_run(run_file)
         for k, v in changes.items():
             setattr(cfg, k, v)
-        sim = load(cfg, extensions=amb_extensions(native=native))
+        sim = load(cfg, extensions=amb_extensions(fmi=fmi, native=native))
         sim.fast_path = fast
         rec, log = MemoryRecorder(), Log()
         try:
@@ -104,16 +106,17 @@ value = 1.3
 """
 
 
-@pytest.mark.parametrize("native", [True, False], ids=["native", "pythonfmu"])
-def test_hammer_with_every_event_kind_is_the_same_in_both_loops(tmp_path, fmu_cache, native):
+@pytest.mark.parametrize("native,fmi", [(True, 2), (False, 2), (False, 3)], ids=["native", "pythonfmu", "fmi3"])
+def test_hammer_with_every_event_kind_is_the_same_in_both_loops(tmp_path, fmu_cache, native, fmi):
     """Levitated start, nonlinear actuator, two impulses, a step, a speed ramp, a sine that ends, a
-    parameter event; logged every 3rd point: the same samples, events and result in both loops."""
+    parameter event; logged every 3rd point: the same samples, events and result in both loops,
+    with FMI 2.0 (native and pythonfmu) and FMI 3.0 FMUs (pythonfmu3)."""
     f = write(
         tmp_path,
         'stop_time = 0.01\nstep = 1e-5\nstart = "levitated"\n[parameters.actuator]\nlinear = false\n'
         "[log]\nevery = 3\n" + EVENTS,
     )
-    a, b = run_both(f, native=native)
+    a, b = run_both(f, native=native, fmi=fmi)
     assert a[0].status == "ok"
     assert_same(a, b, 0.5)  # the ramp (1-5 ms) changes form at every point: Python there
     assert np.max(np.abs(b[1]["rotor"]["y_1x"])) > 1e-6
@@ -169,17 +172,20 @@ def test_a_failing_fmu_stops_both_loops_at_the_same_point(tmp_path, fmu_cache):
     assert_same(a, b)
 
 
-def test_what_stays_in_the_python_loop(tmp_path, fmu_cache):
-    """FMI 3.0 FMUs run in the Python loop, which says why; a benchmark system (pythonfmu linear
-    plant, exported design controller) is the same in both loops."""
-    f = write(tmp_path, "stop_time = 0.001\nstep = 1e-5\n")
-    cfg = read_run(f)
-    sim = load(cfg, extensions=amb_extensions(fmi=3))
-    try:
-        sim.run([])
-    finally:
-        sim.system.close()
-    assert sim.loop.startswith("python (") and "FMI 3" in sim.loop
+def test_an_fmi3_fmu_that_asks_to_end_stops_both_loops_at_the_same_point(tmp_path):
+    """A third party's FMI 3.0 FMU (Dahlquist, built to set terminateSimulation from 0.5 s on) runs
+    in the compiled loop; the end it asks for stops both loops alike (status, message, the last
+    point logged)."""
+    small_system(tmp_path, "s", {"d": ending_dahlquist()})
+    (tmp_path / "s.toml").write_text('system = "s.ssd"\nstop_time = 1.0\nstep = 0.1\n')
+    a, b = run_both(tmp_path / "s.toml")
+    assert a[0].status == "terminated" and "asked to terminate" in a[0].message, a[0].message
+    assert_same(a, b, 0.5)  # (the end came inside a compiled block)
+    assert b[1].t[-1] == pytest.approx(0.5)
+
+
+def test_a_benchmark_system_is_the_same_in_both_loops(tmp_path, fmu_cache):
+    """A benchmark system (pythonfmu linear plant, exported design controller)."""
     hz = models.DATA / "wie_bernstein" / "impulse.toml"
     a, b = run_both(hz)
     assert_same(a, b, 0.9)

@@ -530,10 +530,20 @@ class FmuInstance:
         else:
             status = self._do_step(self.slave.component, ctypes.c_double(t), ctypes.c_double(h), True, *self._step_args)
             if status <= 2 and (self._flags[1].value or self._flags[2].value):  # terminateSimulation, earlyReturn
-                what = "asked to terminate" if self._flags[1].value else "returned early"
-                raise Terminated(self.name, self._last_t.value, f" (it {what}){self.last_message()}")
+                raise self.ended_by_step()
         if status > 1:
             self.step_failed(status, t, h)
+
+    def step_flags(self) -> list:
+        """FMI 3.0: the variables its doStep writes (eventHandlingNeeded, terminateSimulation,
+        earlyReturn, lastSuccessfulTime), for a caller that calls doStep itself (the compiled loop)."""
+        return [*self._flags, self._last_t]
+
+    def ended_by_step(self) -> Terminated:
+        """FMI 3.0: the end of the run its last doStep asked for (terminateSimulation or
+        earlyReturn set), at its last successful time."""
+        what = "asked to terminate" if self._flags[1].value else "returned early"
+        return Terminated(self.name, self._last_t.value, f" (it {what}){self.last_message()}")
 
     def step_failed(self, status: int, t: float, h: float) -> NoReturn:
         """Raise for a doStep from ``t`` over ``h`` that returned ``status`` > OK (FMI 2.0):

@@ -1,7 +1,7 @@
 /* The engine's compiled stepping loop (fastpath.py builds it with the system C compiler).
  *
  * It runs communication points k0 .. k1-1 of a fixed-step plan exactly as the Python loop of
- * master.py does, calling the FMUs' FMI 2.0 functions through their pointers: at each point
+ * master.py does, calling the FMUs' FMI 2.0 or 3.0 functions through their pointers: at each point
  * t_k = t0 + k h, for every instance due (k % multiple == 0) in evaluation order its early inputs
  * are set and its outputs read (a non-finite output stops), then every due instance's late inputs
  * are set; the limits are checked; at a logged point (k % every == 0) every output buffer is
@@ -14,18 +14,24 @@
  * Returns 0 when every point ran, else what stopped it at point *k: 1 a set failed, 2 a get
  * failed, 3 a non-finite output, 4 a limit, 5 a doStep failed, 6 the rows are full or the call
  * has used its wall-time budget (point *k not run: the caller continues there, after it has seen
- * whether a stop was requested); *who is the instance (or limit) index, *batch the input batch of
- * a failed set (early ones first, then late ones) and *status the FMI status.
+ * whether a stop was requested), 7 an FMI 3.0 doStep asked to terminate or returned early (its
+ * flags and last successful time in the instance's own variables); *who is the instance (or limit)
+ * index, *batch the input batch of a failed set (early ones first, then late ones) and *status the
+ * FMI status.
  */
 #define _POSIX_C_SOURCE 199309L
 #include <math.h>
+#include <stdbool.h>
 #include <stddef.h>
 #include <string.h>
 #include <time.h>
 
-typedef int (*SetReal)(void *, const unsigned *, size_t, const double *);
+typedef int (*SetReal)(void *, const unsigned *, size_t, const double *);         /* FMI 2.0 */
 typedef int (*GetReal)(void *, const unsigned *, size_t, double *);
 typedef int (*DoStep)(void *, double, double, int);
+typedef int (*SetFloat64)(void *, const unsigned *, size_t, const double *, size_t); /* FMI 3.0 */
+typedef int (*GetFloat64)(void *, const unsigned *, size_t, double *, size_t);
+typedef int (*DoStep3)(void *, double, double, bool, bool *, bool *, bool *, double *);
 
 typedef struct {                /* an event's term on a manipulated input (events.py terms_over) */
     int kind;                   /* 0 set: v = c; 1 add: v += c; 2 sine: v += c sin(w (t - te) + ph) */
@@ -51,9 +57,12 @@ typedef struct {
 
 typedef struct {
     void *comp;
-    SetReal set;
-    GetReal get;
-    DoStep step;
+    int fmi;                    /* 2 or 3: which types set, get and step have */
+    void *set;
+    void *get;
+    void *step;
+    bool *event, *terminate, *returned;  /* FMI 3.0 doStep's eventHandlingNeeded, terminateSimulation, */
+    double *last;                        /* earlyReturn and lastSuccessfulTime (the instance's own) */
     const unsigned *out_vrs;
     size_t nout;
     double *out;
@@ -106,7 +115,8 @@ static int apply(const Inst *in, const Batch *b, int nb, double t, int *batch, i
             x->values[op->j] = v;
         }
         if (x->n) {
-            int s = in->set(in->comp, x->vrs, x->n, x->values);
+            int s = in->fmi == 3 ? ((SetFloat64)in->set)(in->comp, x->vrs, x->n, x->values, x->n)
+                                 : ((SetReal)in->set)(in->comp, x->vrs, x->n, x->values);
             if (s > 1) { *status = s; return 0; }
         }
     }
@@ -129,7 +139,8 @@ int fp_run(const Plan *p, long k0, long k1, long *k_out, int *who, int *batch, i
             *who = i;
             if (!apply(in, in->early, in->nearly, t, batch, status)) { *nrows = rows; return 1; }
             if (in->nout) {
-                int s = in->get(in->comp, in->out_vrs, in->nout, in->out);
+                int s = in->fmi == 3 ? ((GetFloat64)in->get)(in->comp, in->out_vrs, in->nout, in->out, in->nout)
+                                     : ((GetReal)in->get)(in->comp, in->out_vrs, in->nout, in->out);
                 double sum = 0.0;
                 if (s > 1) { *status = s; *nrows = rows; return 2; }
                 for (size_t j = 0; j < in->nout; j++) sum += in->out[j];
@@ -158,7 +169,14 @@ int fp_run(const Plan *p, long k0, long k1, long *k_out, int *who, int *batch, i
             const Inst *in = &p->inst[i];
             if (k % in->multiple) continue;
             *who = i;
-            int s = in->step(in->comp, t + p->offset, in->multiple * p->h, 1);
+            double tf = t + p->offset, hf = in->multiple * p->h;
+            int s;
+            if (in->fmi == 3) {
+                s = ((DoStep3)in->step)(in->comp, tf, hf, true, in->event, in->terminate, in->returned, in->last);
+                if (s <= 2 && (*in->terminate || *in->returned)) { *status = s; *nrows = rows; return 7; }
+            } else {
+                s = ((DoStep)in->step)(in->comp, tf, hf, 1);
+            }
             if (s > 1) { *status = s; *nrows = rows; return 5; }
         }
     }

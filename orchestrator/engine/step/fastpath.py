@@ -5,7 +5,7 @@ and bookkeeping, more than native FMUs need to compute a step. Where nothing nee
 between two points -- no scheduled event or parameter change, no input manipulation that varies,
 no algebraic loop to iterate; events may add impulses and sines -- :class:`FastPath` hands a
 block of points to ``fp_run``, which
-calls the FMUs' FMI 2.0 functions through their pointers with the same buffers, in the same
+calls the FMUs' FMI 2.0 or 3.0 functions through their pointers with the same buffers, in the same
 order, with the same sample-and-hold and multirate rule, and checks the limits and finite outputs
 the same way. Logged points are copied into rows; after the block the observers sample each row
 in order, as they would have in the loop (observers only read the buffers), or take the rows at once
@@ -86,9 +86,14 @@ class Batch(ctypes.Structure):
 class Inst(ctypes.Structure):
     _fields_ = [
         ("comp", ctypes.c_void_p),
+        ("fmi", ctypes.c_int),
         ("set", ctypes.c_void_p),
         ("get", ctypes.c_void_p),
         ("step", ctypes.c_void_p),
+        ("event", ctypes.c_void_p),
+        ("terminate", ctypes.c_void_p),
+        ("returned", ctypes.c_void_p),
+        ("last", ctypes.c_void_p),
         ("out_vrs", ctypes.c_void_p),
         ("nout", ctypes.c_size_t),
         ("out", ctypes.c_void_p),
@@ -219,14 +224,17 @@ class FastPath:
         self.rowlen = 0
         for i, p in enumerate(plan.instances):
             fmu = p.fmu
-            getter, setter = fmu.accessors("Real")
+            getter, setter = fmu.accessors("Real" if fmu.fmi == 2 else "Float64")
             (early, nearly), (late, nlate) = self._batches(p.early), self._batches(p.late)
             out = p.outputs
+            flags = [ctypes.addressof(f) for f in fmu.step_flags()] if fmu.fmi == 3 else [None] * 4
             insts[i] = Inst(
                 fmu.slave.component,
+                fmu.fmi,
                 ctypes.cast(setter, ctypes.c_void_p),
                 ctypes.cast(getter, ctypes.c_void_p),
-                ctypes.cast(fmu.function("fmi2DoStep"), ctypes.c_void_p),
+                ctypes.cast(fmu.function(f"fmi{fmu.fmi}DoStep"), ctypes.c_void_p),
+                *flags,
                 ctypes.addressof(out.vrs),
                 out.n,
                 ctypes.addressof(out.values),
@@ -288,8 +296,6 @@ class FastPath:
         if type(algorithm) not in (GaussSeidel, Jacobi):
             return None, "algebraic loops are iterated in Python"
         for p in plan.instances:
-            if p.fmu.fmi != 2:
-                return None, f"{p.name} is an FMI {p.fmu.fmi} FMU (the compiled loop calls FMI 2.0)"
             if p.typed_outputs.n or any(not hasattr(b.batch, "vrs") for b in p.early + p.late):
                 return None, f"{p.name} exchanges non-Real values"
         lib = library()
@@ -463,7 +469,8 @@ class FastPath:
         return RuntimeError(f"the compiled loop stopped at a limit at point {k} that the check does not see")
 
     def _instance_error(self, code: int, k: int) -> BaseException:
-        """The error of instance ``*who``: 1 a set, 2 a get, 3 a non-finite output, 5 a doStep failed."""
+        """The error of instance ``*who``: 1 a set, 2 a get, 3 a non-finite output, 5 a doStep
+        failed, 7 an FMI 3.0 doStep asked to end the run."""
         t = self.t0 + k * self.h
         p = self.plan.instances[self._who.value]
         s = self._status.value
@@ -479,6 +486,8 @@ class FastPath:
                 return d
         tt = t + self.c_plan.offset
         try:
+            if code == 7:
+                raise p.fmu.ended_by_step()
             p.fmu.step_failed(s, tt, p.multiple * self.h)
         except Terminated as ended:  # the instances after it still finish the point's step
             for q in self.plan.instances[self._who.value + 1 :]:
