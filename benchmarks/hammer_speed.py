@@ -31,6 +31,7 @@ from amb_cosim.components.equilibrium import levitated_references  # noqa: E402
 from amb_cosim.components.rotor import Rotor, RotorModel  # noqa: E402
 from amb_cosim.orchestrator.amb.runtime.extensions import amb_extensions  # noqa: E402
 from amb_cosim.orchestrator.amb.runtime.our_fmus import ensure  # noqa: E402
+from amb_cosim.orchestrator.cli.main import exit_after
 from amb_cosim.orchestrator.engine.config.runfile import read_run  # noqa: E402
 from amb_cosim.orchestrator.engine.observe.mcap_log import McapRecorder  # noqa: E402
 from amb_cosim.orchestrator.engine.readback.readback import read_signals  # noqa: E402
@@ -150,4 +151,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    exit_after(main)  # (no interpreter finalization: see exit_after)

@@ -35,6 +35,7 @@ from amb_cosim.fmus.packaging.bundle import cache_dir  # noqa: E402
 from amb_cosim.models import SHIPPED, machine  # noqa: E402
 from amb_cosim.orchestrator.amb.runtime.extensions import amb_extensions  # noqa: E402
 from amb_cosim.orchestrator.amb.runtime.our_fmus import ensure  # noqa: E402
+from amb_cosim.orchestrator.cli.main import exit_after
 from amb_cosim.orchestrator.engine.config.runfile import read_run  # noqa: E402
 from amb_cosim.orchestrator.engine.export_ssp import export_ssp  # noqa: E402
 from amb_cosim.orchestrator.engine.observe.recorder import MemoryRecorder  # noqa: E402
@@ -199,4 +200,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    exit_after(main)  # (no interpreter finalization: see exit_after)

@@ -21,6 +21,7 @@ import numpy as np
 from amb_cosim import models
 from amb_cosim.fmus.packaging.export_controller import export_design_file
 from amb_cosim.orchestrator.amb.runtime.extensions import amb_extensions
+from amb_cosim.orchestrator.cli.main import exit_after
 from amb_cosim.orchestrator.engine.readback.readback import read_signals
 from amb_cosim.orchestrator.engine.run import run_file
 
@@ -59,4 +60,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    exit_after(main)  # (no interpreter finalization: see exit_after)

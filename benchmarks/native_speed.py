@@ -29,6 +29,7 @@ import numpy as np
 from amb_cosim import models
 from amb_cosim.orchestrator.amb.runtime.extensions import amb_extensions
 from amb_cosim.orchestrator.amb.runtime.our_fmus import ensure
+from amb_cosim.orchestrator.cli.main import exit_after
 from amb_cosim.orchestrator.engine.config.runfile import read_run
 from amb_cosim.orchestrator.engine.observe.mcap_log import McapRecorder
 from amb_cosim.orchestrator.engine.observe.observer import Observer
@@ -128,4 +129,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    exit_after(main)  # (no interpreter finalization: see exit_after)

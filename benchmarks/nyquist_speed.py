@@ -29,6 +29,7 @@ from amb_cosim.components.analysis.numerical_range import hull_of_ranges, suppor
 from amb_cosim.components.analysis.structured import structured_support  # noqa: E402
 from amb_cosim.components.controllers.position import ControllerDesign  # noqa: E402
 from amb_cosim.components.rotor import RotorModel  # noqa: E402
+from amb_cosim.orchestrator.cli.main import exit_after
 
 
 def best(fn, repeat):
@@ -65,4 +66,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    exit_after(main)  # (no interpreter finalization: see exit_after)

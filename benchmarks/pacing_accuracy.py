@@ -21,6 +21,7 @@ import tomli_w
 
 from amb_cosim import models
 from amb_cosim.orchestrator.amb.runtime.extensions import amb_extensions
+from amb_cosim.orchestrator.cli.main import exit_after
 from amb_cosim.orchestrator.engine.run import run_file
 
 STEP = 1e-4  # [s]
@@ -60,4 +61,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    exit_after(main)  # (no interpreter finalization: see exit_after)

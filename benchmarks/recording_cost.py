@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -32,6 +31,7 @@ from mcap.reader import make_reader
 from amb_cosim import models
 from amb_cosim.orchestrator.amb.runtime.extensions import amb_extensions
 from amb_cosim.orchestrator.amb.runtime.our_fmus import ensure
+from amb_cosim.orchestrator.cli.main import exit_after
 from amb_cosim.orchestrator.engine.config.runfile import read_run
 from amb_cosim.orchestrator.engine.observe.mcap_log import McapRecorder
 from amb_cosim.orchestrator.engine.run import load
@@ -116,4 +116,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    exit_after(main)  # (no interpreter finalization: see exit_after)

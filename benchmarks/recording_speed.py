@@ -19,6 +19,7 @@ import numpy as np
 
 from amb_cosim import models
 from amb_cosim.orchestrator.amb.runtime.extensions import amb_extensions
+from amb_cosim.orchestrator.cli.main import exit_after
 from amb_cosim.orchestrator.engine.readback.readback import read_signals
 from amb_cosim.orchestrator.engine.run import run_file
 
@@ -74,4 +75,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    exit_after(main)  # (no interpreter finalization: see exit_after)

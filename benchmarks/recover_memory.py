@@ -21,6 +21,8 @@ from pathlib import Path
 import numpy as np
 from mcap.writer import Writer
 
+from amb_cosim.orchestrator.cli.main import exit_after
+
 
 def write_cut_recording(path: Path, megabytes: int) -> int:
     """The cut file's size [B]."""
@@ -58,4 +60,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    exit_after(main)  # (no interpreter finalization: see exit_after)

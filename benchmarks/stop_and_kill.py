@@ -35,6 +35,7 @@ import tomli_w
 
 from amb_cosim import models
 from amb_cosim.orchestrator.amb.runtime.extensions import amb_extensions
+from amb_cosim.orchestrator.cli.main import exit_after
 from amb_cosim.orchestrator.engine.observe.observer import Observer
 from amb_cosim.orchestrator.engine.readback.readback import read_signals
 from amb_cosim.orchestrator.engine.run import run_file
@@ -132,4 +133,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    exit_after(main)  # (no interpreter finalization: see exit_after)

@@ -30,6 +30,7 @@ from mcap.reader import make_reader
 
 from amb_cosim import models
 from amb_cosim.orchestrator.amb.runtime.extensions import amb_extensions
+from amb_cosim.orchestrator.cli.main import exit_after
 from amb_cosim.orchestrator.engine.config.recording_size import BYTES_PER_VALUE
 from amb_cosim.orchestrator.engine.observe.observer import Observer, RunInfo
 from amb_cosim.orchestrator.engine.run import run_file
@@ -135,4 +136,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    exit_after(main)  # (no interpreter finalization: see exit_after)

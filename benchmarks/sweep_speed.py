@@ -31,6 +31,7 @@ import numpy as np
 from dask.distributed import LocalCluster
 
 from amb_cosim.models import SHIPPED
+from amb_cosim.orchestrator.cli.main import exit_after
 from amb_cosim.orchestrator.sweeps.execute import finish_sweep, run_sweep, system_fmus
 from amb_cosim.orchestrator.sweeps.point import run_point
 from amb_cosim.orchestrator.sweeps.spec import read_sweep
@@ -102,4 +103,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    exit_after(main)  # (no interpreter finalization: see exit_after)

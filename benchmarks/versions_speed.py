@@ -30,6 +30,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from amb_cosim.orchestrator.cli.main import exit_after
+
 #: name -> (run file, native FMUs, the compiled loop, log every output, stop time [s])
 CASES = {
     "native, compiled, unlogged": ("hammer.toml", True, True, False, 0.3),
@@ -113,4 +115,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    exit_after(main)  # (no interpreter finalization: see exit_after)

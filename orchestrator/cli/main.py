@@ -13,7 +13,9 @@ import difflib
 import errno
 import signal
 import sys
+from collections.abc import Callable
 from importlib.metadata import version
+from typing import NoReturn
 
 from ...models import MachineError
 from ..engine.errors import (
@@ -134,20 +136,28 @@ def main(argv: list[str] | None = None, early: list[str] | None = None) -> int:
 
 def entry(early: list[str] | None = None) -> None:
     """The ``amb-cosim`` command (through :mod:`.command`): :func:`main`, then an exit without
-    interpreter finalization.
+    interpreter finalization (:func:`exit_after`)."""
+    exit_after(lambda: main(early=early))
+
+
+def exit_after(run: Callable[[], int | None]) -> NoReturn:
+    """Run ``run`` and end the process with its exit status (None: 0) without interpreter
+    finalization: the command's way to end, and that of any program of ours that loads pythonfmu
+    FMUs in its own process (the benchmarks).
 
     pythonfmu's native loader frees memory at interpreter finalization that is no longer its own
-    (``free(): corrupted unsorted chunks`` after a finished run, about 1 process in 12, seen in CI
-    after fig33/fig35 runs). By the time :func:`main` returns everything of ours is closed:
-    recordings finished, FMU instances freed, extracted folders removed. So the atexit handlers
-    run, the streams are flushed, and the process ends with ``os._exit``, skipping the
-    finalization (and the native libraries' static destructors) where the crash happens.
+    (``free(): corrupted unsorted chunks`` or ``corrupted double-linked list`` after a finished
+    run, about 1 process in 12, seen in CI after fig33/fig35 runs and after a benchmark). By the
+    time ``run`` returns everything of ours is closed: recordings finished, FMU instances freed,
+    extracted folders removed. So the atexit handlers run, the streams are flushed, and the
+    process ends with ``os._exit``, skipping the finalization (and the native libraries' static
+    destructors) where the crash happens.
     """
     import atexit
     import os
 
     try:
-        code = main(early=early)
+        code = run() or 0
     except SystemExit as e:  # argparse: --help, usage errors
         code = e.code if isinstance(e.code, int) else (0 if e.code is None else 2)
     except BaseException:
