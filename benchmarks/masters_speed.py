@@ -15,6 +15,9 @@ they are measured both on all cores and pinned to one core. Prints wall time per
 ratios, and the largest difference of the final sensor readings against ours (jacobi). Usage:
 
     python benchmarks/masters_speed.py [--repeat 3] [--fmi 2|3] [--native]
+
+With ``--fmi 3 --native`` our loop also runs the native FMI 2.0 builds, and the ratio of the two
+versions is printed.
 """
 
 from __future__ import annotations
@@ -48,16 +51,18 @@ PULSE = ("rotor", "Fd_1x", 0.005, 1e-3, 2500.0)
 SENSORS = [("rotor", f"y_{c}") for c in ("1x", "2x", "1y", "2y")]
 
 
-def run_file(tmp: Path, coupling: str, fmus: Path, fmi: int, native: bool = False) -> Path:
+def run_file(tmp: Path, coupling: str, fmus: Path, fmi: int, native: bool = False, name: str = "") -> Path:
+    """The run of one coupling (file ``<name or coupling>.toml``); FMI 3.0: our FMUs of ``fmus``
+    swapped in (the system names FMI 2.0 builds)."""
     swap = ""
     if fmi == 3:
         swap = "[swap]\n" + "".join(
             f'{n} = "{(fmus / f"{m}.fmu").as_posix()}"\n'
             for n, m in (("rotor", "AmbRotor"), ("actuator", "AmbActuator"), ("controller", "AmbController"))
         )
-    p = tmp / f"{coupling}.toml"
+    p = tmp / f"{name or coupling}.toml"
     p.write_text(
-        ("native = true\n" if native else "")
+        ("native = true\n" if native and fmi == 2 else "")
         + f"""system = "{(SHIPPED / "system.ssd").as_posix()}"
 stop_time = {STOP}
 step = {STEP}
@@ -100,7 +105,9 @@ def run_ours(path: Path) -> tuple[float, dict]:
 
 def measure(name: str, paths: dict, n: int, repeat: int) -> dict:
     """Best wall time of ``repeat`` runs of one master, and its final sensor readings."""
-    if name.startswith("ours"):
+    if name == "ours (jacobi, native FMI 2.0)":
+        fn = lambda: run_ours(Path(paths["jacobi-fmi2"]))  # noqa: E731
+    elif name.startswith("ours"):
         fn = lambda: run_ours(Path(paths["jacobi" if "jacobi" in name else "gauss-seidel"]))  # noqa: E731
     elif name == "ecos":
         fn = lambda: (lambda o: (o["wall"], o["final"]))(run_ecos(paths["ssp"], STEP, n, [], PULSE, final=SENSORS))  # noqa: E731
@@ -117,7 +124,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3, help="runs per master; the best is reported")
     ap.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version of our FMUs")
-    ap.add_argument("--native", action="store_true", help="our native (C) FMUs (FMI 2.0) in every master")
+    ap.add_argument("--native", action="store_true", help="our native (C) FMUs, of the --fmi version, in every master")
     ap.add_argument("--worker", help=argparse.SUPPRESS)  # internal: measure one master
     ap.add_argument("--paths", help=argparse.SUPPRESS)
     ap.add_argument("--cores", type=int, default=0, help=argparse.SUPPRESS)
@@ -129,12 +136,10 @@ def main() -> None:
         print(json.dumps(measure(a.worker, json.loads(a.paths), n, a.repeat)))
         return
     m = machine(SHIPPED)
-    if a.native and a.fmi != 2:
-        raise SystemExit("native FMUs are FMI 2.0")
     ensure(m, fmi=a.fmi)  # built outside the timing, in the FMU cache
     if a.native:
-        ensure(m, ["AmbRotor", "AmbActuator", "AmbController"], native=True)
-    fmus = cache_dir(m, a.fmi)
+        ensure(m, ["AmbRotor", "AmbActuator", "AmbController"], fmi=a.fmi, native=True)
+    fmus = cache_dir(m, a.fmi, a.native)
     ncpu = len(os.sched_getaffinity(0))
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -144,11 +149,16 @@ def main() -> None:
             "ssp": str(tmp / "hammer.ssp"),
         }
         export_ssp(paths["jacobi"], paths["ssp"], extensions=amb_extensions())
+        if a.native and a.fmi == 3:  # the same run with the native FMI 2.0 builds, side by side
+            ensure(m, ["AmbRotor", "AmbActuator", "AmbController"], native=True)
+            paths["jacobi-fmi2"] = str(run_file(tmp, "jacobi", fmus, 2, True, "jacobi-fmi2"))
         # each master in a fresh process; the third-party masters step their FMUs on a thread pool,
         # so they are measured on all cores and on one (Python FMUs serialize on the GIL)
         variants = [("ours (jacobi)", 0), ("ours (gauss-seidel)", 0), ("ecos", 0), ("ecos", 1)]
         if a.fmi == 2:  # libcosimpy 0.0.6 loads FMI 2.0 only
             variants += [("libcosim", 0), ("libcosim", 1)]
+        if "jacobi-fmi2" in paths:
+            variants.insert(1, ("ours (jacobi, native FMI 2.0)", 0))
         res = {}
         for _ in range(a.repeat):  # interleaved: machine noise spreads over all masters
             for name, cores in variants:
@@ -184,11 +194,15 @@ def main() -> None:
         f"hammer system (linear actuator), {'native ' if a.native else ''}FMI {a.fmi}.0 FMUs: {STOP} s simulated, {n} steps of {STEP * 1e6:.0f} us, "
         f"best of {a.repeat}, no logging, each in a fresh process"
     )
-    print(f"{'master':<22}{'wall [s]':>10}{'us/step':>10}{'real-time factor':>18}{'final y vs ours (jacobi)':>27}")
+    print(f"{'master':<32}{'wall [s]':>10}{'us/step':>10}{'real-time factor':>18}{'final y vs ours (jacobi)':>27}")
     for name, r in res.items():
         dev = max(abs(r["final"][k] - ref[k]) for k in ref) / scale
-        print(f"{name:<22}{r['wall']:>10.3f}{r['wall'] / n * 1e6:>10.1f}{STOP / r['wall']:>18.3f}{dev:>27.1e}")
+        print(f"{name:<32}{r['wall']:>10.3f}{r['wall'] / n * 1e6:>10.1f}{STOP / r['wall']:>18.3f}{dev:>27.1e}")
     ours = res["ours (jacobi)"]["wall"]
+    if "ours (jacobi, native FMI 2.0)" in res:
+        print(
+            f"ratio ours (jacobi) FMI 3.0 / FMI 2.0, native: {ours / res['ours (jacobi, native FMI 2.0)']['wall']:.2f}"
+        )
     others = {k: v["wall"] for k, v in res.items() if not k.startswith("ours")}
     fastest = min(others, key=others.get)
     for k, w in others.items():

@@ -47,36 +47,36 @@ static int params(Instance *c, Actuator *a) {
     const double pos[] = {a->i_max, a->V_max, a->k_cf, a->L, a->h_f0, a->h_f00, a->c00, a->F_static, SATURATION_ORDER};
     for (int k = 0; k < 9; k++)
         if (!(isfinite(pos[k]) && pos[k] > 0)) {
-            amb_log(c, fmi2Error, "%s: actuator: %s must be a positive finite number, got %s", c->name, pos_names[k], amb_repr(pos[k], b1));
+            amb_log(c, AMB_ERROR, "%s: actuator: %s must be a positive finite number, got %s", c->name, pos_names[k], amb_repr(pos[k], b1));
             return 0;
         }
     const char *nn_names[] = {"r", "c0", "eddy_lag_deg", "xy_coupling", "air_gap", "stator_stiffness", "stator_damping"};
     const double nn[] = {a->r, a->c0, a->eddy_lag_deg, fabs(a->xy_coupling), a->air_gap, a->stator_k, a->stator_c};
     for (int k = 0; k < 7; k++)
         if (!(isfinite(nn[k]) && nn[k] >= 0)) {
-            amb_log(c, fmi2Error, "%s: actuator: %s must be a finite number >= 0, got %s", c->name, nn_names[k], amb_repr(nn[k], b1));
+            amb_log(c, AMB_ERROR, "%s: actuator: %s must be a finite number >= 0, got %s", c->name, nn_names[k], amb_repr(nn[k], b1));
             return 0;
         }
     for (int k = 0; k < 4; k++) {
         a->ff[k] = v[VR_force_factor_1x + k];
         if (!(isfinite(a->ff[k]) && a->ff[k] > 0)) {
-            amb_log(c, fmi2Error, "%s: actuator: force_factor must be four positive finite numbers, got %s", c->name,
+            amb_log(c, AMB_ERROR, "%s: actuator: force_factor must be four positive finite numbers, got %s", c->name,
                     amb_repr(a->ff[k], b1));
             return 0;
         }
     }
     if (!(a->eddy_lag_deg < 90.0)) {
-        amb_log(c, fmi2Error, "%s: actuator: eddy_lag_deg must be below 90 deg (a first-order lag), got %s", c->name,
+        amb_log(c, AMB_ERROR, "%s: actuator: eddy_lag_deg must be below 90 deg (a first-order lag), got %s", c->name,
                 amb_repr(a->eddy_lag_deg, b1));
         return 0;
     }
     if (!(0 < a->i_bias && a->i_bias < a->i_max)) {
-        amb_log(c, fmi2Error, "%s: actuator: i_bias must lie in (0, i_max = %s), got %s", c->name, amb_repr(a->i_max, b1),
+        amb_log(c, AMB_ERROR, "%s: actuator: i_bias must lie in (0, i_max = %s), got %s", c->name, amb_repr(a->i_max, b1),
                 amb_repr(a->i_bias, b2));
         return 0;
     }
     if (a->eddy_lag_deg != 0.0 && !(a->eddy_lag_frequency > 0.0)) {
-        amb_log(c, fmi2Error, "%s: actuator: eddy_lag_deg is set but eddy_lag_frequency is not (a positive frequency [Hz])", c->name);
+        amb_log(c, AMB_ERROR, "%s: actuator: eddy_lag_deg is set but eddy_lag_frequency is not (a positive frequency [Hz])", c->name);
         return 0;
     }
     return 1;
@@ -107,7 +107,7 @@ static int constants(Instance *c, Actuator *a) {
     a->k_m = a->h_f00 * a->s0 * a->s0 / (4.0 * a->i_bias);
     double x = a->i_max / a->s0, xe = sqrt(a->F_static / a->k_m), n = SATURATION_ORDER;
     if (xe >= x) {
-        amb_log(c, fmi2Error, "%s: F_static %s N needs no saturation (unsaturated force %.0f N)", c->name, amb_repr(a->F_static, b1),
+        amb_log(c, AMB_ERROR, "%s: F_static %s N needs no saturation (unsaturated force %.0f N)", c->name, amb_repr(a->F_static, b1),
                 a->k_m * x * x);
         return 0;
     }
@@ -327,7 +327,7 @@ int model_step(Instance *c, double t, double h) {
 }
 
 /* i_max, V_max and k_cf are tunable: a set of any of them takes every parameter's present value */
-int model_after_set(Instance *c, const fmi2ValueReference vr[], size_t n) {
+int model_after_set(Instance *c, const amb_vr vr[], size_t n) {
     Actuator *a = (Actuator *)c->state;
     int tunable = 0;
     for (size_t i = 0; i < n; i++) tunable |= vr[i] == VR_i_max || vr[i] == VR_V_max || vr[i] == VR_k_cf;

@@ -37,7 +37,7 @@ int model_init(Instance *c) {
     p->Ts = c->v[VR_Ts];
     p->start_speed = c->v[VR_start_speed];
     if (!(p->Ts > 0)) {
-        amb_log(c, fmi2Error, "%s: sample period Ts must be positive, got %s", c->name, amb_repr(p->Ts, b1));
+        amb_log(c, AMB_ERROR, "%s: sample period Ts must be positive, got %s", c->name, amb_repr(p->Ts, b1));
         return 0;
     }
     /* G_L = w^2 / (s^2 + 2 zeta w s + w^2): x' = [[0, 1], [-w^2, -2 zeta w]] x + [0, w^2] u, y = x1 */
@@ -46,7 +46,7 @@ int model_init(Instance *c) {
     Z[3] = -w * w * p->Ts;
     Z[4] = -2 * ZETA_FILTER * w * p->Ts;
     Z[5] = w * w * p->Ts;
-    if (!la_expm(3, Z, E)) { amb_log(c, fmi2Error, "out of memory"); return 0; }
+    if (!la_expm(3, Z, E)) { amb_log(c, AMB_ERROR, "out of memory"); return 0; }
     p->Ad[0] = E[0]; p->Ad[1] = E[1]; p->Ad[2] = E[3]; p->Ad[3] = E[4];
     p->Bd[0] = E[2]; p->Bd[1] = E[5];
     p->Cd[0] = 1.0; p->Cd[1] = 0.0; p->Dd = 0.0;
@@ -127,7 +127,7 @@ int model_step(Instance *c, double t, double h) {
     return 1;
 }
 
-int model_after_set(Instance *c, const fmi2ValueReference vr[], size_t n) {
+int model_after_set(Instance *c, const amb_vr vr[], size_t n) {
     Compensator *p = (Compensator *)c->state;
     const double *v = c->v;
     p->enabled = v[VR_enable] >= 0.5;

@@ -7,7 +7,8 @@
  * initialization the state is put at the equilibrium x = A x + B u0 of the constant inputs u0
  * (the u0_* parameters; 0 = at rest); an integrator driven by a nonzero u0 has none and
  * initialization fails. The design is the generated model.h (NX, NU, NY, DT, A_, B_, C_, D_);
- * value references: inputs 0..NU-1, outputs NU..NU+NY-1, gain, then u0_*.
+ * value references: the inputs from FIRST_IN, the outputs from FIRST_OUT, each consecutive; gain, then
+ * the u0_* right after it.
  */
 #include <stdlib.h>
 #include <string.h>
@@ -15,8 +16,7 @@
 #include "amb_native.h"
 #include "model.h"
 
-#define VR_GAIN (NU + NY)
-#define VR_U0 (NU + NY + 1)
+#define FIRST_U0 (VR_gain + 1)
 #define NXA (NX > 0 ? NX : 1)
 
 typedef struct { double x[NXA]; } Lti;
@@ -28,17 +28,17 @@ int model_init(Instance *c) {
     Lti *s = (Lti *)c->state;
     double M[NXA * NXA];
     int any = 0;
-    for (int j = 0; j < NU; j++) any |= c->v[VR_U0 + j] != 0.0;
+    for (int j = 0; j < NU; j++) any |= c->v[FIRST_U0 + j] != 0.0;
     memset(s->x, 0, sizeof s->x);
     if (!any || NX == 0) return 1;
     for (int i = 0; i < NX; i++) {
         double b = 0.0;
         for (int j = 0; j < NX; j++) M[i * NX + j] = (i == j ? 1.0 : 0.0) - A_[i * NXA + j];
-        for (int j = 0; j < NU; j++) b += B_[i * NU + j] * c->v[VR_U0 + j];
+        for (int j = 0; j < NU; j++) b += B_[i * NU + j] * c->v[FIRST_U0 + j];
         s->x[i] = b;
     }
     if (!la_solve(NX, M, s->x, 1)) {
-        amb_log(c, fmi2Error, "the controller has no steady state for this input (integral action on a nonzero input)");
+        amb_log(c, AMB_ERROR, "the controller has no steady state for this input (integral action on a nonzero input)");
         return 0;
     }
     return 1;
@@ -49,8 +49,8 @@ int model_outputs(Instance *c) {
     for (int i = 0; i < NY; i++) {
         double a = 0.0;
         for (int j = 0; j < NX; j++) a += C_[i * NXA + j] * s->x[j];
-        for (int j = 0; j < NU; j++) a += D_[i * NU + j] * c->v[j];
-        c->v[NU + i] = c->v[VR_GAIN] * a;
+        for (int j = 0; j < NU; j++) a += D_[i * NU + j] * c->v[FIRST_IN + j];
+        c->v[FIRST_OUT + i] = c->v[VR_gain] * a;
     }
     return 1;
 }
@@ -65,7 +65,7 @@ int model_step(Instance *c, double t, double h) {
         for (int i = 0; i < NX; i++) {
             double a = 0.0;
             for (int j = 0; j < NX; j++) a += A_[i * NXA + j] * s->x[j];
-            for (int j = 0; j < NU; j++) a += B_[i * NU + j] * c->v[j];
+            for (int j = 0; j < NU; j++) a += B_[i * NU + j] * c->v[FIRST_IN + j];
             nx[i] = a;
         }
         for (int i = 0; i < NX; i++) s->x[i] = nx[i];
@@ -74,10 +74,10 @@ int model_step(Instance *c, double t, double h) {
 }
 
 /* the gain is tunable, u0_* are fixed */
-int model_after_set(Instance *c, const fmi2ValueReference vr[], size_t n) {
+int model_after_set(Instance *c, const amb_vr vr[], size_t n) {
     for (size_t i = 0; i < n; i++)
-        if (vr[i] >= VR_U0) {
-            amb_log(c, fmi2Error, "u0_* are fixed parameters");
+        if (vr[i] >= FIRST_U0 && vr[i] < FIRST_U0 + NU) {
+            amb_log(c, AMB_ERROR, "u0_* are fixed parameters");
             return 0;
         }
     return 1;

@@ -116,7 +116,7 @@ static int steady(Instance *c, Controller *k, int d) {
     const double *A = DES_A + DES_AOFF[d], *C = DES_C + 4 * DES_OFFSET[d];
     int rows = n + 4;
     double *M = (double *)malloc(sizeof(double) * (rows * n + rows));
-    if (!M) { amb_log(c, fmi2Error, "out of memory"); return 0; }
+    if (!M) { amb_log(c, AMB_ERROR, "out of memory"); return 0; }
     double *b = M + rows * n;
     for (int i = 0; i < rows; i++) {
         const double *row = i < n ? A + i * n : C + (i - n) * n;
@@ -128,7 +128,7 @@ static int steady(Instance *c, Controller *k, int d) {
     }
     int ok = la_lstsq(rows, n, M, b, k->x);
     free(M);
-    if (!ok) { amb_log(c, fmi2Error, "out of memory"); return 0; }
+    if (!ok) { amb_log(c, AMB_ERROR, "out of memory"); return 0; }
     double xmax = 0.0, eC = 0.0, eA = 0.0;
     for (int i = 0; i < n; i++) xmax = fmax(xmax, fabs(k->x[i]));
     for (int i = 0; i < 4; i++) {
@@ -142,7 +142,7 @@ static int steady(Instance *c, Controller *k, int d) {
         eA = fmax(eA, fabs(s));
     }
     if (eC > 1e-9 * fmax(1.0, tmax) || eA > 1e-9 * fmax(1.0, xmax)) {
-        amb_log(c, fmi2Error, "%s: the controller cannot hold a nonzero output at rest (no integral action)", c->name);
+        amb_log(c, AMB_ERROR, "%s: the controller cannot hold a nonzero output at rest (no integral action)", c->name);
         return 0;
     }
     return 1;
@@ -160,14 +160,14 @@ int model_init(Instance *c) {
             strncat(known, i ? ", " : "", sizeof known - strlen(known) - 1);
             strncat(known, DES_NAME[i], sizeof known - strlen(known) - 1);
         }
-        amb_log(c, fmi2Error, "%s: unknown controller design '%s'; known: %s", c->name, name, known);
+        amb_log(c, AMB_ERROR, "%s: unknown controller design '%s'; known: %s", c->name, name, known);
         return 0;
     }
     k->Ts = c->v[VR_Ts];
     k->gain = c->v[VR_gain];
     k->nx = DES_NX[d];
     if (!(k->Ts > 0)) {
-        amb_log(c, fmi2Error, "%s: sample period Ts must be positive, got %s", c->name, amb_repr(k->Ts, b1));
+        amb_log(c, AMB_ERROR, "%s: sample period Ts must be positive, got %s", c->name, amb_repr(k->Ts, b1));
         return 0;
     }
     int r;
@@ -176,12 +176,12 @@ int model_init(Instance *c) {
     else if (!strcmp(method, "backward_diff")) r = gbt(k, d, 1.0);
     else if (!strcmp(method, "zoh")) r = zoh(k, d);
     else {
-        amb_log(c, fmi2Error, "%s: unknown discretization method '%s' (native: tustin, bilinear, euler, backward_diff, zoh)",
+        amb_log(c, AMB_ERROR, "%s: unknown discretization method '%s' (native: tustin, bilinear, euler, backward_diff, zoh)",
                 c->name, method);
         return 0;
     }
     if (r <= 0) {
-        amb_log(c, fmi2Error, r < 0 ? "%s: the design cannot be discretized at Ts (singular I - A Ts/2)" : "%s: out of memory",
+        amb_log(c, AMB_ERROR, r < 0 ? "%s: the design cannot be discretized at Ts (singular I - A Ts/2)" : "%s: out of memory",
                 c->name);
         return 0;
     }
@@ -221,7 +221,7 @@ int model_step(Instance *c, double t, double h) {
 }
 
 /* the gain is tunable */
-int model_after_set(Instance *c, const fmi2ValueReference vr[], size_t n) {
+int model_after_set(Instance *c, const amb_vr vr[], size_t n) {
     (void)vr; (void)n;
     ((Controller *)c->state)->gain = c->v[VR_gain];
     return 1;

@@ -92,7 +92,7 @@ static Disc *discretization(Instance *c, double h) {
         for (int j = 0; j < 5; j++) r->Z[i * NZ + NA + j] = r->Ba[i * 5 + j] * h;
     }
     if (!la_expm(NZ, r->Z, r->E)) {
-        amb_log(c, fmi2Error, "out of memory discretizing the rotor");
+        amb_log(c, AMB_ERROR, "out of memory discretizing the rotor");
         return NULL;
     }
     Disc *d = &r->cache[r->next];
@@ -180,7 +180,7 @@ static int levitate(Instance *c) {
         memset(r->x, 0, sizeof r->x);
         memcpy(r->x, s, sizeof(double) * 2 * n);
     } else {
-        amb_log(c, fmi2Error, "out of memory");
+        amb_log(c, AMB_ERROR, "out of memory");
     }
     free(A); free(b); free(s);
     return ok;
@@ -263,7 +263,7 @@ int model_step(Instance *c, double t, double h) {
     return 1;
 }
 
-int model_after_set(Instance *c, const fmi2ValueReference vr[], size_t n) {
+int model_after_set(Instance *c, const amb_vr vr[], size_t n) {
     (void)c; (void)vr; (void)n;
     return 1;
 }

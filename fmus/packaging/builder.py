@@ -25,14 +25,14 @@ def build(
     native: bool = False,
 ) -> dict[str, Path]:
     """Build the FMUs of ``machine`` (FMI 2.0 with pythonfmu, or 3.0 with pythonfmu3; ``native``:
-    the C builds of :data:`NATIVE`, FMI 2.0) into ``dest`` (default: the cache). ``only``: model
-    identifiers (default: all the machine has data for).
+    the C builds of :data:`NATIVE`, of the same FMI version) into ``dest`` (default: the cache).
+    ``only``: model identifiers (default: all the machine has data for).
 
     Returns {model identifier: .fmu path}. Each FMU is written to a temporary name first and
     moved into place, so a concurrent reader never sees half an FMU.
     """
-    if fmi not in (2, 3) or (native and fmi != 2):
-        raise ValueError(f"FMI version must be 2 or 3 (native: 2), got {fmi!r}")
+    if fmi not in (2, 3):
+        raise ValueError(f"FMI version must be 2 or 3, got {fmi!r}")
     idents = available(machine, native) if only is None else list(only)
     if native and not idents:
         raise ValueError(f"machine {machine.name!r} has none of the FMUs with a native build ({', '.join(NATIVE)})")
@@ -54,7 +54,7 @@ def build(
             )
             continue
         if native:
-            built[ident] = write_native_machine_fmu(ident, machine, dest / f"{ident}.fmu")
+            built[ident] = write_native_machine_fmu(ident, machine, dest / f"{ident}.fmu", fmi)
         else:
             built[ident] = build_fmu(
                 ident,

@@ -62,7 +62,7 @@ FMUS = {
     "AmbDesignController": ("lti_controller", "LtiControllerSlave", "design"),
 }
 
-#: the FMUs of ours with a native (C, FMI 2.0) build: ``build --native``, ``run --native``
+#: the FMUs of ours with a native (C, FMI 2.0 and 3.0) build: ``build --native``, ``run --native``
 NATIVE = ("AmbRotor", "AmbActuator", "AmbController", "AmbCompensator", "AmbDesignController")
 #: what the native builds are made of besides the slave and component code (their cache hash)
 NATIVE_SOURCES = (
@@ -147,11 +147,12 @@ def cache_root() -> Path:
 
 def cache_dir(machine: Machine, fmi: int = 2, native: bool = False) -> Path:
     """Where the FMUs of ``machine`` (current sources) live in the cache: ``fmi2/``, ``fmi3/``, or
-    ``native/`` for the C builds (their hash also covers the C sources)."""
+    ``native/fmi2/``, ``native/fmi3/`` for the C builds (their hash also covers the C sources)."""
     if native:
         return (
             cache_root()
             / "native"
+            / f"fmi{fmi}"
             / f"{machine.name}-{sources_digest(machine_sources(machine) + [(f, f.name) for f in NATIVE_SOURCES])}"
         )
     return cache_root() / f"fmi{fmi}" / f"{machine.name}-{digest(machine)}"

@@ -116,8 +116,8 @@ def export_controller(
     ``output_unit``: one unit for all ports or one per port (our unit names, e.g. ``m``, ``A``);
     ``steady_input``: the constant input the state starts in equilibrium for (default 0: at
     rest), also the start values of the FMU's ``u0_<input>`` parameters; ``name``: the model
-    identifier (default: the file name's stem); ``native``: a C FMU (FMI 2.0, no Python at run
-    time, :mod:`.native_controller`) instead of the pythonfmu one, same ports and semantics.
+    identifier (default: the file name's stem); ``native``: a C FMU (of the same FMI version, no
+    Python at run time, :mod:`.native_controller`) instead of the pythonfmu one, same ports and semantics.
     """
     path = Path(path)
     sys = as_state_space(sys)
@@ -157,11 +157,9 @@ def export_controller(
     if not sys.isdtime(strict=True):  # the continuous design too, for the loop analysis
         design["continuous"] = {k: np.asarray(getattr(sys, k), float).tolist() for k in "ABCD"}
     if native:
-        if fmi != 2:
-            raise ValueError("native FMUs are FMI 2.0 (fmi=2)")
         from .native_controller import write_native_controller
 
-        return write_native_controller(design, path, ident)
+        return write_native_controller(design, path, ident, fmi)
     data = json.dumps(design, indent=1).encode()
     sources = code_sources() + [(data, "design.json")]
     bundle = f"ambx{'' if fmi == 2 else fmi}_{sources_digest(sources)}_{ident.lower()}"

@@ -1,23 +1,26 @@
-"""Native FMI 2.0 co-simulation FMUs: C, no Python at run time (issue "native FMUs").
+"""Native FMI 2.0 and FMI 3.0 co-simulation FMUs: C, no Python at run time.
 
-Every native FMU of ours is the same frame: ``native/shell.c`` (the FMI 2.0 API over the model
-hooks of ``native/amb_native.h``), ``native/linalg.c`` (products, matrix exponential, solves), one
-model file (``native/rotor.c``, ``actuator.c``, ...) and a generated ``model.h``: the variable
-table read from the FMU's modelDescription (value references, kinds, causalities, start values,
-one ``VR_<name>`` per variable) followed by the model's numbers as C constants. The
-modelDescription is that of the pythonfmu twin, so ports, units, parameters and value references
-are the same and a system swaps one for the other; only the GUID and generationTool differ.
+Every native FMU of ours is the same frame: ``native/frame.c`` (values, starts, checks and
+stepping over the model hooks of ``native/amb_native.h``), one FMI shell (``native/fmi2_shell.c``
+or ``native/fmi3_shell.c``: the API of that version over the frame), ``native/linalg.c``
+(products, matrix exponential, solves), one model file (``native/rotor.c``, ``actuator.c``, ...)
+and a generated ``model.h``: the variable table read from the FMU's modelDescription (value
+references, kinds, causalities, start values, one ``VR_<name>`` per variable) followed by the
+model's numbers as C constants. The modelDescription is that of the pythonfmu (FMI 2.0) or
+pythonfmu3 (FMI 3.0) twin, so ports, units, parameters and value references are the same and a
+system swaps one for the other; only the GUID or instantiation token and generationTool differ.
 
 :func:`write_native_fmu` compiles the sources with the system C compiler (``$CC`` or ``cc``,
 linked against the C library and libm only) and zips the FMU with ``sources/`` (every C file,
-``model.h``, the FMI 2.0 headers of fmpy) and ``sources/buildDescription.xml``, so another
-platform rebuilds it (e.g. fmpy's ``build_platform_binary``).
+``model.h``, the FMI headers of fmpy) and ``sources/buildDescription.xml``, so another platform
+rebuilds it (e.g. fmpy's ``build_platform_binary``).
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import platform
 import re
 import shutil
 import subprocess
@@ -31,10 +34,16 @@ from pathlib import Path
 import numpy as np
 
 NATIVE = Path(__file__).resolve().parent.parent / "native"
-FRAME = ("shell.c", "linalg.c")  # compiled into every native FMU, with the model file
-HEADERS = ("amb_native.h",)
-FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
-KINDS = {"Real": "r", "Boolean": "b", "String": "s", "Integer": "i", "Enumeration": "i"}
+FRAME = ("frame.c", "linalg.c")  # compiled into every native FMU, with its FMI shell and the model file
+SHELLS = {2: "fmi2_shell.c", 3: "fmi3_shell.c"}
+HEADERS = ("amb_native.h", "amb_frame.h")
+FMI_HEADERS = {
+    2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
+    3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h"),
+}
+#: the variable kinds of model.h: 'r' Real (FMI 2.0) / Float64 (FMI 3.0), 'b' Boolean, 's' String,
+#: 'i' an FMI 2.0 Integer or Enumeration (listed; the frame reads and writes none)
+KINDS = {"Real": "r", "Float64": "r", "Boolean": "b", "String": "s", "Integer": "i", "Enumeration": "i"}
 CAUSALITIES = {
     "input": "i",
     "output": "o",
@@ -50,17 +59,22 @@ def frame_sources() -> list[Path]:
     return sorted(NATIVE.glob("*.c")) + sorted(NATIVE.glob("*.h")) + [Path(__file__)]
 
 
-def fmi2_header_dir() -> Path:
-    """The FMI 2.0 headers of the installed fmpy."""
+def fmi_header_dir() -> Path:
+    """The FMI 2.0 and 3.0 headers of the installed fmpy."""
     import fmpy
 
     return Path(fmpy.__file__).resolve().parent / "c-code"
 
 
-def platform_folder() -> str:
-    """The FMI 2.0 binaries folder of this platform (linux64, darwin64, win64)."""
-    bits = "64" if sys.maxsize > 2**32 else "32"
-    return {"linux": "linux", "darwin": "darwin", "win32": "win"}.get(sys.platform, sys.platform) + bits
+def platform_folder(fmi: int = 2) -> str:
+    """The binaries folder of this platform: FMI 2.0's linux64, darwin64, win64; FMI 3.0's
+    platform tuple (x86_64-linux, aarch64-darwin, x86_64-windows, ...)."""
+    system = {"linux": "linux", "darwin": "darwin", "win32": "win"}.get(sys.platform, sys.platform)
+    if fmi == 2:
+        return system + ("64" if sys.maxsize > 2**32 else "32")
+    machine = platform.machine().lower()
+    arch = {"amd64": "x86_64", "arm64": "aarch64"}.get(machine, machine)
+    return f"{arch}-{'windows' if system == 'win' else system}"
 
 
 def c_name(name: str) -> str:
@@ -83,19 +97,29 @@ def c_string(s: str) -> str:
     return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
+def fmi_version(model_description: bytes) -> int:
+    """2 or 3: the FMI version a modelDescription declares."""
+    return int(ET.fromstring(model_description).get("fmiVersion", "2.0").split(".")[0])
+
+
+def _variables(root: ET.Element):
+    """(name, kind tag, causality, start text, value reference) of every variable, FMI 2.0 or 3.0."""
+    for var in root.find("ModelVariables"):
+        typ = next(iter(var)) if var.tag == "ScalarVariable" else var  # FMI 2.0: the type is a child
+        start = typ.get("start")
+        if start is None and typ.find("Start") is not None:  # an FMI 3.0 String's start
+            start = typ.find("Start").get("value")
+        yield var.get("name"), typ.tag, var.get("causality", "local"), start, int(var.get("valueReference"))
+
+
 def variable_table(model_description: bytes) -> str:
     """The generated header's first part: NVARS, VAR_KIND, VAR_CAUS, VAR_START, STR_START and a
     ``#define VR_<name> <value reference>`` per variable. Value references must be 0..N-1."""
-    root = ET.fromstring(model_description)
     rows = {}
-    for sv in root.find("ModelVariables").findall("ScalarVariable"):
-        typ = next(iter(sv))
-        rows[int(sv.get("valueReference"))] = (
-            sv.get("name"),
-            KINDS[typ.tag],
-            CAUSALITIES[sv.get("causality", "local")],
-            typ.get("start"),
-        )
+    for name, tag, causality, start, vr in _variables(ET.fromstring(model_description)):
+        if tag not in KINDS:
+            raise ValueError(f"variable {name}: a native FMU has no {tag} variables")
+        rows[vr] = (name, KINDS[tag], CAUSALITIES[causality], start)
     n = len(rows)
     if sorted(rows) != list(range(n)):
         raise ValueError("a native FMU needs the value references 0..N-1, one variable each")
@@ -183,33 +207,36 @@ def write_native_fmu(
 ) -> Path:
     """Write the native FMU ``path`` (model identifier ``ident``) of ``native/<model_file>``.
 
-    ``model_description``: the twin's modelDescription.xml (its GUID is replaced); ``constants``: the
-    model's C constants for model.h; ``resources``: files (path inside ``resources/`` -> bytes), e.g.
-    the machine data for the analysis; ``tool``: the generationTool. Written to a temporary name
-    first and moved into place.
+    ``model_description``: the twin's modelDescription.xml, FMI 2.0 or 3.0 (its GUID or
+    instantiation token is replaced; the FMU's FMI version is the one it declares);
+    ``constants``: the model's C constants for model.h; ``resources``: files (path inside
+    ``resources/`` -> bytes), e.g. the machine data for the analysis; ``tool``: the
+    generationTool. Written to a temporary name first and moved into place.
     """
     path = Path(path)
-    files = [*FRAME, model_file]
+    fmi = fmi_version(model_description)
+    files = [*FRAME, SHELLS[fmi], model_file]
     h = hashlib.sha256(ident.encode() + model_description + constants.encode())
     for f in files + list(HEADERS):
         h.update((NATIVE / f).read_bytes())
-    guid = "{" + str(uuid.UUID(h.hexdigest()[:32], version=5)) + "}"
+    token = "{" + str(uuid.UUID(h.hexdigest()[:32], version=5)) + "}"
     root = ET.fromstring(model_description)
-    root.set("guid", guid)
+    root.set("guid" if fmi == 2 else "instantiationToken", token)
     root.set("generationTool", tool)
     root.attrib.pop("generationDateAndTime", None)
     cs = root.find("CoSimulation")
     cs.set("needsExecutionTool", "false")  # (the twin's says true: it needs a Python)
     for old in cs.findall("SourceFiles"):
         cs.remove(old)
-    sf = ET.SubElement(cs, "SourceFiles")  # FMI 2.0's source list
-    for f in files:
-        ET.SubElement(sf, "File", name=f)
+    if fmi == 2:  # FMI 2.0's source list (FMI 3.0 has only sources/buildDescription.xml)
+        sf = ET.SubElement(cs, "SourceFiles")
+        for f in files:
+            ET.SubElement(sf, "File", name=f)
     ET.indent(root)
     md = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
     header = (
         f"/* generated by amb-cosim ({tool}): the variables and numbers of {ident} */\n"
-        f"#ifndef MODEL_H\n#define MODEL_H\n#define MODEL_GUID {c_string(guid)}\n"
+        f"#ifndef MODEL_H\n#define MODEL_H\n#define MODEL_TOKEN {c_string(token)}\n"
         + variable_table(md)
         + constants
         + "#endif\n"
@@ -219,16 +246,17 @@ def write_native_fmu(
         src.mkdir()
         for f in files + list(HEADERS):
             shutil.copy2(NATIVE / f, src / f)
-        for f in FMI2_HEADERS:
-            shutil.copy2(fmi2_header_dir() / f, src / f)
+        for f in FMI_HEADERS[fmi]:
+            shutil.copy2(fmi_header_dir() / f, src / f)
         (src / "model.h").write_text(header)
         (src / "buildDescription.xml").write_bytes(build_description(ident, files))
-        lib = compile_binary(src, files, ident, Path(tmp) / "binaries" / platform_folder())
+        binaries = f"binaries/{platform_folder(fmi)}"
+        lib = compile_binary(src, files, ident, Path(tmp) / binaries)
         part = path.with_name(f".{path.name}.{os.getpid()}.part")
         path.parent.mkdir(parents=True, exist_ok=True)
         with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as z:
             z.writestr("modelDescription.xml", md)
-            z.write(lib, f"binaries/{platform_folder()}/{lib.name}")
+            z.write(lib, f"{binaries}/{lib.name}")
             for f in sorted(src.iterdir()):
                 z.write(f, f"sources/{f.name}")
             for name, data in sorted(resources.items()):

@@ -1,7 +1,7 @@
-"""Native (C) builds of a machine's FMUs: the rotor, the actuator, the position controller and the
-unbalance compensator, each the twin of its pythonfmu FMU.
+"""Native (C) builds of a machine's FMUs, FMI 2.0 or 3.0: the rotor, the actuator, the position
+controller and the unbalance compensator, each the twin of its pythonfmu (or pythonfmu3) FMU.
 
-:func:`write_native_machine_fmu` takes the modelDescription of the pythonfmu twin from the slave
+:func:`write_native_machine_fmu` takes the modelDescription of the twin from the slave
 class itself (a probe instance over the machine's data, as the pythonfmu build makes it: the same
 variables, value references, units, starts and dependencies), generates the machine's numbers as
 C constants (:data:`MODELS`: model file and constants per model identifier) and writes the FMU
@@ -28,6 +28,7 @@ from ...models import Machine
 from .bundle import (
     FMUS,
     complete_model_description,
+    complete_model_description_3,
     digest,
     imported_bundle,
     machine_sources,
@@ -116,25 +117,27 @@ MODELS = {
 }
 
 
-def twin_model_description(ident: str, machine: Machine) -> bytes:
-    """The modelDescription the pythonfmu build of ``ident`` for ``machine`` has (units,
-    dependencies, starts), from a probe instance of its slave class in a bundle of the machine."""
-    name = f"ambp_{digest(machine)}_{ident.lower()}"  # never the name of a loaded FMU's bundle
+def twin_model_description(ident: str, machine: Machine, fmi: int = 2) -> bytes:
+    """The modelDescription the pythonfmu (``fmi`` 2) or pythonfmu3 (3) build of ``ident`` for
+    ``machine`` has (units, dependencies, starts), from a probe instance of its slave class in a
+    bundle of the machine."""
+    name = f"ambp{'' if fmi == 2 else fmi}_{digest(machine)}_{ident.lower()}"  # never a loaded FMU's bundle
+    complete = complete_model_description if fmi == 2 else complete_model_description_3
     with (
         tempfile.TemporaryDirectory(prefix="ambx_probe_") as tmp,
-        imported_bundle(Path(tmp), name, machine_sources(machine)) as bundle,
+        imported_bundle(Path(tmp), name, machine_sources(machine), fmi) as bundle,
     ):
         probe = probe_slave(ident, *FMUS[ident][:2], name, bundle)
         xml = ET.tostring(probe.to_xml(), encoding="UTF-8", xml_declaration=True)
-        return complete_model_description(xml, probe.si_units, probe.DEPENDS, machine.default_experiment())
+        return complete(xml, probe.si_units, probe.DEPENDS, machine.default_experiment())
 
 
-def write_native_machine_fmu(ident: str, machine: Machine, path: Path | str) -> Path:
-    """Write the native FMU ``ident`` (a key of :data:`MODELS`) of ``machine`` at ``path``."""
+def write_native_machine_fmu(ident: str, machine: Machine, path: Path | str, fmi: int = 2) -> Path:
+    """Write the native FMI ``fmi`` (2 or 3) FMU ``ident`` (a key of :data:`MODELS`) of ``machine`` at ``path``."""
     model_file, constants = MODELS[ident]
     files = {name: f.read_bytes() for name, f in machine.hashed_files()}
     data = {Path(name).stem: tomllib.loads(b.decode()) for name, b in files.items()}  # role (or "machine") -> dict
-    md = twin_model_description(ident, machine)
+    md = twin_model_description(ident, machine, fmi)
     res = {f"ambc_native_{ident.lower()}/machine/{name}": b for name, b in files.items()}
     return write_native_fmu(
         path, ident, md, model_file, constants(data, md), res, f"amb-cosim build --native (machine {machine.name})"

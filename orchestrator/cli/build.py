@@ -70,7 +70,7 @@ def add_build(sub) -> None:
     b.add_argument(
         "--native",
         action="store_true",
-        help="the native (C, FMI 2.0) builds of the FMUs that have one (the rotor, actuator, position controller, compensator and design controllers)",
+        help="the native (C) builds, of the FMI version asked for, of the FMUs that have one (the rotor, actuator, position controller, compensator and design controllers)",
     )
     b.set_defaults(func=_build)
 
@@ -102,6 +102,6 @@ def add_export_controller(sub) -> None:
     ec.add_argument(
         "--native",
         action="store_true",
-        help="a C FMU (FMI 2.0, compiled with the system C compiler): no Python needed in the host",
+        help="a C FMU (of the --fmi version, compiled with the system C compiler): no Python needed in the host",
     )
     ec.set_defaults(func=_export_controller)

@@ -14,7 +14,7 @@ from amb_cosim.orchestrator.engine.observe.recorder import MemoryRecorder
 from amb_cosim.orchestrator.engine.run import load
 
 from conftest import LANTTO
-from reference_fmus import ending_dahlquist
+from reference_fmus import ending_dahlquist, reference_fmus
 from systems import small_system
 
 
@@ -259,3 +259,99 @@ def test_a_stop_request_ends_a_compiled_block_early(tmp_path, fmu_cache, monkeyp
     assert sim.loop == "compiled"
     assert res.status == "interrupted" and "stopped by SIGINT" in res.message
     assert 1 < res.steps <= (32 if budget == 0.0 else 1 + fastpath.ROWS), res.steps
+
+
+def typed_system(tmp_path, with_int64: bool = False):
+    """Stair 3.0's Int32 counter into the 16- and 32-bit and UInt8 integer inputs of Feedthrough
+    3.0, Dahlquist 3.0's Float64 state into its Float32 input (rounded), a sine on its Float64
+    input, a table on its Int8 input (300.7, -3.9, -129.5, 1e10 + 7: int() and the low 8 bits, 44,
+    -3, 127, 7) and its Boolean input (0.4, 2.0, -0.7: int() then nonzero); its Int8, Boolean and
+    Float32 outputs into Feedthrough 2.0's Integer, Boolean and Real inputs; every typed output
+    logged. ``with_int64``: the counter also into Int64_input (left to the Python loop)."""
+    refs = reference_fmus()
+    links = [("stair.counter", f"ft3.{t}_input") for t in ("UInt8", "Int16", "UInt16", "Int32", "UInt32")]
+    links += [
+        ("dq.x", "ft3.Float32_continuous_input"),
+        ("ft3.Int8_output", "ft2.Int32_input"),
+        ("ft3.Boolean_output", "ft2.Boolean_input"),
+        ("ft3.Float32_continuous_output", "ft2.Float64_continuous_input"),
+    ]
+    if with_int64:
+        links.append(("stair.counter", "ft3.Int64_input"))
+    small_system(
+        tmp_path,
+        "typed",
+        {
+            "stair": refs["Stair_3.0"],
+            "dq": refs["Dahlquist_3.0"],
+            "ft3": refs["Feedthrough_3.0"],
+            "ft2": refs["Feedthrough_2.0"],
+        },
+        links,
+    )
+    (tmp_path / "drive.csv").write_text(
+        "time,ft3.Boolean_input,ft3.Int8_input\n0,0.4,300.7\n1.0,2.0,-3.9\n2.0,-0.7,-129.5\n3.0,0.0,10000000007.0\n"
+    )
+    typed3 = [f"{t}_output" for t in ("Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Boolean")]
+    (tmp_path / "typed.toml").write_text(
+        'system = "typed.ssd"\nstop_time = 4.0\nstep = 0.05\n'
+        '[[inputs]]\nfile = "drive.csv"\n'
+        '[[events]]\nkind = "sine"\ntarget = "ft3.Float64_continuous_input"\ntime = 0.5\namplitude = 3.0\nfrequency = 0.7\n'
+        '[log]\nvariables = { stair = ["counter"], ft3 = '
+        + str(typed3 + ["Float32_continuous_output", "Float64_continuous_output"]).replace("'", '"')
+        + ', ft2 = ["Int32_output", "Boolean_output", "Float64_continuous_output"] }\n'
+    )
+    return tmp_path / "typed.toml"
+
+
+def test_typed_values_of_any_fmu_run_compiled_as_in_the_python_loop(tmp_path):
+    """Float32, 8- to 32-bit integers and Booleans of FMI 3.0 and FMI 2.0 Reference FMUs, connected,
+    driven by a table and an event, logged: the compiled loop runs (nearly) every point, with the
+    Python loop's values bit for bit; the values really move through every type."""
+    a, b = run_both(typed_system(tmp_path))
+    assert_same(a, b, 0.9)
+    rec = b[1].data
+    assert (
+        list(rec["ft3"]["Int32_output"][::20]) == list(rec["stair"]["counter"][::20])
+        and rec["stair"]["counter"][-1] > 3
+    )
+    assert set(rec["ft3"]["Boolean_output"]) == {0.0, 1.0} and set(rec["ft2"]["Boolean_output"]) == {0.0, 1.0}
+    assert list(rec["ft2"]["Int32_output"][[0, 20, 40, 60]]) == [44, -3, 127, 7]  # Int8 held, then FMI 2.0
+    f32 = rec["ft3"]["Float32_continuous_output"]
+    assert np.all(f32 == f32.astype(np.float32)) and np.any(f32 != 0)
+
+
+def test_64_bit_integers_stay_in_the_python_loop(tmp_path):
+    """An Int64 connection: the run steps in the Python loop, which carries 64-bit integers exactly,
+    and the summary says why."""
+    cfg = read_run(typed_system(tmp_path, with_int64=True))
+    sim = load(cfg, extensions=amb_extensions())
+    try:
+        sim.run([])
+    finally:
+        sim.system.close()
+    assert sim.loop.startswith("python") and "Int64" in sim.loop, sim.loop
+
+
+def test_typed_values_recorded_by_the_compiled_loop_as_by_the_python_loop(tmp_path):
+    """The typed system recorded to MCAP (cdr: the compiled loop's blocks laid out at once; json:
+    point by point) by both loops: the same decoded values of every logged variable."""
+    from amb_cosim.orchestrator.engine.readback.readback import read_signals
+    from amb_cosim.orchestrator.engine.run import run_config
+
+    run = typed_system(tmp_path)
+    for enc in ("cdr", "json"):
+        got = {}
+        for fast in (False, True):
+            cfg = read_run(run)
+            cfg.log_encoding = enc
+            mcap = tmp_path / f"{enc}_{fast}.mcap"
+            summary, _ = run_config(cfg, mcap, extensions=amb_extensions(), warn=None, fast_path=fast)
+            assert (summary["loop"] == "compiled") == fast, summary["loop"]
+            got[fast] = read_signals(mcap)
+        assert got[False].keys() == got[True].keys() == {"/stair", "/ft3", "/ft2"}
+        for topic in got[False]:
+            assert got[False][topic].keys() == got[True][topic].keys()
+            for k in got[False][topic]:
+                np.testing.assert_array_equal(got[False][topic][k], got[True][topic][k], err_msg=f"{enc} {topic}.{k}")
+        assert list(got[True]["/ft2"]["Int32_output"][[0, 20, 40, 60]]) == [44, -3, 127, 7]

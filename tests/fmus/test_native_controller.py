@@ -21,23 +21,25 @@ HOST = Path(__file__).resolve().parents[1] / "c_host" / "host.c"
 SYSTEMS = [("wie_bernstein", "impulse.toml"), ("msd", "impulse.toml"), ("ackermann", "move.toml")]
 
 
-def native_of(machine: str, tmp_path):
+def native_of(machine: str, tmp_path, fmi: int = 2):
     m = models.machine(models.DATA / machine)
     return export_design_file(
-        m.files["design"], tmp_path / f"{machine.title().replace('_', '')}Native.fmu", native=True
+        m.files["design"], tmp_path / f"{machine.title().replace('_', '')}Native{fmi}.fmu", native=True, fmi=fmi
     )
 
 
+@pytest.mark.parametrize("fmi", [2, 3])
 @pytest.mark.parametrize("machine,run", SYSTEMS, ids=[s[0] for s in SYSTEMS])
-def test_native_equals_its_pythonfmu_twin(tmp_path, fmu_cache, machine, run):
-    """The machine's run with its pythonfmu controller FMU and with the native one swapped in:
-    every logged signal within 1e-9 of its peak (SISO 15 states; MIMO 2 x 2; a static gain
-    sampled every 16 macro steps)."""
-    fmu = native_of(machine, tmp_path)
+def test_native_equals_its_pythonfmu_twin(tmp_path, fmu_cache, machine, run, fmi):
+    """The machine's run with its pythonfmu (FMI 2.0) or pythonfmu3 (FMI 3.0) controller FMU and
+    with the native one of the same version swapped in: every logged signal within 1e-9 of its
+    peak (SISO 15 states; MIMO 2 x 2; a static gain sampled every 16 macro steps)."""
+    fmu = native_of(machine, tmp_path, fmi)
     a, b = tmp_path / "py.mcap", tmp_path / "native.mcap"
-    r = cli("run", str(models.DATA / machine / run), "-o", str(a), "-q")
+    version = ("--fmi", str(fmi))
+    r = cli("run", str(models.DATA / machine / run), "-o", str(a), "-q", *version)
     assert r.returncode == 0, r.stderr
-    r = cli("run", str(models.DATA / machine / run), "-o", str(b), "-q", "--swap", f"controller={fmu}")
+    r = cli("run", str(models.DATA / machine / run), "-o", str(b), "-q", *version, "--swap", f"controller={fmu}")
     assert r.returncode == 0, r.stderr
     sa, sb = read_signals(a), read_signals(b)
     assert sa.keys() == sb.keys()
@@ -49,15 +51,24 @@ def test_native_equals_its_pythonfmu_twin(tmp_path, fmu_cache, machine, run):
     assert np.max(np.abs(sa["/controller"][next(k for k in sa["/controller"] if k != "t")])) > 0
 
 
-def test_native_fmu_is_valid_with_the_ports_of_its_twin_and_no_python(tmp_path, fmu_cache):
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_native_fmu_is_valid_with_the_ports_of_its_twin_and_no_python(tmp_path, fmu_cache, fmi):
+    """fmpy validates it; variables (name, causality, kind, unit, value reference, start) and
+    feedthrough equal the pythonfmu (pythonfmu3) twin's; its binary needs no libpython."""
+    from fmpy.model_description import read_model_description
     from fmpy.validation import validate_fmu
 
     from amb_cosim.orchestrator.amb.runtime.our_fmus import ensure
     from amb_cosim.orchestrator.engine.load.fmu import FmuInstance
 
-    fmu = native_of("msd", tmp_path)
+    fmu = native_of("msd", tmp_path, fmi)
     assert validate_fmu(str(fmu)) == []
-    twin = ensure(models.machine(models.DATA / "msd"), ["AmbDesignController"])["AmbDesignController"]
+    twin = ensure(models.machine(models.DATA / "msd"), ["AmbDesignController"], fmi=fmi)["AmbDesignController"]
+    ma, mb = read_model_description(str(twin)), read_model_description(str(fmu))
+    assert ma.fmiVersion == mb.fmiVersion == f"{fmi}.0"
+    assert [(v.name, v.causality, v.type, v.unit, v.valueReference, v.start) for v in ma.modelVariables] == [
+        (v.name, v.causality, v.type, v.unit, v.valueReference, v.start) for v in mb.modelVariables
+    ]
     a, b = FmuInstance("a", twin), FmuInstance("b", fmu)
     try:
         assert {n: (v.causality, v.kind, v.unit) for n, v in a.variables.items()} == {
@@ -67,23 +78,23 @@ def test_native_fmu_is_valid_with_the_ports_of_its_twin_and_no_python(tmp_path, 
     finally:
         a.close()
         b.close()
+    lib = f"binaries/{'linux64' if fmi == 2 else 'x86_64-linux'}/MsdNative{fmi}.so"
     with zipfile.ZipFile(fmu) as z:
         names = z.namelist()
         assert {"sources/lti_controller.c", "sources/model.h", "sources/buildDescription.xml"} <= set(names)
-        z.extract("binaries/linux64/MsdNative.so", tmp_path)
-    deps = subprocess.run(
-        ["ldd", str(tmp_path / "binaries/linux64/MsdNative.so")], capture_output=True, text=True, check=True
-    ).stdout
+        z.extract(lib, tmp_path)
+    deps = subprocess.run(["ldd", str(tmp_path / lib)], capture_output=True, text=True, check=True).stdout
     assert "python" not in deps.lower() and "libc.so" in deps
     assert carried_design(fmu)["continuous"]  # the loop analysis can read it
 
 
 def host_output(tmp_path, lib, guid, h, steps, u):
+    """The plain C host's output (value reference 1) with the input (value reference 0) held at ``u``."""
     exe = tmp_path / "host"
     if not exe.is_file():
         subprocess.run(["cc", "-std=c99", "-O2", str(HOST), "-o", str(exe), "-ldl"], check=True)
     r = subprocess.run(
-        [str(exe), str(lib), guid, repr(h), str(steps), repr(u)],
+        [str(exe), "2", str(lib), guid, repr(h), str(steps), f"0={u!r}", "1"],
         capture_output=True,
         text=True,
         check=False,
@@ -113,12 +124,12 @@ def test_a_plain_c_host_steps_it_and_a_rebuild_from_sources_agrees(tmp_path):
     unz = tmp_path / "unzipped"
     with zipfile.ZipFile(fmu) as z:
         z.extractall(unz)
-    got = host_output(tmp_path, unz / "binaries/linux64/WieBernsteinNative.so", guid, 1e-3, 50, 0.01)
+    got = host_output(tmp_path, unz / "binaries/linux64/WieBernsteinNative2.so", guid, 1e-3, 50, 0.01)
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.max(np.abs(want)))
     shutil.rmtree(unz / "binaries")
     (tmp_path / "cmake").mkdir()
     build_platform_binary(unz, build_dir=tmp_path / "cmake", cmake_options=LINK_LIBM)
-    again = host_output(tmp_path, unz / "binaries/linux64/WieBernsteinNative.so", guid, 1e-3, 50, 0.01)
+    again = host_output(tmp_path, unz / "binaries/linux64/WieBernsteinNative2.so", guid, 1e-3, 50, 0.01)
     np.testing.assert_allclose(again, got, rtol=1e-13, atol=1e-13 * np.max(np.abs(got)))
 
 

@@ -1,11 +1,14 @@
-"""Native (C) builds of the Lantto machine's FMUs (rotor, actuator, Eq 34 controller, compensator):
-twins of the pythonfmu FMUs in the shipped runs (within 1e-9 of each port's peak), valid, free of
-Python, with the ports, units, parameters and value references of their twins, rebuildable from
-their sources/, failing the way their twins fail."""
+"""Native (C) builds of the Lantto machine's FMUs (rotor, actuator, Eq 34 controller, compensator),
+FMI 2.0 and 3.0: twins of the pythonfmu FMUs in the shipped runs (within 1e-9 of each port's peak),
+the FMI 3.0 builds twins of the FMI 2.0 ones (within 1e-12), valid, free of Python, with the ports,
+units, parameters and value references of their pythonfmu (pythonfmu3) twins, rebuildable from
+their sources/, steppable by a plain C host, failing the way their twins fail."""
 
+import re
 import shutil
 import subprocess
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,17 +20,28 @@ from conftest import LANTTO, LINK_LIBM, cli
 from twins import port_peaks
 
 MACHINE_FMUS = ("AmbRotor", "AmbActuator", "AmbController", "AmbCompensator")
+HOST = Path(__file__).resolve().parents[1] / "c_host" / "host.c"
 CH = ("1x", "2x", "1y", "2y")
 
 
-@pytest.fixture(scope="module")
-def native_dir(fmu_cache):
+def native_fmus(fmi: int) -> Path:
+    """The folder of the Lantto machine's native FMI ``fmi`` FMUs in the session cache."""
     from amb_cosim.fmus.packaging.bundle import cache_dir
     from amb_cosim.orchestrator.amb.runtime.our_fmus import ensure
 
     m = models.machine(LANTTO)
-    ensure(m, list(MACHINE_FMUS), native=True)
-    return cache_dir(m, native=True)
+    ensure(m, list(MACHINE_FMUS), fmi=fmi, native=True)
+    return cache_dir(m, fmi, native=True)
+
+
+@pytest.fixture(scope="module")
+def native_dir(fmu_cache):
+    return native_fmus(2)
+
+
+@pytest.fixture(scope="module")
+def native3_dir(fmu_cache):
+    return native_fmus(3)
 
 
 def assert_twins(a_path, b_path, rel=1e-9):
@@ -49,12 +63,13 @@ def assert_twins(a_path, b_path, rel=1e-9):
     return worst
 
 
-def run_both(tmp_path, run_file, *extra, code: int = 0):
-    a, b = tmp_path / "py.mcap", tmp_path / "native.mcap"
-    r = cli("run", str(run_file), "-o", str(a), "-q", *extra)
-    assert r.returncode == code, r.stderr
-    r = cli("run", str(run_file), "-o", str(b), "-q", "--native", *extra)
-    assert r.returncode == code, r.stderr
+def run_both(tmp_path, run_file, *extra, code: int = 0, first=(), second=("--native",)):
+    """The run with the options ``first`` and with ``second`` (default: pythonfmu, native); the two
+    recordings. Both must end with exit ``code``."""
+    a, b = tmp_path / "a.mcap", tmp_path / "b.mcap"
+    for out, opts in ((a, first), (b, second)):
+        r = cli("run", str(run_file), "-o", str(out), "-q", *opts, *extra)
+        assert r.returncode == code, r.stderr
     return a, b
 
 
@@ -84,20 +99,31 @@ def test_native_runup_with_the_compensator_equals_the_pythonfmu_one(tmp_path, na
     assert np.max(np.abs(s["uS_re_1x"])) > 0  # the compensator adapted
 
 
-def test_native_fmus_are_valid_and_have_the_ports_of_their_twins(native_dir, fmu_dir, tmp_path):
-    """fmpy validates each; variables (name, causality, kind, unit, value reference, start) and
-    direct feedthrough equal the pythonfmu twin's, the GUID differs; the binary needs no libpython;
-    the FMU carries its sources, build description and the machine data (for the analysis)."""
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_native_fmus_are_valid_and_have_the_ports_of_their_twins(fmu_cache, tmp_path, fmi):
+    """fmpy validates each; it declares the FMI version it was built for; variables (name,
+    causality, kind, unit, value reference, start, variability) and direct feedthrough equal the
+    pythonfmu (FMI 2.0) or pythonfmu3 (FMI 3.0) twin's, the GUID or instantiation token differs;
+    the binary needs no libpython; the FMU carries its sources (the frame and its FMI version's
+    shell), build description and the machine data (for the analysis)."""
     from fmpy.model_description import read_model_description
     from fmpy.validation import validate_fmu
 
-    from amb_cosim.fmus.packaging.bundle import carried_data
+    from amb_cosim.fmus.packaging.bundle import cache_dir, carried_data
+    from amb_cosim.orchestrator.amb.runtime.our_fmus import ensure
 
+    native_dir = native_fmus(fmi)
+    m = models.machine(LANTTO)
+    ensure(m, list(MACHINE_FMUS), fmi=fmi)
+    twins = cache_dir(m, fmi)
+    folder = "linux64" if fmi == 2 else "x86_64-linux"
     for ident in MACHINE_FMUS:
         fmu = native_dir / f"{ident}.fmu"
         assert validate_fmu(str(fmu)) == [], ident
-        a, b = read_model_description(str(fmu_dir / f"{ident}.fmu")), read_model_description(str(fmu))
+        a, b = read_model_description(str(twins / f"{ident}.fmu")), read_model_description(str(fmu))
+        assert a.fmiVersion == b.fmiVersion == f"{fmi}.0"
         assert a.guid != b.guid and a.coSimulation.modelIdentifier == b.coSimulation.modelIdentifier
+        assert str(b.coSimulation.needsExecutionTool).lower() == "false"
         va = [(v.name, v.causality, v.type, v.unit, v.valueReference, v.start, v.variability) for v in a.modelVariables]
         vb = [(v.name, v.causality, v.type, v.unit, v.valueReference, v.start, v.variability) for v in b.modelVariables]
         assert va == vb, ident
@@ -106,24 +132,169 @@ def test_native_fmus_are_valid_and_have_the_ports_of_their_twins(native_dir, fmu
         ]
         with zipfile.ZipFile(fmu) as z:
             names = set(z.namelist())
-            assert {"sources/shell.c", "sources/linalg.c", "sources/model.h", "sources/buildDescription.xml"} <= names
-            z.extract(f"binaries/linux64/{ident}.so", tmp_path)
+            shell = f"sources/fmi{fmi}_shell.c"
+            assert {
+                shell,
+                "sources/frame.c",
+                "sources/linalg.c",
+                "sources/model.h",
+                "sources/buildDescription.xml",
+            } <= names
+            assert f"sources/fmi{5 - fmi}_shell.c" not in names
+            z.extract(f"binaries/{folder}/{ident}.so", tmp_path)
         deps = subprocess.run(
-            ["ldd", str(tmp_path / f"binaries/linux64/{ident}.so")], capture_output=True, text=True, check=True
+            ["ldd", str(tmp_path / f"binaries/{folder}/{ident}.so")], capture_output=True, text=True, check=True
         ).stdout
         assert "python" not in deps.lower() and "libc.so" in deps, deps
     assert carried_data(native_dir / "AmbRotor.fmu", "rotor")["M"][0] == pytest.approx(79.6)
 
 
+def test_every_shipped_machine_builds_valid_native_fmi3_fmus(tmp_path, fmu_cache):
+    """`amb-cosim build --native --fmi 3` for every shipped machine that has native builds (the
+    Lantto machine's four, the benchmark machines' design controllers): fmpy validates every FMU,
+    each is FMI 3.0, needs no execution tool and carries the FMI 3.0 shell only."""
+    from fmpy.model_description import read_model_description
+    from fmpy.validation import validate_fmu
+
+    from amb_cosim.fmus.packaging.bundle import available
+
+    built = 0
+    for folder in sorted(d for d in models.DATA.iterdir() if (d / "machine.toml").is_file()):
+        if not available(models.machine(folder), native=True):
+            continue
+        dest = tmp_path / folder.name
+        r = cli("build", "--machine", str(folder), "--native", "--fmi", "3", "--dest", str(dest))
+        assert r.returncode == 0, (folder.name, r.stderr)
+        for fmu in sorted(dest.glob("*.fmu")):
+            assert validate_fmu(str(fmu)) == [], fmu
+            md = read_model_description(str(fmu))
+            assert md.fmiVersion == "3.0" and str(md.coSimulation.needsExecutionTool).lower() == "false", fmu
+            with zipfile.ZipFile(fmu) as z:
+                assert "sources/fmi3_shell.c" in z.namelist() and "sources/fmi2_shell.c" not in z.namelist()
+            built += 1
+    assert built >= 7  # 4 Lantto FMUs + 3 design controllers
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("run,code", [("hammer.toml", 0), ("fig33_large.toml", 1), ("runup_comp.toml", 0)])
+def test_native_fmi3_system_equals_the_fmi2_one(tmp_path, native_dir, native3_dir, run, code):
+    """The shipped hammer, Fig 33's large impulse (ending at the stator contact: exit 1) and the
+    compensated run-up with every FMU native, FMI 3.0 against FMI 2.0: every logged signal within
+    1e-12 of its port's peak, the same stop."""
+    a, b = run_both(tmp_path, LANTTO / run, code=code, first=("--native",), second=("--native", "--fmi", "3"))
+    assert assert_twins(a, b, rel=1e-12) <= 1e-12
+    assert np.max(np.abs(read_signals(b)["/rotor"]["y_1x"])) > 1e-5
+
+
+def test_the_compiled_loop_runs_native_fmi3_fmus(tmp_path, native3_dir, run_file):
+    """A short hammer of native FMI 3.0 FMUs steps in the compiled loop (the summary says so) and
+    saturates the actuator like the FMI 2.0 build."""
+    f = run_file(
+        'stop_time = 0.02\nstep = 1e-5\nstart = "levitated"\n[parameters.actuator]\nlinear = false\n'
+        '[[events]]\nkind = "impulse"\ntarget = "rotor.Fd_1x"\ntime = 0.005\namplitude = 2500.0\nduration = 1e-3\n'
+    )
+    r = cli("run", str(f), "-o", str(tmp_path / "h.mcap"), "--native", "--fmi", "3")
+    assert r.returncode == 0, r.stderr
+    assert re.search(r"^stepping loop\s+compiled", r.stdout, re.M), r.stdout
+    assert np.max(read_signals(tmp_path / "h.mcap")["/actuator"]["sat_1x"]) == 1.0
+
+
+#: a constant value per unit for the C host's inputs (within each port's range, away from zero)
+HOST_INPUTS = {"m": 2e-5, "m/s": 1e-3, "A": 0.3, "N": 40.0, "V": 5.0, "rad/s": 100.0, "rad": 0.1}
+
+
+def host_program(tmp_path, libm: bool) -> Path:
+    """The plain C host (tests/c_host/host.c) compiled with cc; ``libm``: linked with the C math library."""
+    exe = tmp_path / ("host_m" if libm else "host")
+    if not exe.is_file():
+        extra = ["-Wl,--no-as-needed", "-lm"] if libm else []
+        subprocess.run(["cc", "-std=c99", "-O2", str(HOST), "-o", str(exe), "-ldl", *extra], check=True)
+    return exe
+
+
+def host_run(
+    exe: Path, fmi: int, lib: Path, token: str, h: float, steps: int, inputs: dict, outputs: list
+) -> np.ndarray:
+    """The host's outputs (one row per communication point) with ``inputs`` {vr: value} held."""
+    r = subprocess.run(
+        [
+            str(exe),
+            str(fmi),
+            str(lib),
+            token,
+            repr(h),
+            str(steps),
+            ",".join(f"{vr}={v!r}" for vr, v in inputs.items()) or "-",
+            ",".join(str(vr) for vr in outputs),
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+        env={"PATH": "/usr/bin:/bin"},
+    )
+    assert r.returncode == 0, (lib, r.returncode, r.stderr)
+    return np.array([[float(x) for x in line.split()] for line in r.stdout.splitlines()])
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_a_plain_c_host_steps_every_native_fmu_and_its_rebuild(tmp_path, fmu_cache, fmi):
+    """A C program (no Python, not linked with the math library) dlopens each native FMU of the
+    machine, holds every input at a constant for 40 steps of 0.1 ms and prints every output: the
+    same values fmpy's own master gives for the same FMU and inputs (1e-12 of each output's peak);
+    the FMU unzipped without its binary and rebuilt from sources/ with fmpy's build_platform_binary
+    defaults, loaded by the same host linked with libm (fmpy's CMake project links no library,
+    the build description names libm), gives the same outputs."""
+    from fmpy import simulate_fmu
+    from fmpy.build import build_platform_binary
+    from fmpy.model_description import read_model_description
+
+    folder = "linux64" if fmi == 2 else "x86_64-linux"
+    h, steps = 1e-4, 40
+    for ident in MACHINE_FMUS:
+        fmu = native_fmus(fmi) / f"{ident}.fmu"
+        md = read_model_description(str(fmu))
+        token = md.guid if fmi == 2 else md.instantiationToken
+        reals = [v for v in md.modelVariables if v.type in ("Real", "Float64")]
+        inputs = {v.valueReference: HOST_INPUTS.get(v.unit, 0.0) for v in reals if v.causality == "input"}
+        outs = [v for v in reals if v.causality == "output"]
+        unz = tmp_path / f"{ident}{fmi}"
+        with zipfile.ZipFile(fmu) as z:
+            z.extractall(unz)
+        lib = unz / "binaries" / folder / f"{ident}.so"
+        got = host_run(
+            host_program(tmp_path, False), fmi, lib, token, h, steps, inputs, [v.valueReference for v in outs]
+        )
+        res = simulate_fmu(
+            str(fmu),
+            step_size=h,
+            output_interval=h,
+            stop_time=steps * h,
+            output=[v.name for v in outs],
+            start_values={v.name: inputs[v.valueReference] for v in reals if v.valueReference in inputs},
+        )
+        want = np.column_stack([res[v.name] for v in outs])
+        assert got.shape == want.shape == (steps + 1, len(outs)), (ident, got.shape, want.shape)
+        peak = np.maximum(np.max(np.abs(want), axis=0), 1e-300)
+        assert np.max(np.abs(got - want) / peak) <= 1e-12, ident
+        assert np.any(np.abs(np.diff(want, axis=0)) > 0), ident  # the outputs move
+        shutil.rmtree(unz / "binaries")
+        (tmp_path / f"cmake_{ident}{fmi}").mkdir()
+        build_platform_binary(unz, build_dir=tmp_path / f"cmake_{ident}{fmi}")
+        again = host_run(
+            host_program(tmp_path, True), fmi, lib, token, h, steps, inputs, [v.valueReference for v in outs]
+        )
+        assert np.max(np.abs(again - got) / peak) <= 1e-12, ident
+
+
 def test_native_fmus_fail_like_their_twins(tmp_path, native_dir, run_file):
-    """A bad actuator parameter and an unknown controller design: the native run fails at
-    initialization with the twin's reason, one line, exit 3."""
+    """A bad actuator parameter and an unknown controller design (a String parameter): the native
+    run, FMI 2.0 and 3.0, fails at initialization with the twin's reason, one line, exit 3."""
     for body, reason in (
         ("[parameters.actuator]\nlinear = false\ni_bias = 20.0\n", "i_bias must lie in (0, i_max = 10.0), got 20"),
         ('[parameters.controller]\ndesign = "nope"\n', "unknown controller design"),
     ):
         f = run_file("stop_time = 0.001\nstep = 1e-5\n" + body)
-        for extra in ((), ("--native",)):
+        for extra in ((), ("--native",), ("--native", "--fmi", "3")):
             r = cli("run", str(f), "-o", str(tmp_path / "x.mcap"), "-q", *extra)
             assert r.returncode == 3 and reason in r.stderr and "Traceback" not in r.stderr, (extra, r.stderr)
 

@@ -36,7 +36,7 @@ def ensure(
         raise ValueError(f"machine {machine.name!r} has none of the FMUs with a native build ({', '.join(NATIVE)})")
     d.mkdir(parents=True, exist_ok=True)
     out = {}
-    kind = "native, FMI 2.0" if native else f"FMI {fmi}.0"
+    kind = f"native, FMI {fmi}.0" if native else f"FMI {fmi}.0"
     for ident in want:
 
         def make(tmp: Path, ident: str = ident) -> None:
@@ -73,6 +73,6 @@ class OurFmus:
             )
         try:
             native = self.native and ident in NATIVE
-            return ensure(m, [ident], fmi=2 if native else self.fmi, quiet=self.quiet, native=native)[ident]
+            return ensure(m, [ident], fmi=self.fmi, quiet=self.quiet, native=native)[ident]
         except (ValueError, MachineError) as e:
             raise UserError(f"component {name!r}: cannot build {ident} for machine {m.name!r}: {e}") from None

@@ -183,6 +183,7 @@ class TypedBatch:
         for j, n in enumerate(names):
             groups.setdefault(fmu.var(n).type, []).append(j)
         self._groups = []
+        self.types: list[str] = []  # the FMI type of each group
         for typ, idx in groups.items():
             get, set_ = fmu.accessors(typ)
             ctype = fmu.ctype(typ)
@@ -190,8 +191,15 @@ class TypedBatch:
             buf = (ctype * len(idx))()
             conv = (lambda x: x) if typ == "String" else (float if KIND[typ] == "real" else int)
             self._groups.append((idx, vrs, buf, get, set_, conv, typ == "String"))
+            self.types.append(typ)
         self._c = fmu.slave.component
         self._fmi3 = fmu.fmi == 3
+
+    def groups(self) -> list[tuple]:
+        """(FMI type, indices into ``values``, value references, typed buffer, get, set, how a
+        number becomes a value: int or float) of each type's variables, for a caller that makes
+        the FMI calls itself (the compiled loop)."""
+        return [(typ, *g[:6]) for typ, g in zip(self.types, self._groups)]
 
     def get(self) -> list:
         for idx, vrs, buf, get, _, conv, is_str in self._groups:

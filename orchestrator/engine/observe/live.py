@@ -121,8 +121,10 @@ class LiveView(Observer):
             return
         if self._layouts is None:
             self._layouts = []
-            for _, _, buf, idx, _, _ in self._chans:
-                cols = column(buf) + np.asarray(idx, int)
+            for _, _, buf, idx, xbuf, xidx in self._chans:  # the doubles, then the other values
+                cols = np.concatenate(
+                    [column(buf) + np.asarray(idx, int)] + ([column(xbuf) + np.asarray(xidx, int)] if xidx else [])
+                )
                 self._layouts.append(self._row_layout(cdr_template(cols.size), *cdr_items(0, cols), [], []))
         lts = np.rint(np.asarray(ts) * 1e9).astype(np.uint64)
         payloads = [(ch[0], layout.records(rows, ts, lts, 0)) for ch, layout in zip(self._chans, self._layouts)]

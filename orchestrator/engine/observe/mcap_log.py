@@ -470,9 +470,12 @@ class McapRecorder(Observer):
     def _layout(self, ids: list[int], column) -> tuple[np.dtype, Any]:
         """The records of a point of the compiled loop's rows, one cdr message per channel
         (``column(buffer)``: the row column where an instance's output buffer starts)."""
-        cols = [  # each channel's columns of the row
-            column(buf) + (np.arange(idx) if idx.__class__ is int else np.asarray(idx, int))
-            for _, _, buf, idx, _, _ in self._chans
+        cols = [  # each channel's columns of the row: its doubles, then its other values (as doubles)
+            np.concatenate(
+                [column(buf) + (np.arange(idx) if idx.__class__ is int else np.asarray(idx, int))]
+                + ([column(xbuf) + np.asarray(xidx, int)] if xidx else [])
+            )
+            for _, _, buf, idx, xbuf, xidx in self._chans
         ]
         dtype = message_dtype([cdr_dtype(c.size) for c in cols])
         template = message_template(dtype, ids)

@@ -11,13 +11,20 @@
  * of events.py, so the values are the Python loop's bit for bit (the caller ends a block where a
  * manipulation changes form).
  *
+ * Values of the other FMI types a double holds exactly (Float32, 8-, 16- and 32-bit integers,
+ * Booleans) are exchanged through doubles: an input batch of them converts its doubles before its
+ * set calls as the Python loop's int()/float() and ctypes do (an integer keeps the low bits of the
+ * truncated value, an FMI 3.0 Boolean is whether that is nonzero), and the typed outputs are read
+ * into doubles after the doubles, logged after them in the row.
+ *
  * Returns 0 when every point ran, else what stopped it at point *k: 1 a set failed, 2 a get
  * failed, 3 a non-finite output, 4 a limit, 5 a doStep failed, 6 the rows are full or the call
  * has used its wall-time budget (point *k not run: the caller continues there, after it has seen
  * whether a stop was requested), 7 an FMI 3.0 doStep asked to terminate or returned early (its
- * flags and last successful time in the instance's own variables); *who is the instance (or limit)
- * index, *batch the input batch of a failed set (early ones first, then late ones) and *status the
- * FMI status.
+ * flags and last successful time in the instance's own variables), 8 a non-finite value for an
+ * integer or Boolean input (Python's int() refuses it); *who is the instance (or limit)
+ * index, *batch the input batch of a failed set (early ones first, then late ones) or which get
+ * failed (0 the doubles, 1 the typed outputs) and *status the FMI status.
  */
 #define _POSIX_C_SOURCE 199309L
 #include <math.h>
@@ -47,12 +54,30 @@ typedef struct {
     int nterms;
 } Op;
 
-typedef struct {
+/* the FMI types of typed values, and how a double converts to each */
+enum { T_FLOAT32, T_INT8, T_UINT8, T_INT16, T_UINT16, T_INT32, T_UINT32, T_BOOL };
+typedef int (*SetTyped2)(void *, const unsigned *, size_t, const void *);           /* FMI 2.0 */
+typedef int (*GetTyped2)(void *, const unsigned *, size_t, void *);
+typedef int (*SetTyped3)(void *, const unsigned *, size_t, const void *, size_t);   /* FMI 3.0 */
+typedef int (*GetTyped3)(void *, const unsigned *, size_t, void *, size_t);
+
+typedef struct {                /* the variables of one FMI type other than the doubles in a batch */
+    int type;                   /* T_* */
+    void *fn;                   /* that type's set (input batch) or get (outputs) function */
     const unsigned *vrs;
     size_t n;
+    const long *idx;            /* where each value sits in the batch's doubles */
+    void *buf;                  /* the values in that type */
+} Typed;
+
+typedef struct {
+    const unsigned *vrs;
+    size_t n;                   /* doubles set in one call (0 for a batch of typed values) */
     double *values;
     const Op *ops;
     int nops;
+    const Typed *typed;         /* typed values: values[idx] converted and set, group by group */
+    int ntyped;
 } Batch;
 
 typedef struct {
@@ -66,6 +91,10 @@ typedef struct {
     const unsigned *out_vrs;
     size_t nout;
     double *out;
+    const Typed *tout;          /* typed outputs, read into tvals[idx] after the doubles */
+    int ntout;
+    double *tvals;
+    size_t ntvals;
     const Batch *early;
     int nearly;
     const Batch *late;
@@ -99,6 +128,72 @@ static double seconds(void) {
     return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
+/* x as Python's int(x) stored into an integer of `bits` bits by ctypes: the low bits of trunc(x) */
+static unsigned long low_bits(double x, int bits) {
+    double m = ldexp(1.0, bits), r = fmod(trunc(x), m);   /* exact */
+    return (unsigned long)(r < 0 ? r + m : r);
+}
+
+/* the typed values of group g from `values` (doubles): 0 when one of them is not finite */
+static int to_typed(const Typed *g, const double *values) {
+    for (size_t i = 0; i < g->n; i++) {
+        double x = values[g->idx[i]];
+        if (g->type == T_FLOAT32) { ((float *)g->buf)[i] = (float)x; continue; }
+        if (!isfinite(x)) return 0;
+        switch (g->type) {
+            case T_INT8: ((signed char *)g->buf)[i] = (signed char)low_bits(x, 8); break;
+            case T_UINT8: ((unsigned char *)g->buf)[i] = (unsigned char)low_bits(x, 8); break;
+            case T_INT16: ((short *)g->buf)[i] = (short)low_bits(x, 16); break;
+            case T_UINT16: ((unsigned short *)g->buf)[i] = (unsigned short)low_bits(x, 16); break;
+            case T_INT32: ((int *)g->buf)[i] = (int)low_bits(x, 32); break;
+            case T_UINT32: ((unsigned *)g->buf)[i] = (unsigned)low_bits(x, 32); break;
+            default: ((bool *)g->buf)[i] = trunc(x) != 0.0;
+        }
+    }
+    return 1;
+}
+
+/* group g's typed values into `values` (doubles) */
+static void from_typed(const Typed *g, double *values) {
+    for (size_t i = 0; i < g->n; i++) {
+        double *v = &values[g->idx[i]];
+        switch (g->type) {
+            case T_FLOAT32: *v = ((const float *)g->buf)[i]; break;
+            case T_INT8: *v = ((const signed char *)g->buf)[i]; break;
+            case T_UINT8: *v = ((const unsigned char *)g->buf)[i]; break;
+            case T_INT16: *v = ((const short *)g->buf)[i]; break;
+            case T_UINT16: *v = ((const unsigned short *)g->buf)[i]; break;
+            case T_INT32: *v = ((const int *)g->buf)[i]; break;
+            case T_UINT32: *v = ((const unsigned *)g->buf)[i]; break;
+            default: *v = ((const bool *)g->buf)[i];
+        }
+    }
+}
+
+/* 0 on success, else the stop code (1 a set failed, 8 a value has no integer) */
+static int set_typed(const Inst *in, const Batch *x, int *status) {
+    for (int g = 0; g < x->ntyped; g++) {
+        const Typed *y = &x->typed[g];
+        if (!to_typed(y, x->values)) return 8;
+        int s = in->fmi == 3 ? ((SetTyped3)y->fn)(in->comp, y->vrs, y->n, y->buf, y->n)
+                             : ((SetTyped2)y->fn)(in->comp, y->vrs, y->n, y->buf);
+        if (s > 1) { *status = s; return 1; }
+    }
+    return 0;
+}
+
+static int get_typed(const Inst *in, int *status) {
+    for (int g = 0; g < in->ntout; g++) {
+        const Typed *y = &in->tout[g];
+        int s = in->fmi == 3 ? ((GetTyped3)y->fn)(in->comp, y->vrs, y->n, y->buf, y->n)
+                             : ((GetTyped2)y->fn)(in->comp, y->vrs, y->n, y->buf);
+        if (s > 1) { *status = s; return 0; }
+        from_typed(y, in->tvals);
+    }
+    return 1;
+}
+
+/* 0 when every batch was set, else the stop code */
 static int apply(const Inst *in, const Batch *b, int nb, double t, int *batch, int *status) {
     for (int i = 0; i < nb; i++) {
         *batch = i;
@@ -117,10 +212,14 @@ static int apply(const Inst *in, const Batch *b, int nb, double t, int *batch, i
         if (x->n) {
             int s = in->fmi == 3 ? ((SetFloat64)in->set)(in->comp, x->vrs, x->n, x->values, x->n)
                                  : ((SetReal)in->set)(in->comp, x->vrs, x->n, x->values);
-            if (s > 1) { *status = s; return 0; }
+            if (s > 1) { *status = s; return 1; }
+        }
+        if (x->ntyped) {
+            int code = set_typed(in, x, status);
+            if (code) return code;
         }
     }
-    return 1;
+    return 0;
 }
 
 int fp_run(const Plan *p, long k0, long k1, long *k_out, int *who, int *batch, int *status, long *nrows) {
@@ -137,21 +236,24 @@ int fp_run(const Plan *p, long k0, long k1, long *k_out, int *who, int *batch, i
             const Inst *in = &p->inst[i];
             if (k % in->multiple) continue;
             *who = i;
-            if (!apply(in, in->early, in->nearly, t, batch, status)) { *nrows = rows; return 1; }
+            int code = apply(in, in->early, in->nearly, t, batch, status);
+            if (code) { *nrows = rows; return code; }
             if (in->nout) {
                 int s = in->fmi == 3 ? ((GetFloat64)in->get)(in->comp, in->out_vrs, in->nout, in->out, in->nout)
                                      : ((GetReal)in->get)(in->comp, in->out_vrs, in->nout, in->out);
                 double sum = 0.0;
-                if (s > 1) { *status = s; *nrows = rows; return 2; }
+                if (s > 1) { *status = s; *batch = 0; *nrows = rows; return 2; }
                 for (size_t j = 0; j < in->nout; j++) sum += in->out[j];
                 if (!isfinite(sum)) { *nrows = rows; return 3; }
             }
+            if (in->ntout && !get_typed(in, status)) { *batch = 1; *nrows = rows; return 2; }
         }
         for (int i = 0; i < p->ninst; i++) {
             const Inst *in = &p->inst[i];
             if (k % in->multiple) continue;
             *who = i;
-            if (!apply(in, in->late, in->nlate, t, batch, status)) { *batch += in->nearly; *nrows = rows; return 1; }
+            int code = apply(in, in->late, in->nlate, t, batch, status);
+            if (code) { *batch += in->nearly; *nrows = rows; return code; }
         }
         for (int l = 0; l < p->nlimits; l++) {
             double x = *p->limits[l].x;
@@ -162,6 +264,8 @@ int fp_run(const Plan *p, long k0, long k1, long *k_out, int *who, int *batch, i
             for (int i = 0; i < p->ninst; i++) {
                 memcpy(row, p->inst[i].out, p->inst[i].nout * sizeof(double));
                 row += p->inst[i].nout;
+                if (p->inst[i].ntvals) memcpy(row, p->inst[i].tvals, p->inst[i].ntvals * sizeof(double));
+                row += p->inst[i].ntvals;
             }
             rows++;
         }

@@ -73,6 +73,32 @@ COPY, AFFINE, CONSTANT = 0, 1, 2
 TERM_KINDS = {"set": 0, "add": 1, "sine": 2}
 
 
+class Typed(ctypes.Structure):
+    _fields_ = [
+        ("type", ctypes.c_int),
+        ("fn", ctypes.c_void_p),
+        ("vrs", ctypes.c_void_p),
+        ("n", ctypes.c_size_t),
+        ("idx", ctypes.c_void_p),
+        ("buf", ctypes.c_void_p),
+    ]
+
+
+#: the C loop's code of each FMI type it exchanges through doubles, which hold every value of these
+#: exactly (FMI 2.0 Integers, Enumerations and Booleans are C ints; FMI 3.0 Booleans C bools)
+TYPE_CODES = {"Float32": 0, "Int8": 1, "UInt8": 2, "Int16": 3, "UInt16": 4, "Int32": 5, "UInt32": 6}
+TYPE_CODES_2 = {"Integer": 5, "Enumeration": 5, "Boolean": 5}
+BOOL_3 = 7
+
+
+def type_code(typ: str, fmi: int) -> int | None:
+    """The C loop's code of FMI type ``typ`` (None: the Python loop carries it, e.g. 64-bit
+    integers, which a double does not hold exactly, and Strings)."""
+    if fmi == 2:
+        return TYPE_CODES_2.get(typ)
+    return BOOL_3 if typ == "Boolean" else TYPE_CODES.get(typ)
+
+
 class Batch(ctypes.Structure):
     _fields_ = [
         ("vrs", ctypes.c_void_p),
@@ -80,6 +106,8 @@ class Batch(ctypes.Structure):
         ("values", ctypes.c_void_p),
         ("ops", ctypes.c_void_p),
         ("nops", ctypes.c_int),
+        ("typed", ctypes.c_void_p),
+        ("ntyped", ctypes.c_int),
     ]
 
 
@@ -97,6 +125,10 @@ class Inst(ctypes.Structure):
         ("out_vrs", ctypes.c_void_p),
         ("nout", ctypes.c_size_t),
         ("out", ctypes.c_void_p),
+        ("tout", ctypes.c_void_p),
+        ("ntout", ctypes.c_int),
+        ("tvals", ctypes.c_void_p),
+        ("ntvals", ctypes.c_size_t),
         ("early", ctypes.c_void_p),
         ("nearly", ctypes.c_int),
         ("late", ctypes.c_void_p),
@@ -187,6 +219,15 @@ def _address(buf, i: int) -> int:
     return ctypes.addressof(buf) + i * ctypes.sizeof(ctypes.c_double)
 
 
+def _refusal(x: float) -> BaseException:
+    """The error Python's int() raises for the non-finite ``x``."""
+    try:
+        int(x)
+    except (ValueError, OverflowError) as e:
+        return e
+    return RuntimeError(f"{x!r} was refused as an integer by the compiled loop but not by int()")
+
+
 def first_point_at(T: float, t0: float, h: float, k0: int) -> int:
     """The first point k >= k0 with t0 + k h >= T (the loop's own float comparison)."""
     if T == float("inf"):
@@ -220,13 +261,18 @@ class FastPath:
         self._manipulated: list[tuple] = []
         #: (id of an ops array, index) -> the op's current Term array
         self._terms: dict[tuple[int, int], ctypes.Array] = {}
+        #: id of a typed batch's values -> the doubles the C loop holds them in
+        self._shadows: dict[int, ctypes.Array] = {}
+        #: (values, doubles, conversions) of each instance's typed outputs
+        self._typed_outs = [self._typed_outputs(p.typed_outputs) for p in plan.instances if p.typed_outputs.n]
         insts = (Inst * len(plan.instances))()
         self.rowlen = 0
         for i, p in enumerate(plan.instances):
             fmu = p.fmu
             getter, setter = fmu.accessors("Real" if fmu.fmi == 2 else "Float64")
-            (early, nearly), (late, nlate) = self._batches(p.early), self._batches(p.late)
-            out = p.outputs
+            (early, nearly), (late, nlate) = self._batches(p.early, fmu.fmi), self._batches(p.late, fmu.fmi)
+            out, tout = p.outputs, p.typed_outputs
+            tgroups, ntgroups = self._typed(tout, fmu.fmi, 4) if tout.n else (None, 0)
             flags = [ctypes.addressof(f) for f in fmu.step_flags()] if fmu.fmi == 3 else [None] * 4
             insts[i] = Inst(
                 fmu.slave.component,
@@ -238,13 +284,17 @@ class FastPath:
                 ctypes.addressof(out.vrs),
                 out.n,
                 ctypes.addressof(out.values),
+                tgroups,
+                ntgroups,
+                ctypes.addressof(self._shadows[id(tout.values)]) if tout.n else None,
+                tout.n,
                 early,
                 nearly,
                 late,
                 nlate,
                 p.multiple,
             )
-            self.rowlen += out.n
+            self.rowlen += out.n + tout.n
         checks = limits.checks if limits else []
         lims = (Limit * max(len(checks), 1))()
         for i, (buf, j, bound, _) in enumerate(checks):
@@ -271,9 +321,10 @@ class FastPath:
         self._status, self._nrows = ctypes.c_int(), ctypes.c_long()
         self._outs = [(p.outputs.values, p.outputs.n) for p in plan.instances]
         self._columns, col = {}, 0
-        for v, n in self._outs:
-            self._columns[id(v)] = col
-            col += n
+        for p in plan.instances:
+            self._columns[id(p.outputs.values)] = col
+            self._columns[id(p.typed_outputs.values)] = col + p.outputs.n
+            col += p.outputs.n + p.typed_outputs.n
         self.points = 0  # points handed to the compiled loop
 
     @classmethod
@@ -296,38 +347,94 @@ class FastPath:
         if type(algorithm) not in (GaussSeidel, Jacobi):
             return None, "algebraic loops are iterated in Python"
         for p in plan.instances:
-            if p.typed_outputs.n or any(not hasattr(b.batch, "vrs") for b in p.early + p.late):
-                return None, f"{p.name} exchanges non-Real values"
+            for b in [p.typed_outputs] + [x.batch for x in p.early + p.late]:
+                for typ in getattr(b, "types", ()):
+                    if type_code(typ, p.fmu.fmi) is None:
+                        return None, f"{p.name} exchanges {typ} values (carried exactly by the Python loop)"
         lib = library()
         if lib is None:
             return None, f"the compiled loop is unavailable ({unavailable()})"
         return cls(plan, limits, t0, h, offset, every, lib, point), ""
 
-    def _batches(self, batches) -> tuple[int | None, int]:
+    def _batches(self, batches, fmi: int) -> tuple[int | None, int]:
         """(address of a C array of ``batches``, their number); the manipulated inputs' ops are
-        remembered for :meth:`block_end`."""
+        remembered for :meth:`block_end`. A batch of typed values is set from doubles of its own."""
         if not batches:
             return None, 0
         arr = (Batch * len(batches))()
         for i, b in enumerate(batches):
-            ops = [Op(j, COPY, _address(src, si), 1.0, 0.0, None, 0) for j, src, si in b.copies]
-            ops += [Op(j, AFFINE, _address(src, si), a, c, None, 0) for j, src, si, a, c in b.converted]
+            ops = [Op(j, COPY, self._source(src, si), 1.0, 0.0, None, 0) for j, src, si in b.copies]
+            ops += [Op(j, AFFINE, self._source(src, si), a, c, None, 0) for j, src, si, a, c in b.converted]
             manipulated = []
             for j, src, si, base, m in b.manipulated:
-                manipulated.append((len(ops), _address(src, si) if src is not None else None, base, m))
+                manipulated.append((len(ops), self._source(src, si) if src is not None else None, base, m))
                 ops.append(Op(j, CONSTANT, None, 0.0, base, None, 0))
             ops_arr = (Op * max(len(ops), 1))(*ops)
             self._manipulated += [(ops_arr, *x) for x in manipulated]
-            arr[i] = Batch(
-                ctypes.addressof(b.batch.vrs),
-                b.batch.n,
-                ctypes.addressof(b.batch.values),
-                ctypes.addressof(ops_arr),
-                len(ops),
-            )
+            x = b.batch
+            if hasattr(x, "vrs"):  # doubles
+                arr[i] = Batch(
+                    ctypes.addressof(x.vrs), x.n, ctypes.addressof(x.values), ctypes.addressof(ops_arr), len(ops)
+                )
+            else:
+                values = self._shadow(x)
+                arr[i] = Batch(
+                    None, 0, ctypes.addressof(values), ctypes.addressof(ops_arr), len(ops), *self._typed(x, fmi, 5)
+                )
             self._keep.append(ops_arr)
         self._keep.append(arr)
         return ctypes.addressof(arr), len(batches)
+
+    def _shadow(self, batch) -> ctypes.Array:
+        """The doubles the C loop holds a typed batch's values in."""
+        values = self._shadows[id(batch.values)] = (ctypes.c_double * batch.n)()
+        self._keep.append(values)
+        return values
+
+    def _typed(self, batch, fmi: int, fn: int) -> tuple[int, int]:
+        """(address of a C array of the typed groups of ``batch``, their number); ``fn``: the index
+        of the FMI function the C loop calls in :meth:`TypedBatch.groups` (4 get, 5 set)."""
+        groups = batch.groups()
+        arr = (Typed * len(groups))()
+        for g, group in enumerate(groups):
+            typ, idx, vrs, buf = group[:4]
+            where = (ctypes.c_long * len(idx))(*idx)
+            arr[g] = Typed(
+                type_code(typ, fmi),
+                ctypes.cast(group[fn], ctypes.c_void_p),
+                ctypes.addressof(vrs),
+                len(idx),
+                ctypes.addressof(where),
+                ctypes.addressof(buf),
+            )
+            self._keep.append(where)
+        self._keep.append(arr)
+        return ctypes.addressof(arr), len(groups)
+
+    def _typed_outputs(self, batch) -> tuple[list, ctypes.Array, list]:
+        """(values, doubles, conversion per value) of a typed output batch."""
+        conv = [None] * batch.n
+        for group in batch.groups():
+            for j in group[1]:
+                conv[j] = group[6]
+        return batch.values, self._shadow(batch), conv
+
+    def _source(self, buf, i: int) -> int:
+        """The address of value ``i`` of an output buffer (of a typed one: of its doubles)."""
+        return _address(self._shadows.get(id(buf), buf), i)
+
+    def _typed_to_c(self) -> None:
+        """The typed outputs' values into their doubles (before a block: the C loop starts from them)."""
+        for values, doubles, _ in self._typed_outs:
+            doubles[:] = values
+
+    def _typed_from_c(self, row: np.ndarray | None = None) -> None:
+        """The typed outputs' values from their doubles (or from a logged ``row``), converted as
+        the Python loop holds them (int, float)."""
+        for values, doubles, conv in self._typed_outs:
+            src = doubles if row is None else row[self._columns[id(values)] :]
+            for j, c in enumerate(conv):
+                values[j] = c(src[j])
 
     # ---- blocks -------------------------------------------------------------------------
     def block_end(self, k: int, stop: int, next_event: float) -> int:
@@ -385,6 +492,8 @@ class FastPath:
         lib, plan = self.lib, self.c_plan
         k = k0
         while k < k1:
+            if self._typed_outs:
+                self._typed_to_c()
             code = lib.fp_run(
                 ctypes.byref(plan),
                 k,
@@ -397,6 +506,8 @@ class FastPath:
             )
             reached = k1 if code == 0 else self._k.value
             self.points += reached - k
+            if self._typed_outs:
+                self._typed_from_c()
             if before_replay is not None:
                 before_replay()
             self._replay(k, self._nrows.value, observers)
@@ -437,11 +548,12 @@ class FastPath:
         saved = [bytes(v) for v, _ in self._outs]
         row = ctypes.addressof(self.rows)
         size = ctypes.sizeof(ctypes.c_double)
+        rows = np.ctypeslib.as_array(self.rows)
         for r, (k, t) in enumerate(zip(ks, ts)):
-            off = row + r * self.rowlen * size
             for v, n in self._outs:
-                ctypes.memmove(v, off, n * size)
-                off += n * size
+                ctypes.memmove(v, row + (r * self.rowlen + self._columns[id(v)]) * size, n * size)
+            if self._typed_outs:
+                self._typed_from_c(rows[r * self.rowlen : (r + 1) * self.rowlen])
             try:
                 for sample in samplers:
                     sample(t, k)
@@ -450,6 +562,8 @@ class FastPath:
                 raise
         for (v, _), b in zip(self._outs, saved):
             ctypes.memmove(v, b, len(b))
+        if self._typed_outs:
+            self._typed_from_c()
 
     def _column(self, buffer) -> int:
         """The row column where an instance's output buffer starts."""
@@ -470,15 +584,18 @@ class FastPath:
 
     def _instance_error(self, code: int, k: int) -> BaseException:
         """The error of instance ``*who``: 1 a set, 2 a get, 3 a non-finite output, 5 a doStep
-        failed, 7 an FMI 3.0 doStep asked to end the run."""
+        failed, 7 an FMI 3.0 doStep asked to end the run, 8 a non-finite value for an integer."""
         t = self.t0 + k * self.h
         p = self.plan.instances[self._who.value]
         s = self._status.value
-        if code == 1:
+        if code in (1, 8):
             batch = (p.early + p.late)[self._batch.value].batch
-            return p.fmu.failure(s, f"set of {', '.join(batch.names)}")
+            if code == 8:  # the value Python's int() refuses, refused by it
+                doubles = self._shadows[id(batch.values)]
+                return _refusal(next(x for x in doubles if not np.isfinite(x)))
+            return p.fmu.failure(s, f"set of {', '.join(batch.names)}" if hasattr(batch, "vrs") else "set")
         if code == 2:
-            return p.fmu.failure(s, f"get of {', '.join(p.outputs.names)}")
+            return p.fmu.failure(s, f"get of {', '.join(p.outputs.names)}" if self._batch.value == 0 else "get")
         if code == 3:
             try:
                 p.check_finite(t)
