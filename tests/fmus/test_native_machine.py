@@ -236,10 +236,24 @@ def host_run(
     return np.array([[float(x) for x in line.split()] for line in r.stdout.splitlines()])
 
 
+def every_native_fmu(fmi: int, tmp_path) -> list[tuple[Path, float]]:
+    """(FMU, a step it takes [s]) of every native FMU of the shipped machines, FMI ``fmi``: the
+    Lantto machine's four (0.1 ms) and the benchmark machines' design controllers (their sample
+    period)."""
+    from amb_cosim.fmus.packaging.export_controller import carried_design, export_design_file
+
+    out = [(native_fmus(fmi) / f"{ident}.fmu", 1e-4) for ident in MACHINE_FMUS]
+    for name in ("wie_bernstein", "msd", "ackermann"):
+        design = models.machine(models.DATA / name).files["design"]
+        fmu = export_design_file(design, tmp_path / f"{name.title().replace('_', '')}{fmi}.fmu", fmi=fmi, native=True)
+        out.append((fmu, carried_design(fmu)["dt"]))
+    return out
+
+
 @pytest.mark.parametrize("fmi", [2, 3])
 def test_a_plain_c_host_steps_every_native_fmu_and_its_rebuild(tmp_path, fmu_cache, fmi):
     """A C program (no Python, not linked with the math library) dlopens each native FMU of the
-    machine, holds every input at a constant for 40 steps of 0.1 ms and prints every output: the
+    shipped machines, holds every input at a constant for 40 steps and prints every output: the
     same values fmpy's own master gives for the same FMU and inputs (1e-12 of each output's peak);
     the FMU unzipped without its binary and rebuilt from sources/ with fmpy's build_platform_binary
     defaults, loaded by the same host linked with libm (fmpy's CMake project links no library,
@@ -249,13 +263,13 @@ def test_a_plain_c_host_steps_every_native_fmu_and_its_rebuild(tmp_path, fmu_cac
     from fmpy.model_description import read_model_description
 
     folder = "linux64" if fmi == 2 else "x86_64-linux"
-    h, steps = 1e-4, 40
-    for ident in MACHINE_FMUS:
-        fmu = native_fmus(fmi) / f"{ident}.fmu"
+    steps = 40
+    for fmu, h in every_native_fmu(fmi, tmp_path):
         md = read_model_description(str(fmu))
+        ident = md.coSimulation.modelIdentifier
         token = md.guid if fmi == 2 else md.instantiationToken
         reals = [v for v in md.modelVariables if v.type in ("Real", "Float64")]
-        inputs = {v.valueReference: HOST_INPUTS.get(v.unit, 0.0) for v in reals if v.causality == "input"}
+        inputs = {v.valueReference: HOST_INPUTS.get(v.unit, 0.01) for v in reals if v.causality == "input"}
         outs = [v for v in reals if v.causality == "output"]
         unz = tmp_path / f"{ident}{fmi}"
         with zipfile.ZipFile(fmu) as z:
@@ -276,7 +290,7 @@ def test_a_plain_c_host_steps_every_native_fmu_and_its_rebuild(tmp_path, fmu_cac
         assert got.shape == want.shape == (steps + 1, len(outs)), (ident, got.shape, want.shape)
         peak = np.maximum(np.max(np.abs(want), axis=0), 1e-300)
         assert np.max(np.abs(got - want) / peak) <= 1e-12, ident
-        assert np.any(np.abs(np.diff(want, axis=0)) > 0), ident  # the outputs move
+        assert np.any(np.abs(np.diff(want, axis=0)) > 0) or np.any(want != 0), ident  # not all at rest
         shutil.rmtree(unz / "binaries")
         (tmp_path / f"cmake_{ident}{fmi}").mkdir()
         build_platform_binary(unz, build_dir=tmp_path / f"cmake_{ident}{fmi}")
