@@ -62,6 +62,7 @@ nav:
       - Use our FMUs in other tools: howto/other-tools.md
       - The MBC500 with LMI control: howto/mbc500.md
       - Robust-control studies: howto/robust-control-studies.md
+      - Measure the sensitivity: howto/sensitivity.md
       - Sweeps on Dask: howto/sweeps.md
       - Watch a run live: howto/live-view.md
       - Recover a killed run: howto/recover.md

@@ -1,4 +1,5 @@
-"""Analyses of the AMB loop and rotor: ``analyze``, ``rotor-fem``, ``describe``, ``sync`` and ``balance``."""
+"""Analyses of the AMB loop and rotor: ``analyze``, ``sensitivity``, ``rotor-fem``, ``describe``, ``sync``
+and ``balance``."""
 
 from __future__ import annotations
 
@@ -17,15 +18,7 @@ def _analyze(a) -> int:
     from ..amb.analysis.analyze import analyze, format_table, loop_from_run, public
 
     loop, gain, desc = loop_from_run(a.run, fmi=a.fmi, swap=swaps(a.swap), external_fmus=a.allow_external_fmus)
-    if a.speeds:
-        try:
-            speeds = [float(x) for x in a.speeds.split(",")]
-            if not all(math.isfinite(x) and x >= 0 for x in speeds):
-                raise ValueError
-        except ValueError:
-            raise UserError(f"--speeds takes comma-separated finite speeds >= 0 Hz, got {a.speeds!r}") from None
-    else:
-        speeds = sorted({0.0, desc["max_speed"]})
+    speeds = _speeds(a.speeds) if a.speeds else sorted({0.0, desc["max_speed"]})
     res = analyze(loop, speeds, gain=gain, settings=desc["settings"])
     print(format_table(res, desc))
     out = Path(a.output)
@@ -45,6 +38,40 @@ def _analyze(a) -> int:
         Path(a.json).write_text(json.dumps({"description": d, **public(res)}, indent=1))
         print(f"results          {a.json}")
     return 0 if all(s["stable"] for s in res["speeds"].values()) else 1
+
+
+def _speeds(text: str) -> list[float]:
+    try:
+        speeds = [float(x) for x in text.split(",")]
+        if not all(math.isfinite(x) and x >= 0 for x in speeds):
+            raise ValueError
+    except ValueError:
+        raise UserError(f"--speeds takes comma-separated finite speeds >= 0 Hz, got {text!r}") from None
+    return speeds
+
+
+def _sensitivity(a) -> int:
+    from ..amb.analysis import analysis_plots as ap
+    from ..amb.analysis import sensitivity_measure as sm
+    from ..amb.analysis.analyze import loop_from_run
+
+    if not (a.amplitude is None or (math.isfinite(a.amplitude) and a.amplitude > 0)):
+        raise UserError(f"--amplitude must be a positive number, got {a.amplitude!r}")
+    loop, gain, desc = loop_from_run(a.run)
+    speeds = _speeds(a.speeds) if a.speeds else sorted({0.0, desc["max_speed"]})
+    band = (10.0, 2000.0)
+    ms = sm.measure(a.run, speeds, cut=a.cut, amplitude=a.amplitude, band=band)
+    rows = sm.report(ms, loop, gain, a.cut, band)
+    print(sm.format_report(rows, a.cut))
+    out = Path(a.output)
+    out.mkdir(parents=True, exist_ok=True)
+    table = sm.write_table(ms, out / f"sensitivity_{a.cut}.csv")
+    fig = ap.measured_sensitivity_plot(ms, loop, gain, a.cut, out / f"sensitivity_{a.cut}.png")
+    print(f"table            {table}\nfigure           {fig}")
+    if a.json:
+        Path(a.json).write_text(json.dumps(rows, indent=1))
+        print(f"results          {a.json}")
+    return 0
 
 
 def _rotor_fem(a) -> int:
@@ -168,6 +195,33 @@ def add_analyze(sub) -> None:
     )
     external(an)
     an.set_defaults(func=_analyze)
+
+
+def add_sensitivity(sub) -> None:
+    se = sub.add_parser(
+        "sensitivity",
+        help="the sensitivity function measured on the co-simulated machine (multisine at the controller "
+        "output or the sensor, ISO 14839-3), beside the linear loop's",
+    )
+    se.add_argument("run", help="run file: its system, parameters and start (its events and inputs are left out)")
+    se.add_argument("--speeds", help="speeds in Hz, comma-separated (default: 0 and the machine's maximum)")
+    se.add_argument(
+        "--cut",
+        choices=("input", "output"),
+        default="input",
+        help="where the multisine goes: the controller output (input, the plant input, ISO 14839-3) or the "
+        "measured displacement (output)",
+    )
+    se.add_argument(
+        "--amplitude",
+        type=float,
+        help="amplitude of each line [A at the input cut, m at the output] (default: 0.01 A, 0.2 um)",
+    )
+    se.add_argument(
+        "-o", "--output", default="sensitivity", help="folder for the table and figure (default: sensitivity)"
+    )
+    se.add_argument("--json", help="write the peaks to this JSON file")
+    se.set_defaults(func=_sensitivity)
 
 
 def add_rotor_fem(sub) -> None:

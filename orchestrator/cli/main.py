@@ -46,6 +46,7 @@ COMMANDS = (
     run.add_plot,
     run.add_layouts,
     analyze.add_analyze,
+    analyze.add_sensitivity,
     analyze.add_rotor_fem,
     analyze.add_describe,
     analyze.add_sync,

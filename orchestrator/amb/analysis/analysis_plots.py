@@ -222,3 +222,36 @@ def per_end_plot(res: dict, out: Path) -> Path:
         axis.set_ticks(ticks, [f"{t:g}" for t in ticks])
         axis.set_minor_formatter(plt.NullFormatter())
     return _save(fig, ax, out)
+
+
+def measured_sensitivity_plot(measurements, loop, gain: float, cut: str, out: Path) -> Path:
+    """The sensitivity measured on the co-simulated machine (dots, per speed) over the linear
+    loop's (lines): the largest singular value of the whole 4 x 4 S, with the ISO 14839-3 zones."""
+    from .sensitivity_measure import linear_sensitivity
+
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(9, 5), constrained_layout=True)
+    for i, m in enumerate(measurements):
+        colour = f"C{i}"
+        f = np.geomspace(max(m.lines[0], 1.0), m.lines[-1], 3000)
+        f = np.union1d(f, m.lines)
+        sv = np.linalg.svd(linear_sensitivity(loop, m.speed_hz, gain, cut, f), compute_uv=False)[:, 0]
+        ax.semilogx(f, 20 * np.log10(sv), "-", color=colour, lw=1, label=f"{m.speed_hz:g} Hz, linear loop")
+        ax.semilogx(
+            m.lines,
+            20 * np.log10(m.sigma("measured", "xy")),
+            ".",
+            color=colour,
+            ms=3,
+            label=f"{m.speed_hz:g} Hz, measured",
+        )
+    for zone, lim in ISO_14839_3:
+        ax.axhline(20 * np.log10(lim), color="0.5", lw=0.8)
+        ax.text(ax.get_xlim()[0], 20 * np.log10(lim) + 0.3, f"zone {zone} / next", fontsize=7)
+    ax.set(
+        xlabel="frequency [Hz]",
+        ylabel="max singular value of S [dB]",
+        title=f"sensitivity at the plant {cut}: measured by co-simulation (multisine) and linear",
+    )
+    ax.legend(fontsize=7)
+    return _save(fig, ax, out)
