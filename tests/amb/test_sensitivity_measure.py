@@ -70,7 +70,9 @@ def test_the_command_writes_its_table_and_figure_and_refuses_bad_input(linear_ru
     assert abs(xy["level_difference"]) < 0.03, xy
     assert (out / "sensitivity_input.png").stat().st_size > 10_000
     table = np.genfromtxt(out / "sensitivity_input.csv", delimiter=",", names=True)
-    assert len(table) > 80 and np.all(table["measured_xy"] > 0)
+    assert len(table) > 80 and np.all(table["speed_hz"] == 0.0) and np.all(np.diff(table["frequency_hz"]) > 0)
+    assert table["frequency_hz"][0] == 10.0 and table["frequency_hz"][-1] == 2000.0
+    assert np.all(table["measured_xy"] > 0) and np.all(np.isfinite(table["linear_xy"]))
     for args, why in (
         (("--speeds", "fast"), "--speeds takes"),
         (("--amplitude", "-1"), "--amplitude must be a positive number"),

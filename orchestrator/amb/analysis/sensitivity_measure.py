@@ -198,9 +198,10 @@ def measure(
         windows += [(f, 0.01) for f in light_modes(loop, speed, gain, band)]
         fine = fine_lines(windows, 4 * record)
         Sf = measure_columns(cfg, extensions, cut, fine, amplitude, settle, 4 * record)
-        both = np.concatenate([lines, fine])
-        order = np.argsort(both, kind="stable")
-        lines_all, S_all = both[order], np.concatenate([S, Sf])[order]
+        coarse_only = ~np.isin(lines, fine)  # a line of both passes: the longer record's
+        both = np.concatenate([lines[coarse_only], fine])
+        order = np.argsort(both)
+        lines_all, S_all = both[order], np.concatenate([S[coarse_only], Sf])[order]
         out.append(Measurement(speed, lines_all, S_all, linear_sensitivity(loop, speed, gain, cut, lines_all)))
     return out
 
@@ -273,5 +274,5 @@ def write_table(measurements: list[Measurement], path: Path) -> Path:
         for m in measurements:
             cols = [m.sigma(w, a) for w in ("measured", "linear") for a in AXES]
             for k, fr in enumerate(m.lines):
-                f.write(f"{m.speed_hz!r},{fr!r}," + ",".join(repr(float(c[k])) for c in cols) + "\n")
+                f.write(",".join(repr(float(x)) for x in (m.speed_hz, fr, *(c[k] for c in cols))) + "\n")
     return path
