@@ -88,24 +88,34 @@ def per_end_map(
     return out
 
 
-def sensitivity_peak(L: np.ndarray) -> tuple[float, int]:
-    """(max over frequency of the largest singular value of (I + L)^-1, index of that frequency)."""
-    n = L.shape[-1]
-    S = np.linalg.inv(np.eye(n) + L)
-    sv = np.linalg.svd(S, compute_uv=False)[..., 0]
-    k = int(np.argmax(sv))
-    return float(sv[k]), k
+def sensitivity_sigma(loop, omega: float, w, cut: str, gain: float = 1.0) -> np.ndarray:
+    """The largest singular value of the sensitivity (I + gain L)^-1 of ``loop`` at speed
+    ``omega`` [rad/s], cut at the plant ``input`` or ``output``, at each of ``w`` [rad/s]."""
+    S = np.linalg.inv(np.eye(4) + gain * loop.open_loop(omega, np.atleast_1d(np.asarray(w, float)), cut))
+    return np.linalg.svd(S, compute_uv=False)[:, 0]
 
 
-def refined_peak(sigma, f: np.ndarray, tops: int = 3) -> tuple[float, float]:
+def sensitivity_peak(loop, omega: float, w: np.ndarray, cut: str, gain: float = 1.0) -> tuple[float, float]:
+    """(peak, frequency [Hz]) of :func:`sensitivity_sigma` on the grid ``w`` [rad/s], refined
+    between its points by :func:`refined_peak` (a lightly damped mode's peak is narrower than
+    any grid)."""
+    w = np.asarray(w, float)
+    return refined_peak(
+        lambda f: float(sensitivity_sigma(loop, omega, 2 * np.pi * f, cut, gain)[0]),
+        w / (2 * np.pi),
+        values=sensitivity_sigma(loop, omega, w, cut, gain),
+    )
+
+
+def refined_peak(sigma, f: np.ndarray, tops: int = 3, values: np.ndarray | None = None) -> tuple[float, float]:
     """(peak, frequency [Hz]) of a frequency response ``sigma(f)`` [f in Hz]: its largest value on
-    the grid ``f`` refined by a bounded search (scipy's ``minimize_scalar`` over log f) between the
-    neighbours of each of the ``tops`` largest local maxima of the grid (a lightly damped mode's
-    peak is far narrower than any grid)."""
+    the grid ``f`` (``values``: sigma there, when already known) refined by a bounded search
+    (scipy's ``minimize_scalar`` over log f) between the neighbours of each of the ``tops``
+    largest local maxima of the grid (a lightly damped mode's peak is far narrower than any grid)."""
     from scipy.optimize import minimize_scalar
 
     f = np.asarray(f, float)
-    v = np.array([sigma(x) for x in f])
+    v = np.array([sigma(x) for x in f]) if values is None else np.asarray(values, float)
     inner = np.flatnonzero((v[1:-1] >= v[:-2]) & (v[1:-1] >= v[2:])) + 1
     best = int(np.argmax(v))
     peak, at = float(v[best]), float(f[best])

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...components.analysis.margins import gain_range, iso_zone, refined_peak
+from ...components.analysis.margins import gain_range, iso_zone, sensitivity_peak, sensitivity_sigma
 from ..amb.analysis.analyze import loop_from_run
 
 HZ = 2 * np.pi
@@ -45,12 +45,8 @@ def point_analysis(run: Path | str, values: dict, external_fmus: bool = False) -
     w = HZ * FREQUENCIES
     lo, hi = gain_range(loop, om)
 
-    def sigma_max(w_rad):
-        L = gain * loop.open_loop(om, np.atleast_1d(w_rad), "output")
-        return np.linalg.svd(np.linalg.inv(np.eye(4) + L), compute_uv=False)[:, 0]
-
-    sigma = sigma_max(w)
-    pk, f_pk = refined_peak(lambda f: float(sigma_max(HZ * f)[0]), FREQUENCIES)
+    sigma = sensitivity_sigma(loop, om, w, "output", gain)
+    pk, f_pk = sensitivity_peak(loop, om, w, "output", gain)  # (as analyze takes it)
     pole = float(loop.poles(om, gain)[-1].real)
     stable = pole < 0.0
     figures = {

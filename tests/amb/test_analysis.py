@@ -74,15 +74,15 @@ def test_decentralized_b_is_far_worse(eq34):
     lo, hi = gain_range(eq34, 0.0)
     assert hi_b / lo_b < 0.5 * hi / lo
     w = HZ * np.geomspace(1, 2000, 3000)
-    peak_b, _ = sensitivity_peak(b.open_loop(0.0, w, "output"))
-    peak, _ = sensitivity_peak(eq34.open_loop(0.0, w, "output"))
+    peak_b, _ = sensitivity_peak(b, 0.0, w, "output")
+    peak, _ = sensitivity_peak(eq34, 0.0, w, "output")
     assert peak_b > peak
 
 
 def test_sensitivity_zone_of_eq34(eq34):
     w = HZ * np.geomspace(1, 2000, 3000)
     for cut in ("input", "output"):
-        peak, k = sensitivity_peak(eq34.open_loop(0.0, w, cut))
+        peak, _ = sensitivity_peak(eq34, 0.0, w, cut)
         assert 1.0 < peak < 5.0
         assert iso_zone(peak) in "ABC"
     assert iso_zone(2.9) == "A" and iso_zone(3.5) == "B" and iso_zone(4.5) == "C" and iso_zone(6) == "D"

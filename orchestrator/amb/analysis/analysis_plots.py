@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ....components.analysis.margins import ISO_14839_3
+from ....components.analysis.margins import ISO_14839_3, sensitivity_sigma
 from ....components.analysis.nyquist import forbidden_region, s_circle, t_circle
 
 
@@ -152,9 +152,7 @@ def sensitivity_plot(res: dict, loop, out: Path) -> Path:
     fig, ax = plt.subplots(figsize=(9, 5), constrained_layout=True)
     for _key, s in res["speeds"].items():
         for cut, ls in (("input", "-"), ("output", "--")):
-            L = res["gain"] * loop.open_loop(2 * np.pi * s["speed_hz"], 2 * np.pi * f, cut)
-            S = np.linalg.inv(np.eye(4) + L)
-            sv = np.linalg.svd(S, compute_uv=False)[:, 0]
+            sv = sensitivity_sigma(loop, 2 * np.pi * s["speed_hz"], 2 * np.pi * f, cut, res["gain"])
             ax.semilogx(f, 20 * np.log10(sv), ls, label=f"{s['speed_hz']:g} Hz, plant {cut}")
     for zone, lim in ISO_14839_3:
         ax.axhline(20 * np.log10(lim), color="0.5", lw=0.8)

@@ -192,9 +192,8 @@ def analyze(
         sens = {}
         crossings = negative_real_crossings(w / HZ, eigenloci(gain * loop.open_loop(om, w, "input")))
         for cut in ("input", "output"):
-            L = gain * loop.open_loop(om, w, cut)
-            pk, k = sensitivity_peak(L)
-            sens[cut] = {"peak": pk, "peak_db": 20 * np.log10(pk), "frequency": w[k] / HZ, "zone": iso_zone(pk)}
+            pk, f_pk = sensitivity_peak(loop, om, w, cut, gain)
+            sens[cut] = {"peak": pk, "peak_db": 20 * np.log10(pk), "frequency": f_pk, "zone": iso_zone(pk)}
         verts = np.stack([loop.open_loop(om, w, "input", K_out=K) * gain for K in sensor_vertices(sensor_error)])
         # hull over the sensor-error vertices (closed form for the rotationally symmetric loop)
         symmetric = is_symmetric_loop(verts)
