@@ -234,6 +234,28 @@ def probe_slave(ident: str, module: str, cls: str, name: str, resources: Path):
     return type(ident, (slave_cls,), {})(instance_name="probe", resources=str(resources))
 
 
+def probed_model_description(
+    ident: str,
+    module: str,
+    cls: str,
+    name: str,
+    sources: list[tuple[Path | bytes, str]],
+    fmi: int = 2,
+    experiment: tuple[float, float, float] | None = None,
+) -> bytes:
+    """The completed modelDescription the pythonfmu (``fmi`` 2) or pythonfmu3 (3) build of slave
+    ``cls`` in ``slaves/<module>.py`` has, from a probe instance in the bundle ``name`` of
+    ``sources`` (``name``: never that of a loaded FMU's bundle): what a native twin declares."""
+    complete = complete_model_description if fmi == 2 else complete_model_description_3
+    with (
+        tempfile.TemporaryDirectory(prefix="ambx_probe_") as tmp,
+        imported_bundle(Path(tmp), name, sources, fmi) as bundle,
+    ):
+        probe = probe_slave(ident, module, cls, name, bundle)
+        xml = ET.tostring(probe.to_xml(), encoding="UTF-8", xml_declaration=True)
+        return complete(xml, probe.si_units, probe.DEPENDS, experiment)
+
+
 def build_fmu(
     ident: str,
     module: str,

@@ -11,20 +11,12 @@ in ``resources/`` (design.json, for the loop analysis).
 from __future__ import annotations
 
 import json
-import tempfile
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
 
-from .bundle import (
-    code_sources,
-    complete_model_description,
-    complete_model_description_3,
-    imported_bundle,
-    probe_slave,
-    sources_digest,
-)
+from .bundle import code_sources, probed_model_description, sources_digest
 from .native_fmu import c_array, consecutive, write_native_fmu
 
 
@@ -60,14 +52,7 @@ def twin_model_description(design: dict, ident: str, fmi: int = 2) -> bytes:
     that carries the design."""
     sources = code_sources() + [(json.dumps(design, indent=1).encode(), "design.json")]
     name = f"ambq{'' if fmi == 2 else fmi}_{sources_digest(sources)}_{ident.lower()}"  # never a loaded FMU's bundle
-    complete = complete_model_description if fmi == 2 else complete_model_description_3
-    with (
-        tempfile.TemporaryDirectory(prefix="ambx_probe_") as tmp,
-        imported_bundle(Path(tmp), name, sources, fmi) as bundle,
-    ):
-        probe = probe_slave(ident, "lti_controller", "LtiControllerSlave", name, bundle)
-        xml = ET.tostring(probe.to_xml(), encoding="UTF-8", xml_declaration=True)
-        return complete(xml, probe.si_units, probe.DEPENDS)
+    return probed_model_description(ident, "lti_controller", "LtiControllerSlave", name, sources, fmi)
 
 
 def write_native_controller(design: dict, path: Path | str, ident: str, fmi: int = 2) -> Path:

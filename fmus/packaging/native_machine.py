@@ -12,7 +12,6 @@ pythonfmu FMU's; the FMU itself never opens a file.
 
 from __future__ import annotations
 
-import tempfile
 import tomllib
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -25,15 +24,7 @@ from ...components.compensator import CompensatorParams
 from ...components.controllers.position import ControllerDesign
 from ...components.rotor import RotorModel
 from ...models import Machine
-from .bundle import (
-    FMUS,
-    complete_model_description,
-    complete_model_description_3,
-    digest,
-    imported_bundle,
-    machine_sources,
-    probe_slave,
-)
+from .bundle import FMUS, digest, machine_sources, probed_model_description
 from .native_fmu import c_array, c_string, consecutive, write_native_fmu
 
 
@@ -122,14 +113,10 @@ def twin_model_description(ident: str, machine: Machine, fmi: int = 2) -> bytes:
     ``machine`` has (units, dependencies, starts), from a probe instance of its slave class in a
     bundle of the machine."""
     name = f"ambp{'' if fmi == 2 else fmi}_{digest(machine)}_{ident.lower()}"  # never a loaded FMU's bundle
-    complete = complete_model_description if fmi == 2 else complete_model_description_3
-    with (
-        tempfile.TemporaryDirectory(prefix="ambx_probe_") as tmp,
-        imported_bundle(Path(tmp), name, machine_sources(machine), fmi) as bundle,
-    ):
-        probe = probe_slave(ident, *FMUS[ident][:2], name, bundle)
-        xml = ET.tostring(probe.to_xml(), encoding="UTF-8", xml_declaration=True)
-        return complete(xml, probe.si_units, probe.DEPENDS, machine.default_experiment())
+    module, cls, _ = FMUS[ident]
+    return probed_model_description(
+        ident, module, cls, name, machine_sources(machine), fmi, machine.default_experiment()
+    )
 
 
 def write_native_machine_fmu(ident: str, machine: Machine, path: Path | str, fmi: int = 2) -> Path:
