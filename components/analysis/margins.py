@@ -88,11 +88,15 @@ def per_end_map(
     return out
 
 
+def sensitivity(loop, omega: float, w, cut: str, gain: float = 1.0) -> np.ndarray:
+    """The sensitivity S = (I + gain L)^-1 (len(w) x 4 x 4) of ``loop`` at speed ``omega``
+    [rad/s], cut at the plant ``input`` or ``output``, at each of ``w`` [rad/s]."""
+    return np.linalg.inv(np.eye(4) + gain * loop.open_loop(omega, np.atleast_1d(np.asarray(w, float)), cut))
+
+
 def sensitivity_sigma(loop, omega: float, w, cut: str, gain: float = 1.0) -> np.ndarray:
-    """The largest singular value of the sensitivity (I + gain L)^-1 of ``loop`` at speed
-    ``omega`` [rad/s], cut at the plant ``input`` or ``output``, at each of ``w`` [rad/s]."""
-    S = np.linalg.inv(np.eye(4) + gain * loop.open_loop(omega, np.atleast_1d(np.asarray(w, float)), cut))
-    return np.linalg.svd(S, compute_uv=False)[:, 0]
+    """The largest singular value of :func:`sensitivity` at each of ``w`` [rad/s]."""
+    return np.linalg.svd(sensitivity(loop, omega, w, cut, gain), compute_uv=False)[:, 0]
 
 
 def sensitivity_peak(loop, omega: float, w: np.ndarray, cut: str, gain: float = 1.0) -> tuple[float, float]:

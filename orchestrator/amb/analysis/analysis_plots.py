@@ -225,15 +225,13 @@ def per_end_plot(res: dict, out: Path) -> Path:
 def measured_sensitivity_plot(measurements, loop, gain: float, cut: str, out: Path) -> Path:
     """The sensitivity measured on the co-simulated machine (dots, per speed) over the linear
     loop's (lines): the largest singular value of the whole 4 x 4 S, with the ISO 14839-3 zones."""
-    from .sensitivity_measure import linear_sensitivity
-
     plt = _plt()
     fig, ax = plt.subplots(figsize=(9, 5), constrained_layout=True)
     for i, m in enumerate(measurements):
         colour = f"C{i}"
         f = np.geomspace(max(m.lines[0], 1.0), m.lines[-1], 3000)
         f = np.union1d(f, m.lines)
-        sv = np.linalg.svd(linear_sensitivity(loop, m.speed_hz, gain, cut, f), compute_uv=False)[:, 0]
+        sv = sensitivity_sigma(loop, 2 * np.pi * m.speed_hz, 2 * np.pi * f, cut, gain)
         ax.semilogx(f, 20 * np.log10(sv), "-", color=colour, lw=1, label=f"{m.speed_hz:g} Hz, linear loop")
         ax.semilogx(
             m.lines,

@@ -22,7 +22,8 @@ is the user's (without its events and inputs), at each speed a constant ``rotor.
 record starts after five time constants of the slowest closed-loop mode.
 
 The linear loop of the same run (:func:`.analyze.loop_from_run`, the same code path as
-``analyze``) is evaluated at the same lines and on a dense grid for its own peak.
+``analyze``) is evaluated at the same lines, and its own peak is found as ``analyze`` finds its
+peaks (a grid, then refined between its points).
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from ....components import CHANNELS
+from ....components.analysis.margins import refined_peak, sensitivity
 from ...engine.config.runfile import Event, read_run
 from ...engine.errors import UserError
 from .analyze import loop_from_run
@@ -66,9 +68,13 @@ class Measurement:
 
     def sigma(self, which: str, axis: str) -> np.ndarray:
         """Largest singular value of S (``which``: measured or linear) of ``axis`` (x, y, xy) per line."""
-        k = AXES[axis]
-        S = getattr(self, which)[:, k][:, :, k]
-        return np.linalg.svd(S, compute_uv=False)[:, 0]
+        return axis_sigma(getattr(self, which), axis)
+
+
+def axis_sigma(S: np.ndarray, axis: str) -> np.ndarray:
+    """The largest singular value of the block of ``axis`` (x, y, xy) of each S (n x 4 x 4)."""
+    k = AXES[axis]
+    return np.linalg.svd(S[:, k][:, :, k], compute_uv=False)[:, 0]
 
 
 def schroeder_phases(n: int) -> np.ndarray:
@@ -160,9 +166,8 @@ def measure_columns(
 
 
 def linear_sensitivity(loop, speed_hz: float, gain: float, cut: str, f: np.ndarray) -> np.ndarray:
-    """S (len(f) x 4 x 4) of the linear loop at ``f`` [Hz]."""
-    L = gain * loop.open_loop(2 * np.pi * speed_hz, 2 * np.pi * np.asarray(f, float), cut)
-    return np.linalg.inv(np.eye(4) + L)
+    """S (len(f) x 4 x 4) of the linear loop at ``f`` [Hz] (:func:`margins.sensitivity`)."""
+    return sensitivity(loop, 2 * np.pi * speed_hz, 2 * np.pi * np.asarray(f, float), cut, gain)
 
 
 def measure(
@@ -193,8 +198,7 @@ def measure(
         settle = settle_time(loop, speed, gain)
         lines = coarse_lines(*band, coarse, record)
         S = measure_columns(cfg, extensions, cut, lines, amplitude, settle, record)
-        first = Measurement(speed, lines, S, linear_sensitivity(loop, speed, gain, cut, lines))
-        windows = [(float(lines[int(np.argmax(first.sigma("measured", a)))]), 0.06) for a in AXES]
+        windows = [(float(lines[int(np.argmax(axis_sigma(S, a)))]), 0.06) for a in AXES]
         windows += [(f, 0.01) for f in light_modes(loop, speed, gain, band)]
         fine = fine_lines(windows, 4 * record)
         Sf = measure_columns(cfg, extensions, cut, fine, amplitude, settle, 4 * record)
@@ -223,11 +227,14 @@ def peak(sigma: np.ndarray, lines: np.ndarray) -> tuple[float, float]:
 def linear_peak(
     loop, speed_hz: float, gain: float, cut: str, axis: str, band: tuple[float, float]
 ) -> tuple[float, float]:
-    """(peak, frequency [Hz]) of the linear sigma of ``axis`` on a dense grid (0.05 % apart)."""
-    f = np.geomspace(band[0], band[1], int(math.log(band[1] / band[0]) / 5e-4))
-    k = AXES[axis]
-    s = np.linalg.svd(linear_sensitivity(loop, speed_hz, gain, cut, f)[:, k][:, :, k], compute_uv=False)[:, 0]
-    return peak(s, f)
+    """(peak, frequency [Hz]) of the linear sigma of ``axis`` over ``band``: on analyze's grid
+    (2000 log-spaced points), refined between them as analyze refines its peaks."""
+
+    def sigma(f):
+        return axis_sigma(linear_sensitivity(loop, speed_hz, gain, cut, np.atleast_1d(f)), axis)
+
+    f = np.geomspace(band[0], band[1], 2000)
+    return refined_peak(lambda x: float(sigma(x)[0]), f, values=sigma(f))
 
 
 def report(measurements: list[Measurement], loop, gain: float, cut: str, band: tuple[float, float]) -> list[dict]:
