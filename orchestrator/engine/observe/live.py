@@ -21,7 +21,7 @@ import numpy as np
 
 from ..errors import UserError
 from .live_server import Advertised, ClientStats, LiveServer
-from .mcap_log import FOXGLOVE_LOG_SCHEMA, cdr_items, cdr_template, channel_schema, log_message, ns
+from .mcap_log import FOXGLOVE_LOG_SCHEMA, cdr_items, cdr_template, channel_columns, channel_schema, log_message, ns
 from .observer import Observer, RunInfo, RunResult
 
 DEFAULT_HOST, DEFAULT_PORT = "127.0.0.1", 8765
@@ -121,10 +121,8 @@ class LiveView(Observer):
             return
         if self._layouts is None:
             self._layouts = []
-            for _, _, buf, idx, xbuf, xidx in self._chans:  # the doubles, then the other values
-                cols = np.concatenate(
-                    [column(buf) + np.asarray(idx, int)] + ([column(xbuf) + np.asarray(xidx, int)] if xidx else [])
-                )
+            for ch in self._chans:
+                cols = channel_columns(column, *ch[2:])
                 self._layouts.append(self._row_layout(cdr_template(cols.size), *cdr_items(0, cols), [], []))
         lts = np.rint(np.asarray(ts) * 1e9).astype(np.uint64)
         payloads = [(ch[0], layout.records(rows, ts, lts, 0)) for ch, layout in zip(self._chans, self._layouts)]

@@ -235,6 +235,14 @@ def cdr_items(at: int, columns: np.ndarray) -> tuple[list[tuple[int, int]], list
     return [(at + 12 + 8 * j, int(c)) for j, c in enumerate(columns)], [at + 4]
 
 
+def channel_columns(column, buf, idx, xbuf, xidx) -> np.ndarray:
+    """The compiled loop's row columns of one channel (``column(buffer)``: where an output buffer
+    starts): its doubles (``idx``: their indices in ``buf``, or the count that leads it), then its
+    other values (``xidx`` in ``xbuf``), which the rows hold as doubles too."""
+    cols = column(buf) + (np.arange(idx) if idx.__class__ is int else np.asarray(idx, int))
+    return np.concatenate([cols, column(xbuf) + np.asarray(xidx, int)]) if xidx else cols
+
+
 def log_message(lt: int, level: str, message: str, origin: dict[str, str] | None = None) -> bytes:
     """An event as a ``foxglove.Log`` JSON message at log time ``lt`` [ns]; an FMU's log line
     (``origin``) is named by its instance and carries its category and FMI status."""
@@ -470,13 +478,7 @@ class McapRecorder(Observer):
     def _layout(self, ids: list[int], column) -> tuple[np.dtype, Any]:
         """The records of a point of the compiled loop's rows, one cdr message per channel
         (``column(buffer)``: the row column where an instance's output buffer starts)."""
-        cols = [  # each channel's columns of the row: its doubles, then its other values (as doubles)
-            np.concatenate(
-                [column(buf) + (np.arange(idx) if idx.__class__ is int else np.asarray(idx, int))]
-                + ([column(xbuf) + np.asarray(xidx, int)] if xidx else [])
-            )
-            for _, _, buf, idx, xbuf, xidx in self._chans
-        ]
+        cols = [channel_columns(column, *ch[2:]) for ch in self._chans]
         dtype = message_dtype([cdr_dtype(c.size) for c in cols])
         template = message_template(dtype, ids)
         assert dtype.fields is not None

@@ -34,6 +34,7 @@ import numpy as np
 
 from ..errors import Diverged, Terminated, UserError, mark_step
 from ..load.cache import cached, private_folder
+from ..load.fmu import TypedBatch
 from .plan import StepPlan
 
 SOURCE = Path(__file__).with_name("fastpath.c")
@@ -590,9 +591,11 @@ class FastPath:
         s = self._status.value
         if code in (1, 8):
             batch = (p.early + p.late)[self._batch.value].batch
-            if code == 8:  # the value Python's int() refuses, refused by it
+            if code == 8:  # the first value an integer or Boolean group cannot take, refused by int()
+                assert isinstance(batch, TypedBatch)  # (only a typed batch converts into integers)
                 doubles = self._shadows[id(batch.values)]
-                return _refusal(next(x for x in doubles if not np.isfinite(x)))
+                ints = [j for typ, idx, *_ in batch.groups() if typ != "Float32" for j in idx]
+                return _refusal(next(doubles[j] for j in ints if not np.isfinite(doubles[j])))
             return p.fmu.failure(s, f"set of {', '.join(batch.names)}" if hasattr(batch, "vrs") else "set")
         if code == 2:
             return p.fmu.failure(s, f"get of {', '.join(p.outputs.names)}" if self._batch.value == 0 else "get")
