@@ -99,15 +99,17 @@ def sensitivity_sigma(loop, omega: float, w, cut: str, gain: float = 1.0) -> np.
     return np.linalg.svd(sensitivity(loop, omega, w, cut, gain), compute_uv=False)[:, 0]
 
 
-def sensitivity_peak(loop, omega: float, w: np.ndarray, cut: str, gain: float = 1.0) -> tuple[float, float]:
-    """(peak, frequency [Hz]) of :func:`sensitivity_sigma` on the grid ``w`` [rad/s], refined
-    between its points by :func:`refined_peak` (a lightly damped mode's peak is narrower than
-    any grid)."""
+def sensitivity_peak(
+    loop, omega: float, w: np.ndarray, cut: str, gain: float = 1.0, sigma: np.ndarray | None = None
+) -> tuple[float, float]:
+    """(peak, frequency [Hz]) of :func:`sensitivity_sigma` on the grid ``w`` [rad/s] (``sigma``:
+    its values there, when already known), refined between its points by :func:`refined_peak` (a
+    lightly damped mode's peak is narrower than any grid)."""
     w = np.asarray(w, float)
     return refined_peak(
         lambda f: float(sensitivity_sigma(loop, omega, 2 * np.pi * f, cut, gain)[0]),
         w / (2 * np.pi),
-        values=sensitivity_sigma(loop, omega, w, cut, gain),
+        values=sensitivity_sigma(loop, omega, w, cut, gain) if sigma is None else sigma,
     )
 
 

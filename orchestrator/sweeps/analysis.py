@@ -46,7 +46,7 @@ def point_analysis(run: Path | str, values: dict, external_fmus: bool = False) -
     lo, hi = gain_range(loop, om)
 
     sigma = sensitivity_sigma(loop, om, w, "output", gain)
-    pk, f_pk = sensitivity_peak(loop, om, w, "output", gain)  # (as analyze takes it)
+    pk, f_pk = sensitivity_peak(loop, om, w, "output", gain, sigma)  # (as analyze takes it)
     pole = float(loop.poles(om, gain)[-1].real)
     stable = pole < 0.0
     figures = {
