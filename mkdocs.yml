@@ -86,6 +86,7 @@ nav:
       - Loop analysis: explanation/loop-analysis.md
       - Saturation: explanation/saturation.md
       - Unbalance: explanation/unbalance.md
+      - Validation against the literature: explanation/validation.md
       - How the numbers are checked: explanation/checks.md
       - Reliability: explanation/reliability.md
       - Security: explanation/security.md

@@ -2,7 +2,8 @@
 (``docs/generated/``): figures and outputs of a run are never typed into a page.
 
 Runs, from the checkout's root with the installed ``amb-cosim``: the hammer run and its plot,
-the loop analysis, a controller design exported and swapped in, the gain sweep; with
+the loop analysis, a controller design exported and swapped in, the gain sweep, the validation
+report; with
 ``--speed`` also the speed benchmarks (several minutes), whose tables the Speed page includes.
 Paths of this checkout are printed relative to it. Usage::
 
@@ -83,6 +84,14 @@ def tutorial() -> None:
         shutil.copy2(work / "gain" / "stability_map.png", OUT / "sweep_stability_map.png")
 
 
+def validation() -> None:
+    """The validation report (every row of every document, co-simulations included)."""
+    with tempfile.TemporaryDirectory() as d:
+        work = Path(d)
+        run("validate", ["validate", "-q", "-o", "validation"], work)
+        shutil.copy2(work / "validation" / "validation.md", OUT / "validation_report.txt")
+
+
 def speed() -> None:
     for name, args in BENCHMARKS:
         run(name, args, ROOT, program=[sys.executable])
@@ -94,6 +103,7 @@ def main() -> None:
     args = ap.parse_args()
     OUT.mkdir(exist_ok=True)
     tutorial()
+    validation()
     if args.speed:
         speed()
 

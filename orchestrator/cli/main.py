@@ -38,6 +38,7 @@ COMMANDS = (
     studies.add_design_servo,
     studies.add_design,
     studies.add_benchmark,
+    studies.add_validate,
     run.add_run,
     sweep.add_sweep,
     run.add_export_ssp,

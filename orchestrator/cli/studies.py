@@ -62,6 +62,45 @@ def _benchmark(a) -> int:
     return 0
 
 
+def _validate(a) -> int:
+    from ..studies.validation.report import counts, validate, write
+    from ..studies.validation.rows import VERDICTS
+
+    def progress(what: str) -> None:
+        print(f"  {what}", file=sys.stderr, flush=True)
+
+    try:
+        rows = validate(quick=a.quick, progress=None if a.quiet else progress)
+    except (KeyError, ValueError) as e:
+        raise UserError(f"validate: {e if isinstance(e, ValueError) else f'missing {e}'}") from None
+    files = write(rows, Path(a.output), a.quick)
+    print(f"{'document':<22} {'rows':>5} {'1 %':>5} {'5 %':>5} {'off':>5} {'not':>5}   explained by the document  open")
+    for doc, c in counts(rows).items():
+        total = sum(c[v] for v in VERDICTS)
+        by_doc = sum(c[k] for k in ("slip", "rounding", "measurement", "definition"))
+        print(
+            f"{doc:<22} {total:>5} {c['within 1 %']:>5} {c['within 5 %']:>5} {c['off']:>5} "
+            f"{c['not produced']:>5}   {by_doc:>25}  {c['open'] + c['missing reason']:>4}"
+            + (f"  (model choice {c['model']})" if c["model"] else "")
+        )
+    print(f"report           {', '.join(str(f) for f in files)}")
+    return 0
+
+
+def add_validate(sub) -> None:
+    va = sub.add_parser(
+        "validate",
+        help="every number of the source documents the shipped machines can produce, recomputed beside "
+        "the printed value, with a verdict and the reason where they differ",
+    )
+    va.add_argument("--quick", action="store_true", help="leave out the rows that need a co-simulation or an LMI solve")
+    va.add_argument(
+        "-o", "--output", default="validation", help="folder for validation.md, .csv, .json (default: validation)"
+    )
+    va.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
+    va.set_defaults(func=_validate)
+
+
 def add_design_servo(sub) -> None:
     ds = sub.add_parser(
         "design-servo",

@@ -1,0 +1,243 @@
+"""Our values for an AMB machine's document: the loop analysis, the actuator, the rotor, the
+worst-frequency H-infinity designs and the saturation thresholds, each computed by the code path
+of the command that reports it (``analyze``, ``describe``, ``rotor-fem``'s rotor model, ``benchmark
+lantto-hinf``, ``run``).
+
+Quantity sets (``[document] sets`` of literature.toml) and the keys each gives:
+
+* ``loop`` (the run file ``[document] run``, as ``analyze`` reads it): ``gain_drop``,
+  ``gain_increase`` (read off the numerical ranges as Lantto 1999 Sec 3.4 reads them, with the
+  10 % sensor error; notes carry the state-space limits), ``rotation_angles_deg`` (Eq 29),
+  ``reduced_masses_kg``, ``reduced_stiffnesses_n_per_m``, ``reduced_bending_gains`` (Eq 33),
+  ``bending_damping`` (the least damped closed-loop bending mode), ``bending_peak_hz`` (where the
+  position responds most to a force at the controller output: S at the output, Sec 3.4's sweep),
+  ``unsupported_critical_speed_hz`` (Eq 11), ``bending_frequency_hz`` (free-free, at rest),
+  ``backward_critical_speed_hz`` (the backward bending whirl of the free rotor equal to the speed),
+  ``siso_crossing`` (Eq 18 on the Sec 3.2 point mass, Fig 16), ``modal_force_n`` and
+  ``allowed_modal_unbalance_gmm`` (Fig 11: the bearing force that holds a modal unbalance at the
+  critical speed through the mode's bearing gains b31, b32), ``bending_bearing_gains``;
+* ``actuator``: ``force_bandwidth_hz`` (Eq 4), ``load_capacity_axis_n`` (one magnet at i_max),
+  ``load_capacity_between_n`` (the two magnets either side of the direction between them, each at
+  i_max, at 45 deg), ``current_stiffness_zero_load``, ``position_stiffness_zero_load``
+  (linearization at zero load), ``limit_cycle_gain_75v`` (Fig 32);
+* ``hinf`` (hinf.toml): per design ``hinf_gamma``, ``hinf_lowpass_hz``, ``hinf_lowpass_zeta``,
+  ``hinf_kp``, ``hinf_kd``, the all-pass pair of Eq 21, ``hinf_phase_margin_deg``;
+* ``saturation`` (full report only: two co-simulations): ``fig35_thresholds``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from ....components.actuator import Actuator
+from ....components.analysis.margins import gain_range, sensor_vertices
+from ....components.analysis.numerical_range import is_symmetric_loop, support, symmetric_hull
+from ....components.analysis.reduced import reduced_models, rotation_angles
+from ....components.analysis.structured import structured_support
+from ....components.controllers.position import ControllerDesign
+from ....models import machine
+from ...amb.analysis.analyze import loop_from_run
+from .rows import Literature
+
+HZ = 2 * np.pi
+DIRECTIONS = 180
+
+
+def range_gain_limits(loop, omega: float, w: np.ndarray, sensor_error: float) -> tuple[float, float, float]:
+    """(gain drop, gain increase, frequency [Hz] of the increase limit) read off the numerical
+    ranges (Lantto 1999 Sec 3.3-3.4): the common gain factors k at which -1 enters k W(L(jw)).
+
+    W is the hull of the ranges over the sensor-error vertices (unstructured, Eq 24), replaced by
+    the structured ranges (Appendix A) wherever that meets the negative real axis. -r (r > 0)
+    lies in a convex set of support h(alpha) iff -r cos(alpha) <= h(alpha) for every alpha, so the
+    set meets the negative real axis in [-r_hi, -r_lo] and the gains 1/r_hi .. 1/r_lo put -1 in it.
+    """
+    verts = np.stack([loop.open_loop(omega, w, "input", K_out=K) for K in sensor_vertices(sensor_error)])
+    h = symmetric_hull(verts, DIRECTIONS)[0] if is_symmetric_loop(verts) else support(verts, DIRECTIONS).max(axis=0)
+    alpha = 2 * np.pi * np.arange(DIRECTIONS) / DIRECTIONS
+    c = np.cos(alpha)
+    pos, neg = c > 1e-9, c < -1e-9
+
+    def limits(H):
+        r_lo = np.maximum(np.max(-H[:, pos] / c[pos], axis=1), 0.0)
+        r_hi = np.min(H[:, neg] / -c[neg], axis=1)
+        return r_lo, r_hi
+
+    r_lo, r_hi = limits(h)
+    k = np.where(r_lo <= r_hi)[0]
+    if k.size:
+        r_lo[k], r_hi[k] = limits(structured_support(verts[:, k], DIRECTIONS))
+    meets = r_lo <= r_hi
+    drop = [1 / r_lo[i] for i in np.where(meets & (r_lo > 1.0))[0]]
+    up = [(1 / r_hi[i], w[i] / HZ) for i in np.where(meets & (r_hi < 1.0) & (r_hi > 0))[0]]
+    k_up, f_up = min(up) if up else (math.inf, math.nan)
+    return (max(drop) if drop else 0.0), k_up, f_up
+
+
+def _bending_mode(loop, omega: float, near_hz: float) -> tuple[float, float]:
+    p = loop.poles(omega)
+    p = p[p.imag > 0]
+    k = int(np.argmin(np.abs(p.imag / HZ - near_hz)))
+    return float(p[k].imag / HZ), float(-p[k].real / abs(p[k]))
+
+
+def loop_set(lit: Literature) -> dict:
+    from ....components.analysis.margins import sensitivity_peak
+
+    s = lit.settings
+    loop, _, desc = loop_from_run(lit.folder / s["run"])
+    out: dict = {}
+    w = HZ * np.geomspace(1.0, 2000.0, 4000)
+    a1, a2 = rotation_angles(loop.rotor)
+    out["rotation_angles_deg"] = (a1, a2)
+    red = reduced_models(loop.rotor, loop.actuator.c0, -45.0, 45.0)
+    out["reduced_masses_kg"] = tuple(red.m_r)
+    out["reduced_stiffnesses_n_per_m"] = tuple(red.c_r)
+    out["reduced_bending_gains"] = (float(red.v[0, 2]), float(red.v[1, 2]))
+    f_b, z_b = _bending_mode(loop, 0.0, s["bending_near_hz"])
+    h_f0, _ = Actuator(loop.actuator).linearization()  # the zero-load current stiffness
+    at_h0 = dataclasses.replace(loop, actuator=dataclasses.replace(loop.actuator, h_f0=h_f0))
+    _, z_h0 = _bending_mode(at_h0, 0.0, s["bending_near_hz"])
+    out["bending_damping"] = (z_b, f"closed loop at {f_b:.1f} Hz; {z_h0:.4f} with h_f = {h_f0:.1f} N/A")
+    drop, up, f_up = range_gain_limits(loop, 0.0, w, s["sensor_error"])
+    lo, hi = gain_range(loop, 0.0)
+    lo_e, hi_e = gain_range(loop, 0.0, sensor_error=s["sensor_error"])
+    out["gain_drop"] = (drop, f"numerical ranges; state space {lo_e:.3f} (nominal sensors {lo:.3f})")
+    out["gain_increase"] = (
+        up,
+        f"numerical ranges, limited at {f_up:.0f} Hz; state space {hi_e:.3f} (nominal sensors {hi:.3f}, "
+        f"{gain_range(at_h0, 0.0)[1]:.3f} with h_f = {h_f0:.1f} N/A)",
+    )
+    _, f_pk = sensitivity_peak(loop, 0.0, HZ * np.geomspace(400.0, 900.0, 800), "output", 1.0)
+    out["bending_peak_hz"] = f_pk
+    rot = loop.rotor
+    out["unsupported_critical_speed_hz"] = float(rot.unsupported_critical_speeds()[0])
+    out["bending_frequency_hz"] = float(rot.free_free_frequencies(0.0).min())
+    out["backward_critical_speed_hz"] = _backward_critical(rot, s["bending_near_hz"])
+    out["siso_crossing"] = _siso_crossing(lit, loop)
+    b3 = (float(rot.B_b[2][0]), float(rot.B_b[2][1]))
+    out["bending_bearing_gains"] = b3
+    u = s["modal_unbalance_kgm"]
+    w_c = HZ * out["unsupported_critical_speed_hz"]
+    out["modal_force_n"] = (u * w_c**2 / sum(b3), "per bearing, both bearings pushing alike")
+    out["allowed_modal_unbalance_gmm"] = s["available_force_n"] * sum(b3) / w_c**2 * 1e6
+    del desc
+    return out
+
+
+def _backward_critical(rot, near_hz: float) -> float:
+    """The speed [Hz] at which the backward first-bending whirl of the free rotor equals the speed."""
+
+    def backward(sp: float) -> float:
+        f = rot.free_free_frequencies(HZ * sp)
+        f = f[f > 0.5 * near_hz]
+        return float(f.min())
+
+    lo, hi = 0.5 * near_hz, 1.5 * near_hz
+    for _ in range(60):  # bisection on backward(sp) - sp, falling through zero
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if backward(mid) > mid else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def _siso_crossing(lit: Literature, loop) -> float:
+    """First crossing of the negative real axis of Eq 18's loop on the point mass of Sec 3.2 (Fig 16)."""
+    s = lit.settings["siso"]
+    d = ControllerDesign.from_dict(s["design"], lit_controllers(lit)[s["design"]])
+    w = HZ * np.geomspace(0.5, 300.0, 20000)
+    lag = 1 / (d.amplifier_lag_tau * 1j * w + 1)
+    L = loop.actuator.h_f0 * d.frequency_response(w)[:, 0, 0] * lag / (s["m_r"] * (1j * w) ** 2 - s["c_r"])
+    k = np.where((np.sign(L.imag[:-1]) != np.sign(L.imag[1:])) & (L.real[:-1] < 0))[0][0]
+    return float(L.real[k])
+
+
+def lit_controllers(lit: Literature) -> dict:
+    return machine(lit.folder).load("controllers")
+
+
+def actuator_set(lit: Literature) -> dict:
+    from ...amb.analysis.describe import describe
+
+    loop, _, _ = loop_from_run(lit.folder / lit.settings["run"])
+    p = loop.actuator
+    act = Actuator(p)
+    f_axis = act.coil_force(p.i_max, act.s0)[0]
+    h_f, c = act.linearization()
+    res = describe(p, [75.0], loop)
+    ls = res["large_signal"]["vmax"]["75"]
+    const = describe(dataclasses.replace(p, variable_inductance=False), [75.0], loop)["large_signal"]["vmax"]["75"]
+    return {
+        "force_bandwidth_hz": act.force_bandwidth(),
+        "load_capacity_axis_n": f_axis,
+        "load_capacity_between_n": (2 * f_axis * math.cos(math.pi / 4), "two magnets at 45 deg"),
+        "load_capacity_ratio": math.sqrt(2.0),
+        "current_stiffness_zero_load": h_f,
+        "position_stiffness_zero_load": c,
+        "limit_cycle_gain_75v": (
+            ls["limit_cycle_gain"],
+            f"at {ls['at_frequency_hz']} Hz, {ls['at_amplitude_a']:g} A; with a constant L_dyn0 "
+            f"{const['limit_cycle_gain']:.2f}",
+        ),
+    }
+
+
+def hinf_set(lit: Literature) -> dict:
+    import control
+
+    from .. import lantto_hinf
+
+    m = machine(lit.folder)
+    d = lantto_hinf.settings(m)
+    res = lantto_hinf.designs(d)
+    eq17 = [v for k, v in res.items() if k.startswith("p_weight")]
+    eq21 = res["Eq 21 (bending)"]["factors"]
+    out: dict = {
+        "hinf_gamma": tuple(v["gamma"] for v in eq17),
+        "hinf_lowpass_hz": tuple(v["factors"]["pole_pairs"][0][0] for v in eq17),
+        "hinf_lowpass_zeta": tuple(v["factors"]["pole_pairs"][0][1] for v in eq17),
+        "hinf_kp": tuple(v["factors"]["kp"] for v in eq17),
+        "hinf_kd": tuple(v["factors"]["kd"] for v in eq17),
+        "hinf21_gamma": res["Eq 21 (bending)"]["gamma"],
+        "hinf21_lowpass": eq21["pole_pairs"][0],
+        "hinf21_gains": (eq21["kp"], eq21["kd"]),
+        "hinf21_allpass_zero": eq21["zero_pairs"][0],
+        "hinf21_allpass_pole": eq21["pole_pairs"][1],
+    }
+    pm = d["point_mass"]
+    plant = control.tf([d["h_f"]], [pm["m_r"], 0.0, -pm["c_r"]])
+    pms = []
+    for v in eq17:
+        _, phase_margin, *_ = control.stability_margins(plant * v["reduced"])
+        pms.append(float(phase_margin))
+    out["hinf_phase_margin_deg"] = (
+        float(np.median(pms)),
+        "the middle of the three Eq 17 designs: " + ", ".join(f"{x:.0f}" for x in pms),
+    )
+    return out
+
+
+def saturation_set(lit: Literature) -> dict:
+    """Fig 35: the two staircase runs co-simulated, the level at which stability is lost."""
+    from ...amb.runtime.threshold import staircase_threshold
+    from ...engine.config.runfile import read_run
+    from ..runs import run_case
+
+    s = lit.settings["fig35"]
+    found = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in s["runs"]:
+            cfg = read_run(lit.folder / name)
+            _, sig = run_case(cfg, Path(tmp) / "fig35.mcap")
+            rot = sig["/rotor"]
+            p = {k: v for k, v in rot.items() if k.startswith("p_")}
+            found.append(staircase_threshold(rot["t"], p, s["start"], s["dwell"], list(s["levels"])))
+    return {"fig35_thresholds": tuple(math.nan if f is None else f for f in found)}
+
+
+SETS = {"loop": loop_set, "actuator": actuator_set, "hinf": hinf_set, "saturation": saturation_set}
+SLOW = {"saturation"}
