@@ -11,6 +11,10 @@ Blocks, channel order 1x, 2x, 1y, 2y everywhere:
   (``ActuatorParams.input_gain``: force factors and x-y coupling), as the linear actuator FMU;
 * controller C(s) of :class:`ControllerDesign` (y [m] -> i_ref [A], used with a minus sign).
 
+With an :class:`OperatingPoint` the actuator is linearized per channel at a static operating
+point (the levitated rest of the nonlinear actuator: a loaded axis has its own current and position
+stiffness) instead of the nominal h_f0, c0, k_cf / L_dyn0 of every channel.
+
 Uncertain gains (Fig 20): ``K_in`` (4x4) multiplies the force at the plant input, ``K_out``
 (4x4) the measured displacement, on top of what the loop's actuator (K_act, the lag) and sensors
 (``sensor_gain``, the rotor FMU's parameters) already carry. The open loop cut at the plant input is
@@ -31,11 +35,38 @@ from ..rotor import RotorModel
 
 
 @dataclass(frozen=True)
+class OperatingPoint:
+    """The actuator linearized per channel (1x, 2x, 1y, 2y) at a static operating point:
+    current stiffness ``h_f`` [N/A], position stiffness ``c`` [N/m] (a positive c destabilizes,
+    as c0), and the current loop's bandwidth ``k`` [1/s] (k_cf / L_dyn0 for the nominal actuator)."""
+
+    h_f: tuple[float, float, float, float]
+    c: tuple[float, float, float, float]
+    k: tuple[float, float, float, float]
+
+
+@dataclass(frozen=True)
 class LinearLoop:
     rotor: RotorModel
     actuator: ActuatorParams
     controller: ControllerDesign
     sensor_gain: tuple = (1.0, 1.0, 1.0, 1.0)  # [-] sensitivity factor per sensor (rotor FMU's sensor_gain_*)
+    operating_point: OperatingPoint | None = None  # None: the nominal h_f0, c0, k_cf / L in every channel
+
+    def h_f(self) -> np.ndarray:
+        """Current stiffness per channel [N/A]."""
+        op = self.operating_point
+        return np.asarray(op.h_f, float) if op else np.full(4, self.actuator.h_f0)
+
+    def c(self) -> np.ndarray:
+        """Position stiffness per channel [N/m]."""
+        op = self.operating_point
+        return np.asarray(op.c, float) if op else np.full(4, self.actuator.c0)
+
+    def k(self) -> np.ndarray:
+        """Current-loop bandwidth per channel [1/s]."""
+        op = self.operating_point
+        return np.asarray(op.k, float) if op else np.full(4, self.actuator.k_cf / self.actuator.L)
 
     # ---- state-space blocks -------------------------------------------------------------
     _plants: dict = field(default_factory=dict, init=False, repr=False, compare=False)
@@ -47,7 +78,7 @@ class LinearLoop:
         if kept is None:
             A, B = self.rotor.state_space(omega)
             out = self.rotor.output_matrices()
-            A = A + B @ (self.actuator.c0 * out["p"])
+            A = A + B @ (self.c()[:, None] * out["p"])
             kept = (A, B, np.asarray(self.sensor_gain, float)[:, None] * out["y"])
             for m in kept:
                 m.setflags(write=False)
@@ -65,7 +96,7 @@ class LinearLoop:
         a = self.actuator
         Kin = gain * (np.eye(4) if K_in is None else np.asarray(K_in)) @ a.input_gain()
         Kout = np.eye(4) if K_out is None else np.asarray(K_out)
-        k = a.k_cf / a.L
+        k = self.k()[:, None]
         tau = a.lag_tau()
         nr, nc, nl = Ap.shape[0], Ac.shape[0], 4 if tau else 0
         # states: rotor x (nr), control currents i_c (4), lagged currents i_f (nl), controller x_c (nc)
@@ -74,8 +105,8 @@ class LinearLoop:
         c = nr + 4 + nl  # first controller state
         A = np.zeros((c + nc, c + nc), dtype=np.result_type(Kin, Kout, float))
         A[:nr, :nr] = Ap
-        A[:nr, nr + nl : nr + nl + 4] = Bp @ Kin * a.h_f0
-        A[nr : nr + 4, :nr] = -k * Dc @ Kout @ Cp
+        A[:nr, nr + nl : nr + nl + 4] = Bp @ Kin * self.h_f()[None, :]
+        A[nr : nr + 4, :nr] = -k * (Dc @ Kout @ Cp)
         A[nr : nr + 4, nr : nr + 4] = -k * np.eye(4)
         A[nr : nr + 4, c:] = -k * Cc
         if nl:
@@ -106,8 +137,8 @@ class LinearLoop:
         import control
 
         a = self.actuator
-        k = a.k_cf / a.L
-        G = control.ss(-k * np.eye(4), k * np.eye(4), a.h_f0 * a.input_gain(), np.zeros((4, 4)))
+        k = np.diag(self.k())
+        G = control.ss(-k, k, a.input_gain() * self.h_f()[None, :], np.zeros((4, 4)))
         tau = a.lag_tau()
         if tau:
             G = G * control.ss(-np.eye(4) / tau, np.eye(4) / tau, np.eye(4), np.zeros((4, 4)))
@@ -148,11 +179,11 @@ class LinearLoop:
         return out
 
     def actuator_response(self, w: np.ndarray) -> np.ndarray:
-        """G_b(jw) per channel [N/A] with the lag (scalar, the same in all four channels; the
+        """G_b(jw) per channel [N/A] with the lag: (len(w), 4), channels 1x, 2x, 1y, 2y (the
         actuator's K_act is applied by :meth:`open_loop`)."""
-        a = self.actuator
-        jw = 1j * np.asarray(w, float)
-        return a.h_f0 * a.k_cf / (a.L * jw + a.k_cf) / (a.lag_tau() * jw + 1.0)
+        jw = 1j * np.asarray(w, float)[:, None]
+        k = self.k()[None, :]
+        return self.h_f()[None, :] * k / (jw + k) / (self.actuator.lag_tau() * jw + 1.0)
 
     def open_loop(
         self,
@@ -165,7 +196,7 @@ class LinearLoop:
         """L(jw) (len(w), 4, 4) cut at the plant ``input`` (force) or ``output`` (sensor)."""
         R = self.plant_response(omega, w)
         C = self.controller.frequency_response(w)
-        G = self.actuator_response(w)[:, None, None]
+        G = self.actuator_response(w)[:, :, None]  # diag(G_b) times what follows
         Kin = (np.eye(4) if K_in is None else np.asarray(K_in)) @ self.actuator.input_gain()
         Kout = np.eye(4) if K_out is None else np.asarray(K_out)
         if cut == "input":

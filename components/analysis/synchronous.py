@@ -9,6 +9,9 @@
   y = T U_bp, solved in the least-squares sense. Where the compensation has not removed the
   synchronous controlled force F (its residual, while it converges or tracks a run-up), the
   known part C_S [K - W^2 (M - G)]^-1 B_b F (:func:`force_receptance`) is subtracted first.
+* :func:`synchronous_influence`: the same response for any rotating inputs (modal unbalances,
+  a force), with model errors (modal stiffness, sensor sensitivity): the error analysis of
+  Eq 51-52.
 """
 
 from __future__ import annotations
@@ -37,6 +40,35 @@ def synchronous_amplitudes(
     return np.array(centres), np.array(speeds), {k: np.array(v) for k, v in out.items()}
 
 
+def synchronous_influence(
+    model: RotorModel,
+    speeds_hz: np.ndarray,
+    modes: int = 3,
+    position_stiffness: float = 0.0,
+    inputs: np.ndarray | None = None,
+    unbalance: bool = True,
+    stiffness_factor: np.ndarray | None = None,
+    sensor_gain: tuple[float, float] = (1.0, 1.0),
+) -> np.ndarray:
+    """(2 N x m): forward synchronous sensor positions [m] per rotating input at each speed,
+    diag(sensor_gain) C_S [K - c B_b B_b^T - W^2 (M - G)]^-1 W^2 inputs (Eq 49; without the W^2
+    for forces, ``unbalance=False``). ``inputs`` (modes x m) maps the inputs onto the modes:
+    the identity (default) gives Lantto's (1999) T_m of the modal unbalances [kg m] (Sec 4.4);
+    ``stiffness_factor`` scales each modal stiffness (an error in the FEM's eigenfrequencies),
+    ``sensor_gain`` the two sensors' sensitivities."""
+    n = modes
+    M, G = np.diag(model.M[:n]), model.G[:n, :n]
+    k = model.K[:n] * (1.0 if stiffness_factor is None else np.asarray(stiffness_factor, float))
+    K = np.diag(k) - position_stiffness * model.B_b[:n] @ model.B_b[:n].T
+    Cs = np.diag(np.asarray(sensor_gain, float)) @ model.C_S[:, :n]
+    B = np.eye(n) if inputs is None else np.asarray(inputs)
+    rows = []
+    for f in speeds_hz:
+        W2 = (2 * np.pi * f) ** 2
+        rows.append(Cs @ np.linalg.solve(K - W2 * (M - G), (W2 if unbalance else 1.0) * B))
+    return np.vstack(rows)
+
+
 def balancing_matrix(
     model: RotorModel, speeds_hz: np.ndarray, modes: int = 3, position_stiffness: float = 0.0
 ) -> np.ndarray:
@@ -45,15 +77,7 @@ def balancing_matrix(
     ``position_stiffness`` c [N/m] adds the bearings' negative stiffness -c B_b B_b^T, which
     compensation strategy 3 leaves in place (0 gives Eq 48 as printed).
     """
-    n = modes
-    M, G = np.diag(model.M[:n]), model.G[:n, :n]
-    K = np.diag(model.K[:n]) - position_stiffness * model.B_b[:n] @ model.B_b[:n].T
-    Cs, Bbal = model.C_S[:, :n], model.B_bal[:n, :]
-    rows = []
-    for f in speeds_hz:
-        W2 = (2 * np.pi * f) ** 2
-        rows.append(Cs @ np.linalg.solve(K - W2 * (M - G), W2 * Bbal))
-    return np.vstack(rows)
+    return synchronous_influence(model, speeds_hz, modes, position_stiffness, model.B_bal[:modes, :])
 
 
 def force_receptance(model: RotorModel, speed_hz: float, modes: int, position_stiffness: float = 0.0) -> np.ndarray:

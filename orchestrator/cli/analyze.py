@@ -17,10 +17,15 @@ def _analyze(a) -> int:
     from ..amb.analysis import analysis_plots as ap
     from ..amb.analysis.analyze import analyze, format_table, loop_from_run, public
 
-    loop, gain, desc = loop_from_run(a.run, fmi=a.fmi, swap=swaps(a.swap), external_fmus=a.allow_external_fmus)
+    try:
+        loop, gain, desc = loop_from_run(
+            a.run, fmi=a.fmi, swap=swaps(a.swap), external_fmus=a.allow_external_fmus, at=a.at
+        )
+    except ValueError as e:
+        raise UserError(f"analyze: {e}") from None
     speeds = _speeds(a.speeds) if a.speeds else sorted({0.0, desc["max_speed"]})
     res = analyze(loop, speeds, gain=gain, settings=desc["settings"])
-    print(format_table(res, desc))
+    print(format_table(res, desc, loop))
     out = Path(a.output)
     out.mkdir(parents=True, exist_ok=True)
     figs = [ap.nyquist(res, k, out / f"nyquist_{k}Hz.png") for k in res["speeds"]]
@@ -57,7 +62,7 @@ def _sensitivity(a) -> int:
 
     if not (a.amplitude is None or (math.isfinite(a.amplitude) and a.amplitude > 0)):
         raise UserError(f"--amplitude must be a positive number, got {a.amplitude!r}")
-    loop, gain, desc = loop_from_run(a.run)
+    loop, gain, desc = loop_from_run(a.run, at=a.at)
     speeds = _speeds(a.speeds) if a.speeds else sorted({0.0, desc["max_speed"]})
     band = (10.0, 2000.0)
     ms = sm.measure(a.run, speeds, cut=a.cut, amplitude=a.amplitude, band=band)
@@ -184,6 +189,13 @@ def add_analyze(sub) -> None:
     an.add_argument("--speeds", help="speeds in Hz, comma-separated (default: 0 and the machine's maximum)")
     an.add_argument("-o", "--output", default="analysis", help="folder for the PNG figures (default: analysis)")
     an.add_argument("--json", help="write every result to this JSON file")
+    an.add_argument(
+        "--at",
+        choices=("nominal", "operating-point"),
+        default="nominal",
+        help="the actuator's nominal linear constants in every channel (default; Eq 3, what designs use), or a "
+        "nonlinear actuator linearized per channel where the run rests (its levitated equilibrium)",
+    )
     an.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version of our own FMUs")
     an.add_argument(
         "--swap",
@@ -221,6 +233,13 @@ def add_sensitivity(sub) -> None:
         "-o", "--output", default="sensitivity", help="folder for the table and figure (default: sensitivity)"
     )
     se.add_argument("--json", help="write the peaks to this JSON file")
+    se.add_argument(
+        "--at",
+        choices=("nominal", "operating-point"),
+        default="operating-point",
+        help="the linear loop beside the measurement: linearized where the run rests (default, the machine "
+        "measured), or with the actuator's nominal constants (analyze's default)",
+    )
     se.set_defaults(func=_sensitivity)
 
 

@@ -63,17 +63,27 @@ def _benchmark(a) -> int:
 
 
 def _validate(a) -> int:
-    from ..studies.validation.report import counts, validate, write
+    from ..studies.validation.report import counts, measured_sections, validate, write
     from ..studies.validation.rows import VERDICTS
 
     def progress(what: str) -> None:
         print(f"  {what}", file=sys.stderr, flush=True)
 
+    out = Path(a.output)
+    try:  # the output folder first: a bad one is told before minutes of work
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".validate-write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as e:
+        raise UserError(f"validate: cannot write to {out} ({e.strerror})") from None
     try:
         rows = validate(quick=a.quick, progress=None if a.quiet else progress)
     except (KeyError, ValueError) as e:
         raise UserError(f"validate: {e if isinstance(e, ValueError) else f'missing {e}'}") from None
-    files = write(rows, Path(a.output), a.quick)
+    if not a.quick and not a.quiet:
+        progress("the sensitivity measured by co-simulation")
+    files = write(rows, out, a.quick, measured_sections(a.quick))
     print(f"{'document':<22} {'rows':>5} {'1 %':>5} {'5 %':>5} {'off':>5} {'not':>5}   explained by the document  open")
     for doc, c in counts(rows).items():
         total = sum(c[v] for v in VERDICTS)

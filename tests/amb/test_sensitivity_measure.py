@@ -60,6 +60,26 @@ def test_the_nonlinear_machine_measures_at_its_own_small_signal_constants(fmu_ca
     assert isinstance(machine_actuator, ActuatorParams)
 
 
+@pytest.mark.slow
+def test_at_540_hz_the_machine_measures_as_its_operating_point_loop(fmu_cache):
+    """``analyze --at operating-point``'s loop (the nonlinear actuator linearized per channel at
+    the levitated rest) against the co-simulated machine at 540 Hz, per axis: every peak within
+    1 % in level, and in frequency either within 0.1 % (the narrow 1242 Hz mode of the whole loop)
+    or within the band where the linear peak is within the level difference of its top (a broad
+    rigid-body peak); the nominal loop misses the narrow mode's level by more than 5 %."""
+    run = LANTTO / "hammer.toml"
+    (m,) = sm.measure(run, [540.0])
+    loop, gain, _ = loop_from_run(run, at="operating-point")
+    rows = {r["axis"]: r for r in sm.report([m], loop, gain, "input", (10.0, 2000.0))}
+    for r in rows.values():
+        assert abs(r["level_difference"]) < 0.01, r
+        assert r["within_flat_band"] or abs(r["frequency_difference"]) < 1e-3, r
+    assert 1230 < rows["xy"]["linear_frequency_hz"] < 1255 and abs(rows["xy"]["frequency_difference"]) < 1e-3
+    nominal, _, _ = loop_from_run(run)
+    (r_nominal,) = [r for r in sm.report([m], nominal, gain, "input", (10.0, 2000.0)) if r["axis"] == "xy"]
+    assert abs(r_nominal["level_difference"]) > 0.05
+
+
 def test_the_command_writes_its_table_and_figure_and_refuses_bad_input(linear_run, fmu_cache, tmp_path):
     out = tmp_path / "sens"
     r = cli("sensitivity", str(linear_run), "--speeds", "0", "-o", str(out), "--json", str(tmp_path / "s.json"))

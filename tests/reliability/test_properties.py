@@ -586,7 +586,9 @@ def test_random_command_lines_end_in_one_line(data, cli_inputs, tmp_path):
     from amb_cosim.orchestrator.cli.main import main, parser, subcommands
 
     subs = subcommands(parser())
-    cmd = data.draw(st.sampled_from(sorted(subs)))
+    # (validate takes no input: every line of it is minutes of work on the shipped data; its
+    # options and output folder are tested in tests/studies/test_validation.py)
+    cmd = data.draw(st.sampled_from(sorted(set(subs) - {"validate"})))
     options = sorted({s for a in subs[cmd]._actions for s in a.option_strings if s not in ("-h", "--help")})
     argv = [cmd]
     word = st.sampled_from(

@@ -124,3 +124,10 @@ def test_the_shipped_literature_files_read():
     for f in folders:
         lit = read_literature(f)
         assert lit.rows and all(isinstance(r, Row) for r in lit.rows)
+
+
+def test_an_output_folder_that_cannot_be_written_is_one_line_before_any_work(tmp_path):
+    (tmp_path / "file").write_text("")
+    r = cli("validate", "--quick", "-o", str(tmp_path / "file"), cwd=tmp_path)
+    assert r.returncode == 2 and "cannot write to" in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert "Lantto" not in r.stderr  # refused before the first quantity set ran

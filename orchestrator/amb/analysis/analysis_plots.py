@@ -173,7 +173,7 @@ def bode_plot(res: dict, loop, out: Path) -> Path:
     R1 = rotation(d.alpha1_deg if d.structure == "rotation" else -45.0)
     R2 = rotation(d.alpha2_deg if d.structure == "rotation" else 45.0)
     C = d.frequency_response(w)[:, :2, :2]
-    G = loop.actuator_response(w)
+    G = loop.actuator_response(w)[:, 0]  # the x plane's (1x and 2x alike)
     R = loop.plant_response(0.0, w)[:, :2, :2]
     CG = np.einsum("ij,fjk,kl->fil", R2.T, C, R1.T) * G[:, None, None]  # diagonal in rotated coordinates
     Lr = np.einsum("ij,fjk,kl->fil", R1, R, R2) @ CG

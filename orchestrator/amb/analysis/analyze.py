@@ -15,14 +15,16 @@ models of Eq 29-31.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from ....components import CHANNELS
+from ....components.actuator import Actuator
 from ....components.analysis.campbell import campbell
-from ....components.analysis.loop import LinearLoop
+from ....components.analysis.loop import LinearLoop, OperatingPoint
 from ....components.analysis.margins import gain_range, iso_zone, per_end_map, sensitivity_peak, sensor_vertices
 from ....components.analysis.numerical_range import hull_of_ranges, is_symmetric_loop, support, symmetric_hull
 from ....components.analysis.nyquist import (
@@ -35,6 +37,7 @@ from ....components.analysis.nyquist import (
 from ....components.analysis.reduced import reduced_models, rotation_angles
 from ....components.analysis.structured import structured_support
 from ....components.controllers.position import ControllerDesign
+from ....components.equilibrium import levitated_references
 from ....components.rotor import RotorModel
 from ....fmus.packaging.bundle import carried_data
 from ....fmus.packaging.export_controller import carried_design
@@ -99,8 +102,15 @@ def loop_from_run(
     swap: dict[str, Path] | None = None,
     parameters: dict[str, dict] | None = None,
     external_fmus: bool = False,
+    at: str = "nominal",
 ) -> tuple[LinearLoop, float, dict]:
     """(loop, controller gain, description) for the system of a run file (or an ``.ssd``).
+
+    ``at``: ``"nominal"`` takes the actuator's linear constants (Eq 3: h_f0, c0, k_cf / L_dyn0 in
+    every channel, what a design is made with); ``"operating-point"`` linearizes a nonlinear
+    actuator per channel where the co-simulation rests, the levitated equilibrium under the
+    rotor's gravity and speed (:meth:`Actuator.channel_linearization`; a linear actuator is its
+    own linearization).
 
     The loop is built from what our rotor, actuator and controller FMUs of the system carry and
     the parameter values they run with (the ``.ssd`` bindings and the run file's
@@ -143,6 +153,8 @@ def loop_from_run(
         sensor_gain = tuple(float(rot.get_value(f"sensor_gain_{c}")) for c in CHANNELS)
         omega = float(rot.get_value("Omega"))
         gain = float(ctl.get_value("gain"))
+        nonlinear = not bool(act.get_value("linear"))
+        gravity = float(rot.get_value("g")), math.radians(float(rot.get_value("gravity_angle")))
         if ctl.model_name == "AmbController":
             designs = carried_data(ctl.path, "controllers")
             dname = ctl.get_value("design")
@@ -154,7 +166,20 @@ def loop_from_run(
             design = _exported_design(ctl, dname)
     finally:
         system.close()
-    loop = LinearLoop(RotorModel.from_dict(rotor_data), params, design, sensor_gain=sensor_gain)
+    if at not in ("nominal", "operating-point"):
+        raise ValueError(f"at must be 'nominal' or 'operating-point', got {at!r}")
+    rotor = RotorModel.from_dict(rotor_data)
+    op = None
+    if at == "operating-point" and nonlinear:
+        g, ang = gravity
+        actuator = Actuator(params)
+        try:
+            q, _, i_ref = levitated_references(rotor, (g * math.cos(ang), g * math.sin(ang)), omega, actuator)
+        except ValueError as e:
+            raise UserError(f"analyze --at operating-point: {e}") from None
+        pos = rotor.output_matrices()["p"][:, : 2 * rotor.n] @ q
+        op = OperatingPoint(*(tuple(map(float, v)) for v in actuator.channel_linearization(i_ref, pos)))
+    loop = LinearLoop(rotor, params, design, sensor_gain=sensor_gain, operating_point=op)
     an = AnalysisSettings.from_dict(settings.get("analysis", {}))
     desc = {
         "system": str(structure.file),
@@ -163,7 +188,10 @@ def loop_from_run(
         "max_speed": an.max_speed,
         "settings": an,
         "omega": omega,
+        "at": at if op is not None or at == "nominal" else "operating-point (a linear actuator: its own constants)",
     }
+    if op is not None:  # per channel 1x, 2x, 1y, 2y: h_f [N/A], c [N/m], current-loop bandwidth [1/s]
+        desc["operating_point"] = {"h_f": list(op.h_f), "c": list(op.c), "k": list(op.k)}
     return loop, gain, desc
 
 
@@ -290,9 +318,20 @@ def public(res: dict) -> dict:
     return clean({k: v for k, v in res.items() if k != "frequencies"})
 
 
-def format_table(res: dict, desc: dict) -> str:
-    lines = [
-        f"system {desc['system']}  controller {desc['controller']}  gain {res['gain']:g}",
+def format_table(res: dict, desc: dict, loop: LinearLoop | None = None) -> str:
+    lines = [f"system {desc['system']}  controller {desc['controller']}  gain {res['gain']:g}"]
+    if loop is not None and loop.operating_point is not None:
+        op = loop.operating_point
+        lines.append(
+            "actuator at the operating point (1x, 2x, 1y, 2y): h_f "
+            + "/".join(f"{x:.1f}" for x in op.h_f)
+            + " N/A, c "
+            + "/".join(f"{x:.3g}" for x in op.c)
+            + " N/m, current loop "
+            + "/".join(f"{x / (2 * math.pi):.0f}" for x in op.k)
+            + " Hz"
+        )
+    lines += [
         f"{'speed':>7} {'stable':>6} {'gain range':>15} {'w/ sensor err':>15} {'|S|max in':>10} {'|S|max out':>11} {'zone':>5} {'GND robust':>10}",
     ]
     for s in res["speeds"].values():

@@ -189,7 +189,7 @@ def measure(
     amplitude = AMPLITUDES[cut] if amplitude is None else amplitude
     base = read_run(run)
     base = dataclasses.replace(base, events=[], inputs=[])
-    loop, gain, _ = loop_from_run(run)
+    loop, gain, _ = loop_from_run(run, at="operating-point")  # the machine as it runs: settling, light modes
     out = []
     for speed in speeds_hz:
         cfg = dataclasses.replace(
@@ -237,13 +237,41 @@ def linear_peak(
     return refined_peak(lambda x: float(sigma(x)[0]), f, values=sigma(f))
 
 
+def flat_band(
+    loop, speed_hz: float, gain: float, cut: str, axis: str, peak_hz: float, peak: float, drop: float
+) -> tuple[float, float]:
+    """The band [Hz] around a linear peak where its sigma stays within ``drop`` (relative) of the
+    peak: the frequencies a measurement that differs from the linear loop by ``drop`` in level
+    cannot tell apart from the peak's (a broad peak's frequency is ill-conditioned). Each edge is
+    bracketed by steps doubling from 1e-5 of the peak frequency, then bisected."""
+
+    def inside(f: float) -> bool:
+        return float(axis_sigma(linear_sensitivity(loop, speed_hz, gain, cut, [f]), axis)[0]) >= peak * (1.0 - drop)
+
+    edges = []
+    for sign in (-1.0, 1.0):
+        step, good = 1e-5 * peak_hz, peak_hz
+        while step < 0.5 * peak_hz and inside(peak_hz + sign * step):
+            good, step = peak_hz + sign * step, 2 * step
+        bad = peak_hz + sign * min(step, 0.5 * peak_hz)
+        for _ in range(40):
+            mid = 0.5 * (good + bad)
+            good, bad = (mid, bad) if inside(mid) else (good, mid)
+        edges.append(good)
+    return float(edges[0]), float(edges[1])
+
+
 def report(measurements: list[Measurement], loop, gain: float, cut: str, band: tuple[float, float]) -> list[dict]:
-    """One row per speed and axis: the measured and the linear peak, their differences."""
+    """One row per speed and axis: the measured and the linear peak, their differences, and the
+    band around the linear peak where the linear sigma is within the level difference (at least
+    0.1 %) of its peak (:func:`flat_band`)."""
     rows = []
     for m in measurements:
         for axis in AXES:
             level, freq = peak(m.sigma("measured", axis), m.lines)
             lin_level, lin_freq = linear_peak(loop, m.speed_hz, gain, cut, axis, band)
+            drop = max(abs(level / lin_level - 1.0), 1e-3)
+            flat = flat_band(loop, m.speed_hz, gain, cut, axis, lin_freq, lin_level, drop)
             rows.append(
                 {
                     "speed_hz": m.speed_hz,
@@ -254,6 +282,8 @@ def report(measurements: list[Measurement], loop, gain: float, cut: str, band: t
                     "linear_frequency_hz": lin_freq,
                     "level_difference": level / lin_level - 1.0,
                     "frequency_difference": freq / lin_freq - 1.0,
+                    "flat_band_hz": flat,
+                    "within_flat_band": bool(flat[0] <= freq <= flat[1]),
                 }
             )
     return rows
@@ -262,15 +292,20 @@ def report(measurements: list[Measurement], loop, gain: float, cut: str, band: t
 def format_report(rows: list[dict], cut: str) -> str:
     lines = [
         f"sensitivity at the plant {cut}, largest singular value: measured by co-simulation / linear loop",
-        f"{'speed':>7} {'axis':>4} {'measured':>9} {'at [Hz]':>9} {'linear':>8} {'at [Hz]':>9} {'level':>8} {'freq':>8}",
+        f"{'speed':>7} {'axis':>4} {'measured':>9} {'at [Hz]':>9} {'linear':>8} {'at [Hz]':>9} {'level':>8} {'freq':>8}"
+        f"  {'flat band [Hz]':>15}",
     ]
     for r in rows:
         lines.append(
             f"{r['speed_hz']:>5g}Hz {r['axis']:>4} {r['measured_peak']:>9.3f} {r['measured_frequency_hz']:>9.1f} "
             f"{r['linear_peak']:>8.3f} {r['linear_frequency_hz']:>9.1f} {r['level_difference']:>+8.2%} "
-            f"{r['frequency_difference']:>+8.2%}"
+            f"{r['frequency_difference']:>+8.2%}  {r['flat_band_hz'][0]:>7.1f}-{r['flat_band_hz'][1]:<7.1f}"
         )
     lines.append("axis xy: the whole 4 x 4 loop (as analyze reports it); x, y: the 2 x 2 block of one axis")
+    lines.append(
+        "flat band: where the linear sigma is within the level difference (at least 0.1 %) of its peak, "
+        "the frequencies such a measurement cannot tell from the peak's"
+    )
     return "\n".join(lines)
 
 

@@ -22,7 +22,12 @@ Quantity sets (``[document] sets`` of literature.toml) and the keys each gives:
   (linearization at zero load), ``limit_cycle_gain_75v`` (Fig 32);
 * ``hinf`` (hinf.toml): per design ``hinf_gamma``, ``hinf_lowpass_hz``, ``hinf_lowpass_zeta``,
   ``hinf_kp``, ``hinf_kd``, the all-pass pair of Eq 21, ``hinf_phase_margin_deg``;
-* ``saturation`` (full report only: two co-simulations): ``fig35_thresholds``.
+* ``saturation`` (full report only: two co-simulations): ``fig35_thresholds``;
+* ``balancing`` (Sec 4.4, Eq 51-52): ``eq51_position_stiffness``, ``eq52_bending_stiffness``,
+  ``eq52_sensor_<case>`` (the 3 x 3 matrices mapping true to estimated modal unbalances),
+  ``force_error_gmm`` (the estimate's error per rotating force on a balancing plane),
+  ``unbalance_for_vibration_gmm`` (the modal unbalance giving a vibration at a sensor and speed),
+  ``noise_error_gmm`` (standard deviation of the estimates for a sensor noise).
 """
 
 from __future__ import annotations
@@ -34,7 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ....components.actuator import Actuator
+from ....components.actuator import Actuator, ActuatorParams
 from ....components.analysis.margins import gain_range, sensor_vertices
 from ....components.analysis.numerical_range import is_symmetric_loop, support, symmetric_hull
 from ....components.analysis.reduced import reduced_models, rotation_angles
@@ -99,20 +104,25 @@ def loop_set(lit: Literature) -> dict:
     out["reduced_masses_kg"] = tuple(red.m_r)
     out["reduced_stiffnesses_n_per_m"] = tuple(red.c_r)
     out["reduced_bending_gains"] = (float(red.v[0, 2]), float(red.v[1, 2]))
-    f_b, z_b = _bending_mode(loop, 0.0, s["bending_near_hz"])
+    f_b, z_b = _bending_mode(loop, 0.0, s["bending_near_hz"])  # (f_b: the mode's closed-loop frequency)
     h_f0, _ = Actuator(loop.actuator).linearization()  # the zero-load current stiffness
     at_h0 = dataclasses.replace(loop, actuator=dataclasses.replace(loop.actuator, h_f0=h_f0))
     _, z_h0 = _bending_mode(at_h0, 0.0, s["bending_near_hz"])
     out["bending_damping"] = (z_b, f"closed loop at {f_b:.1f} Hz; {z_h0:.4f} with h_f = {h_f0:.1f} N/A")
-    drop, up, f_up = range_gain_limits(loop, 0.0, w, s["sensor_error"])
+    band = desc["settings"].bending_band
+    w_rigid = w[w < HZ * band[0]] if band else w  # Fig 29's frequencies: below the bending modes
+    drop, up, f_up = range_gain_limits(loop, 0.0, w_rigid, s["sensor_error"])
+    _, up_all, f_all = range_gain_limits(loop, 0.0, w, s["sensor_error"])
     lo, hi = gain_range(loop, 0.0)
     lo_e, hi_e = gain_range(loop, 0.0, sensor_error=s["sensor_error"])
     out["gain_drop"] = (drop, f"numerical ranges; state space {lo_e:.3f} (nominal sensors {lo:.3f})")
     out["gain_increase"] = (
         up,
-        f"numerical ranges, limited at {f_up:.0f} Hz; state space {hi_e:.3f} (nominal sensors {hi:.3f}, "
+        f"numerical ranges below {band[0] if band else 0:g} Hz, at {f_up:.0f} Hz; with the bending modes "
+        f"{up_all:.3f} at {f_all:.0f} Hz; state space {hi_e:.3f} (nominal sensors {hi:.3f}, "
         f"{gain_range(at_h0, 0.0)[1]:.3f} with h_f = {h_f0:.1f} N/A)",
     )
+    out.update(_robustness(loop, desc["settings"], s, f_b))
     _, f_pk = sensitivity_peak(loop, 0.0, HZ * np.geomspace(400.0, 900.0, 800), "output", 1.0)
     out["bending_peak_hz"] = f_pk
     rot = loop.rotor
@@ -128,6 +138,35 @@ def loop_set(lit: Literature) -> dict:
     out["allowed_modal_unbalance_gmm"] = s["available_force_n"] * sum(b3) / w_c**2 * 1e6
     del desc
     return out
+
+
+def _robustness(loop, settings, s: dict, f_bend: float) -> dict:
+    """The generalized Nyquist verdict of ``analyze`` (frequencies where the structured numerical
+    ranges touch the forbidden region), at rest, as the data give it and with the first bending
+    mode's modal damping raised until its closed-loop damping is the text's (``bending_damping_text``)."""
+    from ...amb.analysis.analyze import analyze
+
+    def hits(lp) -> int:
+        return len(
+            analyze(lp, [0.0], sensor_error=s["sensor_error"], settings=settings)["speeds"]["0"]["structured_hits_hz"]
+        )
+
+    def with_factor(x: float):
+        D = np.array(loop.rotor.D, float)
+        D[2] *= x
+        return dataclasses.replace(loop, rotor=dataclasses.replace(loop.rotor, D=D))
+
+    lo, hi = 1.0, 10.0  # bisection on the modal damping factor (the closed-loop damping grows with it)
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if _bending_mode(with_factor(mid), 0.0, f_bend)[1] < s["bending_damping_text"] else (lo, mid)
+    return {
+        "gnd_structured_hits": (hits(loop), "frequencies of the 2000-point grid, at rest"),
+        "gnd_structured_hits_text_damping": (
+            hits(with_factor(hi)),
+            f"modal damping of the first bending mode x{hi:.2f}: closed-loop damping {s['bending_damping_text']}",
+        ),
+    }
 
 
 def _backward_critical(rot, near_hz: float) -> float:
@@ -239,5 +278,83 @@ def saturation_set(lit: Literature) -> dict:
     return {"fig35_thresholds": tuple(math.nan if f is None else f for f in found)}
 
 
-SETS = {"loop": loop_set, "actuator": actuator_set, "hinf": hinf_set, "saturation": saturation_set}
+def balancing_set(lit: Literature) -> dict:
+    """Lantto (1999) Sec 4.4's error analysis of the balancing estimate (Eq 51-52), on the rotor
+    model with the estimate's settings (``[document] balancing``): U^ = (T^H T)^-1 T^H T_true U
+    with T the modal influence T_m of the speeds and T_true the same with one error."""
+    from ....components.analysis.synchronous import synchronous_influence
+    from ....components.rotor import RotorModel
+
+    b = lit.settings["balancing"]
+    m = machine(lit.folder)
+    rot = RotorModel.from_dict(m.load("rotor"))
+    n = b["modes"]
+    f = np.linspace(b["from_hz"], b["to_hz"], b["points"])
+    T = synchronous_influence(rot, f, n)
+
+    def estimate(T_hat, T_true) -> list[float]:
+        return np.linalg.lstsq(T_hat, T_true, rcond=None)[0].real.ravel().tolist()
+
+    c = ActuatorParams.from_dict(m.load("actuator")).c0  # Eq 51: the nominal position stiffness
+    k_err = np.ones(n)
+    k_err[b["bending_mode"]] = b["bending_stiffness_factor"]
+    out: dict = {
+        "eq51_position_stiffness": estimate(T, synchronous_influence(rot, f, n, position_stiffness=c)),
+        "eq52_bending_stiffness": estimate(T, synchronous_influence(rot, f, n, stiffness_factor=k_err)),
+    }
+    for name, gains in b["sensor_cases"].items():  # the estimate's model with the sensor error
+        out[f"eq52_sensor_{name}"] = estimate(synchronous_influence(rot, f, n, sensor_gain=tuple(gains)), T)
+    plane = np.asarray(rot.B_bal[:n, b["force_plane"] - 1 : b["force_plane"]])
+    F = synchronous_influence(rot, f, n, inputs=plane, unbalance=False) * b["force_n"]
+    out["force_error_gmm"] = [x * 1e6 for x in estimate(T, F)]
+    at = synchronous_influence(rot, np.array([b["vibration_speed_hz"]]), n)[b["vibration_sensor"] - 1]
+    out["unbalance_for_vibration_gmm"] = (b["vibration_m"] / np.abs(at) * 1e6).tolist()
+    cov = b["noise_m"] ** 2 * np.linalg.inv(T.conj().T @ T)
+    out["noise_error_gmm"] = (np.sqrt(np.diag(cov).real) * 1e6).tolist()
+    return out
+
+
+SETS = {
+    "loop": loop_set,
+    "actuator": actuator_set,
+    "hinf": hinf_set,
+    "saturation": saturation_set,
+    "balancing": balancing_set,
+}
 SLOW = {"saturation"}
+
+
+def measured_sensitivity(lit: Literature) -> str:
+    """Markdown: the sensitivity measured by co-simulation (``amb-cosim sensitivity``) beside the
+    linear loop at the run's operating point (``analyze --at operating-point``), per speed and
+    axis; empty where the document's settings name no ``sensitivity`` run."""
+    from ...amb.analysis import sensitivity_measure as sm
+
+    s = lit.settings.get("sensitivity")
+    if not s:
+        return ""
+    run, band = lit.folder / s["run"], (10.0, 2000.0)
+    loop, gain, _ = loop_from_run(run, at="operating-point")
+    rows = sm.report(sm.measure(run, s["speeds"], cut=s["cut"], band=band), loop, gain, s["cut"], band)
+    lines = [
+        f"The sensitivity at the plant {s['cut']} measured on the co-simulated machine (`amb-cosim sensitivity "
+        f"{s['run']}`: the nonlinear actuator, the discrete controller) against the linear loop at the run's "
+        "operating point (`amb-cosim analyze --at operating-point`).",
+        "",
+        "| speed | axis | measured | at | linear | at | level | frequency | linear within the level difference |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lo, hi = r["flat_band_hz"]
+        lines.append(
+            f"| {r['speed_hz']:g} Hz | {r['axis']} | {r['measured_peak']:.3f} | {r['measured_frequency_hz']:.1f} Hz | "
+            f"{r['linear_peak']:.3f} | {r['linear_frequency_hz']:.1f} Hz | {r['level_difference']:+.2%} | "
+            f"{r['frequency_difference']:+.2%} | {lo:.1f}-{hi:.1f} Hz |"
+        )
+    lines += [
+        "",
+        "*xy*: the whole 4 x 4 loop, as `analyze` reports it; *x*, *y*: the 2 x 2 block of one axis. The last "
+        "column is the band where the linear peak is within the level difference of its top: a broad peak's "
+        "frequency is known only to that band.",
+    ]
+    return "\n".join(lines) + "\n"

@@ -84,6 +84,8 @@ def _difference(r: Row) -> str:
     d = r.difference
     if d is None:
         return ""
+    if r.verdict == "within 1 %" and abs(d) > 0.01:
+        return "to the printed digits"
     return f"{d:+.4g} (absolute)" if r.absolute else f"{100 * d:+.1f} %"
 
 
@@ -112,7 +114,7 @@ def markdown(rows: list[Row], quick: bool) -> str:
             ours = _values(r.ours) + (unit if r.ours is not None else "")
             if r.note:
                 ours += f" ({r.note})"
-            why, cause = (r.reason, r.cause) if r.verdict != "within 1 %" else ("", "")
+            why, cause = r.reason, (r.cause if r.verdict != "within 1 %" else "")
             if r.ours is None and r.extra.get("skipped"):
                 why, cause = r.extra["skipped"], ""
             cells = [r.place, r.what, r.printed.text + unit, ours, _difference(r), r.verdict, cause, why]
@@ -124,10 +126,24 @@ def _plain(v) -> list:
     return [[x.real, x.imag] if isinstance(x, complex) else x for x in v]
 
 
-def write(rows: list[Row], out: Path, quick: bool) -> list[Path]:
+def measured_sections(quick: bool, folders: list[Path] | None = None) -> str:
+    """The measurements beside the linear analysis (Markdown, full report only): the sensitivity
+    measured by co-simulation for every document whose settings name a run for it."""
+    if quick:
+        return ""
+    parts = []
+    for folder in folders if folders is not None else literature_folders():
+        lit = read_literature(folder)
+        text = amb_machine.measured_sensitivity(lit)
+        if text:
+            parts.append(f"### {lit.document}: the sensitivity measured\n\n{text}")
+    return "\n".join(parts)
+
+
+def write(rows: list[Row], out: Path, quick: bool, sections: str = "") -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     md, cs, js = out / "validation.md", out / "validation.csv", out / "validation.json"
-    md.write_text(markdown(rows, quick))
+    md.write_text(markdown(rows, quick) + ("\n" + sections if sections else ""))
     with open(cs, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(
