@@ -29,8 +29,12 @@ def _analyze(a) -> int:
     out = Path(a.output)
     out.mkdir(parents=True, exist_ok=True)
     figs = [ap.nyquist(res, k, out / f"nyquist_{k}Hz.png") for k in res["speeds"]]
-    if desc["settings"].bending_band is not None:
-        figs += [ap.bending_nyquist(res, k, out / f"nyquist_bending_{k}Hz.png") for k in res["speeds"]]
+    if desc["settings"].bending_band is not None:  # (the structured ranges of a rotationally symmetric loop)
+        figs += [
+            ap.bending_nyquist(res, k, out / f"nyquist_bending_{k}Hz.png")
+            for k, r in res["speeds"].items()
+            if r["_bending"][1] is not None
+        ]
     figs += [
         ap.campbell_plot(res, out / "campbell.png"),
         ap.sensitivity_plot(res, loop, out / "sensitivity.png"),

@@ -83,3 +83,30 @@ def test_the_operating_point_moves_the_loaded_axis_only(levitated):
     import control
 
     np.testing.assert_allclose(np.stack([np.diag(control.evalfr(ss, 1j * x)) for x in w]), G, rtol=1e-9)
+
+
+def test_analyze_at_the_operating_point_through_the_installed_cli(tmp_path):
+    """The shipped hammer (nonlinear actuator, gravity along -y): the loop linearized per channel
+    is printed and written, the loaded y channels with their own constants; every figure is drawn."""
+    import json
+
+    from conftest import LANTTO, cli
+
+    r = cli(
+        "analyze",
+        str(LANTTO / "hammer.toml"),
+        "--at",
+        "operating-point",
+        "--speeds",
+        "0",
+        "-o",
+        str(tmp_path / "a"),
+        "--json",
+        str(tmp_path / "a.json"),
+        cwd=tmp_path,
+    )
+    assert r.returncode == 0, r.stderr
+    assert "actuator at the operating point" in r.stdout
+    op = json.loads((tmp_path / "a.json").read_text())["description"]["operating_point"]
+    assert op["h_f"][0] == pytest.approx(op["h_f"][1]) and op["c"][2] > 1.1 * op["c"][0]
+    assert (tmp_path / "a" / "campbell.png").stat().st_size > 10_000
