@@ -83,10 +83,7 @@ def balancing_matrix(
 def force_receptance(model: RotorModel, speed_hz: float, modes: int, position_stiffness: float = 0.0) -> np.ndarray:
     """(2, 2): forward synchronous sensor positions per forward synchronous bearing force [m/N] at
     ``speed_hz``, C_S [K - c B_b B_b^T - W^2 (M - G)]^-1 B_b (the same model as :func:`balancing_matrix`)."""
-    n = modes
-    K = np.diag(model.K[:n]) - position_stiffness * model.B_b[:n] @ model.B_b[:n].T
-    W2 = (2 * np.pi * speed_hz) ** 2
-    return model.C_S[:, :n] @ np.linalg.solve(K - W2 * (np.diag(model.M[:n]) - model.G[:n, :n]), model.B_b[:n])
+    return synchronous_influence(model, [speed_hz], modes, position_stiffness, model.B_b[:modes], unbalance=False)
 
 
 def estimate_unbalance(

@@ -188,7 +188,7 @@ def loop_from_run(
         "max_speed": an.max_speed,
         "settings": an,
         "omega": omega,
-        "at": at if op is not None or at == "nominal" else "operating-point (a linear actuator: its own constants)",
+        "at": at,
     }
     if op is not None:  # per channel 1x, 2x, 1y, 2y: h_f [N/A], c [N/m], current-loop bandwidth [1/s]
         desc["operating_point"] = {"h_f": list(op.h_f), "c": list(op.c), "k": list(op.k)}

@@ -40,7 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from ....components.actuator import Actuator, ActuatorParams
-from ....components.analysis.margins import gain_range, sensor_vertices
+from ....components.analysis.margins import gain_range, sensitivity_peak, sensor_vertices
 from ....components.analysis.numerical_range import is_symmetric_loop, support, symmetric_hull
 from ....components.analysis.reduced import reduced_models, rotation_angles
 from ....components.analysis.structured import structured_support
@@ -92,8 +92,6 @@ def _bending_mode(loop, omega: float, near_hz: float) -> tuple[float, float]:
 
 
 def loop_set(lit: Literature) -> dict:
-    from ....components.analysis.margins import sensitivity_peak
-
     s = lit.settings
     loop, _, desc = loop_from_run(lit.folder / s["run"])
     out: dict = {}
@@ -136,7 +134,6 @@ def loop_set(lit: Literature) -> dict:
     w_c = HZ * out["unsupported_critical_speed_hz"]
     out["modal_force_n"] = (u * w_c**2 / sum(b3), "per bearing, both bearings pushing alike")
     out["allowed_modal_unbalance_gmm"] = s["available_force_n"] * sum(b3) / w_c**2 * 1e6
-    del desc
     return out
 
 
@@ -187,16 +184,12 @@ def _backward_critical(rot, near_hz: float) -> float:
 def _siso_crossing(lit: Literature, loop) -> float:
     """First crossing of the negative real axis of Eq 18's loop on the point mass of Sec 3.2 (Fig 16)."""
     s = lit.settings["siso"]
-    d = ControllerDesign.from_dict(s["design"], lit_controllers(lit)[s["design"]])
+    d = ControllerDesign.from_dict(s["design"], machine(lit.folder).load("controllers")[s["design"]])
     w = HZ * np.geomspace(0.5, 300.0, 20000)
     lag = 1 / (d.amplifier_lag_tau * 1j * w + 1)
     L = loop.actuator.h_f0 * d.frequency_response(w)[:, 0, 0] * lag / (s["m_r"] * (1j * w) ** 2 - s["c_r"])
     k = np.where((np.sign(L.imag[:-1]) != np.sign(L.imag[1:])) & (L.real[:-1] < 0))[0][0]
     return float(L.real[k])
-
-
-def lit_controllers(lit: Literature) -> dict:
-    return machine(lit.folder).load("controllers")
 
 
 def actuator_set(lit: Literature) -> dict:

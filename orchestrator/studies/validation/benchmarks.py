@@ -40,6 +40,7 @@ def _k_key(k: float) -> str:
 
 
 def pole_placement_set(lit: Literature) -> dict:
+    from ....components.plants.lti_plant import LtiPlant
     from ...engine.config.runfile import read_run
     from .. import ackermann
     from ..design import acker_gains, plant_model
@@ -64,7 +65,7 @@ def pole_placement_set(lit: Literature) -> dict:
     z = complex(np.exp(s * T))
     out["pendulum_poles"] = (z.real, z.imag)
     k_first = acker_gains(m)
-    A, B = _discrete(heavy, T)
+    A, B = LtiPlant(heavy).zoh(T)  # the crane FMU's own exact step
     as_printed = np.abs(np.atleast_2d(m.section("designs")["first"]))  # the text's signs: all positive
     pend = max(np.linalg.eigvals(A - B @ as_printed), key=lambda e: (abs(e.imag) > 0, -e.real))
     out["first_gains"] = (
@@ -96,13 +97,6 @@ def pole_placement_set(lit: Literature) -> dict:
             cont.append(float(np.max(np.abs(x_load[late]))) / b["initial_displacement"] * 100)
         out[f"residual_{name}"] = (sam, "at the sampling instants; between them " + ", ".join(f"{c:.2f}" for c in cont))
     return out
-
-
-def _discrete(model, T: float):
-    from scipy.signal import cont2discrete
-
-    Ad, Bd, *_ = cont2discrete((model.A, model.B, model.C, np.zeros((model.C.shape[0], model.B.shape[1]))), T)
-    return Ad, Bd[:, :1]
 
 
 def two_loop_set(lit: Literature) -> dict:
