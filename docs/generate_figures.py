@@ -2,8 +2,8 @@
 (``docs/generated/``): figures and outputs of a run are never typed into a page.
 
 Runs, from the checkout's root with the installed ``amb-cosim``: the hammer run and its plot,
-the loop analysis, a controller design exported and swapped in, the gain sweep, the validation
-report; with
+the loop analysis, a controller design exported and swapped in, the gain sweep, the limit-cycle
+gains of the saturation page's actuator models, the validation report; with
 ``--speed`` also the speed benchmarks (several minutes), whose tables the Speed page includes.
 Paths of this checkout are printed relative to it. Usage::
 
@@ -92,6 +92,48 @@ def validation() -> None:
         shutil.copy2(work / "validation" / "validation.md", OUT / "validation_report.txt")
 
 
+#: the actuator models of the saturation page's table: (label, changes to the machine's actuator)
+ACTUATORS = (
+    ("falling L(i) (default)", {}),
+    ("L(i) + eddy lag 2.5 / 5 / 6 deg at 100 Hz", None),
+    ("L(i) + eddy lag 6.5 deg at 100 Hz", {"eddy_lag_deg": 6.5}),
+    ("L(i) + eddy lag 7.5 deg", {"eddy_lag_deg": 7.5}),
+    ("constant 42 mH (Table C2 nominal)", {"variable_inductance": False}),
+    ("constant 39.1 mH (Eq 4's 177 Hz)", {"variable_inductance": False, "L": 0.0391}),
+)
+
+
+def limit_cycles() -> None:
+    """The describing function's limit-cycle gain at 75 V for each actuator of the saturation page."""
+    import dataclasses
+
+    from amb_cosim.components.analysis.large_signal import limit_cycle_search
+    from amb_cosim.models import SHIPPED
+    from amb_cosim.orchestrator.amb.analysis.analyze import loop_from_run
+    from amb_cosim.orchestrator.amb.analysis.describe import SEARCH_AMPS, SEARCH_FREQS
+
+    loop, _, _ = loop_from_run(SHIPPED / "hammer.toml")
+    p = loop.actuator
+
+    def gain(changes: dict, sensor_error: float) -> str:
+        found = limit_cycle_search(
+            dataclasses.replace(p, **changes), loop, 75.0, SEARCH_FREQS, SEARCH_AMPS * p.i_max, sensor_error
+        )
+        return f"{found['limit_cycle_gain']:.2f} ({found['at_frequency_hz']:.0f} Hz, {found['at_amplitude_a']:.1f} A)"
+
+    lines = ["| actuator | nominal sensors (the co-simulated machine) | 10 % sensor error (Lantto's Fig 29, 32) |"]
+    lines.append("|---|---|---|")
+    for label, changes in ACTUATORS:
+        if changes is None:  # three lags in one row
+            cells = [
+                " / ".join(gain({"eddy_lag_deg": lag}, e).split(" (")[0] for lag in (2.5, 5.0, 6.0)) for e in (0.0, 0.1)
+            ]
+        else:
+            cells = [gain(changes, e) for e in (0.0, 0.1)]
+        lines.append(f"| {label} | {cells[0]} | {cells[1]} |")
+    (OUT / "limit_cycle_models.txt").write_text("\n".join(lines) + "\n")
+
+
 def speed() -> None:
     for name, args in BENCHMARKS:
         run(name, args, ROOT, program=[sys.executable])
@@ -103,6 +145,7 @@ def main() -> None:
     args = ap.parse_args()
     OUT.mkdir(exist_ok=True)
     tutorial()
+    limit_cycles()
     validation()
     if args.speed:
         speed()

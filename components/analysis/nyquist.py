@@ -38,11 +38,16 @@ def uncertainty_region(
     if cross <= 0:
         return base
     # densify the base boundary, then add a circle of radius cross*|z| around each point
-    a, b = base, np.roll(base, -1)
-    t = np.linspace(0.0, 1.0, 16, endpoint=False)
-    edge = (a[:, None] + (b - a)[:, None] * t[None, :]).ravel()
+    edge = densify(base, 16)
     circ = np.exp(2j * np.pi * np.arange(n) / n)
     return _hull((edge[:, None] + cross * np.abs(edge)[:, None] * circ[None, :]).ravel())
+
+
+def densify(polygon: np.ndarray, per_edge: int = 8) -> np.ndarray:
+    """Points along a closed polygon's edges (``per_edge`` per edge, the vertices included)."""
+    a, b = polygon, np.roll(polygon, -1)
+    t = np.linspace(0.0, 1.0, per_edge, endpoint=False)
+    return (a[:, None] + (b - a)[:, None] * t[None, :]).ravel()
 
 
 def forbidden_region(**kw) -> np.ndarray:

@@ -116,7 +116,9 @@ def _describe(a) -> int:
     from ..amb.analysis.analyze import loop_from_run
 
     loop, _, _ = loop_from_run(a.system, external_fmus=a.allow_external_fmus)
-    res = describe(loop.actuator, vmax, loop)
+    if not 0.0 <= a.sensor_error < 1.0:
+        raise UserError(f"--sensor-error is a fraction in [0, 1), got {a.sensor_error}")
+    res = describe(loop.actuator, vmax, loop, a.sensor_error)
     print(f"force bandwidth (Eq 4)   {res['force_bandwidth_hz']:.1f} Hz")
     print(f"static load capacity     {res['static_load_capacity_n']:.0f} N (one magnet at i_max, nominal gap)")
     print(
@@ -136,7 +138,10 @@ def _describe(a) -> int:
         g = np.array(tab["300"])[k3]
         print(f"V_max {V:>5} V: g_rel at 300 Hz, 3 A: |g| {abs(g):.2f}, phase {np.degrees(np.angle(g)):.1f} deg")
     ls = res["large_signal"]
-    print(f"large signal (Fig 32): small-signal gain limit {ls['small_signal_gain_limit']:.2f} x the Eq 3 loop")
+    sensors = f", {ls['sensor_error']:.0%} sensor error" if ls["sensor_error"] else ""
+    print(
+        f"large signal (Fig 32{sensors}): small-signal gain limit {ls['small_signal_gain_limit']:.2f} x the Eq 3 loop"
+    )
     for V, d in ls["vmax"].items():
         verdict = (
             "limit cycle possible first"
@@ -144,8 +149,8 @@ def _describe(a) -> int:
             else "small-signal limit comes first"
         )
         print(
-            f"  V_max {V:>5} V: limit-cycle gain {d['limit_cycle_gain']:.2f} ({d['at_frequency_hz']} Hz, "
-            f"{d['at_amplitude_a']:g} A) -> {verdict}"
+            f"  V_max {V:>5} V: limit-cycle gain {d['limit_cycle_gain']:.2f} ({d['at_frequency_hz']:.0f} Hz, "
+            f"{d['at_amplitude_a']:.2g} A) -> {verdict}"
         )
     files = write(res, Path(a.output), a.csv, a.json)
     print("wrote            " + ", ".join(map(str, files)))
@@ -281,6 +286,13 @@ def add_describe(sub) -> None:
     de = sub.add_parser("describe", help="describing functions of the saturating actuator (Fig 9, Fig 10)")
     de.add_argument("--vmax", default="150,75", help="amplifier voltage limits [V], comma-separated (default 150,75)")
     de.add_argument("-o", "--output", default="describe", help="folder for the figures (default: describe)")
+    de.add_argument(
+        "--sensor-error",
+        type=float,
+        default=0.0,
+        help="relative sensor-sensitivity error of the large-signal ranges (Lantto's Fig 32: 0.1; default 0, the "
+        "machine as simulated)",
+    )
     de.add_argument("--csv", help="write the g_rel table to this CSV file")
     de.add_argument("--json", help="write force bandwidth, load capacity and the g_rel table to this JSON file")
     de.add_argument(

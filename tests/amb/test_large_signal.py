@@ -8,7 +8,7 @@ import pytest
 from amb_cosim import models
 from amb_cosim.components.actuator import ActuatorParams
 from amb_cosim.components.analysis.describing import relative_response, with_vmax
-from amb_cosim.components.analysis.large_signal import limit_cycle_gains, small_signal_limit
+from amb_cosim.components.analysis.large_signal import limit_cycle_gains, limit_cycle_search, small_signal_limit
 from amb_cosim.components.analysis.loop import LinearLoop
 from amb_cosim.components.controllers.position import ControllerDesign
 from amb_cosim.components.retainer import RetainerBearings
@@ -53,6 +53,24 @@ def test_limit_cycle_prediction_fig32():
         k[V] = np.min(kk[np.isfinite(kk)])
     assert k[150.0] >= 0.99 * k_ss
     assert k[75.0] < 0.95 * k_ss
+
+
+def test_the_describing_function_tells_the_co_simulations_story():
+    """At 75 V the Fig 33 co-simulations (below) recover from the large hammer at +50 % with the falling
+    L(i) and go unstable with the constant 42 mH: the describing function of the same actuator, its
+    minimum searched over a fine (a, w) grid, puts the limit-cycle gain above 1.5 for the one and below
+    for the other. On Fig 9's few frequencies and amplitudes the minimum is missed (both above 2.5)."""
+    from amb_cosim.orchestrator.amb.analysis.describe import SEARCH_AMPS, SEARCH_FREQS
+
+    def k(params) -> float:
+        return limit_cycle_search(params, LOOP, 75.0, SEARCH_FREQS, SEARCH_AMPS * P.i_max)["limit_cycle_gain"]
+
+    falling, constant = k(P), k(dataclasses.replace(P, variable_inductance=False))
+    assert 1.5 < falling < 2.2 and constant < 1.3, (falling, constant)
+    coarse = limit_cycle_gains(
+        LOOP, 0.0, FREQS, np.array([relative_response(with_vmax(P, 75.0), AMPS, f)[0] for f in FREQS])
+    )
+    assert coarse[np.isfinite(coarse)].min() > 1.3 * falling
 
 
 @pytest.fixture(scope="module")

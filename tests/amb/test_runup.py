@@ -11,12 +11,14 @@ pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")
-def runups(tmp_path_factory, fmu_dir):
+def runups(tmp_path_factory, fmu_cache):
+    """The shipped run-ups with and without compensation, with the native FMUs (their pythonfmu
+    twins give the same compensated run-up within 1e-9: tests/fmus/test_native_machine.py)."""
     d = tmp_path_factory.mktemp("runup")
     out = {}
     for mode in ("comp", "nocomp"):
         m = d / f"{mode}.mcap"
-        r = cli("run", str(LANTTO / f"runup_{mode}.toml"), "-o", str(m), "-q")
+        r = cli("run", str(LANTTO / f"runup_{mode}.toml"), "-o", str(m), "-q", "--native")
         assert r.returncode == 0, r.stderr
         out[mode] = m
     return out

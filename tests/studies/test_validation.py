@@ -88,6 +88,9 @@ PRINTED = [
     ("Lantto 1999", "siso_crossing", [-3.2]),
     ("Lantto 1999", "hinf_gamma", [7.84, 4.35, 4.22]),
     ("Lantto 1999", "backward_critical_speed_hz", [620.0]),
+    ("Lantto 1999", "compensation_share_1", [1.0]),  # Sec 4.3: 0.2 e^-j90 robust over 50-100 Hz
+    ("Lantto 1999", "compensation_share_2", [1.0]),  # 0.2 e^-j60 over 100-225 Hz
+    ("Lantto 1999", "compensation_share_3", [1.0]),  # 0.2 from 225 Hz to 540 Hz
     ("Ackermann 1979", "square_centre", [-0.454545, -10.727272]),
     ("Ackermann 1979", "residual_second", [6.4, 3.0]),
     ("Resnik 1991", "design_a_stable_k", [0.24, 3.78]),

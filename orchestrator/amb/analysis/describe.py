@@ -9,7 +9,8 @@ bandwidths; for the Lantto machine Eq 4's 177 Hz needs the first and Fig 33's ou
 second, see docs/explanation/saturation.md; :func:`inductance_models`),
 and, for a loop, the large-signal verdict of Sec 3.5 / Fig 32 (components.analysis.large_signal):
 the common gain factor (relative to the nominal Eq 3 loop) at which the numerical ranges scaled
-by g_rel(a, w) reach -1, against the small-signal limit.
+by g_rel(a, w) reach -1, searched over a fine grid of Fig 32's frequency span and of amplitudes up
+to 4 i_max, against the small-signal limit.
 """
 
 from __future__ import annotations
@@ -28,10 +29,15 @@ FIG9_FREQS = [50, 75, 100, 150, 200, 250, 300]  # [Hz]
 FIG9_AMPS = [0.05, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 15.0, 20.0, 30.0, 50.0]
 FIG10_LEVELS = [0.0, 1.0, 1.25, 1.5, 2.0, 3.0]
 FIG10_FREQS = [20, 40, 75, 100, 150, 200, 300]
+#: the large-signal search: Fig 32's frequency span, 61 points; amplitudes 0.02 .. 4 i_max, 81 points
+SEARCH_FREQS = np.geomspace(FIG9_FREQS[0], FIG9_FREQS[-1], 61)  # [Hz]
+SEARCH_AMPS = np.geomspace(0.02, 4.0, 81)  # [-] times i_max
 
 
-def describe(params: ActuatorParams, vmax: list[float], loop=None) -> dict:
-    """Describing-function tables; with a :class:`LinearLoop`, also the large-signal verdict (Fig 32)."""
+def describe(params: ActuatorParams, vmax: list[float], loop=None, sensor_error: float = 0.0) -> dict:
+    """Describing-function tables; with a :class:`LinearLoop`, also the large-signal verdict (Fig 32),
+    searched over :data:`SEARCH_FREQS` x :data:`SEARCH_AMPS` (``sensor_error``: the ranges' hull over
+    the sensor-sensitivity vertices, as Lantto's Fig 29 and 32)."""
     act = Actuator(params)
     out = {
         "force_bandwidth_hz": act.force_bandwidth(),
@@ -52,21 +58,16 @@ def describe(params: ActuatorParams, vmax: list[float], loop=None) -> dict:
     for V in vmax:
         out["fig9"][f"{V:g}"] = {f"{f}": [resp[(f, a, 0.0, V)][0] for a in FIG9_AMPS] for f in FIG9_FREQS}
     if loop is not None:
-        from ....components.analysis.large_signal import limit_cycle_gains, small_signal_limit
+        from ....components.analysis.large_signal import limit_cycle_search, small_signal_limit
 
-        k_ss = small_signal_limit(loop, 0.0, list(np.linspace(50, 300, 51)))
-        out["large_signal"] = {"small_signal_gain_limit": k_ss, "vmax": {}}
-        for V, tab in out["fig9"].items():
-            g = np.array([tab[f"{f}"] for f in FIG9_FREQS])
-            k = limit_cycle_gains(loop, 0.0, FIG9_FREQS, g)
-            kmin = float(np.min(k[np.isfinite(k)])) if np.isfinite(k).any() else float("inf")
-            i, j = np.unravel_index(np.argmin(np.where(np.isfinite(k), k, np.inf)), k.shape)
-            out["large_signal"]["vmax"][V] = {
-                "limit_cycle_gain": kmin,
-                "at_frequency_hz": FIG9_FREQS[i],
-                "at_amplitude_a": FIG9_AMPS[j],
-                "limit_cycle_before_small_signal_instability": bool(kmin < k_ss),
-            }
+        k_ss = small_signal_limit(loop, 0.0, list(SEARCH_FREQS), sensor_error=sensor_error)
+        out["large_signal"] = {"small_signal_gain_limit": k_ss, "sensor_error": sensor_error, "vmax": {}}
+        for V in out["fig9"]:
+            found = limit_cycle_search(params, loop, float(V), SEARCH_FREQS, SEARCH_AMPS * params.i_max, sensor_error)
+            found["g_rel"] = _cplx(found["g_rel"])
+            # first: by more than the 1 % the describing function's small-amplitude end is off its linear limit
+            found["limit_cycle_before_small_signal_instability"] = bool(found["limit_cycle_gain"] < 0.99 * k_ss)
+            out["large_signal"]["vmax"][V] = found
         out["_loop"] = loop
     for lvl in FIG10_LEVELS:
         out["fig10_small"][f"{lvl:g}"] = [resp[(f, 0.2, lvl, params.V_max)][1] for f in FIG10_FREQS]
@@ -216,11 +217,19 @@ def _fig32(res: dict, out: Path, plt) -> list[Path]:
     if "_loop" not in res:
         return []
     vm = list(res["fig9"])
+    from ....components.analysis.margins import sensor_vertices
     from ....components.analysis.numerical_range import symmetric_hull
 
     loop = res["_loop"]
-    w = 2 * np.pi * np.array(FIG9_FREQS, float)
-    _, pts = symmetric_hull(loop.open_loop(0.0, w, "input")[None], 180)
+    ls = res["large_signal"]
+
+    def ranges(f_hz) -> np.ndarray:  # boundary points of the ranges' hull at these frequencies
+        w = 2 * np.pi * np.asarray(f_hz, float)
+        return symmetric_hull(
+            np.stack([loop.open_loop(0.0, w, "input", K_out=K) for K in sensor_vertices(ls["sensor_error"])]), 180
+        )[1]
+
+    pts = ranges(FIG9_FREQS)
     fig, axes = plt.subplots(1, len(vm), figsize=(6 * len(vm), 5.5), constrained_layout=True, squeeze=False)
     cmap = plt.get_cmap("viridis")
     from matplotlib.collections import PolyCollection
@@ -232,15 +241,25 @@ def _fig32(res: dict, out: Path, plt) -> list[Path]:
             ax.add_collection(PolyCollection(np.stack([z.real, z.imag], -1), facecolors=color, alpha=0.15, lw=0))
             ax.plot([], [], "s", color=color, label=f"{f} Hz")
         ax.plot([-1], [0], "r+", ms=14)
-        ls = res["large_signal"]["vmax"][V]
+        found = ls["vmax"][V]
+        if np.isfinite(found["limit_cycle_gain"]):  # the range that reaches -1 first, at that gain
+            g = complex(found["g_rel"]["re"], found["g_rel"]["im"])
+            z = ranges([found["at_frequency_hz"]])[0] * g * found["limit_cycle_gain"]
+            ax.fill(z.real, z.imag, fc="none", ec="tab:red", lw=1.2)
+            ax.plot(
+                [],
+                [],
+                color="tab:red",
+                label=f"x {found['limit_cycle_gain']:.2f}: {found['at_frequency_hz']:.0f} Hz, {found['at_amplitude_a']:.2g} A",
+            )
         ax.set(
             xlim=(-2.5, 0.5),
             ylim=(-1.5, 1.5),
             aspect="equal",
             xlabel="Re",
             ylabel="Im",
-            title=f"V_max {V} V: ranges scaled by g_rel(a, w); limit cycle from gain {ls['limit_cycle_gain']:.2f}\n"
-            f"(small-signal limit {res['large_signal']['small_signal_gain_limit']:.2f})",
+            title=f"V_max {V} V: ranges scaled by g_rel(a, w); limit cycle from gain {found['limit_cycle_gain']:.2f}\n"
+            f"(small-signal limit {ls['small_signal_gain_limit']:.2f})",
         )
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="lower left")

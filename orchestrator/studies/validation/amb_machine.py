@@ -15,11 +15,16 @@ Quantity sets (``[document] sets`` of literature.toml) and the keys each gives:
   ``backward_critical_speed_hz`` (the backward bending whirl of the free rotor equal to the speed),
   ``siso_crossing`` (Eq 18 on the Sec 3.2 point mass, Fig 16), ``modal_force_n`` and
   ``allowed_modal_unbalance_gmm`` (Fig 11: the bearing force that holds a modal unbalance at the
-  critical speed through the mode's bearing gains b31, b32), ``bending_bearing_gains``;
+  critical speed through the mode's bearing gains b31, b32), ``bending_bearing_gains``,
+  ``point_mass`` (Sec 3.2's m_r, c_r: the reduced model at alpha1 = alpha2 = 0),
+  ``compensation_share_<i>`` (Sec 4.3, Fig 41: the share of the i-th speed band of the text's
+  schedule over which the compensator's i-th k_unb is robustly stable, Eq 43 with phi(K_in)),
+  ``compensation_pays_from_hz`` (the lowest speed with sigma_min(I + L) < 1);
 * ``actuator``: ``force_bandwidth_hz`` (Eq 4), ``load_capacity_axis_n`` (one magnet at i_max),
   ``load_capacity_between_n`` (the two magnets either side of the direction between them, each at
   i_max, at 45 deg), ``current_stiffness_zero_load``, ``position_stiffness_zero_load``
-  (linearization at zero load), ``limit_cycle_gain_75v`` (Fig 32);
+  (linearization at zero load), ``limit_cycle_gain_75v`` (Fig 32, the ranges with the document's
+  sensor error, searched as ``describe`` does);
 * ``hinf`` (hinf.toml): per design ``hinf_gamma``, ``hinf_lowpass_hz``, ``hinf_lowpass_zeta``,
   ``hinf_kp``, ``hinf_kd``, the all-pass pair of Eq 21, ``hinf_phase_margin_deg``;
 * ``saturation`` (full report only: two co-simulations): ``fig35_thresholds``;
@@ -40,8 +45,10 @@ from pathlib import Path
 import numpy as np
 
 from ....components.actuator import Actuator, ActuatorParams
+from ....components.analysis.compensation import compensation_margin, intervals
 from ....components.analysis.margins import gain_range, sensitivity_peak, sensor_vertices
 from ....components.analysis.numerical_range import is_symmetric_loop, support, symmetric_hull
+from ....components.analysis.nyquist import densify, uncertainty_region
 from ....components.analysis.reduced import reduced_models, rotation_angles
 from ....components.analysis.structured import structured_support
 from ....components.controllers.position import ControllerDesign
@@ -134,6 +141,52 @@ def loop_set(lit: Literature) -> dict:
     w_c = HZ * out["unsupported_critical_speed_hz"]
     out["modal_force_n"] = (u * w_c**2 / sum(b3), "per bearing, both bearings pushing alike")
     out["allowed_modal_unbalance_gmm"] = s["available_force_n"] * sum(b3) / w_c**2 * 1e6
+    red0 = reduced_models(loop.rotor, loop.actuator.c0, 0.0, 0.0)
+    out["point_mass"] = (
+        (float(red0.m_r[1]), float(red0.c_r[1])),
+        f"the 2-end of the reduced models at alpha1 = alpha2 = 0; the 1-end {red0.m_r[0]:.1f} kg",
+    )
+    out.update(_compensation(lit, loop))
+    return out
+
+
+def _compensation(lit: Literature, loop) -> dict:
+    """Sec 4.3 / Fig 41 on the loop at each speed (its rotation frequency, the 10 % sensor error):
+    the share of each speed band of the text's schedule over which its k_unb (the machine's
+    compensator.toml bands, in order) keeps the compensation robustly stable with the uncertainty
+    region phi(K_in) of Fig A4, and the lowest speed at which the ranges of the open loop at the
+    sensors enter the unit circle about -1 (sigma_min(I + L) < 1: compensation starts to pay)."""
+    s = lit.settings["compensation"]
+    f = np.arange(s["from_hz"], s["to_hz"] + 0.5, s["step_hz"])
+    verts = sensor_vertices(lit.settings["sensor_error"])
+    L = np.stack(
+        [np.stack([loop.open_loop(HZ * x, np.array([HZ * x]), "input", K_out=K)[0] for x in f]) for K in verts]
+    )
+    region = densify(uncertainty_region())
+    bands = machine(lit.folder).load("compensator")["bands"]
+    out: dict = {}
+    for i, ((lo, hi), b) in enumerate(zip(s["bands_hz"], bands), start=1):
+        k = b["k_abs"] * np.exp(1j * np.radians(b["k_deg"]))
+        ok = compensation_margin(L, k, region) > 0
+        inside = (f >= lo) & (f <= hi)
+        robust = ", ".join(f"{a:.0f}-{z:.0f}" for a, z in intervals(f, ok)) or "nowhere"
+        out[f"compensation_share_{i}"] = (
+            float(ok[inside].mean()),
+            f"k_unb {b['k_abs']:g}"
+            + (f" e^{'-' if b['k_deg'] < 0 else ''}j{abs(b['k_deg']):g}" if b["k_deg"] else "")
+            + f" robust over {robust} Hz",
+        )
+    L_out = np.stack([loop.open_loop(HZ * x, np.array([HZ * x]), "output")[0] for x in f])
+    pays = f[np.linalg.svd(np.eye(4) + L_out, compute_uv=False)[:, -1] < 1.0]
+    at_zero = dataclasses.replace(
+        loop, actuator=dataclasses.replace(loop.actuator, h_f0=loop.actuator.h_f00, c0=loop.actuator.c00)
+    )
+    L_zero = np.stack([at_zero.open_loop(HZ * x, np.array([HZ * x]), "output")[0] for x in f])
+    pays_zero = f[np.linalg.svd(np.eye(4) + L_zero, compute_uv=False)[:, -1] < 1.0]
+    out["compensation_pays_from_hz"] = (
+        float(pays.min()) if pays.size else math.nan,
+        f"{pays_zero.min():.0f} Hz with the zero-load h_f00, c00 of Sec 4.2" if pays_zero.size else "",
+    )
     return out
 
 
@@ -193,16 +246,22 @@ def _siso_crossing(lit: Literature, loop) -> float:
 
 
 def actuator_set(lit: Literature) -> dict:
-    from ...amb.analysis.describe import describe
+    from ....components.analysis.large_signal import limit_cycle_search, small_signal_limit
+    from ...amb.analysis.describe import SEARCH_AMPS, SEARCH_FREQS
 
     loop, _, _ = loop_from_run(lit.folder / lit.settings["run"])
     p = loop.actuator
     act = Actuator(p)
     f_axis = act.coil_force(p.i_max, act.s0)[0]
     h_f, c = act.linearization()
-    res = describe(p, [75.0], loop)
-    ls = res["large_signal"]["vmax"]["75"]
-    const = describe(dataclasses.replace(p, variable_inductance=False), [75.0], loop)["large_signal"]["vmax"]["75"]
+    err = lit.settings["sensor_error"]
+
+    def lc(params, sensor_error) -> dict:
+        return limit_cycle_search(params, loop, 75.0, SEARCH_FREQS, SEARCH_AMPS * p.i_max, sensor_error)
+
+    thesis, nominal = lc(p, err), lc(p, 0.0)
+    const = lc(dataclasses.replace(p, variable_inductance=False), err)["limit_cycle_gain"]
+    k_ss = small_signal_limit(loop, 0.0, list(SEARCH_FREQS), sensor_error=err)
     return {
         "force_bandwidth_hz": act.force_bandwidth(),
         "load_capacity_axis_n": f_axis,
@@ -211,9 +270,11 @@ def actuator_set(lit: Literature) -> dict:
         "current_stiffness_zero_load": h_f,
         "position_stiffness_zero_load": c,
         "limit_cycle_gain_75v": (
-            ls["limit_cycle_gain"],
-            f"at {ls['at_frequency_hz']} Hz, {ls['at_amplitude_a']:g} A; with a constant L_dyn0 "
-            f"{const['limit_cycle_gain']:.2f}",
+            thesis["limit_cycle_gain"],
+            f"{err:.0%} sensor error as Fig 29, at {thesis['at_frequency_hz']:.0f} Hz, "
+            f"{thesis['at_amplitude_a']:.1f} A; over the small-signal limit of the same ranges "
+            f"{thesis['limit_cycle_gain'] / k_ss:.2f} (text 1.5 / 2.6 = 0.58); nominal sensors (the co-simulated "
+            f"machine) {nominal['limit_cycle_gain']:.2f}; a constant L_dyn0 {const:.2f}",
         ),
     }
 
