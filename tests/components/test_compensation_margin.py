@@ -40,7 +40,9 @@ def test_the_uncertainty_region_is_the_worst_common_input_gain():
     L = 0.5 * (RNG.normal(size=(50, 4, 4)) + 1j * RNG.normal(size=(50, 4, 4)))
     k = 0.2 * np.exp(-1j * np.pi / 3)
     for kappa in (0.5, 1.5):
-        assert np.allclose(compensation_margin(L[None], k, np.array([1 / kappa])), compensation_margin(kappa * L[None], k))
+        assert np.allclose(
+            compensation_margin(L[None], k, np.array([1 / kappa])), compensation_margin(kappa * L[None], k)
+        )
     region = compensation_margin(L[None], k, densify(uncertainty_region()))
     worst_real = np.minimum(compensation_margin(0.5 * L[None], k), compensation_margin(1.5 * L[None], k))
     assert (region <= worst_real + 1e-12).all() and (region < worst_real - 1e-3).any()

@@ -30,7 +30,7 @@ import math
 import numpy as np
 
 from ....models import machine
-from .rows import Literature
+from .rows import Literature, nearest
 
 G_EARTH = 9.81  # [m/s^2]
 
@@ -140,7 +140,8 @@ def msd_set(lit: Literature) -> dict:
 
     m = machine(lit.folder)
     s = lit.settings
-    out: dict = {"plant_poles": frozenset(np.linalg.eigvals(plant_model(m, k=1.0).A).tolist())}
+    nominal = plant_model(m, k=1.0)
+    out: dict = {"plant_poles": frozenset(np.linalg.eigvals(nominal.A).tolist())}
     il = m.section("inner_loop")
     tf = [
         [factored_tf(il[f"c{i}{j}"]["gain"], il[f"c{i}{j}"]["num"], il[f"c{i}{j}"]["den"]) for j in (1, 2)]
@@ -152,11 +153,52 @@ def msd_set(lit: Literature) -> dict:
             [[tf[i][j].den[0][0] for j in range(2)] for i in range(2)],
         )
     )
+    note = _msd_readings(lit, nominal, K)
     for k in s["inner_k"]:
         A, B, C = mimo_path(plant_model(m, k=k), s["controls"], s["measurements"])
         G = control.ss(A, B, C, np.zeros((C.shape[0], B.shape[1])))
-        out[f"msd_inner_poles_{_k_key(k)}"] = frozenset(control.feedback(G, K).poles().tolist())
+        out[f"msd_inner_poles_{_k_key(k)}"] = (frozenset(control.feedback(G, K).poles().tolist()), note)
     return out
+
+
+def _msd_readings(lit: Literature, nominal, K) -> str:
+    """Why Table 4.2 cannot be the printed plant's: the stiffness entry of mass 2 (the A row the OCR
+    lost) that Table 4.1 leaves, given the legible rows of masses 1 and 3 and a symmetric spring
+    network (the trace of M^-1 K is the sum of the squared frequencies); and the closest Table 4.2
+    (k = 1) any other reading gives: the two forces and the two sensors on any of the three masses,
+    either feedback sign, K_inner or its transpose."""
+    import itertools
+
+    import control
+
+    w2 = sum(re * re + im * im for re, im in machine(lit.folder).section("benchmark")["published_poles"])
+    stiff = -nominal.A[3:, :3]  # M^-1 K (positions -> accelerations)
+    k22 = w2 - stiff[0, 0] - stiff[2, 2]
+    printed = [v for r in lit.rows if r.key == "msd_inner_poles_1" for v in r.printed.values]
+    printed += [complex(v).conjugate() for v in printed if complex(v).imag]
+    Ks = [K, control.ss(K.A.T, K.C.T, K.B.T, K.D.T)]
+
+    def error(inp, outp, Kx, sign) -> float:
+        C = np.zeros((2, 6))
+        C[0, outp[0]] = C[1, outp[1]] = 1.0
+        G = control.ss(nominal.A, nominal.B[:, list(inp)], C, np.zeros((2, 2)))
+        p = control.feedback(G, Kx, sign=sign).poles()
+        if len(p) != len(printed):
+            return math.inf
+        return max(abs(o - q) / abs(q) for o, q in zip(nearest(list(p), tuple(printed)), printed))
+
+    ours = error((0, 1), (0, 2), K, -1)
+    others = [
+        error(i, o, Kx, sign)
+        for i, o, Kx, sign in itertools.product(
+            itertools.permutations(range(3), 2), itertools.permutations(range(3), 2), Ks, (-1, 1)
+        )
+        if not (i == (0, 1) and o == (0, 2) and Kx is K and sign == -1)
+    ]
+    return (
+        f"Table 4.1 and the legible rows leave mass 2 the stiffness {k22:.3f} (ours {stiff[1, 1]:.3g}); the k = 1 "
+        f"column at worst {ours:.0%} off, with the best of {len(others)} other readings {min(others):.0%}"
+    )
 
 
 def lmi_servo_set(lit: Literature) -> dict:

@@ -197,7 +197,7 @@ def read_literature(folder: Path) -> Literature:
     return Literature(folder, doc["short"], doc["title"], tuple(doc["sets"]), settings, rows)
 
 
-def _nearest(pool: list, printed: tuple) -> tuple:
+def nearest(pool: list, printed: tuple) -> tuple:
     """Each printed entry's own nearest value of ``pool`` (an assignment: no value used twice,
     the sum of distances least); complex where printed complex, else the real part."""
     from scipy.optimize import linear_sum_assignment
@@ -220,7 +220,7 @@ def fill(rows: list[Row], ours: dict[str, object]) -> None:
         if isinstance(v, tuple) and len(v) == 2 and isinstance(v[1], str):
             v, r.note = v
         if isinstance(v, frozenset):
-            r.ours = _nearest(sorted(v, key=lambda z: (complex(z).real, complex(z).imag)), r.printed.values)
+            r.ours = nearest(sorted(v, key=lambda z: (complex(z).real, complex(z).imag)), r.printed.values)
             continue
         vals = tuple(float(x) for x in (v if isinstance(v, (list, tuple)) else [v]))
         if len(vals) != len(r.printed.values):
