@@ -89,7 +89,11 @@ def validation() -> None:
     with tempfile.TemporaryDirectory() as d:
         work = Path(d)
         run("validate", ["validate", "-q", "-o", "validation"], work)
-        shutil.copy2(work / "validation" / "validation.md", OUT / "validation_report.txt")
+        page = (work / "validation" / "validation.md").read_text()
+        # the report's figures beside the page that includes it (docs/explanation/validation.md)
+        shutil.rmtree(OUT / "validation", ignore_errors=True)
+        shutil.copytree(work / "validation" / "figures", OUT / "validation")
+        (OUT / "validation_report.txt").write_text(page.replace("](figures/", "](../generated/validation/"))
 
 
 #: the actuator models of the saturation page's table: (label, changes to the machine's actuator)

@@ -63,7 +63,7 @@ def _benchmark(a) -> int:
 
 
 def _validate(a) -> int:
-    from ..studies.validation.report import counts, measured_sections, validate, write
+    from ..studies.validation.report import counts, figure_sections, measured_sections, validate, write
     from ..studies.validation.rows import VERDICTS
 
     def progress(what: str) -> None:
@@ -83,7 +83,8 @@ def _validate(a) -> int:
         raise UserError(f"validate: {e if isinstance(e, ValueError) else f'missing {e}'}") from None
     if not a.quick and not a.quiet:
         progress("the sensitivity measured by co-simulation")
-    files = write(rows, out, a.quick, measured_sections(a.quick))
+    drawn = "" if a.quick else figure_sections(out, progress=None if a.quiet else progress)
+    files = write(rows, out, a.quick, "\n\n".join(x for x in (measured_sections(a.quick), drawn) if x))
     print(f"{'document':<22} {'rows':>5} {'1 %':>5} {'5 %':>5} {'off':>5} {'not':>5}   explained by the document  open")
     for doc, c in counts(rows).items():
         total = sum(c[v] for v in VERDICTS)
@@ -103,9 +104,16 @@ def add_validate(sub) -> None:
         help="every number of the source documents the shipped machines can produce, recomputed beside "
         "the printed value, with a verdict and the reason where they differ",
     )
-    va.add_argument("--quick", action="store_true", help="leave out the rows that need a co-simulation or an LMI solve")
     va.add_argument(
-        "-o", "--output", default="validation", help="folder for validation.md, .csv, .json (default: validation)"
+        "--quick",
+        action="store_true",
+        help="leave out the rows that need a co-simulation or an LMI solve, and the figures",
+    )
+    va.add_argument(
+        "-o",
+        "--output",
+        default="validation",
+        help="folder for validation.md, .csv, .json and figures/ (default: validation)",
     )
     va.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
     va.set_defaults(func=_validate)

@@ -134,3 +134,17 @@ def test_an_output_folder_that_cannot_be_written_is_one_line_before_any_work(tmp
     r = cli("validate", "--quick", "-o", str(tmp_path / "file"), cwd=tmp_path)
     assert r.returncode == 2 and "cannot write to" in r.stderr and "Traceback" not in r.stderr, r.stderr
     assert "Lantto" not in r.stderr  # refused before the first quantity set ran
+
+
+def test_a_documents_figures_are_drawn_and_linked(tmp_path):
+    """The report's figures of a document (Ackermann's Fig 6 here; every figure in the full report,
+    checked in CI's smoke run) are PNG files the page links to, the printed designs marked."""
+    from amb_cosim.models import DATA
+    from amb_cosim.orchestrator.studies.validation.figures import FIGURES
+    from amb_cosim.orchestrator.studies.validation.report import SETS, figure_sections
+
+    assert set(FIGURES) <= set(SETS)
+    page = figure_sections(tmp_path, [DATA / "ackermann"])
+    assert "### Ackermann 1979: figures" in page and "![ackermann_fig6](figures/ackermann_fig6.png)" in page
+    assert (tmp_path / "figures" / "ackermann_fig6.png").read_bytes()[:4] == b"\x89PNG"
+    assert "the text's two designs" in page

@@ -36,8 +36,9 @@ def _polygons(ax, polys: list[np.ndarray], faces: list, edges: list, lw: float) 
     ax.add_collection(PolyCollection(verts, facecolors=faces, edgecolors=edges, linewidths=lw))
 
 
-def nyquist(res: dict, speed_key: str, out: Path) -> Path:
-    """Numerical ranges (hull over the sensor-error vertices) at the GND frequencies."""
+def nyquist(res: dict, speed_key: str, out: Path, marks: list[tuple[complex, str, str]] = ()) -> Path:
+    """Numerical ranges (hull over the sensor-error vertices) at the GND frequencies; ``marks``:
+    extra points (point, matplotlib format, label), such as a document's gain limits."""
     plt = _plt()
     from matplotlib.colors import to_rgba
 
@@ -61,6 +62,8 @@ def nyquist(res: dict, speed_key: str, out: Path) -> Path:
         ax.annotate(f"{fq}", (r.real.mean(), r.imag.mean()), fontsize=7, ha="center")
     _polygons(ax, list(s["_ranges"].values()), faces, edges, 0.5)
     ax.plot([-1], [0], "r+", ms=12)
+    for z, fmt, label in marks:
+        ax.plot([z.real], [z.imag], fmt, ms=8, label=label)
     ax.set(
         xlim=(-4, 1.5),
         ylim=(-3, 3),
@@ -105,7 +108,8 @@ def bending_nyquist(res: dict, speed_key: str, out: Path) -> Path:
     return _save(fig, ax, out)
 
 
-def campbell_plot(res: dict, out: Path) -> Path:
+def campbell_plot(res: dict, out: Path, marks: list[tuple[float, float, str]] = ()) -> Path:
+    """Whirl frequencies and damping over speed; ``marks``: extra (speed, frequency, label) points."""
     plt = _plt()
     c = res["campbell"]
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 8), sharex=True, constrained_layout=True)
@@ -137,6 +141,9 @@ def campbell_plot(res: dict, out: Path) -> Path:
                 xytext=(-150, 15),
                 textcoords="offset points",
             )
+    for x, fr, label in marks:
+        a1.plot(x, fr, "D", ms=7, mfc="none", mec="tab:green", mew=1.5)
+        a1.annotate(label, (x, fr), fontsize=7, xytext=(8, -12), textcoords="offset points", color="tab:green")
     for lab, col in colors.items():
         a1.plot([], [], "o", color=col, label=f"closed loop, {lab}")
     a1.plot([], [], "kx", label="free-free rotor")

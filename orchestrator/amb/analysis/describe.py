@@ -122,7 +122,12 @@ def write(res: dict, out: Path, csv_path: Path | None, json_path: Path | None) -
     import matplotlib.pyplot as plt
 
     out.mkdir(parents=True, exist_ok=True)
-    files = _fig9(res, out, plt) + _fig10(res, out, plt) + _inductance(res, out, plt) + _fig32(res, out, plt)
+    files = (
+        _fig9(res, out, plt)
+        + _fig10(res, out, plt)
+        + _inductance(res, out, plt)
+        + _fig32(res, out / "large_signal_fig32.png", plt)
+    )
     if csv_path:
         files += _csv(res, csv_path)
     if json_path:
@@ -211,7 +216,17 @@ def _inductance(res: dict, out: Path, plt) -> list[Path]:
     return files
 
 
-def _fig32(res: dict, out: Path, plt) -> list[Path]:
+def fig32_plot(res: dict, path: Path) -> Path:
+    """Fig 32 of a :func:`describe` result with a loop, written to ``path``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return _fig32(res, path, plt)[0]
+
+
+def _fig32(res: dict, path: Path, plt) -> list[Path]:
     """Fig 32: the loop's numerical ranges scaled by g_rel (where the loop is known)."""
     files = []
     if "_loop" not in res:
@@ -263,7 +278,7 @@ def _fig32(res: dict, out: Path, plt) -> list[Path]:
         )
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="lower left")
-    files.append(out / "large_signal_fig32.png")
+    files.append(path)
     fig.savefig(files[-1], dpi=110)
     plt.close(fig)
     return files

@@ -14,7 +14,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from ....models import DATA
-from . import amb_machine, benchmarks
+from . import amb_machine, benchmarks, figures
 from .rows import CAUSES, LITERATURE, VERDICTS, Row, fill, read_literature
 
 SETS: dict[str, Callable] = {**amb_machine.SETS, **benchmarks.SETS}
@@ -138,6 +138,27 @@ def measured_sections(quick: bool, folders: list[Path] | None = None) -> str:
         if text:
             parts.append(f"### {lit.document}: the sensitivity measured\n\n{text}")
     return "\n".join(parts)
+
+
+def figure_sections(out: Path, folders: list[Path] | None = None, progress=None) -> str:
+    """Draw every document's figures into ``out`` / figures (Markdown linking them, by document)."""
+    folder = out / "figures"
+    folder.mkdir(parents=True, exist_ok=True)
+    parts = []
+    for f in folders if folders is not None else literature_folders():
+        lit = read_literature(f)
+        drawn = []
+        for name in lit.sets:
+            if name in figures.FIGURES:
+                if progress:
+                    progress(f"{lit.document} ({f.name}): figures of {name}")
+                drawn += figures.FIGURES[name](lit, folder)
+        if drawn:
+            parts.append(
+                f"### {lit.document}: figures\n\n"
+                + "\n\n".join(f"![{path.stem}](figures/{path.name})\n\n*{caption}*" for path, caption in drawn)
+            )
+    return "\n\n".join(parts)
 
 
 def write(rows: list[Row], out: Path, quick: bool, sections: str = "") -> list[Path]:

@@ -1,0 +1,228 @@
+"""Figures of the validation report: the documents' figures drawn with our models, the printed
+values that belong to them marked beside ours (the printed values read from the rows of the
+machine's literature.toml, never typed here).
+
+Per quantity set (``FIGURES``), each function takes the document and the folder to draw into and
+returns its (file, caption) pairs:
+
+* ``loop`` (Lantto 1999): the generalized Nyquist diagram of Fig 29 at rest with the gain limits
+  (the points -1/k on the negative real axis), the Campbell diagram with the critical speeds of
+  Eq 11 and Sec 4.3, Fig 34's p_sat (Eq 36), Fig 41's robust-stability margins of the k_unb
+  schedule over speed (Eq 43 with phi(K_in));
+* ``actuator`` (Lantto 1999): Fig 32, the ranges scaled by g_rel(a, w) with the sensor error of
+  Fig 29, from ``describe``;
+* ``pole_placement`` (Ackermann 1979): Fig 6, the circle |z| = r mapped into the k3-k4 plane of
+  the crane for both loads, with the text's two designs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from ....models import machine
+from .rows import Literature
+
+HZ = 2 * np.pi
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _printed(lit: Literature, key: str) -> tuple:
+    """The printed entries of the first row of ``key``."""
+    return next(r.printed.values for r in lit.rows if r.key == key)
+
+
+def loop_figures(lit: Literature, out: Path) -> list[tuple[Path, str]]:
+    from ...amb.analysis.analysis_plots import campbell_plot, nyquist
+    from ...amb.analysis.analyze import analyze, loop_from_run
+
+    s = lit.settings
+    loop, _, desc = loop_from_run(lit.folder / s["run"])
+    res = analyze(loop, [0.0, desc["settings"].max_speed], sensor_error=s["sensor_error"], settings=desc["settings"])
+    (up,), (down,) = _printed(lit, "gain_increase"), _printed(lit, "gain_drop")
+    lo, hi = res["speeds"]["0"]["gain_range_sensor_error"]
+    files = [
+        (
+            nyquist(
+                res,
+                "0",
+                out / "lantto_fig29.png",
+                [
+                    (complex(-1 / up), "kD", f"printed gain limits {down:g}, {up:g}"),
+                    (complex(-1 / down), "kD", ""),
+                    (complex(-1 / hi), "rx", f"state space {lo:.3f}, {hi:.3f}"),
+                    (complex(-1 / lo), "rx", ""),
+                ],
+            ),
+            "Lantto (1999) Fig 29: the numerical ranges of the Eq 34 loop at rest, 10 % sensor error; a common "
+            "gain k puts -1 into the ranges where -1/k lies in them: the printed gain limits and ours (state space).",
+        )
+    ]
+    (f_crit,), (f_back,) = _printed(lit, "unsupported_critical_speed_hz"), _printed(lit, "backward_critical_speed_hz")
+    files.append(
+        (
+            campbell_plot(
+                res,
+                out / "lantto_campbell.png",
+                [
+                    (f_crit, f_crit, f"printed {f_crit:g} Hz (Eq 11)"),
+                    (f_back, f_back, f"printed backward {f_back:g} Hz"),
+                ],
+            ),
+            "Campbell diagram of the Lantto machine with the printed critical speeds (green): the unsupported "
+            "bending critical speed of Eq 11 and the backward critical speed of Sec 4.3.",
+        )
+    )
+    files.append(_psat(lit, loop, out / "lantto_fig34_psat.png"))
+    files.append(_schedule(lit, loop, out / "lantto_fig41_schedule.png"))
+    return files
+
+
+def _psat(lit: Literature, loop, path: Path) -> tuple[Path, str]:
+    """Eq 36: p_sat = V_max / ||G_pV(jw)||_inf, G_pV = G_rV C, G_rV = k_cf L_dyn s / (L_dyn s + k_cf)."""
+    plt = _plt()
+    a = loop.actuator
+    f = np.geomspace(10.0, 1000.0, 600)
+    s = 1j * HZ * f
+    g_rv = a.k_cf * a.L * s / (a.L * s + a.k_cf)
+    G = g_rv[:, None, None] * loop.controller.frequency_response(HZ * f)
+    p_sat = a.V_max / np.abs(G).sum(axis=2).max(axis=1)  # the infinity norm: the largest row sum
+    fig, ax = plt.subplots(figsize=(8, 4.5), constrained_layout=True)
+    ax.loglog(f, p_sat * 1e6)
+    ax.set(
+        xlabel="frequency [Hz]",
+        ylabel="p_sat [um]",
+        title=f"Eq 36: the vibration that saturates the amplifier ({a.V_max:g} V)",
+    )
+    ax.grid(alpha=0.3, which="both")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    i = int(np.argmin(np.abs(f - 350.0)))
+    return path, (
+        f"Lantto (1999) Fig 34, left: the largest vibration at both rotor ends that does not saturate the amplifier "
+        f'(Eq 36); ours {p_sat[i] * 1e6:.1f} um at 350 Hz, where the text reads "only a couple of micrometers".'
+    )
+
+
+def _schedule(lit: Literature, loop, path: Path) -> tuple[Path, str]:
+    from ....components.analysis.compensation import compensation_margin
+    from ....components.analysis.margins import sensor_vertices
+    from ....components.analysis.nyquist import densify, uncertainty_region
+
+    plt = _plt()
+    s = lit.settings["compensation"]
+    f = np.arange(s["from_hz"], s["to_hz"] + 0.5, s["step_hz"])
+    L = np.stack(
+        [
+            np.stack([loop.open_loop(HZ * x, np.array([HZ * x]), "input", K_out=K)[0] for x in f])
+            for K in sensor_vertices(lit.settings["sensor_error"])
+        ]
+    )
+    region = densify(uncertainty_region())
+    fig, ax = plt.subplots(figsize=(9, 4.5), constrained_layout=True)
+    for (lo, hi), b in zip(s["bands_hz"], machine(lit.folder).load("compensator")["bands"]):
+        k = b["k_abs"] * np.exp(1j * np.radians(b["k_deg"]))
+        (line,) = ax.plot(f, compensation_margin(L, k, region), label=f"k_unb = {b['k_abs']:g} e^j{b['k_deg']:g}deg")
+        ax.axvspan(lo, hi, color=line.get_color(), alpha=0.12)
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.set(
+        xlabel="speed [Hz]",
+        ylabel="robust-stability margin",
+        ylim=(-0.1, 0.1),
+        title="Eq 43 with phi(K_in): positive where the compensation converges robustly; shaded: the text's bands",
+    )
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path, (
+        "Lantto (1999) Fig 41 as a margin over speed: the least value of Re((l/b + 1) conj(k_unb)) - |k_unb|^2/2 over "
+        "the numerical ranges l (10 % sensor error) and the uncertainty region b of Fig A4, for the schedule's three "
+        "k_unb; the speed bands the text gives each of them shaded."
+    )
+
+
+def actuator_figures(lit: Literature, out: Path) -> list[tuple[Path, str]]:
+    from ...amb.analysis.analyze import loop_from_run
+    from ...amb.analysis.describe import describe, fig32_plot
+
+    loop, _, _ = loop_from_run(lit.folder / lit.settings["run"])
+    res = describe(loop.actuator, [150.0, 75.0], loop, lit.settings["sensor_error"])
+    return [
+        (
+            fig32_plot(res, out / "lantto_fig32.png"),
+            "Lantto (1999) Fig 32: the numerical ranges (10 % sensor error) scaled by g_rel(a, w) of the machine's "
+            "actuator at 150 V and 75 V; red: the range that reaches -1 first, at the gain printed beside it.",
+        )
+    ]
+
+
+def pole_placement_figures(lit: Literature, out: Path) -> list[tuple[Path, str]]:
+    """Ackermann Fig 6: with k1, k2 of the first design kept, the (k3, k4) that put an eigenvalue of the
+    sampled crane loop on the circle |z - v| = r of Fig 2 (``fig6_circle``), for each load."""
+    from scipy.signal import cont2discrete
+
+    from ..design import plant_model
+
+    plt = _plt()
+    m = machine(lit.folder)
+    T, loads, designs = m.section("design")["sample_period"], m.section("benchmark")["loads"], m.section("designs")
+    v0, r = lit.settings["fig6_circle"]["centre"], lit.settings["fig6_circle"]["radius"]
+    k12 = np.array(designs["first"][:2])
+    fig, ax = plt.subplots(figsize=(8, 6), constrained_layout=True)
+    sampled = {}
+    for load in loads:
+        model = plant_model(m, m_L=load)
+        Ad, Bd, *_ = cont2discrete((model.A, model.B[:, :1], model.C, model.D[:, :1]), T, method="zoh")
+        sampled[load] = (Ad, Bd[:, 0])
+
+        def v(z: complex, Ad=Ad, b=Bd[:, 0]) -> np.ndarray:  # (zI - A)^-1 b: 1 + k' v(z) = 0 at an eigenvalue z
+            return np.linalg.solve(z * np.eye(4) - Ad, b)
+
+        pts = []
+        for th in np.linspace(1e-3, np.pi - 1e-3, 400):
+            x = v(v0 + r * np.exp(1j * th))
+            rhs = -(1.0 + k12 @ x[:2])
+            pts.append(np.linalg.solve([[x[2].real, x[3].real], [x[2].imag, x[3].imag]], [rhs.real, rhs.imag]))
+        (line,) = ax.plot(*np.array(pts).T, label=f"m_L = {load:g} kg: an eigenvalue on |z - {v0:g}| = {r:g}")
+        k3 = np.array([-2e4, 2e4])
+        for z in (v0 - r, v0 + r):  # the real crossings: a line each
+            x = v(z).real
+            ax.plot(k3, (-(1.0 + k12 @ x[:2]) - x[2] * k3) / x[3], color=line.get_color(), ls=":", lw=0.8)
+    for name in ("first", "second"):
+        k = np.array(designs[name])
+        rel = [np.abs(np.linalg.eigvals(Ad - np.outer(b, k)) - v0).max() / r for Ad, b in sampled.values()]
+        label = f"the text's {name} design ({k[2]:g}, {k[3]:g}): largest |z - {v0:g}| / {r:g} "
+        ax.plot(k[2], k[3], "D", ms=8, label=label + ", ".join(f"{x:.2f}" for x in rel))
+    ax.set(xlabel="k3", ylabel="k4", xlim=(-2000, 12000), ylim=(-6000, 6000), title="Ackermann (1979) Fig 6")
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    path = out / "ackermann_fig6.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return [
+        (
+            path,
+            f"Ackermann (1979) Fig 6: k1, k2 of the first design kept, the gains k3, k4 that put an eigenvalue of the "
+            f"sampled crane loop (T = pi/8) on Fig 2's circle |z - {v0:g}| = {r:g} (solid; dotted: its real crossings "
+            f"{v0 - r:g} and {v0 + r:g}) for the loads {', '.join(f'{x:g}' for x in loads)} kg, and the text's two "
+            "designs with their largest eigenvalue distance from the centre over r at each load (below 1: inside).",
+        )
+    ]
+
+
+FIGURES: dict[str, Callable[[Literature, Path], list[tuple[Path, str]]]] = {
+    "loop": loop_figures,
+    "actuator": actuator_figures,
+    "pole_placement": pole_placement_figures,
+}
