@@ -458,22 +458,29 @@ class Actuator:
         self.i_coil, self.V_coil = i_new, V_new
         self.sat = [1.0 if (hit[k] or hit[k + 4]) else 0.0 for k in range(4)]
 
-    def channel_linearization(self, i_ref, pos, dp: float = 1e-8) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(h_f [N/A], c [N/m], k [1/s]) per channel 1x, 2x, 1y, 2y at held references ``i_ref``
-        [A] and a still rotor at ``pos`` [m], in the form of Eq 3, G_b = h_f k / (s + k).
+    def channel_linearization(
+        self, i_ref, pos, dp: float = 1e-8
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(h_f [N/A], c [N/m], k [1/s], motion) per channel 1x, 2x, 1y, 2y at held references
+        ``i_ref`` [A] and a still rotor at ``pos`` [m], in the form of Eq 3, G_b = h_f k / (s + k).
 
-        Each coil's small-signal current follows L(i) di/dt = k_cf (i_ref - i) - r i: DC gain
+        Each coil's small-signal current follows L(i) di/dt = k_cf (i_ref - i) - r i - e: DC gain
         k_cf / (k_cf + r), pole (k_cf + r) / L(i). h_f is the DC gain of the channel's force
         (both magnets, with their own dF/di at their currents and gaps), c its derivative in the
         position with the currents held; k matches the high-frequency asymptote of the two
         magnets' sum, k_cf sum(dF/di / L) / h_f, so (k_cf + r) / L(i) when the magnets are alike
-        (at zero load, exact). The force factors and the x-y coupling are left to
+        (at zero load, exact). ``motion`` (4 x 2 x 2: per channel, UP and DOWN coil, (g [N/m],
+        k_c [1/s])) is what the motion voltage e = (dF/di) dp/dt adds: each coil's force changes
+        by -g s / (s + k_c) p, g = (dF/di)^2 / L(i), k_c = (k_cf + r) / L(i) -- a damping
+        (dF/di)^2 / (k_cf + r) at low frequencies, a stiffness g at high ones, where the flux
+        cannot follow the gap. The force factors and the x-y coupling are left to
         ``ActuatorParams.input_gain``.
         """
         p = self.p
         i_coil = self.steady_currents(i_ref)
         dc = p.k_cf / (p.k_cf + p.r)
         h_f, c, k = np.zeros(4), np.zeros(4), np.zeros(4)
+        motion = np.zeros((4, 2, 2))
         for ch in range(4):
             x = float(pos[ch])
             up, dn = i_coil[ch], i_coil[4 + ch]
@@ -482,7 +489,9 @@ class Actuator:
             F = [self.coil_force(up, self.s0 - y)[0] - self.coil_force(dn, self.s0 + y)[0] for y in (x - dp, x + dp)]
             c[ch] = (F[1] - F[0]) / (2 * dp)
             k[ch] = p.k_cf * (h_up / self.inductance(up) + h_dn / self.inductance(dn)) / h_f[ch]
-        return h_f, c, k
+            for j, (h, i) in enumerate(((h_up, up), (h_dn, dn))):
+                motion[ch, j] = (h * h / self.inductance(i), (p.k_cf + p.r) / self.inductance(i))
+        return h_f, c, k, motion
 
     def linearization(
         self, i_ref: float = 0.0, pos: float = 0.0, di: float = 1e-4, dp: float = 1e-8

@@ -13,7 +13,9 @@ Blocks, channel order 1x, 2x, 1y, 2y everywhere:
 
 With an :class:`OperatingPoint` the actuator is linearized per channel at a static operating
 point (the levitated rest of the nonlinear actuator: a loaded axis has its own current and position
-stiffness) instead of the nominal h_f0, c0, k_cf / L_dyn0 of every channel.
+stiffness) instead of the nominal h_f0, c0, k_cf / L_dyn0 of every channel; its motion voltage
+(the back EMF of the moving rotor in each coil, which Eq 22 neglects) enters the plant as a force
+-g s / (s + k_c) p per coil on the displacement p at the magnet, one state per coil.
 
 Uncertain gains (Fig 20): ``K_in`` (4x4) multiplies the force at the plant input, ``K_out``
 (4x4) the measured displacement, on top of what the loop's actuator (K_act, the lag) and sensors
@@ -38,11 +40,14 @@ from ..rotor import RotorModel
 class OperatingPoint:
     """The actuator linearized per channel (1x, 2x, 1y, 2y) at a static operating point:
     current stiffness ``h_f`` [N/A], position stiffness ``c`` [N/m] (a positive c destabilizes,
-    as c0), and the current loop's bandwidth ``k`` [1/s] (k_cf / L_dyn0 for the nominal actuator)."""
+    as c0), the current loop's bandwidth ``k`` [1/s] (k_cf / L_dyn0 for the nominal actuator),
+    and ``motion``: per channel the (g [N/m], k_c [1/s]) of each coil's motion voltage (see
+    :meth:`Actuator.channel_linearization`; empty: none)."""
 
     h_f: tuple[float, float, float, float]
     c: tuple[float, float, float, float]
     k: tuple[float, float, float, float]
+    motion: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -79,7 +84,16 @@ class LinearLoop:
             A, B = self.rotor.state_space(omega)
             out = self.rotor.output_matrices()
             A = A + B @ (self.c()[:, None] * out["p"])
-            kept = (A, B, np.asarray(self.sensor_gain, float)[:, None] * out["y"])
+            C = np.asarray(self.sensor_gain, float)[:, None] * out["y"]
+            op = self.operating_point
+            if op is not None and op.motion:
+                # one state w per coil: w' = -k_c w + g v (v: velocity at the magnet), force -w
+                g, kc = np.asarray(op.motion, float).reshape(8, 2).T  # coils 1x up, 1x down, 2x up, ...
+                to_channel = np.repeat(np.eye(4), 2, axis=0)  # (8, 4)
+                A = np.block([[A, -B @ to_channel.T], [g[:, None] * (to_channel @ out["v"]), -np.diag(kc)]])
+                B = np.vstack([B, np.zeros((8, 4))])
+                C = np.hstack([C, np.zeros((4, 8))])
+            kept = (A, B, C)
             for m in kept:
                 m.setflags(write=False)
             if len(self._plants) < 64:

@@ -3,6 +3,7 @@ against the linear loop of the same run: the same peak with the linear actuator;
 nonlinear one, the linear loop at the actuator's own small-signal constants; the command's
 table, figure and refusals."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -63,21 +64,33 @@ def test_the_nonlinear_machine_measures_at_its_own_small_signal_constants(fmu_ca
 @pytest.mark.slow
 def test_at_540_hz_the_machine_measures_as_its_operating_point_loop(fmu_cache):
     """``analyze --at operating-point``'s loop (the nonlinear actuator linearized per channel at
-    the levitated rest) against the co-simulated machine at 540 Hz, per axis: every peak within
-    1 % in level, and in frequency either within 0.1 % (the narrow 1242 Hz mode of the whole loop)
-    or within the band where the linear peak is within the level difference of its top (a broad
-    rigid-body peak); the nominal loop misses the narrow mode's level by more than 5 %."""
+    the levitated rest, its motion voltage included) is the small-signal limit of the co-simulated
+    machine at 540 Hz: per axis the peaks within 2 % in level and 1 % in frequency at the run's
+    10 us step; with a 4 x finer step (the controller sampling with it) every difference shrinks
+    about 4 x (first order in the step: the co-simulation's discretization), the narrow 1242 Hz mode
+    of the whole loop to within 1 % in level and 0.1 % in frequency. Without the motion voltage the
+    linear loop misses that mode's level by more than 2 %, the nominal loop by more than 5 %."""
     run = LANTTO / "hammer.toml"
-    (m,) = sm.measure(run, [540.0])
     loop, gain, _ = loop_from_run(run, at="operating-point")
-    rows = {r["axis"]: r for r in sm.report([m], loop, gain, "input", (10.0, 2000.0))}
-    for r in rows.values():
+
+    def rows(loop_, m) -> dict:
+        return {r["axis"]: r for r in sm.report([m], loop_, gain, "input", (10.0, 2000.0))}
+
+    (m,) = sm.measure(run, [540.0])
+    (fine,) = sm.measure(run, [540.0], step=2.5e-6, parameters={"controller": {"Ts": 2.5e-6}})
+    coarse_rows, fine_rows = rows(loop, m), rows(loop, fine)
+    for axis in ("x", "y"):
+        r = coarse_rows[axis]
+        assert abs(r["level_difference"]) < 0.02 and abs(r["frequency_difference"]) < 0.01, r
+    for axis, r in fine_rows.items():
+        assert abs(r["level_difference"]) < 0.35 * abs(coarse_rows[axis]["level_difference"]), (axis, r)
         assert abs(r["level_difference"]) < 0.01, r
-        assert r["within_flat_band"] or abs(r["frequency_difference"]) < 1e-3, r
-    assert 1230 < rows["xy"]["linear_frequency_hz"] < 1255 and abs(rows["xy"]["frequency_difference"]) < 1e-3
+    xy = fine_rows["xy"]
+    assert 1230 < xy["linear_frequency_hz"] < 1255 and abs(xy["frequency_difference"]) < 1e-3, xy
+    still = dataclasses.replace(loop, operating_point=dataclasses.replace(loop.operating_point, motion=()))
+    assert abs(rows(still, fine)["xy"]["level_difference"]) > 0.02
     nominal, _, _ = loop_from_run(run)
-    (r_nominal,) = [r for r in sm.report([m], nominal, gain, "input", (10.0, 2000.0)) if r["axis"] == "xy"]
-    assert abs(r_nominal["level_difference"]) > 0.05
+    assert abs(rows(nominal, fine)["xy"]["level_difference"]) > 0.05
 
 
 def test_the_command_writes_its_table_and_figure_and_refuses_bad_input(linear_run, fmu_cache, tmp_path):

@@ -31,7 +31,7 @@ def test_each_channel_is_the_static_force_differentiated(levitated):
     """h_f = dF/di_ref and c = dF/dp of the actuator's steady force at the levitated references
     (static_force: the steady coil currents, both magnets), channel by channel."""
     a, i_ref, pos = levitated
-    h_f, c, _ = a.channel_linearization(i_ref, pos)
+    h_f, c, _, _ = a.channel_linearization(i_ref, pos)
     for ch in range(4):
         e = np.eye(4)[ch]
         dh = (a.static_force(i_ref + 1e-5 * e, pos)[ch] - a.static_force(i_ref - 1e-5 * e, pos)[ch]) / 2e-5
@@ -41,9 +41,40 @@ def test_each_channel_is_the_static_force_differentiated(levitated):
     assert c[2] > 1.1 * c[0]
 
 
+def test_the_motion_voltage_term_is_the_stepped_actuators_response_to_a_moving_rotor(levitated):
+    """The position-to-force response of the nonlinear actuator stepped in time (its own coil
+    equations, motion voltage included; references held, a small sine of the rotor position on
+    one channel) is c - sum over the coils of g jw / (jw + k_c), on a loaded and an unloaded
+    channel, at 50 Hz (the damping) and 1 kHz (the stiffness the flux adds)."""
+    a0, i_ref, pos = levitated
+    _, c, _, motion = a0.channel_linearization(i_ref, pos)
+    amp = 1e-8
+    for ch, f in ((0, 50.0), (3, 50.0), (0, 1000.0)):
+        a = Actuator(ACT)
+        a.i_coil = list(a.steady_currents(i_ref))
+        w = 2 * np.pi * f
+        n_per = 4000  # steps per period: the motion voltage is taken at each step's start
+        h = 1 / f / n_per
+        acc, F0 = 0.0j, None
+        for n in range(6 * n_per):
+            t = n * h
+            p, v = pos.copy(), np.zeros(4)
+            p[ch] += amp * np.sin(w * t)
+            v[ch] = amp * w * np.cos(w * t)
+            F = a.force(p, v)[ch]
+            F0 = F if F0 is None else F0
+            if n >= 4 * n_per:  # two whole periods after settling
+                acc += (F - F0) * np.exp(-1j * w * t)
+            a.step(h, i_ref, p, v)
+        measured = acc / n_per / (amp / 1j)  # phasors 2 mean(x e^-jwt): F over p = amp sin(wt)
+        predicted = c[ch] - sum(g * 1j * w / (1j * w + kc) for g, kc in motion[ch])
+        assert abs(measured / predicted - 1) < 2e-3, (ch, f, measured, predicted)
+        assert abs(predicted / c[ch] - 1) > 0.01  # the motion voltage matters at this frequency
+
+
 def test_at_zero_load_it_is_the_zero_load_linearization():
     a = Actuator(ACT)
-    h_f, c, k = a.channel_linearization(np.zeros(4), np.zeros(4))
+    h_f, c, k, _ = a.channel_linearization(np.zeros(4), np.zeros(4))
     h0, c0 = a.linearization()
     np.testing.assert_allclose(h_f, h0, rtol=1e-6)
     np.testing.assert_allclose(c, c0, rtol=1e-4)
@@ -67,7 +98,7 @@ def test_the_operating_point_moves_the_loaded_axis_only(levitated):
     their channel: with the x channels at the nominal constants the x block of the open loop at
     rest is the nominal one, the y block is not."""
     a, i_ref, pos = levitated
-    h_f, c, k = a.channel_linearization(i_ref, pos)
+    h_f, c, k, _ = a.channel_linearization(i_ref, pos)
     nominal = LinearLoop(ROTOR, ACT, EQ34)
     op = OperatingPoint(
         (ACT.h_f0, ACT.h_f0, h_f[2], h_f[3]), (ACT.c0, ACT.c0, c[2], c[3]), (ACT.k_cf / ACT.L,) * 2 + (k[2], k[3])

@@ -178,7 +178,10 @@ def loop_from_run(
         except ValueError as e:
             raise UserError(f"analyze --at operating-point: {e}") from None
         pos = rotor.output_matrices()["p"][:, : 2 * rotor.n] @ q
-        op = OperatingPoint(*(tuple(map(float, v)) for v in actuator.channel_linearization(i_ref, pos)))
+        h_f, c, k, motion = actuator.channel_linearization(i_ref, pos)
+        op = OperatingPoint(
+            *(tuple(map(float, v)) for v in (h_f, c, k)), tuple(tuple(map(tuple, m)) for m in motion.tolist())
+        )
     loop = LinearLoop(rotor, params, design, sensor_gain=sensor_gain, operating_point=op)
     an = AnalysisSettings.from_dict(settings.get("analysis", {}))
     desc = {

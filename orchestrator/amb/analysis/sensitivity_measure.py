@@ -179,8 +179,12 @@ def measure(
     record: float = 0.5,
     coarse: int = 80,
     extensions=None,
+    step: float | None = None,
+    parameters: dict[str, dict] | None = None,
 ) -> list[Measurement]:
-    """The measured and the linear S at each speed (see the module docstring)."""
+    """The measured and the linear S at each speed (see the module docstring); ``step`` [s] and
+    ``parameters`` ({instance: {name: value}}) change the run's macro step and parameters (a finer
+    co-simulation of the same machine)."""
     from ..runtime.extensions import amb_extensions
 
     if cut not in CUTS:
@@ -188,7 +192,10 @@ def measure(
     extensions = extensions or amb_extensions(native=True)
     amplitude = AMPLITUDES[cut] if amplitude is None else amplitude
     base = read_run(run)
-    base = dataclasses.replace(base, events=[], inputs=[])
+    merged = {k: dict(v) for k, v in base.parameters.items()}
+    for inst, values in (parameters or {}).items():
+        merged.setdefault(inst, {}).update(values)
+    base = dataclasses.replace(base, events=[], inputs=[], step=step or base.step, parameters=merged)
     loop, gain, _ = loop_from_run(run, at="operating-point")  # the machine as it runs: settling, light modes
     out = []
     for speed in speeds_hz:

@@ -54,6 +54,7 @@ from ....components.analysis.structured import structured_support
 from ....components.controllers.position import ControllerDesign
 from ....models import machine
 from ...amb.analysis.analyze import loop_from_run
+from ...engine.config.runfile import read_run
 from .rows import Literature
 
 HZ = 2 * np.pi
@@ -381,7 +382,9 @@ SLOW = {"saturation"}
 def measured_sensitivity(lit: Literature) -> str:
     """Markdown: the sensitivity measured by co-simulation (``amb-cosim sensitivity``) beside the
     linear loop at the run's operating point (``analyze --at operating-point``), per speed and
-    axis; empty where the document's settings name no ``sensitivity`` run."""
+    axis, and, where the settings give a ``refine`` (a finer step and the parameters that go with
+    it), the same measured on the finer co-simulation; empty where the document's settings name no
+    ``sensitivity`` run."""
     from ...amb.analysis import sensitivity_measure as sm
 
     s = lit.settings.get("sensitivity")
@@ -389,26 +392,45 @@ def measured_sensitivity(lit: Literature) -> str:
         return ""
     run, band = lit.folder / s["run"], (10.0, 2000.0)
     loop, gain, _ = loop_from_run(run, at="operating-point")
-    rows = sm.report(sm.measure(run, s["speeds"], cut=s["cut"], band=band), loop, gain, s["cut"], band)
-    lines = [
-        f"The sensitivity at the plant {s['cut']} measured on the co-simulated machine (`amb-cosim sensitivity "
-        f"{s['run']}`: the nonlinear actuator, the discrete controller) against the linear loop at the run's "
-        "operating point (`amb-cosim analyze --at operating-point`).",
-        "",
+    head = [
         "| speed | axis | measured | at | linear | at | level | frequency | linear within the level difference |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
-    for r in rows:
-        lo, hi = r["flat_band_hz"]
-        lines.append(
-            f"| {r['speed_hz']:g} Hz | {r['axis']} | {r['measured_peak']:.3f} | {r['measured_frequency_hz']:.1f} Hz | "
-            f"{r['linear_peak']:.3f} | {r['linear_frequency_hz']:.1f} Hz | {r['level_difference']:+.2%} | "
-            f"{r['frequency_difference']:+.2%} | {lo:.1f}-{hi:.1f} Hz |"
-        )
-    lines += [
+
+    def table(rows: list[dict]) -> list[str]:
+        out = list(head)
+        for r in rows:
+            lo, hi = r["flat_band_hz"]
+            out.append(
+                f"| {r['speed_hz']:g} Hz | {r['axis']} | {r['measured_peak']:.3f} | {r['measured_frequency_hz']:.1f} Hz | "
+                f"{r['linear_peak']:.3f} | {r['linear_frequency_hz']:.1f} Hz | {r['level_difference']:+.2%} | "
+                f"{r['frequency_difference']:+.2%} | {lo:.1f}-{hi:.1f} Hz |"
+            )
+        return out
+
+    rows = sm.report(sm.measure(run, s["speeds"], cut=s["cut"], band=band), loop, gain, s["cut"], band)
+    lines = [
+        f"The sensitivity at the plant {s['cut']} measured on the co-simulated machine (`amb-cosim sensitivity "
+        f"{s['run']}`: the nonlinear actuator, its motion voltage, the discrete controller) against the linear loop "
+        "at the run's operating point (`amb-cosim analyze --at operating-point`).",
+        "",
+        *table(rows),
         "",
         "*xy*: the whole 4 x 4 loop, as `analyze` reports it; *x*, *y*: the 2 x 2 block of one axis. The last "
         "column is the band where the linear peak is within the level difference of its top: a broad peak's "
         "frequency is known only to that band.",
     ]
+    refine = s.get("refine")
+    if refine:
+        fine = sm.measure(
+            run, refine["speeds"], cut=s["cut"], band=band, step=refine["step"], parameters=refine.get("parameters")
+        )
+        lines += [
+            "",
+            f"The same co-simulated with a macro step of {refine['step'] * 1e6:g} us (the run's: "
+            f"{read_run(run).step * 1e6:g} us): what is left between the two is the co-simulation's discretization, "
+            "and shrinks with the step.",
+            "",
+            *table(sm.report(fine, loop, gain, s["cut"], band)),
+        ]
     return "\n".join(lines) + "\n"

@@ -11,8 +11,9 @@ returns its (file, caption) pairs:
   schedule over speed (Eq 43 with phi(K_in));
 * ``actuator`` (Lantto 1999): Fig 32, the ranges scaled by g_rel(a, w) with the sensor error of
   Fig 29, from ``describe``;
-* ``pole_placement`` (Ackermann 1979): Fig 6, the circle |z| = r mapped into the k3-k4 plane of
-  the crane for both loads, with the text's two designs.
+* ``pole_placement`` (Ackermann 1979): Fig 5, the DC servo's boundaries A and B in the k2-k3
+  plane with the text's first choice; Fig 6, Fig 2's circle mapped into the k3-k4 plane of the
+  crane for both loads, with the text's two designs.
 """
 
 from __future__ import annotations
@@ -211,14 +212,53 @@ def pole_placement_figures(lit: Literature, out: Path) -> list[tuple[Path, str]]
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return [
+        dc_servo_figure(lit, out),
         (
             path,
             f"Ackermann (1979) Fig 6: k1, k2 of the first design kept, the gains k3, k4 that put an eigenvalue of the "
             f"sampled crane loop (T = pi/8) on Fig 2's circle |z - {v0:g}| = {r:g} (solid; dotted: its real crossings "
             f"{v0 - r:g} and {v0 + r:g}) for the loads {', '.join(f'{x:g}' for x in loads)} kg, and the text's two "
             "designs with their largest eigenvalue distance from the centre over r at each load (below 1: inside).",
-        )
+        ),
     ]
+
+
+def dc_servo_figure(lit: Literature, out: Path) -> tuple[Path, str]:
+    """Ackermann Fig 5: k1 = 1 and the DC servo at the machine's load c, the (k2, k3) of boundary A
+    (the complex pair at damping 1/sqrt 2, the real pole at q = 1 / (2 sigma^2) keeping p0 = k1 = 1)
+    and boundary B (a double real pole tau, q = 1 / tau^2), from k' = p' E (Eq 41)."""
+    from ...studies.ackermann import dc_servo
+
+    plt = _plt()
+    d = dc_servo(machine(lit.folder))
+    E = np.array(d["E"])
+
+    def gains(roots) -> np.ndarray:  # k' = [p0 p1 p2 1] E of the monic polynomial with these roots
+        p = np.real(np.poly(roots))[::-1]  # p0, p1, p2, 1
+        return p @ E
+
+    fig, ax = plt.subplots(figsize=(7, 6), constrained_layout=True)
+    sig = -np.geomspace(0.25, 3.0, 300)
+    A = np.array([gains([x * (1 + 1j), x * (1 - 1j), -1 / (2 * x * x)]) for x in sig])
+    B = np.array([gains([x, x, -1 / (x * x)]) for x in sig])
+    ax.plot(A[:, 1], A[:, 2], label="A: a complex pair at damping 1/sqrt 2")
+    ax.plot(B[:, 1], B[:, 2], label="B: a double real pole")
+    fast = gains([-(1 + 1j) / np.sqrt(2), -(1 - 1j) / np.sqrt(2), -1.0])  # every pole at |s| = 1: q = 1
+    ax.plot(fast[1], fast[2], "ko", label=f"A with q = 1 (largest bandwidth): ({fast[1]:.3f}, {fast[2]:.3f})")
+    k = d["k"]
+    ax.plot(k[1], k[2], "k^", ms=9, label=f"the text's first choice ({k[1]:g}, {k[2]:g})")
+    ax.set(
+        xlabel="k2 (tachometer)", ylabel="k3 (amperemeter)", xlim=(-1, 4), ylim=(-3, 2), title="Ackermann (1979) Fig 5"
+    )
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    path = out / "ackermann_fig5.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path, (
+        f"Ackermann (1979) Fig 5: the DC servo at c = {d['c']:g} with k1 = 1, the gains k2, k3 on boundaries A and B of "
+        "Eq 39-41 (k' = p' E), the point of largest bandwidth and the text's first choice."
+    )
 
 
 FIGURES: dict[str, Callable[[Literature, Path], list[tuple[Path, str]]]] = {
