@@ -114,7 +114,13 @@ def loop_set(lit: Literature) -> dict:
     h_f0, _ = Actuator(loop.actuator).linearization()  # the zero-load current stiffness
     at_h0 = dataclasses.replace(loop, actuator=dataclasses.replace(loop.actuator, h_f0=h_f0))
     _, z_h0 = _bending_mode(at_h0, 0.0, s["bending_near_hz"])
-    out["bending_damping"] = (z_b, f"closed loop at {f_b:.1f} Hz; {z_h0:.4f} with h_f = {h_f0:.1f} N/A")
+    at_op, _, _ = loop_from_run(lit.folder / s["run"], at="operating-point")
+    _, z_op = _bending_mode(at_op, 0.0, s["bending_near_hz"])
+    out["bending_damping"] = (
+        z_b,
+        f"closed loop at {f_b:.1f} Hz; {z_h0:.4f} with h_f = {h_f0:.1f} N/A, {z_op:.4f} at the run's operating "
+        "point with the motion voltage",
+    )
     band = desc["settings"].bending_band
     w_rigid = w[w < HZ * band[0]] if band else w  # Fig 29's frequencies: below the bending modes
     drop, up, f_up = range_gain_limits(loop, 0.0, w_rigid, s["sensor_error"])
