@@ -137,14 +137,20 @@ def test_an_output_folder_that_cannot_be_written_is_one_line_before_any_work(tmp
 
 
 def test_a_documents_figures_are_drawn_and_linked(tmp_path):
-    """The report's figures of a document (Ackermann's Fig 6 here; every figure in the full report,
-    checked in CI's smoke run) are PNG files the page links to, the printed designs marked."""
+    """The report's figures of two documents (Ackermann's Figs 5 and 6, the MBC500's Fig 4; every
+    figure of the full report is checked in CI's smoke run) are PNG files the page links to, the
+    printed values marked."""
     from amb_cosim.models import DATA
     from amb_cosim.orchestrator.studies.validation.figures import FIGURES
     from amb_cosim.orchestrator.studies.validation.report import SETS, figure_sections
 
     assert set(FIGURES) <= set(SETS)
-    page = figure_sections(tmp_path, [DATA / "ackermann"])
-    assert "### Ackermann 1979: figures" in page and "![ackermann_fig6](figures/ackermann_fig6.png)" in page
-    assert (tmp_path / "figures" / "ackermann_fig6.png").read_bytes()[:4] == b"\x89PNG"
-    assert "the text's two designs" in page
+    page = figure_sections(tmp_path, [DATA / "ackermann", DATA / "mbc500"])
+    for doc, name in (
+        ("Ackermann 1979", "ackermann_fig5"),
+        ("Ackermann 1979", "ackermann_fig6"),
+        ("Kim", "mbc500_fig4"),
+    ):
+        assert f"### {doc}" in page and f"![{name}](figures/{name}.png)" in page
+        assert (tmp_path / "figures" / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
+    assert "the text's two designs" in page and "below the paper's gamma" in page

@@ -13,7 +13,8 @@ returns its (file, caption) pairs:
   Fig 29, from ``describe``;
 * ``pole_placement`` (Ackermann 1979): Fig 5, the DC servo's boundaries A and B in the k2-k3
   plane with the text's first choice; Fig 6, Fig 2's circle mapped into the k3-k4 plane of the
-  crane for both loads, with the text's two designs.
+  crane for both loads, with the text's two designs;
+* ``lmi_servo`` (Kim, Jung, Yang 2000): Fig 4, T and S of our LMI servo at Table 2's vertices.
 """
 
 from __future__ import annotations
@@ -261,8 +262,57 @@ def dc_servo_figure(lit: Literature, out: Path) -> tuple[Path, str]:
     )
 
 
+def lmi_servo_figures(lit: Literature, out: Path) -> list[tuple[Path, str]]:
+    """Kim, Jung, Yang (2000) Fig 4: T (r1 -> y1) and S (an output disturbance w1 -> y1) of the
+    integral servo u = F x + G v, v' = r - y (Eq 20-21), with the machine's design (servo.toml) at
+    every vertex of Table 2's polytope."""
+    from ....components.voltage_amb import VoltageAmbModel
+
+    plt = _plt()
+    m = machine(lit.folder)
+    plant = VoltageAmbModel.from_dict(m.load("plant"))
+    servo = m.load("servo")
+    K = np.hstack([np.array(servo["F"]), np.array(servo["G"])])
+    unc = m.section("uncertainty")
+    f = np.geomspace(0.1, 1000.0, 500)
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 7), sharex=True, constrained_layout=True)
+    peaks = []
+    for rpm in unc["speed_rpm"]:
+        for R in unc["R"]:
+            for M in unc["M"]:
+                A, B, C = plant.state_space(rpm * 2 * np.pi / 60, R, M)
+                Aa, Ba = plant.servo(rpm * 2 * np.pi / 60, R, M)
+                Acl = Aa + Ba @ K
+                Cy = np.hstack([C, np.zeros((4, 4))])
+                Bin = np.vstack([np.zeros((12, 4)), np.eye(4)])  # r, and -w, enter v' = r - y
+                H = np.stack([Cy @ np.linalg.solve(2j * np.pi * x * np.eye(16) - Acl, Bin) for x in f])
+                T, S = np.abs(H[:, 0, 0]), np.abs(1.0 - H[:, 0, 0])  # y = w + C x: S = 1 - (r -> y)
+                peaks.append(S.max())
+                a1.loglog(f, T, lw=0.8)
+                a2.loglog(f, S, lw=0.8, label=f"{rpm:g} 1/min, R {R:g}, M {M:g}")
+    (gamma,) = _printed(lit, "certified_gamma")
+    a2.axhline(gamma, color="k", ls="--", lw=0.8, label=f"the paper's gamma {gamma:g}")
+    a1.set(ylabel="|T r1 -> y1|", title="Kim, Jung, Yang (2000) Fig 4, our LMI design at the 8 vertices")
+    a2.set(xlabel="frequency [Hz]", ylabel="|S w1 -> y1|")
+    a2.legend(fontsize=6, ncol=2)
+    for a in (a1, a2):
+        a.grid(alpha=0.3, which="both")
+    path = out / "mbc500_fig4.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return [
+        (
+            path,
+            "Kim, Jung, Yang (2000) Fig 4 with our LMI servo (servo.toml, `design-servo`): the reference and the "
+            f"output-disturbance responses of gap 1 at every vertex of Table 2; the peaks of |S| {min(peaks):.2f}-"
+            f"{max(peaks):.2f}, below the paper's gamma (dashed).",
+        )
+    ]
+
+
 FIGURES: dict[str, Callable[[Literature, Path], list[tuple[Path, str]]]] = {
     "loop": loop_figures,
     "actuator": actuator_figures,
     "pole_placement": pole_placement_figures,
+    "lmi_servo": lmi_servo_figures,
 }
