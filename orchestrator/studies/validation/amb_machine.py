@@ -324,14 +324,13 @@ def hinf_set(lit: Literature) -> dict:
 def saturation_set(lit: Literature) -> dict:
     """Fig 35: the two staircase runs co-simulated, the level at which stability is lost."""
     from ...amb.runtime.threshold import staircase_threshold
-    from ...engine.config.runfile import read_run
     from ..runs import run_case
 
     s = lit.settings["fig35"]
     found = []
     with tempfile.TemporaryDirectory() as tmp:
         for name in s["runs"]:
-            cfg = read_run(lit.folder / name)
+            cfg = dataclasses.replace(read_run(lit.folder / name), native=True)  # the C twins: the same run, faster
             _, sig = run_case(cfg, Path(tmp) / "fig35.mcap")
             rot = sig["/rotor"]
             p = {k: v for k, v in rot.items() if k.startswith("p_")}

@@ -9,6 +9,7 @@ returns its (file, caption) pairs:
   (the points -1/k on the negative real axis), the Campbell diagram with the critical speeds of
   Eq 11 and Sec 4.3, Fig 34's p_sat (Eq 36), Fig 41's robust-stability margins of the k_unb
   schedule over speed (Eq 43 with phi(K_in));
+* ``saturation`` (Lantto 1999): Fig 33 and Fig 35, the shipped run files co-simulated;
 * ``actuator`` (Lantto 1999): Fig 32, the ranges scaled by g_rel(a, w) with the sensor error of
   Fig 29, from ``describe``;
 * ``pole_placement`` (Ackermann 1979): Fig 5, the DC servo's boundaries A and B in the k2-k3
@@ -152,6 +153,73 @@ def _schedule(lit: Literature, loop, path: Path) -> tuple[Path, str]:
         "the numerical ranges l (10 % sensor error) and the uncertainty region b of Fig A4, for the schedule's three "
         "k_unb; the speed bands the text gives each of them shaded."
     )
+
+
+def saturation_figures(lit: Literature, out: Path) -> list[tuple[Path, str]]:
+    """Fig 33 and Fig 35 of Lantto (1999): the shipped run files co-simulated (native FMUs, the
+    twins of the pythonfmu ones), the recordings drawn as the thesis draws its measurements."""
+    import dataclasses
+    import tempfile
+
+    from ...amb.runtime.threshold import staircase_threshold
+    from ...engine.config.runfile import read_run
+    from ..runs import run_case
+
+    plt = _plt()
+    s33, s35 = lit.settings["fig33"], lit.settings["fig35"]
+    signals = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in [*s33["runs"], *s35["runs"]]:
+            cfg = dataclasses.replace(read_run(lit.folder / name), native=True)
+            signals[name] = run_case(cfg, Path(tmp) / "run.mcap")[1]
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, constrained_layout=True)
+    for name, ls in zip(s33["runs"], (":", "-")):
+        rot, act = signals[name]["/rotor"], signals[name]["/actuator"]
+        a1.plot(rot["t"] * 1e3, rot["p_1x"] * 1e6, ls, color="k", label=name)
+        a2.plot(act["t"] * 1e3, act["i_up_1x"], ls, color="k")
+    a1.set(ylabel="1-end x position [um]", title="Lantto (1999) Fig 33: 75 V, +50 % gain, the 1-end hammered")
+    a2.set(xlabel="t [ms]", ylabel="1-end x UP coil current [A]")
+    a1.legend(fontsize=8)
+    for a in (a1, a2):
+        a.grid(alpha=0.3)
+    p33 = out / "lantto_fig33.png"
+    fig.savefig(p33, dpi=110)
+    plt.close(fig)
+    fig, axes = plt.subplots(len(s35["runs"]), 1, figsize=(8, 6), sharex=True, constrained_layout=True)
+    printed = _printed(lit, "fig35_thresholds")
+    for ax, name, text_level in zip(np.atleast_1d(axes), s35["runs"], printed):
+        rot = signals[name]["/rotor"]
+        p = {k: v for k, v in rot.items() if k.startswith("p_")}
+        ax.plot(rot["t"], np.max(np.abs(np.vstack(list(p.values()))), axis=0) * 1e6, "k", lw=0.6)
+        ax.set(ylabel="largest |p| [um]", yscale="log", title=name)
+        lv = ax.twinx()
+        k = np.arange(len(s35["levels"]))
+        lv.step(s35["start"] + k * s35["dwell"], s35["levels"], where="post", color="tab:blue")
+        ours = staircase_threshold(rot["t"], p, s35["start"], s35["dwell"], list(s35["levels"]))
+        lv.axhline(text_level, color="tab:red", ls="--", lw=0.8, label=f"measured (Lantto) {text_level:g}")
+        if ours is not None:
+            lv.axhline(ours, color="tab:blue", ls=":", lw=0.8, label=f"ours: lost on the stair {ours:g}")
+        lv.set_ylabel("saturation level a_rel", color="tab:blue")
+        lv.legend(fontsize=7, loc="lower right")
+        ax.grid(alpha=0.3)
+    np.atleast_1d(axes)[-1].set_xlabel("t [s]")
+    p35 = out / "lantto_fig35.png"
+    fig.savefig(p35, dpi=110)
+    plt.close(fig)
+    return [
+        (
+            p33,
+            "Lantto (1999) Fig 33 co-simulated: V_max 75 V, the loop gain +50 %, the medium and the large hammer at "
+            "the 1-end (the run files fig33_medium.toml and fig33_large.toml): the medium one recovers, the large one "
+            "reaches the retainer and then the stator poles, where the run stops.",
+        ),
+        (
+            p35,
+            "Lantto (1999) Fig 35 co-simulated: the 500 Hz disturbance raised a stair of 0.25 every 0.15 s (blue) on "
+            "both X channels and on the 1-end only, the largest rotor displacement (black); the level at which the "
+            "thesis measured the loss of stability (red) and the stair on which ours is lost.",
+        ),
+    ]
 
 
 def actuator_figures(lit: Literature, out: Path) -> list[tuple[Path, str]]:
@@ -312,6 +380,7 @@ def lmi_servo_figures(lit: Literature, out: Path) -> list[tuple[Path, str]]:
 
 FIGURES: dict[str, Callable[[Literature, Path], list[tuple[Path, str]]]] = {
     "loop": loop_figures,
+    "saturation": saturation_figures,
     "actuator": actuator_figures,
     "pole_placement": pole_placement_figures,
     "lmi_servo": lmi_servo_figures,
