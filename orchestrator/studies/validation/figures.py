@@ -40,6 +40,15 @@ def _plt():
     return plt
 
 
+def _save(fig, path: Path, *axes, which: str = "major") -> Path:
+    """Grid the axes, write the figure to ``path`` and free it."""
+    for a in axes:
+        a.grid(alpha=0.3, which=which)
+    fig.savefig(path, dpi=110)
+    _plt().close(fig)
+    return path
+
+
 def _printed(lit: Literature, key: str) -> tuple:
     """The printed entries of the first row of ``key``."""
     return next(r.printed.values for r in lit.rows if r.key == key)
@@ -107,9 +116,7 @@ def _psat(lit: Literature, loop, path: Path) -> tuple[Path, str]:
         ylabel="p_sat [um]",
         title=f"Eq 36: the vibration that saturates the amplifier ({a.V_max:g} V)",
     )
-    ax.grid(alpha=0.3, which="both")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path, ax, which="both")
     i = int(np.argmin(np.abs(f - 350.0)))
     return path, (
         f"Lantto (1999) Fig 34, left: the largest vibration at both rotor ends that does not saturate the amplifier "
@@ -145,9 +152,7 @@ def _schedule(lit: Literature, loop, path: Path) -> tuple[Path, str]:
         title="Eq 43 with phi(K_in): positive where the compensation converges robustly; shaded: the text's bands",
     )
     ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path, ax)
     return path, (
         "Lantto (1999) Fig 41 as a margin over speed: the least value of Re((l/b + 1) conj(k_unb)) - |k_unb|^2/2 over "
         "the numerical ranges l (10 % sensor error) and the uncertainty region b of Fig A4, for the schedule's three "
@@ -180,11 +185,7 @@ def saturation_figures(lit: Literature, out: Path) -> list[tuple[Path, str]]:
     a1.set(ylabel="1-end x position [um]", title="Lantto (1999) Fig 33: 75 V, +50 % gain, the 1-end hammered")
     a2.set(xlabel="t [ms]", ylabel="1-end x UP coil current [A]")
     a1.legend(fontsize=8)
-    for a in (a1, a2):
-        a.grid(alpha=0.3)
-    p33 = out / "lantto_fig33.png"
-    fig.savefig(p33, dpi=110)
-    plt.close(fig)
+    p33 = _save(fig, out / "lantto_fig33.png", a1, a2)
     fig, axes = plt.subplots(len(s35["runs"]), 1, figsize=(8, 6), sharex=True, constrained_layout=True)
     printed = _printed(lit, "fig35_thresholds")
     for ax, name, text_level in zip(np.atleast_1d(axes), s35["runs"], printed):
@@ -201,11 +202,8 @@ def saturation_figures(lit: Literature, out: Path) -> list[tuple[Path, str]]:
             lv.axhline(ours, color="tab:blue", ls=":", lw=0.8, label=f"ours: lost on the stair {ours:g}")
         lv.set_ylabel("saturation level a_rel", color="tab:blue")
         lv.legend(fontsize=7, loc="lower right")
-        ax.grid(alpha=0.3)
     np.atleast_1d(axes)[-1].set_xlabel("t [s]")
-    p35 = out / "lantto_fig35.png"
-    fig.savefig(p35, dpi=110)
-    plt.close(fig)
+    p35 = _save(fig, out / "lantto_fig35.png", *np.atleast_1d(axes))
     return [
         (
             p33,
@@ -276,10 +274,7 @@ def pole_placement_figures(lit: Literature, out: Path) -> list[tuple[Path, str]]
         ax.plot(k[2], k[3], "D", ms=8, label=label + ", ".join(f"{x:.2f}" for x in rel))
     ax.set(xlabel="k3", ylabel="k4", xlim=(-2000, 12000), ylim=(-6000, 6000), title="Ackermann (1979) Fig 6")
     ax.legend(fontsize=7)
-    ax.grid(alpha=0.3)
-    path = out / "ackermann_fig6.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    path = _save(fig, out / "ackermann_fig6.png", ax)
     return [
         dc_servo_figure(lit, out),
         (
@@ -320,10 +315,7 @@ def dc_servo_figure(lit: Literature, out: Path) -> tuple[Path, str]:
         xlabel="k2 (tachometer)", ylabel="k3 (amperemeter)", xlim=(-1, 4), ylim=(-3, 2), title="Ackermann (1979) Fig 5"
     )
     ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    path = out / "ackermann_fig5.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    path = _save(fig, out / "ackermann_fig5.png", ax)
     return path, (
         f"Ackermann (1979) Fig 5: the DC servo at c = {d['c']:g} with k1 = 1, the gains k2, k3 on boundaries A and B of "
         "Eq 39-41 (k' = p' E), the point of largest bandwidth and the text's first choice."
@@ -363,11 +355,7 @@ def lmi_servo_figures(lit: Literature, out: Path) -> list[tuple[Path, str]]:
     a1.set(ylabel="|T r1 -> y1|", title="Kim, Jung, Yang (2000) Fig 4, our LMI design at the 8 vertices")
     a2.set(xlabel="frequency [Hz]", ylabel="|S w1 -> y1|")
     a2.legend(fontsize=6, ncol=2)
-    for a in (a1, a2):
-        a.grid(alpha=0.3, which="both")
-    path = out / "mbc500_fig4.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    path = _save(fig, out / "mbc500_fig4.png", a1, a2, which="both")
     return [
         (
             path,
