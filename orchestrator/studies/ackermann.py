@@ -28,10 +28,10 @@ from ...components.controllers.pole_placement import (
 )
 from ...fmus.packaging.export_controller import export_controller, read_design, state_feedback
 from ...models import Machine
-from ..engine.config.runfile import read_run
+from ..engine.config.runfile import read_run, with_parameters
 from .design import acker_gains, plant_model
 from .linear import sampled_feedback_response
-from .runs import run_case, with_parameters
+from .runs import run_case
 
 
 def second_order(m: Machine) -> dict:

@@ -33,8 +33,8 @@ from ...components.controllers.point_mass_hinf import (
 from ...fmus.packaging.export_controller import export_controller
 from ...models import Machine
 from ..amb.analysis.analyze import loop_from_run
-from ..engine.config.runfile import read_run
-from .runs import run_case, with_parameters
+from ..engine.config.runfile import read_run, with_parameters
+from .runs import run_case
 
 HZ = 2 * np.pi
 

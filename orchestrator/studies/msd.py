@@ -18,10 +18,10 @@ import numpy as np
 
 from ...fmus.packaging.export_controller import read_design
 from ...models import Machine
-from ..engine.config.runfile import read_run
+from ..engine.config.runfile import read_run, with_parameters
 from .design import plant_model, plant_ss
 from .linear import closed_loop, pulse_response, settling_time, stability_range
-from .runs import impulse_on, run_case, with_parameters
+from .runs import impulse_on, run_case
 
 OUTPUTS, CONTROLS = ["y1", "y2"], ["u1", "u2"]
 SEARCH = (0.01, 100.0)  # [N/m] where the range of stable k is searched

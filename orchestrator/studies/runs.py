@@ -3,22 +3,12 @@ our FMUs into one MCAP per case and read back."""
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 
 from ..amb.runtime.extensions import amb_extensions
 from ..engine.config.runfile import Event, RunConfig
 from ..engine.readback.readback import read_signals
 from ..engine.run import run_config
-
-
-def with_parameters(cfg: RunConfig, values: dict[str, dict], **changes) -> RunConfig:
-    """``cfg`` with ``values`` ({instance: {parameter: value}}) over its ``[parameters]`` and the
-    fields ``changes`` (e.g. ``log_every=1``) replaced."""
-    params = {**cfg.parameters}
-    for inst, v in values.items():
-        params[inst] = {**params.get(inst, {}), **v}
-    return dataclasses.replace(cfg, parameters=params, **changes)
 
 
 def run_case(cfg: RunConfig, mcap: Path, fmi: int = 2, swap: dict[str, Path] | None = None) -> tuple[dict, dict]:

@@ -21,10 +21,10 @@ import numpy as np
 
 from ...fmus.packaging.export_controller import read_design
 from ...models import Machine
-from ..engine.config.runfile import read_run
+from ..engine.config.runfile import read_run, with_parameters
 from .design import inner_loop, plant_model, plant_ss, siso
 from .linear import closed_loop, pulse_response, settling_time, stability_range
-from .runs import impulse_on, run_case, with_parameters
+from .runs import impulse_on, run_case
 
 
 def margins(loop) -> tuple[float, float]:

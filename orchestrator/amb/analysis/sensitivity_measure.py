@@ -36,7 +36,7 @@ import numpy as np
 
 from ....components import CHANNELS
 from ....components.analysis.margins import refined_peak, sensitivity
-from ...engine.config.runfile import Event, read_run
+from ...engine.config.runfile import Event, read_run, with_parameters
 from ...engine.errors import UserError
 from .analyze import loop_from_run
 
@@ -192,10 +192,7 @@ def measure(
     extensions = extensions or amb_extensions(native=True)
     amplitude = AMPLITUDES[cut] if amplitude is None else amplitude
     base = read_run(run)
-    merged = {k: dict(v) for k, v in base.parameters.items()}
-    for inst, values in (parameters or {}).items():
-        merged.setdefault(inst, {}).update(values)
-    base = dataclasses.replace(base, events=[], inputs=[], step=step or base.step, parameters=merged)
+    base = with_parameters(base, parameters or {}, events=[], inputs=[], step=step or base.step)
     loop, gain, _ = loop_from_run(run, at="operating-point")  # the machine as it runs: settling, light modes
     out = []
     for speed in speeds_hz:

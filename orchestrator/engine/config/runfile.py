@@ -50,6 +50,7 @@ The schema (types, ranges, unknown keys, times in order) is :mod:`.runfile_schem
 
 from __future__ import annotations
 
+import dataclasses
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -135,6 +136,15 @@ class RunConfig:
     max_fmu_variables: int = FMU_VARIABLES  # an FMU declaring more is refused before it is parsed
     settle: SettleConfig = field(default_factory=SettleConfig)
     limits: dict[str, float] = field(default_factory=dict)  # pattern -> bound on |value|
+
+
+def with_parameters(cfg: RunConfig, values: dict[str, dict], **changes) -> RunConfig:
+    """``cfg`` with ``values`` ({instance: {parameter: value}}) over its ``[parameters]`` and the
+    fields ``changes`` (e.g. ``log_every=1``) replaced."""
+    params = {**cfg.parameters}
+    for inst, v in values.items():
+        params[inst] = {**params.get(inst, {}), **v}
+    return dataclasses.replace(cfg, parameters=params, **changes)
 
 
 def read_toml(file: Path, what: str) -> dict:
