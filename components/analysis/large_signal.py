@@ -84,3 +84,14 @@ def limit_cycle_search(
         "at_amplitude_a": float(a[i, j]),
         "g_rel": complex(g.reshape(f.shape)[i, j]),
     }
+
+
+def saturating_vibration(loop: LinearLoop, freqs_hz: np.ndarray) -> np.ndarray:
+    """p_sat [m] of Lantto (1999) Eq 36 at ``freqs_hz``: the largest vibration at both rotor ends at
+    once whose control voltage stays within V_max, V_max / ||G_pV(jw)||_inf with G_pV = G_rV C and
+    G_rV = k_cf L_dyn s / (L_dyn s + k_cf) per channel (the infinity norm: the largest row sum)."""
+    a = loop.actuator
+    w = 2 * np.pi * np.asarray(freqs_hz, float)
+    g_rv = a.k_cf * a.L * 1j * w / (a.L * 1j * w + a.k_cf)
+    G = g_rv[:, None, None] * loop.controller.frequency_response(w)
+    return a.V_max / np.abs(G).sum(axis=2).max(axis=1)

@@ -157,12 +157,12 @@ def loop_set(lit: Literature) -> dict:
     return out
 
 
-def _compensation(lit: Literature, loop) -> dict:
-    """Sec 4.3 / Fig 41 on the loop at each speed (its rotation frequency, the 10 % sensor error):
-    the share of each speed band of the text's schedule over which its k_unb (the machine's
-    compensator.toml bands, in order) keeps the compensation robustly stable with the uncertainty
-    region phi(K_in) of Fig A4, and the lowest speed at which the ranges of the open loop at the
-    sensors enter the unit circle about -1 (sigma_min(I + L) < 1: compensation starts to pay)."""
+def compensation_margins(lit: Literature, loop) -> tuple[np.ndarray, list[tuple[tuple[float, float], str, np.ndarray]]]:
+    """Sec 4.3 / Fig 41 on the loop at each speed of the settings' grid [Hz] (its rotation
+    frequency, the document's sensor error): per band of the text's schedule (``bands_hz``) and the
+    machine's k_unb for it (compensator.toml's bands, in order), the robust-stability margin of
+    Eq 43 with the uncertainty region phi(K_in) of Fig A4 (positive: converges robustly).
+    Returns (speeds, [(band, "k_unb 0.2 e^-j90", margin per speed)])."""
     s = lit.settings["compensation"]
     f = np.arange(s["from_hz"], s["to_hz"] + 0.5, s["step_hz"])
     verts = sensor_vertices(lit.settings["sensor_error"])
@@ -170,28 +170,35 @@ def _compensation(lit: Literature, loop) -> dict:
         [np.stack([loop.open_loop(HZ * x, np.array([HZ * x]), "input", K_out=K)[0] for x in f]) for K in verts]
     )
     region = densify(uncertainty_region())
-    bands = machine(lit.folder).load("compensator")["bands"]
-    out: dict = {}
-    for i, ((lo, hi), b) in enumerate(zip(s["bands_hz"], bands), start=1):
+    out = []
+    for band, b in zip(s["bands_hz"], machine(lit.folder).load("compensator")["bands"]):
         k = b["k_abs"] * np.exp(1j * np.radians(b["k_deg"]))
-        ok = compensation_margin(L, k, region) > 0
+        phase = f" e^{'-' if b['k_deg'] < 0 else ''}j{abs(b['k_deg']):g}" if b["k_deg"] else ""
+        out.append((tuple(band), f"k_unb {b['k_abs']:g}{phase}", compensation_margin(L, k, region)))
+    return f, out
+
+
+def _compensation(lit: Literature, loop) -> dict:
+    """The share of each band of the text's schedule over which its k_unb converges robustly
+    (:func:`compensation_margins`), and the lowest speed at which the ranges of the open loop at the
+    sensors enter the unit circle about -1 (sigma_min(I + L) < 1: compensation starts to pay)."""
+    f, bands = compensation_margins(lit, loop)
+    out: dict = {}
+    for i, ((lo, hi), label, margin) in enumerate(bands, start=1):
+        ok = margin > 0
         inside = (f >= lo) & (f <= hi)
         robust = ", ".join(f"{a:.0f}-{z:.0f}" for a, z in intervals(f, ok)) or "nowhere"
-        out[f"compensation_share_{i}"] = (
-            float(ok[inside].mean()),
-            f"k_unb {b['k_abs']:g}"
-            + (f" e^{'-' if b['k_deg'] < 0 else ''}j{abs(b['k_deg']):g}" if b["k_deg"] else "")
-            + f" robust over {robust} Hz",
-        )
-    L_out = np.stack([loop.open_loop(HZ * x, np.array([HZ * x]), "output")[0] for x in f])
-    pays = f[np.linalg.svd(np.eye(4) + L_out, compute_uv=False)[:, -1] < 1.0]
-    at_zero = dataclasses.replace(
-        loop, actuator=dataclasses.replace(loop.actuator, h_f0=loop.actuator.h_f00, c0=loop.actuator.c00)
-    )
-    L_zero = np.stack([at_zero.open_loop(HZ * x, np.array([HZ * x]), "output")[0] for x in f])
-    pays_zero = f[np.linalg.svd(np.eye(4) + L_zero, compute_uv=False)[:, -1] < 1.0]
+        out[f"compensation_share_{i}"] = (float(ok[inside].mean()), f"{label} robust over {robust} Hz")
+
+    def pays(lp) -> np.ndarray:  # the speeds with sigma_min(I + L_out(j Omega)) < 1
+        L_out = np.stack([lp.open_loop(HZ * x, np.array([HZ * x]), "output")[0] for x in f])
+        return f[np.linalg.svd(np.eye(4) + L_out, compute_uv=False)[:, -1] < 1.0]
+
+    a = loop.actuator
+    pays_nominal = pays(loop)
+    pays_zero = pays(dataclasses.replace(loop, actuator=dataclasses.replace(a, h_f0=a.h_f00, c0=a.c00)))
     out["compensation_pays_from_hz"] = (
-        float(pays.min()) if pays.size else math.nan,
+        float(pays_nominal.min()) if pays_nominal.size else math.nan,
         f"{pays_zero.min():.0f} Hz with the zero-load h_f00, c00 of Sec 4.2" if pays_zero.size else "",
     )
     return out

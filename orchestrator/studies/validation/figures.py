@@ -101,14 +101,13 @@ def loop_figures(lit: Literature, out: Path) -> list[tuple[Path, str]]:
 
 
 def _psat(lit: Literature, loop, path: Path) -> tuple[Path, str]:
-    """Eq 36: p_sat = V_max / ||G_pV(jw)||_inf, G_pV = G_rV C, G_rV = k_cf L_dyn s / (L_dyn s + k_cf)."""
+    """Eq 36's p_sat over frequency (:func:`large_signal.saturating_vibration`)."""
+    from ....components.analysis.large_signal import saturating_vibration
+
     plt = _plt()
     a = loop.actuator
     f = np.geomspace(10.0, 1000.0, 600)
-    s = 1j * HZ * f
-    g_rv = a.k_cf * a.L * s / (a.L * s + a.k_cf)
-    G = g_rv[:, None, None] * loop.controller.frequency_response(HZ * f)
-    p_sat = a.V_max / np.abs(G).sum(axis=2).max(axis=1)  # the infinity norm: the largest row sum
+    p_sat = saturating_vibration(loop, f)
     fig, ax = plt.subplots(figsize=(8, 4.5), constrained_layout=True)
     ax.loglog(f, p_sat * 1e6)
     ax.set(
@@ -125,24 +124,13 @@ def _psat(lit: Literature, loop, path: Path) -> tuple[Path, str]:
 
 
 def _schedule(lit: Literature, loop, path: Path) -> tuple[Path, str]:
-    from ....components.analysis.compensation import compensation_margin
-    from ....components.analysis.margins import sensor_vertices
-    from ....components.analysis.nyquist import densify, uncertainty_region
+    from .amb_machine import compensation_margins
 
     plt = _plt()
-    s = lit.settings["compensation"]
-    f = np.arange(s["from_hz"], s["to_hz"] + 0.5, s["step_hz"])
-    L = np.stack(
-        [
-            np.stack([loop.open_loop(HZ * x, np.array([HZ * x]), "input", K_out=K)[0] for x in f])
-            for K in sensor_vertices(lit.settings["sensor_error"])
-        ]
-    )
-    region = densify(uncertainty_region())
+    f, bands = compensation_margins(lit, loop)
     fig, ax = plt.subplots(figsize=(9, 4.5), constrained_layout=True)
-    for (lo, hi), b in zip(s["bands_hz"], machine(lit.folder).load("compensator")["bands"]):
-        k = b["k_abs"] * np.exp(1j * np.radians(b["k_deg"]))
-        (line,) = ax.plot(f, compensation_margin(L, k, region), label=f"k_unb = {b['k_abs']:g} e^j{b['k_deg']:g}deg")
+    for (lo, hi), label, margin in bands:
+        (line,) = ax.plot(f, margin, label=label)
         ax.axvspan(lo, hi, color=line.get_color(), alpha=0.12)
     ax.axhline(0.0, color="k", lw=0.8)
     ax.set(
@@ -238,8 +226,7 @@ def actuator_figures(lit: Literature, out: Path) -> list[tuple[Path, str]]:
 def pole_placement_figures(lit: Literature, out: Path) -> list[tuple[Path, str]]:
     """Ackermann Fig 6: with k1, k2 of the first design kept, the (k3, k4) that put an eigenvalue of the
     sampled crane loop on the circle |z - v| = r of Fig 2 (``fig6_circle``), for each load."""
-    from scipy.signal import cont2discrete
-
+    from ....components.plants.lti_plant import LtiPlant
     from ..design import plant_model
 
     plt = _plt()
@@ -250,8 +237,7 @@ def pole_placement_figures(lit: Literature, out: Path) -> list[tuple[Path, str]]
     fig, ax = plt.subplots(figsize=(8, 6), constrained_layout=True)
     sampled = {}
     for load in loads:
-        model = plant_model(m, m_L=load)
-        Ad, Bd, *_ = cont2discrete((model.A, model.B[:, :1], model.C, model.D[:, :1]), T, method="zoh")
+        Ad, Bd = LtiPlant(plant_model(m, m_L=load)).zoh(T)  # the crane FMU's own exact step
         sampled[load] = (Ad, Bd[:, 0])
 
         def v(z: complex, Ad=Ad, b=Bd[:, 0]) -> np.ndarray:  # (zI - A)^-1 b: 1 + k' v(z) = 0 at an eigenvalue z
@@ -291,15 +277,15 @@ def dc_servo_figure(lit: Literature, out: Path) -> tuple[Path, str]:
     """Ackermann Fig 5: k1 = 1 and the DC servo at the machine's load c, the (k2, k3) of boundary A
     (the complex pair at damping 1/sqrt 2, the real pole at q = 1 / (2 sigma^2) keeping p0 = k1 = 1)
     and boundary B (a double real pole tau, q = 1 / tau^2), from k' = p' E (Eq 41)."""
+    from ....components.controllers.pole_placement import gains as placed
     from ...studies.ackermann import dc_servo
 
     plt = _plt()
     d = dc_servo(machine(lit.folder))
     E = np.array(d["E"])
 
-    def gains(roots) -> np.ndarray:  # k' = [p0 p1 p2 1] E of the monic polynomial with these roots
-        p = np.real(np.poly(roots))[::-1]  # p0, p1, p2, 1
-        return p @ E
+    def gains(roots) -> np.ndarray:  # k' = p' E of the monic polynomial with these roots
+        return placed(E, np.real(np.poly(roots)))
 
     fig, ax = plt.subplots(figsize=(7, 6), constrained_layout=True)
     sig = -np.geomspace(0.25, 3.0, 300)
