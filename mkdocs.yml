@@ -64,6 +64,7 @@ nav:
       - Robust-control studies: howto/robust-control-studies.md
       - Measure the sensitivity: howto/sensitivity.md
       - Sweeps on Dask: howto/sweeps.md
+      - Tune a controller: howto/tune.md
       - Watch a run live: howto/live-view.md
       - Recover a killed run: howto/recover.md
       - The Python API: howto/python-api.md
@@ -73,6 +74,7 @@ nav:
       - Run files: reference/run-file.md
       - Run-file keys: reference/run-file-keys.md
       - Sweep-file keys: reference/sweep-file-keys.md
+      - Tune-file keys: reference/tune-file-keys.md
       - machine.toml keys: reference/machine-file-keys.md
       - Shaft-file keys: reference/shaft-file-keys.md
       - Port contract: reference/ports.md

@@ -13,7 +13,7 @@ setup(
     packages=[f"amb_cosim.{p}" for p in find_packages(include=[f"{r}*" for r in ROOMS] + [f"{r}.*" for r in ROOMS])],
     package_dir={"amb_cosim": "."},
     package_data={
-        "amb_cosim.models": ["*/*.toml", "*/*.ssd", "*/*.csv", "*/sweeps/*.toml"],
+        "amb_cosim.models": ["*/*.toml", "*/*.ssd", "*/*.csv", "*/sweeps/*.toml", "*/tuning/*.toml"],
         "amb_cosim.fmus": ["native/*.c", "native/*.h"],
         "amb_cosim.orchestrator.engine.step": ["fastpath.c"],
     },

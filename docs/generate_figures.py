@@ -4,10 +4,11 @@
 Runs, from the checkout's root with the installed ``amb-cosim``: the hammer run and its plot,
 the loop analysis, a controller design exported and swapped in, the gain sweep, the limit-cycle
 gains of the saturation page's actuator models, the validation report; with
-``--speed`` also the speed benchmarks (several minutes), whose tables the Speed page includes.
+``--speed`` also the speed benchmarks (several minutes), whose tables the Speed page includes,
+with ``--tuning`` the robust tuning of the tuning page (half an hour).
 Paths of this checkout are printed relative to it. Usage::
 
-    python docs/generate_figures.py [--speed]
+    python docs/generate_figures.py [--speed] [--tuning [FOLDER]]
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ BENCHMARKS = (
     ("speed_logging", ["benchmarks/recording_cost.py", "--repeat", "5"]),
     ("speed_live", ["benchmarks/live_view_cost.py", "--repeat", "3"]),
     ("speed_sweep", ["benchmarks/sweep_speed.py"]),
+    ("speed_tuning", ["benchmarks/tuning_speed.py", "--repeat", "3"]),
     ("speed_pacing", ["benchmarks/pacing_accuracy.py", "--repeat", "2"]),
     ("speed_sustained", ["benchmarks/sustained_load.py", "--stop", "10"]),
 )
@@ -138,6 +140,23 @@ def limit_cycles() -> None:
     (OUT / "limit_cycle_models.txt").write_text("\n".join(lines) + "\n")
 
 
+def tuning(folder: Path | None = None) -> None:
+    """The robust tuning of Eq 34 over the Fig A4 set (about half an hour on two cores); its report
+    and pictures beside the page that includes them. ``folder``: the tuning's results folder (a
+    re-run resumes there from the journal)."""
+    with tempfile.TemporaryDirectory() as d:
+        work = Path(folder) if folder else Path(d) / "tuning"
+        run("tune", ["tune", "models/lantto/tuning/eq34.toml", "-q", "-o", str(work)], ROOT)
+        shutil.rmtree(OUT / "tuning", ignore_errors=True)
+        (OUT / "tuning").mkdir()
+        for f in work.glob("*.png"):
+            shutil.copy2(f, OUT / "tuning" / f.name)
+        report = (work / "report.md").read_text().replace(f"{ROOT}/", "").replace(f"{work}/", "")
+        (OUT / "tuning_report.txt").write_text(
+            report.replace("](", "](../generated/tuning/").replace("# Tuning", "## Tuning", 1)
+        )
+
+
 def speed() -> None:
     for name, args in BENCHMARKS:
         run(name, args, ROOT, program=[sys.executable])
@@ -146,11 +165,20 @@ def speed() -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--speed", action="store_true", help="also run the speed benchmarks (several minutes)")
+    ap.add_argument(
+        "--tuning",
+        metavar="FOLDER",
+        nargs="?",
+        const="",
+        help="also the robust tuning (half an hour; FOLDER: resume there)",
+    )
     args = ap.parse_args()
     OUT.mkdir(exist_ok=True)
     tutorial()
     limit_cycles()
     validation()
+    if args.tuning is not None:
+        tuning(Path(args.tuning) if args.tuning else None)
     if args.speed:
         speed()
 

@@ -1,7 +1,7 @@
 """Write the reference pages of the documentation from the code, never by hand:
 
 * ``reference/cli.md``         every command and flag, from ``amb-cosim``'s argument parser
-* ``reference/run-file-keys.md``, ``reference/sweep-file-keys.md``, ``reference/machine-file-keys.md``,
+* ``reference/run-file-keys.md``, ``reference/sweep-file-keys.md``, ``reference/tune-file-keys.md``, ``reference/machine-file-keys.md``,
   ``reference/shaft-file-keys.md``
                                every key of the file formats (type, unit, default, meaning), from
                                their pydantic models
@@ -183,6 +183,7 @@ def formats() -> dict[str, tuple[str, dict, str, str]]:
     from amb_cosim.orchestrator.amb.analysis.shaft_schema import ShaftDoc
     from amb_cosim.orchestrator.engine.config.runfile_schema import RunDoc
     from amb_cosim.orchestrator.sweeps.spec import SweepDoc
+    from amb_cosim.orchestrator.tuning.spec import TuneDoc
 
     schema = "https://json-schema.org/draft/2020-12/schema"
     out = {}
@@ -194,6 +195,13 @@ def formats() -> dict[str, tuple[str, dict, str, str]]:
             SweepDoc,
             "SweepDoc",
             "A sweep file (TOML); see [Sweeps](../howto/sweeps.md).",
+        ),
+        (
+            "tune-file",
+            "Tune-file keys",
+            TuneDoc,
+            "TuneDoc",
+            "A tune file (TOML); see [Tune a controller](../howto/tune.md).",
         ),
         (
             "machine-file",

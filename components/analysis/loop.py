@@ -208,13 +208,29 @@ class LinearLoop:
         K_out: np.ndarray | None = None,
     ) -> np.ndarray:
         """L(jw) (len(w), 4, 4) cut at the plant ``input`` (force) or ``output`` (sensor)."""
-        R = self.plant_response(omega, w)
         C = self.controller.frequency_response(w)
+        if cut == "output":
+            return self.output_plant(omega, w, K_in, K_out) @ C
+        if cut != "input":
+            raise ValueError(f"cut must be 'input' or 'output', got {cut!r}")
+        R = self.plant_response(omega, w)
         G = self.actuator_response(w)[:, :, None]  # diag(G_b) times what follows
         Kin = (np.eye(4) if K_in is None else np.asarray(K_in)) @ self.actuator.input_gain()
         Kout = np.eye(4) if K_out is None else np.asarray(K_out)
-        if cut == "input":
-            return Kin @ (G * (C @ Kout @ R))
-        if cut == "output":
-            return Kout @ R @ Kin @ (G * C)
-        raise ValueError(f"cut must be 'input' or 'output', got {cut!r}")
+        return Kin @ (G * (C @ Kout @ R))
+
+    def output_plant(
+        self, omega: float, w: np.ndarray, K_in: np.ndarray | None = None, K_out: np.ndarray | None = None
+    ) -> np.ndarray:
+        """What the controller sees, K_out R K_in K_act G_b(jw): (len(w), 4, 4) [m/A], control-current
+        reference -> sensor displacement; the open loop cut at the sensors is this times C(jw)."""
+        R = self.plant_response(omega, w)
+        Kin = (np.eye(4) if K_in is None else np.asarray(K_in)) @ self.actuator.input_gain()
+        Kout = np.eye(4) if K_out is None else np.asarray(K_out)
+        return (Kout @ R @ Kin) * self.actuator_response(w)[:, None, :]
+
+    def with_controller(self, controller: ControllerDesign) -> LinearLoop:
+        """The same loop with another controller (the plant's matrices shared, not rebuilt)."""
+        out = LinearLoop(self.rotor, self.actuator, controller, self.sensor_gain, self.operating_point)
+        object.__setattr__(out, "_plants", self._plants)
+        return out

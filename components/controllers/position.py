@@ -126,11 +126,10 @@ class ControllerDesign:
             g = [frequency_response(b, w) for b in self.blocks]
         else:
             g = [frequency_response(self.blocks[0], w)] * 2
+        Cp = np.einsum("im,km,mj->kij", R_out, np.stack(g, axis=1), R_in)  # R_out diag(g1, g2) R_in
         out = np.zeros((w.size, 4, 4), complex)
-        for k in range(w.size):
-            Cp = R_out @ np.diag([g[0][k], g[1][k]]) @ R_in
-            out[k, :2, :2] = Cp
-            out[k, 2:, 2:] = Cp
+        out[:, :2, :2] = Cp
+        out[:, 2:, 2:] = Cp
         return out
 
     def to_control(self):

@@ -28,7 +28,7 @@ from ..engine.errors import (
     OutputFailure,
     UserError,
 )
-from . import analyze, build, run, studies, sweep
+from . import analyze, build, run, studies, sweep, tune
 from .common import EXIT_CODES
 
 #: every subcommand's registration, in the order of ``amb-cosim --help``
@@ -41,6 +41,7 @@ COMMANDS = (
     studies.add_validate,
     run.add_run,
     sweep.add_sweep,
+    tune.add_tune,
     run.add_export_ssp,
     run.add_info,
     run.add_recover,

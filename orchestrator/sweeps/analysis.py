@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ...components.analysis.loop import LinearLoop
 from ...components.analysis.margins import gain_range, iso_zone, sensitivity_peak, sensitivity_sigma
 from ..amb.analysis.analyze import loop_from_run
 
@@ -41,7 +42,11 @@ def speed_tag(speed_hz: float) -> str:
 def point_analysis(run: Path | str, values: dict, external_fmus: bool = False) -> tuple[dict, dict]:
     """(figures, {speed tag: sigma_max(S) at :data:`FREQUENCIES`}) of one point."""
     loop, gain, desc = loop_from_run(run, parameters=instance_parameters(values), external_fmus=external_fmus)
-    om = desc["omega"]
+    return loop_figures(loop, desc["omega"], gain)
+
+
+def loop_figures(loop: LinearLoop, om: float, gain: float) -> tuple[dict, dict]:
+    """The figures of :func:`point_analysis` of a loop at speed ``om`` [rad/s] and controller gain."""
     w = HZ * FREQUENCIES
     lo, hi = gain_range(loop, om)
 

@@ -87,7 +87,7 @@ def finish_sweep(sweep: Sweep, results: Results) -> dict:
     return out
 
 
-def _client(scheduler: str | None, workers: int | None):
+def dask_client(scheduler: str | None, workers: int | None):
     """(Dask client, the local cluster it runs on or None): on ``scheduler``, else a local cluster
     of ``workers`` processes (default: one per core)."""
     from dask.distributed import Client, LocalCluster
@@ -131,7 +131,7 @@ def _run_points(
     with ThreadPoolExecutor(1) as pool:
         loading = pool.submit(system_fmus, sweep)
         try:
-            client, cluster = _client(scheduler, workers)
+            client, cluster = dask_client(scheduler, workers)
         except BaseException:
             loading.cancel()
             raise

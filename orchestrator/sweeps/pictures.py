@@ -79,10 +79,10 @@ def stability_map(
     ax.set_title(title or "stability map")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8)
-    return _save(fig, out, 120)
+    return save_picture(fig, out, 120)
 
 
-def _save(fig, out: Path | str, dpi: int) -> Path:
+def save_picture(fig, out: Path | str, dpi: int) -> Path:
     import matplotlib.pyplot as plt
 
     fig.tight_layout()
@@ -90,6 +90,14 @@ def _save(fig, out: Path | str, dpi: int) -> Path:
     fig.savefig(out, dpi=dpi)
     plt.close(fig)
     return out
+
+
+def zone_lines(ax, x: float, db: bool) -> None:
+    """The ISO 14839-3 zone limits of sigma_max(S) as dashed lines (in dB with ``db``), labelled at ``x``."""
+    for zone, limit in ISO_14839_3:
+        y = 20 * np.log10(limit) if db else limit
+        ax.axhline(y, ls="--", lw=1, c="tab:red")
+        ax.text(x, y + (0.2 if db else 0.03), f"zone {zone} / {chr(ord(zone) + 1)}", fontsize=7, c="tab:red")
 
 
 def envelope_picture(rows: list[dict], out: Path | str, title: str = "") -> Path:
@@ -109,19 +117,11 @@ def envelope_picture(rows: list[dict], out: Path | str, title: str = "") -> Path
             for c in db:
                 ax.semilogx(FREQUENCIES, c, c="tab:blue", alpha=0.15, lw=0.7)
             ax.semilogx(FREQUENCIES, db.max(axis=0), c="k", lw=1.8, label=f"envelope of {len(curves)} stable points")
-        for zone, limit in ISO_14839_3:
-            ax.axhline(20 * np.log10(limit), ls="--", lw=1, c="tab:red")
-            ax.text(
-                FREQUENCIES[0],
-                20 * np.log10(limit) + 0.2,
-                f"zone {zone} / {chr(ord(zone) + 1)}",
-                fontsize=7,
-                c="tab:red",
-            )
+        zone_lines(ax, FREQUENCIES[0], db=True)
         ax.set_xlabel("frequency [Hz]")
         ax.set_ylabel("sigma_max(S) [dB]")
         ax.set_title(f"{title} at {tag[:-2]} Hz".strip())
         ax.grid(True, which="both", alpha=0.3)
         if curves.size:
             ax.legend(loc="lower right", fontsize=8)
-    return _save(fig, out, 110)
+    return save_picture(fig, out, 110)

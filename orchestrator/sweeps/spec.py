@@ -57,13 +57,15 @@ DRAW = "draw"
 RUN_KEYS = {"stop_time": float, "step": float, "start_time": float, "start": str, "coupling": str}
 
 
-class _Table(BaseModel):
+class FileTable(BaseModel):
+    """A table of a sweep or tune file: strict types, no unknown keys, attribute docstrings."""
+
     model_config = ConfigDict(
         strict=True, extra="forbid", frozen=True, populate_by_name=True, use_attribute_docstrings=True
     )
 
 
-class Range(_Table):
+class Range(FileTable):
     """A parameter's range: ``n`` values from ``from`` to ``to`` in a grid, else drawn uniformly."""
 
     from_: float = Field(alias="from", allow_inf_nan=False)
@@ -77,7 +79,7 @@ class Range(_Table):
 Values = Annotated[list[bool | int | float | str], Field(min_length=1)]
 
 
-class Outputs(_Table):
+class Outputs(FileTable):
     """``[outputs]``: the figures each point's row reports."""
 
     peak: list[str] = []
@@ -88,14 +90,14 @@ class Outputs(_Table):
     """The point's linear analysis at its own speed: stability, gain range, sensitivity peak and zone."""
 
 
-class Record(_Table):
+class Record(FileTable):
     """``[record]``: which points keep their MCAP recording."""
 
     keep_mcap: Literal["none", "failed", "all"] | list[Annotated[int, Field(ge=0)]] = "none"
     """``none``, ``failed`` (points not ``ok``), ``all``, or a list of point indices."""
 
 
-class SweepDoc(_Table):
+class SweepDoc(FileTable):
     """A sweep file: a base run over a set of points, one row per point."""
 
     run: Annotated[str, Field(min_length=1)]
@@ -199,8 +201,9 @@ def _product(table: dict) -> list[dict]:
     return [_expand({k: _plain(v) for k, v in zip(table, combo)}) for combo in itertools.product(*axes)]
 
 
-def _grid(doc: SweepDoc) -> list[dict]:
-    return _product(doc.parameters)
+def points_of(doc: SweepDoc) -> list[dict]:
+    """The points of a checked sweep document, in the order of its rows."""
+    return _product(doc.parameters) if doc.mode == "grid" else _sampled(doc)
 
 
 def _sampled(doc: SweepDoc) -> list[dict]:
@@ -241,6 +244,22 @@ def point_count(doc: SweepDoc) -> int:
     return (doc.n or 0) * math.prod(len(v) for v in doc.cross.values())
 
 
+def checked_points(doc: SweepDoc, file: Path, max_points: int, where: str = "parameters") -> list[dict]:
+    """The points of ``doc`` (of ``file``; its parameters under the table ``where``) after the checks
+    the schema cannot make: run-file values that must be numbers, at most ``max_points`` points."""
+    for key, p in [*doc.parameters.items(), *doc.cross.items()]:
+        vals = [p.from_, p.to] if isinstance(p, Range) else p
+        for name in names_of(key):
+            if RUN_KEYS.get(name) is float and not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in vals
+            ):
+                raise UserError(f"{file}: {where}.{name}: must be numbers")
+    count = point_count(doc)
+    if count > max_points:
+        raise UserError(f"{file}: {count:,} points asked for, more than {max_points:,} (--max-points N allows more)")
+    return points_of(doc)
+
+
 def read_sweep(file: Path | str, max_points: int = SWEEP_POINTS) -> Sweep:
     """Parse and check a sweep file; its points drawn (at most ``max_points`` of them)."""
     file = Path(file)
@@ -254,17 +273,7 @@ def read_sweep(file: Path | str, max_points: int = SWEEP_POINTS) -> Sweep:
     run = (file.parent / doc.run).resolve()
     if not run.is_file():
         raise UserError(f"{file}: run = {doc.run!r}: no such file (a path relative to the sweep file)")
-    for key, p in [*doc.parameters.items(), *doc.cross.items()]:
-        vals = [p.from_, p.to] if isinstance(p, Range) else p
-        for name in names_of(key):
-            if RUN_KEYS.get(name) is float and not all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in vals
-            ):
-                raise UserError(f"{file}: parameters.{name}: must be numbers")
-    count = point_count(doc)
-    if count > max_points:
-        raise UserError(f"{file}: {count:,} points asked for, more than {max_points:,} (--max-points N allows more)")
-    points = _grid(doc) if doc.mode == "grid" else _sampled(doc)
+    points = checked_points(doc, file, max_points)
     keep = doc.record.keep_mcap
     names = [n for k in [*doc.parameters, *doc.cross] for n in names_of(k)]
     return Sweep(

@@ -19,6 +19,36 @@ from .spec import DRAW, Sweep
 STATUS_COLUMNS = ("index", "status", "reason", "wall_time")
 
 
+def claim_folder(folder: Path, ident: str, me: dict, what: str) -> None:
+    """Make ``folder`` the results folder of ``me`` (its ``digest`` and ``what`` it is: a sweep, a
+    tuning), written as ``ident`` in it; a folder of another one (another digest) is refused, so
+    that nothing of it is overwritten."""
+    if folder.exists() and not folder.is_dir():
+        raise UserError(f"-o {folder}: exists and is not a folder (a {what} writes a results folder)")
+    folder.mkdir(parents=True, exist_ok=True)
+    file = folder / ident
+    if file.is_file():
+        other = json.loads(file.read_text())
+        if other.get("digest") != me["digest"]:
+            raise UserError(
+                f"{folder} holds the results of another {what} ({other.get(what)}, digest "
+                f"{other.get('digest')}; this one: {me['digest']}): choose another -o folder"
+            )
+    else:
+        file.write_text(json.dumps(me, indent=1) + "\n")
+
+
+def cut_torn_line(journal: Path) -> None:
+    """Drop a last line of ``journal`` a killed process was writing (no newline yet), so that the
+    next row starts a line of its own."""
+    if not journal.is_file():
+        return
+    data = journal.read_bytes()
+    if data and not data.endswith(b"\n"):
+        with open(journal, "r+b") as f:
+            f.truncate(data.rfind(b"\n") + 1)
+
+
 class Results:
     """The results folder of one sweep."""
 
@@ -26,31 +56,13 @@ class Results:
         self.folder = Path(folder)
         self.sweep = sweep
         self.journal = self.folder / "points.jsonl"
-        if self.folder.exists() and not self.folder.is_dir():
-            raise UserError(f"-o {self.folder}: exists and is not a folder (a sweep writes a results folder)")
-        self.folder.mkdir(parents=True, exist_ok=True)
-        ident = self.folder / "sweep.json"
-        me = {"sweep": str(sweep.file), "digest": sweep.digest, "points": len(sweep.points)}
-        if ident.is_file():
-            other = json.loads(ident.read_text())
-            if other.get("digest") != sweep.digest:
-                raise UserError(
-                    f"{self.folder} holds the results of another sweep ({other.get('sweep')}, digest "
-                    f"{other.get('digest')}; this one: {sweep.digest}): choose another -o folder"
-                )
-        else:
-            ident.write_text(json.dumps(me, indent=1) + "\n")
-        self._cut_torn_line()
-
-    def _cut_torn_line(self) -> None:
-        """Drop a last line a killed sweep was writing (no newline yet), so that the next row starts
-        a line of its own; that point runs again."""
-        if not self.journal.is_file():
-            return
-        data = self.journal.read_bytes()
-        if data and not data.endswith(b"\n"):
-            with open(self.journal, "r+b") as f:
-                f.truncate(data.rfind(b"\n") + 1)
+        claim_folder(
+            self.folder,
+            "sweep.json",
+            {"sweep": str(sweep.file), "digest": sweep.digest, "points": len(sweep.points)},
+            "sweep",
+        )
+        cut_torn_line(self.journal)
 
     def finished(self) -> dict[int, dict]:
         """The rows already in the journal, by point index (a line that does not parse is ignored)."""

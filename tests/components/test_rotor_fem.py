@@ -15,6 +15,7 @@ References (independent of the code under test):
   whirl r = R e^(j w t): det [[k11 - m w^2, k12], [k12, k22 - I_d w^2 + I_p Omega w]] = 0.
 """
 
+import csv
 import json
 import tomllib
 
@@ -309,8 +310,9 @@ def test_bad_shaft_files_are_one_line(tmp_path):
 def test_a_generated_machine_builds_runs_and_is_analysed(tmp_path, fmu_cache):
     """rotor-fem on the shipped compressor shaft with --like lantto: a machine folder with the
     generated rotor.toml, the pictures and the Lantto actuator and controllers; it builds, the
-    hammer with the Eq 34 controller recovers, and `analyze` reports it stable with the critical
-    speeds (Eq 11) of the FEM's Campbell diagram; a bad shaft file is one line, exit 2."""
+    hammer with the Eq 34 controller recovers, `analyze` reports it stable with the critical
+    speeds (Eq 11) of the FEM's Campbell diagram, the copied tune file tunes it (quick); a bad
+    shaft file is one line, exit 2."""
     out = tmp_path / "compressor"
     r = cli("rotor-fem", str(COMPRESSOR), "-o", str(out), "--like", str(SHIPPED), "--json", str(tmp_path / "fem.json"))
     assert r.returncode == 0, r.stderr
@@ -348,6 +350,14 @@ def test_a_generated_machine_builds_runs_and_is_analysed(tmp_path, fmu_cache):
     assert crit == pytest.approx(fig["critical_speeds_fem_Hz"], rel=2e-3)
     assert crit[0] == pytest.approx(670.8, abs=0.5)
     assert all(s["stable"] for s in res["speeds"].values())
+    # the template's tune file came along and tunes this machine's controller with the same command
+    r = cli("tune", str(out / "tuning" / "eq34.toml"), "--quick", "-o", str(tmp_path / "tune"), "--workers", "1")
+    assert r.returncode == 0, r.stderr
+    with open(tmp_path / "tune" / "points.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 6 and {float(x["tuned.speed_Hz"]) for x in rows} == {0.0, 540.0}
+    assert "eq34_robust" in tomllib.loads((tmp_path / "tune" / "controllers.toml").read_text())
+    assert "co-simulated: 6 " in r.stdout
     bad = tmp_path / "bad.toml"
     bad.write_text(COMPRESSOR.read_text().replace('kind = "sensor"\nname = "2"', 'kind = "sensor"\nname = "1"'))
     r = cli("rotor-fem", str(bad), "-o", str(tmp_path / "bad"))

@@ -115,7 +115,8 @@ def loop_from_run(
     The loop is built from what our rotor, actuator and controller FMUs of the system carry and
     the parameter values they run with (the ``.ssd`` bindings and the run file's
     ``[parameters]`` applied to the real instances, then ``parameters``: {instance: {name:
-    value}}, e.g. a sweep point's), so the analysis and the co-simulation share every number.
+    value}}, e.g. a sweep point's; the run's ``[swap]`` FMUs in place, then ``swap``'s), so the
+    analysis and the co-simulation share every number.
     The description holds the rotor's start speed ``omega`` [rad/s] among others.
     ``external_fmus`` allows .ssd sources outside the system's folder (see ``System``).
     """
@@ -125,6 +126,7 @@ def loop_from_run(
     else:
         cfg = read_run(run)
         structure, overrides = read_ssd(cfg.system), {k: dict(v) for k, v in cfg.parameters.items()}
+        swap = {**cfg.swap, **(swap or {})}  # the run's own [swap], the caller's winning
     for inst, vals in (parameters or {}).items():
         overrides.setdefault(inst, {}).update(vals)
     system = System(structure, resolve=OurFmus(fmi), allow_loops=True, swap=swap, external_fmus=external_fmus)
@@ -161,9 +163,12 @@ def loop_from_run(
             if dname not in designs:
                 raise UserError(f"unknown controller design {dname!r}; known: {', '.join(sorted(designs))}")
             design = ControllerDesign.from_dict(dname, designs[dname])
+            table = designs[dname]
         else:
             dname = ctl.model_name
             design = _exported_design(ctl, dname)
+            table = None
+        controller_instance = ctl.name
     finally:
         system.close()
     if at not in ("nominal", "operating-point"):
@@ -188,6 +193,8 @@ def loop_from_run(
         "system": str(structure.file),
         "machine": settings.get("name", ""),
         "controller": dname,
+        "controller_instance": controller_instance,
+        "design_table": table,  # the design's table of the machine's controllers (None: an exported FMU)
         "max_speed": an.max_speed,
         "settings": an,
         "omega": omega,

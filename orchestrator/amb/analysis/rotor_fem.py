@@ -124,7 +124,8 @@ def _referenced(run_file: Path) -> list[str]:
 
 
 def _new_machine(out: Path, like: Path, rotor_file: str) -> list[str]:
-    """Copy ``like``'s data files (all but the rotor), systems and run files into ``out`` and write
+    """Copy ``like``'s data files (all but the rotor), systems, run files and the sweep and tune
+    files of its subfolders into ``out`` and write
     a machine.toml naming ``rotor_file``; returns the files written."""
     src = machine(like)
     written = []
@@ -138,6 +139,10 @@ def _new_machine(out: Path, like: Path, rotor_file: str) -> list[str]:
     ):
         shutil.copy2(f, out / f.name)
         written.append(f.name)
+    for f in sorted(src.folder.glob("*/*.toml")):  # sweep and tune files (their runs are copied above)
+        (out / f.parent.name).mkdir(exist_ok=True)
+        shutil.copy2(f, out / f.parent.name / f.name)
+        written.append(f"{f.parent.name}/{f.name}")
     for rel in sorted({r for f in src.folder.glob("*.toml") for r in _referenced(f)} - set(written)):
         (out / rel).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(src.folder / rel, out / rel)

@@ -1,0 +1,1 @@
+"""Robust tuning of a controller design over an uncertainty set (``amb-cosim tune``)."""
