@@ -223,8 +223,10 @@ def imported_bundle(tmp: Path, name: str, sources: list[tuple[Path | bytes, str]
         yield tmp / "bundle"
     finally:
         sys.path.remove(str(tmp / "bundle"))
-        for m in [m for m in sys.modules if m == name or m.startswith(name + ".")]:
-            del sys.modules[m]
+        # (a snapshot of the names: another thread may import meanwhile, e.g. a sweep's client
+        # starting its cluster while the FMUs are built)
+        for m in [m for m in list(sys.modules) if m == name or m.startswith(name + ".")]:
+            sys.modules.pop(m, None)
 
 
 def probe_slave(ident: str, module: str, cls: str, name: str, resources: Path):

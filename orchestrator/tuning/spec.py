@@ -268,6 +268,7 @@ def read_tune(file: Path | str, quick: bool = False, max_points: int = SWEEP_POI
                         "population": q.population,
                         "polish": q.polish,
                         "tradeoff": [],
+                        "continuation": [],
                     },
                 )
             }
