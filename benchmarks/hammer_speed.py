@@ -11,7 +11,7 @@ start, 2.5 N s hammer at the 1-end) over 0.5 s at a 100 us macro step (controlle
 Both are also timed without logging. Prints wall times, real-time factors and the ratios, and
 checks that both paths produce the same peak displacement. Usage:
 
-    python benchmarks/hammer_speed.py [--repeat 3]
+    python benchmarks/hammer_speed.py [--repeat 3] [--quick]
 """
 
 from __future__ import annotations
@@ -123,7 +123,14 @@ def run_direct(mcap: Path | None) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3, help="runs per variant; the best is reported")
+    ap.add_argument(
+        "--quick",
+        action="store_true",
+        help="one short repeat at a small size, for CI: the figures are printed, not settled",
+    )
     a = ap.parse_args()
+    if a.quick:
+        a.repeat = 1
     ensure(models.machine(models.SHIPPED))  # build outside the timing
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)

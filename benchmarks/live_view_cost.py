@@ -15,7 +15,7 @@ viewers' two seconds to catch up come after the last), the ratios to ``recorded`
 and what each viewer was sent and lost. The run never waits for a viewer: a slow one loses the
 oldest messages queued for it, counted.
 
-    python benchmarks/live_view_cost.py [--repeat 3]
+    python benchmarks/live_view_cost.py [--repeat 3] [--quick]
 """
 
 from __future__ import annotations
@@ -88,7 +88,14 @@ def hammer(tmp: Path, viewer: float | None, live: bool) -> tuple[float, int, lis
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeat", type=int, default=3, help="runs per variant, interleaved; the best is printed")
+    ap.add_argument(
+        "--quick",
+        action="store_true",
+        help="one short repeat at a small size, for CI: the figures are printed, not settled",
+    )
     a = ap.parse_args()
+    if a.quick:
+        a.repeat = 1
     ensure(models.machine(models.SHIPPED), ["AmbRotor", "AmbActuator", "AmbController"], native=True)
     variants = {
         "recorded": (None, False),

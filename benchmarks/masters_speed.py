@@ -14,7 +14,7 @@ thread pool, which with Python FMUs (one GIL) costs more than it gives on this m
 they are measured both on all cores and pinned to one core. Prints wall time per step, the
 ratios, and the largest difference of the final sensor readings against ours (jacobi). Usage:
 
-    python benchmarks/masters_speed.py [--repeat 3] [--fmi 2|3] [--native]
+    python benchmarks/masters_speed.py [--repeat 3] [--fmi 2|3] [--native] [--quick]
 
 With ``--fmi 3 --native`` our loop also runs the native FMI 2.0 builds, and the ratio of the two
 versions is printed.
@@ -128,7 +128,14 @@ def main() -> None:
     ap.add_argument("--worker", help=argparse.SUPPRESS)  # internal: measure one master
     ap.add_argument("--paths", help=argparse.SUPPRESS)
     ap.add_argument("--cores", type=int, default=0, help=argparse.SUPPRESS)
+    ap.add_argument(
+        "--quick",
+        action="store_true",
+        help="one short repeat at a small size, for CI: the figures are printed, not settled",
+    )
     a = ap.parse_args()
+    if a.quick:
+        a.repeat = 1
     n = int(round(STOP / STEP))
     if a.worker:
         if a.cores:

@@ -6,7 +6,7 @@ FMU built from the machine's design file (pythonfmu) and with its native export 
 prints the best wall time per step of each, the ratio, and the largest difference of the
 recorded signals. Usage:
 
-    python benchmarks/native_controller_speed.py [--repeat 3]
+    python benchmarks/native_controller_speed.py [--repeat 3] [--quick]
 """
 
 from __future__ import annotations
@@ -29,7 +29,14 @@ from amb_cosim.orchestrator.engine.run import run_file
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeat", type=int, default=3, help="runs per variant, interleaved (the best is printed)")
+    ap.add_argument(
+        "--quick",
+        action="store_true",
+        help="one short repeat at a small size, for CI: the figures are printed, not settled",
+    )
     a = ap.parse_args()
+    if a.quick:
+        a.repeat = 1
     m = models.machine(models.DATA / "wie_bernstein")
     run = m.folder / "impulse.toml"
     best, signals = {}, {}

@@ -14,7 +14,7 @@ start, 2.5 N s hammer at the 1-end), all in one process, interleaved, the best o
 Unlogged runs have no observer at all; every logged variant's peak displacement is checked
 against the baseline's. Usage:
 
-    python benchmarks/native_speed.py [--repeat 3]
+    python benchmarks/native_speed.py [--repeat 3] [--quick]
 """
 
 from __future__ import annotations
@@ -87,7 +87,14 @@ class PeakY(Observer):
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeat", type=int, default=3, help="runs per variant, interleaved; the best is printed")
+    ap.add_argument(
+        "--quick",
+        action="store_true",
+        help="one short repeat at a small size, for CI: the figures are printed, not settled",
+    )
     a = ap.parse_args()
+    if a.quick:
+        a.repeat = 1
     m = models.machine(models.SHIPPED)
     ensure(m)
     ensure(m, ["AmbRotor", "AmbActuator", "AmbController"], native=True)  # built outside the timing

@@ -11,7 +11,7 @@ the 4 K_out vertices of a 10 % sensor error and 180 directions:
 
 each timed (best of --repeat) after the frequency responses are computed. Usage:
 
-    python benchmarks/nyquist_speed.py [--repeat 3]
+    python benchmarks/nyquist_speed.py [--repeat 3] [--quick]
 """
 
 from __future__ import annotations
@@ -44,7 +44,14 @@ def best(fn, repeat):
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument(
+        "--quick",
+        action="store_true",
+        help="one short repeat at a small size, for CI: the figures are printed, not settled",
+    )
     a = ap.parse_args()
+    if a.quick:
+        a.repeat = 1
     loop = LinearLoop(
         RotorModel.from_dict(models.load("lantto", "rotor")),
         ActuatorParams.from_dict(models.load("lantto", "actuator")),

@@ -7,7 +7,7 @@ it prints the wall time against the paced target, the overruns the pacer counted
 more than max(one step, 5 ms) late) and the worst lateness. A shared machine shows its other
 tenants here: these figures are printed, never asserted. Usage:
 
-    python benchmarks/pacing_accuracy.py [--seconds 2] [--repeat 3]
+    python benchmarks/pacing_accuracy.py [--seconds 2] [--repeat 3] [--quick]
 """
 
 from __future__ import annotations
@@ -45,7 +45,15 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seconds", type=float, default=2.0, help="wall time of each paced run [s]")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument(
+        "--quick",
+        action="store_true",
+        help="one short repeat at a small size, for CI: the figures are printed, not settled",
+    )
     args = ap.parse_args()
+    if args.quick:
+        args.repeat = 1
+        args.seconds = 0.5
     print(f"hammer system, {STEP * 1e6:.0f} us steps, about {args.seconds:g} s of wall time per run")
     print("| factor | points | wall time [s] | error vs paced [%] | overruns | worst lateness [ms] |")
     print("|---:|---:|---:|---:|---:|---:|")

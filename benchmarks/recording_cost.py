@@ -15,7 +15,7 @@ compiled loop), in one process, interleaved, the best of ``--repeat``:
 Prints microseconds per point and the ratios; checks the logged recording holds every point.
 Usage:
 
-    python benchmarks/recording_cost.py [--repeat 3]
+    python benchmarks/recording_cost.py [--repeat 3] [--quick]
 """
 
 from __future__ import annotations
@@ -82,7 +82,14 @@ def hammer(mcap: Path | None, nothing: bool = False) -> tuple[float, int, int]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeat", type=int, default=3, help="runs per variant, interleaved; the best is printed")
+    ap.add_argument(
+        "--quick",
+        action="store_true",
+        help="one short repeat at a small size, for CI: the figures are printed, not settled",
+    )
     a = ap.parse_args()
+    if a.quick:
+        a.repeat = 1
     ensure(models.machine(models.SHIPPED), ["AmbRotor", "AmbActuator", "AmbController"], native=True)
     best: dict[str, float] = {}
     with tempfile.TemporaryDirectory() as tmp:

@@ -5,7 +5,7 @@ FMUs logged) is run for ``--stop`` seconds once per encoding; for each the wall 
 the file size and the time ``read_signals`` takes to decode the whole file into numpy arrays
 are printed, with the ratios, and the two decodes are checked identical. Usage:
 
-    python benchmarks/recording_speed.py [--stop 0.3] [--repeat 3]
+    python benchmarks/recording_speed.py [--stop 0.3] [--repeat 3] [--quick]
 """
 
 from __future__ import annotations
@@ -30,7 +30,15 @@ def main() -> None:
     ap.add_argument(
         "--repeat", type=int, default=3, help="runs and read-backs per encoding, interleaved; the best is printed"
     )
+    ap.add_argument(
+        "--quick",
+        action="store_true",
+        help="one short repeat at a small size, for CI: the figures are printed, not settled",
+    )
     a = ap.parse_args()
+    if a.quick:
+        a.repeat = 1
+        a.stop = 0.1
     hammer = (models.SHIPPED / "hammer.toml").read_text()
     res, decoded = {}, {}
     with tempfile.TemporaryDirectory() as tmp:

@@ -5,7 +5,7 @@ is as large as its content; 1 MiB chunks), cuts it inside its last chunk (as a k
 runs ``amb-cosim recover`` on it in a child process and prints the child's peak resident memory
 and wall time. Printed, never asserted. Usage:
 
-    python benchmarks/recover_memory.py [--megabytes 1024]
+    python benchmarks/recover_memory.py [--megabytes 1024] [--quick]
 """
 
 from __future__ import annotations
@@ -44,7 +44,14 @@ def write_cut_recording(path: Path, megabytes: int) -> int:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--megabytes", type=int, default=1024, help="size of the recording [MiB]")
+    ap.add_argument(
+        "--quick",
+        action="store_true",
+        help="one short repeat at a small size, for CI: the figures are printed, not settled",
+    )
     args = ap.parse_args()
+    if args.quick:
+        args.megabytes = 64
     exe = Path(sys.executable).with_name("amb-cosim")
     with tempfile.TemporaryDirectory() as d:
         broken, fixed = Path(d) / "big.mcap", Path(d) / "fixed.mcap"

@@ -13,7 +13,7 @@
 
 Printed, never asserted (a shared machine shows its other tenants here). Usage:
 
-    python benchmarks/stop_and_kill.py [--stops 10] [--kills 20] [--factor 0.05]
+    python benchmarks/stop_and_kill.py [--stops 10] [--kills 20] [--factor 0.05] [--quick]
 """
 
 from __future__ import annotations
@@ -117,7 +117,15 @@ def main() -> None:
     ap.add_argument("--stops", type=int, default=10)
     ap.add_argument("--kills", type=int, default=20)
     ap.add_argument("--factor", type=float, default=0.05, help="pacing of the killed runs (x real time)")
+    ap.add_argument(
+        "--quick",
+        action="store_true",
+        help="one short repeat at a small size, for CI: the figures are printed, not settled",
+    )
     args = ap.parse_args()
+    if args.quick:
+        args.stops = 3
+        args.kills = 3
     rng = random.Random(1)
     with tempfile.TemporaryDirectory() as d:
         folder = Path(d)

@@ -9,7 +9,7 @@ and 60 s of simulated time, the wall time per step, the file size against the es
 is checked with (recording_size.py), and the message count of the file against
 samples x channels (plus the events). Usage:
 
-    python benchmarks/sustained_load.py [--stop 60]
+    python benchmarks/sustained_load.py [--stop 60] [--quick]
 
 Exits non-zero only if the file's message count differs from samples x channels (a lost or
 duplicated message); the speed and memory figures are printed, never asserted.
@@ -82,7 +82,14 @@ def run_toml(folder: Path, stop: float) -> Path:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--stop", type=float, default=60.0, help="simulated time [s] (default 60)")
+    ap.add_argument(
+        "--quick",
+        action="store_true",
+        help="one short repeat at a small size, for CI: the figures are printed, not settled",
+    )
     a = ap.parse_args()
+    if a.quick:
+        a.stop = 10.0
     marks = [m for m in MARKS if m < a.stop] + [a.stop]
     with tempfile.TemporaryDirectory() as d:
         d = Path(d)

@@ -16,7 +16,7 @@ of actuator.sat_* per point, no MCAP kept. Measured, in one run:
 Prints wall times, points per second, the speed-up, the Dask overhead per point (1 worker against
 the loop), and checks that all three give the same rows. Usage:
 
-    python benchmarks/sweep_speed.py [--points 200]
+    python benchmarks/sweep_speed.py [--points 200] [--quick]
 """
 
 from __future__ import annotations
@@ -43,7 +43,14 @@ FIGURES = ("status", "peak.rotor.y_1x", "peak.rotor.y_2x", "saturation_time.actu
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--points", type=int, default=200)
+    ap.add_argument(
+        "--quick",
+        action="store_true",
+        help="one short repeat at a small size, for CI: the figures are printed, not settled",
+    )
     a = ap.parse_args()
+    if a.quick:
+        a.points = 24
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         f = tmp / "bench.toml"

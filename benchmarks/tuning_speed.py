@@ -11,7 +11,7 @@ The set is the shipped tune file's (the Fig A4 set of Lantto 1999, 100 draws at 
 on its 720-frequency grid, with the Eq 34 controller; stability at loop gains 0.5, 1, 2. One
 process (the tuner spreads candidates over its workers). Usage:
 
-    python benchmarks/tuning_speed.py [--repeat 3] [--points N]
+    python benchmarks/tuning_speed.py [--repeat 3] [--points N] [--quick]
 """
 
 from __future__ import annotations
@@ -37,7 +37,15 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--points", type=int, default=0, help="use the first N points of the set (default: all)")
+    ap.add_argument(
+        "--quick",
+        action="store_true",
+        help="one short repeat at a small size, for CI: the figures are printed, not settled",
+    )
     a = ap.parse_args()
+    if a.quick:
+        a.repeat = 1
+        a.points = 12
     tune = read_tune(SHIPPED / "tuning" / "eq34.toml")
     if a.points:
         tune = type(tune)(tune.file, tune.run, tune.doc, tune.points[: a.points])

@@ -15,7 +15,7 @@ Each measurement is a fresh process of one interpreter that loads the run and ti
 ``--repeat`` times, so a drift of the machine's speed hits both. Prints the best and the median
 of each and the ratio this / other of the medians. Usage:
 
-    python benchmarks/versions_speed.py --other /path/to/other/venv/bin/python [--repeat 5]
+    python benchmarks/versions_speed.py --other /path/to/other/venv/bin/python [--repeat 5] [--quick]
 """
 
 from __future__ import annotations
@@ -80,7 +80,14 @@ def main() -> None:
     ap.add_argument("--other", required=True, help="the other install's Python interpreter")
     ap.add_argument("--repeat", type=int, default=5, help="measurements of each case and install")
     ap.add_argument("--worker", help=argparse.SUPPRESS)  # internal: measure one case
+    ap.add_argument(
+        "--quick",
+        action="store_true",
+        help="one short repeat at a small size, for CI: the figures are printed, not settled",
+    )
     a = ap.parse_args()
+    if a.quick:
+        a.repeat = 1
     if a.worker:
         print(json.dumps(measure(a.worker)))
         return

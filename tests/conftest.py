@@ -2,6 +2,11 @@
 
 The tests import the installed package (``amb_cosim``), never the checkout: the checkout's
 top-level folders are not importable under that name, and ``pythonpath`` lists only tests/.
+
+The suite runs in parallel (pytest-xdist, ``-n auto`` in pyproject.toml). The FMU cache is one
+folder for all workers of a session: the first process to need an FMU builds it while holding the
+cache's lock on it, the others wait and use it. Every command a test runs without naming a folder
+starts in a fresh folder of its own, so no two tests share an output file.
 """
 
 from __future__ import annotations
@@ -15,9 +20,20 @@ from pathlib import Path
 
 import pytest
 
-from amb_cosim.models import SHIPPED, machine
-
 ROOT = Path(__file__).resolve().parents[1]
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    # a pytest-xdist worker starts with its working folder first on sys.path and PYTHONPATH (for
+    # the commands it runs): from the checkout, that puts the checkout there; the tests import
+    # the installed package only
+    sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != ROOT]
+    _kept = [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p and Path(p).resolve() != ROOT]
+    if _kept:
+        os.environ["PYTHONPATH"] = os.pathsep.join(_kept)
+    else:
+        os.environ.pop("PYTHONPATH", None)
+
+from amb_cosim.models import SHIPPED, machine  # noqa: E402
+
 #: the shipped machine folder, as installed (the tests run what a user gets)
 LANTTO = SHIPPED
 SYSTEM = LANTTO / "system.ssd"
@@ -58,11 +74,27 @@ def hammer_toml(
     return "\n".join(lines) + "\n"
 
 
-@pytest.fixture(scope="session")
+def session_folder(tmp_path_factory, name: str) -> Path:
+    """The folder ``name`` that every worker of this test session shares (created mode 0700)."""
+    root = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        root = root.parent  # (each worker's base folder lies in the session's)
+    d = root / name
+    d.mkdir(mode=0o700, exist_ok=True)
+    return d
+
+
+#: the folder under which :func:`cli` makes each command's own working folder
+_SCRATCH: list[Path] = []
+
+
+@pytest.fixture(scope="session", autouse=True)
 def fmu_cache(tmp_path_factory) -> Path:
-    """A fresh FMU cache for the session ($AMB_COSIM_FMU_DIR, also seen by CLI subprocesses)."""
-    d = tmp_path_factory.mktemp("fmu_cache")
+    """The session's FMU cache, fresh and shared by its workers ($AMB_COSIM_FMU_DIR, also seen by
+    CLI subprocesses); set for every test, so none builds into the user's own cache."""
+    d = session_folder(tmp_path_factory, "fmu_cache")
     os.environ["AMB_COSIM_FMU_DIR"] = str(d)
+    _SCRATCH[:] = [tmp_path_factory.mktemp("cli")]
     return d
 
 
@@ -117,15 +149,33 @@ def simulate(run_path: Path, fmu_dir: Path | None = None, fmi: int = 2, swap: di
 
 def cli(*args: str, cwd: Path | None = None, env: dict | None = None):
     """Run the installed ``amb-cosim`` command in a subprocess (the way a user does), by default
-    from a folder outside the checkout."""
+    from a fresh empty folder outside the checkout (what it writes there is its own)."""
     import subprocess
     import tempfile
 
     exe = Path(sys.executable).with_name("amb-cosim")
-    cwd = cwd or Path(tempfile.gettempdir())
+    cwd = cwd or Path(tempfile.mkdtemp(dir=_SCRATCH[0] if _SCRATCH else None))
     return subprocess.run(
         [str(exe), *args], capture_output=True, text=True, env={**os.environ, **(env or {})}, cwd=cwd, timeout=900
     )
+
+
+def command(*args: str) -> tuple[int, str, str]:
+    """Run an ``amb-cosim`` command in this process (``main``, the function behind the installed
+    command): (exit code, stdout, stderr). For a test that runs a command many times on small
+    inputs, where starting a process each time is most of the work; :func:`cli` runs it as a user does."""
+    import contextlib
+    import io
+
+    from amb_cosim.orchestrator.cli.main import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main(list(args))
+        except SystemExit as e:  # argparse: usage errors (2), --help (0)
+            code = e.code
+    return int(code or 0), out.getvalue(), err.getvalue()
 
 
 def build_python_fmu(source: str, module: str, dest: Path, model: str) -> Path:

@@ -11,6 +11,8 @@ import shutil
 import subprocess
 from pathlib import Path
 
+from amb_cosim.orchestrator.engine.load.cache import exclusive
+
 PACKAGES = ["@mcap/core@2.2.2", "@foxglove/cdr@3.5.0", "fzstd@0.1.1"]
 LIVE_PACKAGES = [
     "@foxglove/ws-protocol@0.8.0",
@@ -29,18 +31,25 @@ def cache_dir(name: str = "mcap") -> Path:
 
 
 def node_modules(packages: list[str] = PACKAGES, name: str = "mcap") -> Path:
-    """The folder where ``packages`` are installed (installed first if they are not)."""
+    """The folder where ``packages`` are installed (installed first if they are not; one
+    process installs while the others, e.g. parallel test workers, wait)."""
     d = cache_dir(name)
     stamp = d / "complete"
-    if not stamp.is_file() or stamp.read_text() != " ".join(packages):
+
+    def current() -> bool:
+        return stamp.is_file() and stamp.read_text() == " ".join(packages)
+
+    if not current():
         if shutil.which("node") is None or shutil.which("npm") is None:
             raise RuntimeError("the independent MCAP reader needs Node.js and npm on PATH")
         d.mkdir(parents=True, exist_ok=True)
-        (d / "package.json").write_text('{"name": "amb-cosim-mcap-check", "private": true}\n')
-        subprocess.run(
-            ["npm", "install", "--no-audit", "--no-fund", "--silent", *packages], cwd=d, check=True, timeout=600
-        )
-        stamp.write_text(" ".join(packages))
+        with exclusive(d):
+            if not current():
+                (d / "package.json").write_text('{"name": "amb-cosim-mcap-check", "private": true}\n')
+                subprocess.run(
+                    ["npm", "install", "--no-audit", "--no-fund", "--silent", *packages], cwd=d, check=True, timeout=600
+                )
+                stamp.write_text(" ".join(packages))
     return d
 
 

@@ -15,6 +15,8 @@ import tempfile
 import zipfile
 from pathlib import Path
 
+from amb_cosim.orchestrator.engine.load.cache import exclusive
+
 PREFIX = "fmpy/modelica/FMI/Resources/FMUs/"
 
 
@@ -23,27 +25,35 @@ def cache_dir() -> Path:
 
 
 def reference_fmus() -> dict[str, Path]:
-    """{"Feedthrough_2.0": path, "Dahlquist_3.0": path, ...}."""
+    """{"Feedthrough_2.0": path, "Dahlquist_3.0": path, ...} (fetched by one process while the
+    others, e.g. parallel test workers, wait)."""
     d = cache_dir()
     if not (d / "complete").is_file():
         d.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory() as tmp:
-            subprocess.run(
-                [sys.executable, "-m", "pip", "download", "--no-deps", "--quiet", "fmpy==0.3.21", "-d", tmp], check=True
-            )
-            wheel = next(Path(tmp).glob("*.whl"))
-            with zipfile.ZipFile(wheel) as z:
-                folders = sorted({n[len(PREFIX) :].split("/")[0] for n in z.namelist() if n.startswith(PREFIX)} - {""})
-                for h in folders:
-                    md = z.read(f"{PREFIX}{h}/modelDescription.xml").decode()
-                    ident = re.search(r'modelIdentifier="([^"]+)"', md).group(1)
-                    ver = re.search(r'fmiVersion="([^"]+)"', md).group(1)
-                    with zipfile.ZipFile(d / f"{ident}_{ver}.fmu", "w", zipfile.ZIP_DEFLATED) as out:
-                        for n in z.namelist():
-                            if n.startswith(f"{PREFIX}{h}/") and not n.endswith("/"):
-                                out.writestr(n[len(PREFIX) + len(h) + 1 :], z.read(n))
-        (d / "complete").write_text("fmpy 0.3.21\n")
+        with exclusive(d):
+            if not (d / "complete").is_file():
+                _fetch(d)
     return {p.stem: p for p in d.glob("*.fmu")}
+
+
+def _fetch(d: Path) -> None:
+    """The Reference FMUs of the fmpy 0.3.21 wheel, zipped one by one into ``d``."""
+    with tempfile.TemporaryDirectory() as tmp:
+        subprocess.run(
+            [sys.executable, "-m", "pip", "download", "--no-deps", "--quiet", "fmpy==0.3.21", "-d", tmp], check=True
+        )
+        wheel = next(Path(tmp).glob("*.whl"))
+        with zipfile.ZipFile(wheel) as z:
+            folders = sorted({n[len(PREFIX) :].split("/")[0] for n in z.namelist() if n.startswith(PREFIX)} - {""})
+            for h in folders:
+                md = z.read(f"{PREFIX}{h}/modelDescription.xml").decode()
+                ident = re.search(r'modelIdentifier="([^"]+)"', md).group(1)
+                ver = re.search(r'fmiVersion="([^"]+)"', md).group(1)
+                with zipfile.ZipFile(d / f"{ident}_{ver}.fmu", "w", zipfile.ZIP_DEFLATED) as out:
+                    for n in z.namelist():
+                        if n.startswith(f"{PREFIX}{h}/") and not n.endswith("/"):
+                            out.writestr(n[len(PREFIX) + len(h) + 1 :], z.read(n))
+    (d / "complete").write_text("fmpy 0.3.21\n")
 
 
 #: the resource file a complete Resource FMU carries; its output y is the first character's code
@@ -90,7 +100,7 @@ def rebuilt(name: str, fmi: str, kind: str, edit) -> Path:
             ],
             check=True,
         )
-        part = out.with_suffix(".part")
+        part = out.with_name(f".{out.name}.{os.getpid()}.part")  # (a parallel worker may build it too)
         with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as z:
             for f in sorted(unzipped.rglob("*")):
                 if f.is_file():

@@ -12,12 +12,16 @@ eigenvalues of K_in L0 lie in phi(L0) / phi(K_in)).
 For a fixed point a of the range, Re((a / b + 1) conj(k)) is harmonic in b, so its least value over
 the convex region phi(K_in) is on the region's boundary; over the convex numerical range it is the
 support function in the opposite direction. The margin below is therefore exact up to the
-sampling of the region's boundary.
+sampling of the region's boundary. For loops with the radial AMB's rotational symmetry the
+support comes in closed form from the two 2x2 blocks' elliptical ranges (Eq A22,
+:mod:`.numerical_range`), else from the largest eigenvalue of the Hermitian part.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from .numerical_range import ellipse_support, is_symmetric_loop, symmetric_blocks
 
 
 def compensation_margin(L: np.ndarray, k_unb: complex, region: np.ndarray | None = None) -> np.ndarray:
@@ -32,10 +36,14 @@ def compensation_margin(L: np.ndarray, k_unb: complex, region: np.ndarray | None
     b = np.ones(1, complex) if region is None else np.asarray(region, complex).ravel()
     c = np.conj(k_unb) / b  # Re(a conj(k) / b) = Re(a c)
     # min over the hull of Re(a c) = -|c| h(theta), theta the direction of -conj(c)
-    rot = np.exp(1j * (np.angle(c) + np.pi))  # e^{-j theta}
-    M = rot[None, None, :, None, None] * L[:, :, None]
-    H = 0.5 * (M + np.conj(np.swapaxes(M, -1, -2)))
-    h = np.linalg.eigvalsh(H)[..., -1].max(axis=0)  # (F, B): the hull's support
+    theta = -(np.angle(c) + np.pi)
+    if L.shape[-2:] == (4, 4) and is_symmetric_loop(L):
+        blocks = symmetric_blocks(L)  # (2, V, F, 2, 2)
+        h = ellipse_support(blocks, theta).max(axis=(0, 1))  # (F, B): the hull's support
+    else:
+        M = np.exp(-1j * theta)[None, None, :, None, None] * L[:, :, None]
+        H = 0.5 * (M + np.conj(np.swapaxes(M, -1, -2)))
+        h = np.linalg.eigvalsh(H)[..., -1].max(axis=0)  # (F, B): the hull's support
     return (-np.abs(c)[None, :] * h + np.real(np.conj(k_unb)) - abs(k_unb) ** 2 / 2).min(axis=1)
 
 

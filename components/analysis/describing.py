@@ -66,19 +66,54 @@ def first_harmonic(
     bank = CoilBank(params, np.broadcast_to(np.asarray(params.V_max if vmax is None else vmax, float), amps.shape), hs)
     w, whf = 2 * math.pi * freqs, 2 * math.pi * F_HF
     hf_amp = rel * A1_500HZ
-    acc = np.zeros(amps.size, complex)
+    disturbed = bool(np.any(hf_amp))
+    acc_re, acc_im = np.zeros(amps.size), np.zeros(amps.size)  # sum of F(t_k) cos(w t_k), -F(t_k) sin(w t_k)
     start = int(first.min())
+    same_window = bool(np.all(first == start) and np.all(last == last[0]))
+    i_ref = np.empty(amps.size)
     for k in range(int(last.max())):
         t = k * hs
         tm = t + 0.5 * hs if mid_step else t  # mid-step reference: no half-step ZOH lag
-        i_ref = amps * np.cos(w * tm) + hf_amp * np.cos(whf * tm)
+        np.multiply(amps, np.cos(w * tm), out=i_ref)
+        if disturbed:
+            i_ref += hf_amp * np.cos(whf * tm)
         if k >= start:
-            on = (k >= first) & (k < last)
-            acc += np.where(on, np.exp(-1j * w * t) * bank.force(), 0.0)  # force at t_k
+            F = bank.force()  # force at t_k
+            if not same_window:
+                F = np.where((k >= first) & (k < last), F, 0.0)
+            wt = w * t
+            acc_re += F * np.cos(wt)
+            acc_im -= F * np.sin(wt)
         bank.step(i_ref)
-    a_f1 = 2.0 * acc / (n_per * steps_per)
+    a_f1 = 2.0 * (acc_re + 1j * acc_im) / (n_per * steps_per)
     with np.errstate(invalid="ignore", divide="ignore"):
         return a_f1 / amps
+
+
+def power(x: np.ndarray, n: float) -> np.ndarray:
+    """``x ** n``; for a whole ``n`` by repeated squaring (numpy's power takes a whole exponent
+    as any other, some 25 times as long as the multiplications on an array; the result differs
+    in the last bits)."""
+    if n != int(n) or not 1 <= n <= 64:
+        return x**n
+    n, out, base = int(n), None, x
+    while True:
+        if n & 1:
+            out = base.copy() if out is None else out * base
+        n >>= 1
+        if not n:
+            return out
+        base = base * base
+
+
+def root(x: np.ndarray, n: float) -> np.ndarray:
+    """``x ** (1 / n)``; for ``n`` a power of two by repeated square roots (as :func:`power`)."""
+    if n != int(n) or not 1 <= n <= 64 or int(n) & (int(n) - 1):
+        return x ** (1.0 / n)
+    out = x
+    for _ in range(int(n).bit_length() - 1):
+        out = np.sqrt(out)
+    return out
 
 
 class CoilBank:
@@ -94,27 +129,26 @@ class CoilBank:
         self.act = act = Actuator(params)
         self.Vm = np.concatenate([vmax, vmax])
         self.h = np.concatenate([h, h])
-        n = vmax.size
+        self.n = n = vmax.size
         i0 = act.steady_currents(np.zeros(4))[0]  # every coil at the steady current of no reference
         self.i = np.full(2 * n, i0)
         self.L_prev = np.full(2 * n, act.inductance(i0))
         self.i_force = self.i.copy()
+        self._rc = np.empty(2 * n)  # the coils' references
 
     def inductance(self, i: np.ndarray) -> np.ndarray:
         p, act = self.p, self.act
         if not p.variable_inductance:
             return np.full_like(i, p.L)
         n = p.saturation_order
-        r = (np.maximum(i, 0.0) / act.s0 / act.x_s) ** n
-        return p.L / ((1.0 + r) ** (1.0 / n) * (1.0 + r))
+        r = power(np.maximum(i, 0.0) / act.s0 / act.x_s, n)
+        return p.L / (root(1.0 + r, n) * (1.0 + r))
 
     def force(self) -> np.ndarray:
         """Force per axis [N] (upper minus lower magnet) at the present currents."""
         act, n = self.act, self.p.saturation_order
         x = (self.i_force if self.p.eddy_lag_deg else self.i) / act.s0
-        rx = (x / act.x_s) ** n
-        den = (1.0 + rx) ** (1.0 / n)
-        xe = x / den
+        xe = x / root(1.0 + power(x / act.x_s, n), n)
         F = act.k_m * xe * xe
         half = F.size // 2
         ff = self.p.force_factor[0]
@@ -122,34 +156,37 @@ class CoilBank:
 
     def step(self, i_ref: np.ndarray) -> None:
         """Advance every coil by its axis' step with the axes' references ``i_ref`` [A] held."""
-        p = self.p
+        p, n = self.p, self.n
         k_cf, r, imax, Vm, h = p.k_cf, p.r, p.i_max, self.Vm, self.h
-        rc = np.concatenate([np.clip(p.i_bias + i_ref, 0.0, imax), np.clip(p.i_bias - i_ref, 0.0, imax)])
+        rc = self._rc
+        np.clip(p.i_bias + i_ref, 0.0, imax, out=rc[:n])
+        np.clip(p.i_bias - i_ref, 0.0, imax, out=rc[n:])
         i0 = self.i
         i_ss = (k_cf * rc - 0.0) / (k_cf + r)
+        V0 = k_cf * (rc - i0)
         if p.variable_inductance:
-            V0 = np.minimum(np.maximum(k_cf * (rc - i0), -Vm), Vm)
-            i_half = i0 + 0.5 * h * (V0 - r * i0 - 0.0) / self.L_prev
+            i_half = i0 + 0.5 * h * (np.minimum(np.maximum(V0, -Vm), Vm) - r * i0 - 0.0) / self.L_prev
             i_half = np.where(
                 i_half > i0, np.minimum(i_half, np.maximum(i0, i_ss)), np.maximum(i_half, np.minimum(i0, i_ss))
             )
             self.L_prev = L = self.inductance(i_half)
         else:
             L = np.full_like(i0, p.L)
-        V0 = k_cf * (rc - i0)
-        sat = np.abs(V0) > Vm
-        i_mid, t_sat = i0, np.zeros_like(i0)
-        if sat.any():
-            Vs = np.where(V0 > 0.0, Vm, -Vm)
+        i_mid, t_sat = i0, 0.0
+        s = np.flatnonzero(np.abs(V0) > Vm)  # the coils at their voltage limit for part of the step
+        if s.size:
+            Ls, i0s, hs = L[s], i0[s], h[s]
+            Vs = np.where(V0[s] > 0.0, Vm[s], -Vm[s])
             i_inf = (Vs - 0.0) / r
             with np.errstate(invalid="ignore", divide="ignore"):
-                ratio = (rc - Vs / k_cf - i_inf) / (i0 - i_inf)
+                ratio = (rc[s] - Vs / k_cf - i_inf) / (i0s - i_inf)
                 inside = (ratio > 0.0) & (ratio < 1.0)
-                t_in = np.minimum(-(L / r) * np.log(np.where(inside, ratio, 0.5)), h)
-            t_sat = np.where(sat, np.where(inside, t_in, h), 0.0)
-            i_mid = np.where(sat, i_inf + (i0 - i_inf) * np.exp(-t_sat * r / L), i0)
+                t_in = np.minimum(-(Ls / r) * np.log(np.where(inside, ratio, 0.5)), hs)
+            i_mid, t_sat = i0.copy(), np.zeros_like(i0)
+            t_sat[s] = ts = np.where(inside, t_in, hs)
+            i_mid[s] = i_inf + (i0s - i_inf) * np.exp(-ts * r / Ls)
         i1 = i_ss + (i_mid - i_ss) * np.exp(-(h - t_sat) * (k_cf + r) / L)
-        i1 = np.where(i1 <= 0.0, 0.0, np.where(i1 >= imax, imax, i1))
+        np.clip(i1, 0.0, imax, out=i1)
         if p.eddy_lag_deg:
             tau = p.lag_tau()
             a = np.exp(-h / tau)

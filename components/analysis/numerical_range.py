@@ -61,8 +61,9 @@ def is_symmetric_loop(M: np.ndarray, rtol: float = 1e-9) -> bool:
     )
 
 
-def ellipse_range(M: np.ndarray, directions: int = 180) -> tuple[np.ndarray, np.ndarray]:
-    """(support (..., d), boundary points (..., d)) of the elliptical ranges of 2x2 matrices M."""
+def _ellipses(M: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(centre, semi-major a, semi-minor b, cos and sin of the major axis' angle; the last two
+    with a trailing axis) of the elliptical ranges of 2x2 matrices M (..., 2, 2)."""
     M = np.asarray(M, complex)
     tr = M[..., 0, 0] + M[..., 1, 1]
     det = M[..., 0, 0] * M[..., 1, 1] - M[..., 0, 1] * M[..., 1, 0]
@@ -77,6 +78,26 @@ def ellipse_range(M: np.ndarray, directions: int = 180) -> tuple[np.ndarray, np.
     ae = np.abs(e)
     cphi = np.where(ae > 0, e.real / np.where(ae > 0, ae, 1.0), 1.0)[..., None]
     sphi = np.where(ae > 0, e.imag / np.where(ae > 0, ae, 1.0), 0.0)[..., None]
+    return c, a, b, cphi, sphi
+
+
+def ellipse_support(M: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """Support of the elliptical ranges of 2x2 matrices M (..., 2, 2) in the directions ``alpha``
+    [rad] (..., D) (broadcast against M's leading axes): max Re(z e^{-j alpha}) over the range."""
+    c, a, b, cphi, sphi = _ellipses(M)
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    ux = ca * cphi + sa * sphi  # cos(alpha - phi)
+    uy = sa * cphi - ca * sphi  # sin(alpha - phi)
+    return (
+        c.real[..., None] * ca
+        + c.imag[..., None] * sa
+        + np.sqrt((a * a)[..., None] * ux * ux + (b * b)[..., None] * uy * uy)
+    )
+
+
+def ellipse_range(M: np.ndarray, directions: int = 180) -> tuple[np.ndarray, np.ndarray]:
+    """(support (..., d), boundary points (..., d)) of the elliptical ranges of 2x2 matrices M."""
+    c, a, b, cphi, sphi = _ellipses(M)
     alpha = 2 * np.pi * np.arange(directions) / directions
     ca, sa = np.cos(alpha), np.sin(alpha)
     ux = ca * cphi + sa * sphi  # cos(alpha - phi)

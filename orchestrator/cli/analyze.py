@@ -113,11 +113,11 @@ def _describe(a) -> int:
         raise UserError(f"--vmax takes comma-separated voltages, got {a.vmax!r}") from None
     if not all(math.isfinite(v) and v > 0 for v in vmax):
         raise UserError(f"--vmax voltages must be positive finite numbers, got {a.vmax!r}")
+    if not 0.0 <= a.sensor_error < 1.0:  # (checked before the system's FMUs are loaded)
+        raise UserError(f"--sensor-error is a fraction in [0, 1), got {a.sensor_error}")
     from ..amb.analysis.analyze import loop_from_run
 
     loop, _, _ = loop_from_run(a.system, external_fmus=a.allow_external_fmus)
-    if not 0.0 <= a.sensor_error < 1.0:
-        raise UserError(f"--sensor-error is a fraction in [0, 1), got {a.sensor_error}")
     res = describe(loop.actuator, vmax, loop, a.sensor_error)
     print(f"force bandwidth (Eq 4)   {res['force_bandwidth_hz']:.1f} Hz")
     print(f"static load capacity     {res['static_load_capacity_n']:.0f} N (one magnet at i_max, nominal gap)")

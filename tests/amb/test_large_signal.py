@@ -17,6 +17,9 @@ from amb_cosim.orchestrator.engine.readback.readback import read_events, read_si
 
 from conftest import LANTTO, cli
 
+#: (on one worker: its tests share the Fig 33 runs)
+pytestmark = pytest.mark.xdist_group("fig33")
+
 P = ActuatorParams.from_dict(models.load("lantto", "actuator"))
 LOOP = LinearLoop(
     RotorModel.from_dict(models.load("lantto", "rotor")),
@@ -168,14 +171,15 @@ variables = {{ rotor = ["p_1x"] }}
 
 @pytest.mark.slow
 def test_fig35_saturation_thresholds(tmp_path, fmu_dir):
-    """Sec 3.5: thresholds above 2, higher when only the 1-end is disturbed (seed: 2.9 and 3.8)."""
+    """Sec 3.5: thresholds above 2, higher when only the 1-end is disturbed (Lantto 1999: 2.9 and
+    3.8). (Run with the native FMUs, twins of the pythonfmu ones: tests/fmus/test_native_machine.py.)"""
     from amb_cosim.orchestrator.amb.runtime.threshold import staircase_threshold
 
     levels = [1.5 + 0.25 * k for k in range(15)]
     found = {}
     for name in ("fig35_both_x", "fig35_1end"):
         out = tmp_path / f"{name}.mcap"
-        r = cli("run", str(LANTTO / f"{name}.toml"), "-o", str(out), "-q")
+        r = cli("run", str(LANTTO / f"{name}.toml"), "-o", str(out), "-q", "--native")
         assert r.returncode == 0, r.stderr
         rot = read_signals(out)["/rotor"]
         found[name] = staircase_threshold(

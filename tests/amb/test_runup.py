@@ -7,7 +7,8 @@ from amb_cosim.orchestrator.amb.analysis.unbalance import balance, recorded_mach
 
 from conftest import LANTTO, cli
 
-pytestmark = pytest.mark.slow
+#: (on one worker: its tests share the two run-ups)
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("runup")]
 
 
 @pytest.fixture(scope="module")

@@ -65,6 +65,7 @@ def gain_sweep(tmp_path_factory, fmu_cache):
     return out, table(out)
 
 
+@pytest.mark.xdist_group("gain-sweep")  # (on the worker that ran the shipped gain sweep)
 @pytest.mark.slow
 def test_gain_sweep_verdicts_agree_with_the_gain_range(gain_sweep):
     """Linear actuator, hammer of 2.5 N s, 0.1 s: a point recovers exactly when its gain lies in
@@ -101,6 +102,7 @@ def test_gain_sweep_verdicts_agree_with_the_gain_range(gain_sweep):
     assert (folder / "sensitivity_envelope.png").stat().st_size > 10_000
 
 
+@pytest.mark.xdist_group("gain-sweep")  # (on the worker that ran the shipped gain sweep)
 @pytest.mark.slow
 @pytest.mark.parametrize("index", [1, 4])
 def test_rows_equal_single_runs(gain_sweep, tmp_path, index):
@@ -129,6 +131,7 @@ def test_rows_equal_single_runs(gain_sweep, tmp_path, index):
         assert row[f"peak.rotor.y_{c}"] == float(np.max(np.abs(sig[f"y_{c}"])))
 
 
+@pytest.mark.xdist_group("gain-sweep")  # (on the worker that ran the shipped gain sweep)
 @pytest.mark.slow
 def test_a_batched_sweep_gives_the_same_table(gain_sweep, tmp_path):
     """--batch 2: three tasks for the five points, the same rows; --batch 0 is refused in one line."""
@@ -141,6 +144,7 @@ def test_a_batched_sweep_gives_the_same_table(gain_sweep, tmp_path):
     assert r.returncode == 2 and "--batch must be a positive number" in r.stderr
 
 
+@pytest.mark.xdist_group("gain-sweep")  # (on the worker that ran the shipped gain sweep)
 @pytest.mark.slow
 def test_a_killed_sweep_resumes_to_the_same_table(gain_sweep, tmp_path):
     """The gain sweep on one worker, killed (SIGKILL to the whole process group) after its first
@@ -166,6 +170,7 @@ def test_a_killed_sweep_resumes_to_the_same_table(gain_sweep, tmp_path):
     assert stable(table(out)) == stable(gain_sweep[1])
 
 
+@pytest.mark.xdist_group("gain-sweep")  # (on the worker that ran the shipped gain sweep)
 @pytest.mark.slow
 def test_a_torn_journal_line_is_run_again(gain_sweep, tmp_path):
     """A sweep killed while it wrote a row leaves a line without its newline: the resumed sweep

@@ -23,7 +23,8 @@ def hammer(tmp_path_factory, fmu_dir):
     return out, r.stdout
 
 
-pytestmark = pytest.mark.slow
+#: (on one worker: its tests share the hammer run)
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("hammer-e2e")]
 
 
 def test_levitates_and_the_hammer_transient_decays(hammer):

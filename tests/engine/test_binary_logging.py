@@ -17,6 +17,9 @@ from amb_cosim.orchestrator.engine.readback.readback import info, read_signals
 
 from conftest import cli, hammer_toml
 
+#: (on one worker: its tests share the recordings)
+pytestmark = pytest.mark.xdist_group("binary-logging")
+
 
 @pytest.fixture(scope="module")
 def recordings(tmp_path_factory, fmu_dir):

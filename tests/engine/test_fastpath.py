@@ -118,8 +118,19 @@ def test_hammer_with_every_event_kind_is_the_same_in_both_loops(tmp_path, fmu_ca
     )
     a, b = run_both(f, native=native, fmi=fmi)
     assert a[0].status == "ok"
-    assert_same(a, b, 0.5)  # the ramp (1-5 ms) changes form at every point: Python there
+    assert_same(a, b, 0.98)  # (Python: each point where an event starts or ends)
     assert np.max(np.abs(b[1]["rotor"]["y_1x"])) > 1e-6
+
+
+def test_a_run_up_runs_compiled(tmp_path, fmu_cache):
+    """The shipped compensated run-up's first 0.3 s (a speed ramp over the whole run, the rotor's
+    speed-dependent discretization, the compensator): the compiled loop evaluates the ramp itself,
+    at every point but its start, and the recordings are the same bit for bit."""
+    a, b = run_both(LANTTO / "runup_comp.toml", native=True, stop_time=0.3)
+    assert a[0].status == "ok" and a[0].steps == 6000
+    assert_same(a, b, 0.999)
+    omega = b[1]["rotor"]["beta"]
+    assert omega[-1] > omega[len(omega) // 2] > 0  # (the rotor turns, faster and faster)
 
 
 def test_sines_that_never_end_run_compiled(tmp_path, fmu_cache):

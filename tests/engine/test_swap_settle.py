@@ -178,10 +178,11 @@ def test_levitated_start_refuses_a_foreign_rotor_and_points_to_settle(tmp_path, 
 @pytest.mark.slow
 def test_settle_start_equals_the_levitated_start(tmp_path, fmu_dir):
     """Shipped hammer under gravity: settled from rest (events held off) versus the exact
-    levitated equilibrium; the response after the start agrees within 1 % of the peak."""
+    levitated equilibrium; the response after the start agrees within 1 % of the peak. (Both with
+    the native FMUs: the settling is the engine's, whatever FMUs it steps.)"""
     a, b = tmp_path / "lev.mcap", tmp_path / "settle.mcap"
-    assert cli("run", str(LANTTO / "hammer.toml"), "-o", str(a), "-q").returncode == 0
-    r = cli("run", str(LANTTO / "hammer.toml"), "-o", str(b), "-q", "--start", "settle")
+    assert cli("run", str(LANTTO / "hammer.toml"), "-o", str(a), "-q", "--native").returncode == 0
+    r = cli("run", str(LANTTO / "hammer.toml"), "-o", str(b), "-q", "--start", "settle", "--native")
     assert r.returncode == 0, r.stderr
     assert "settled" in r.stdout
     sa, sb = read_signals(a, ["/rotor"])["/rotor"], read_signals(b, ["/rotor"])["/rotor"]

@@ -17,12 +17,16 @@ from amb_cosim import models
 from amb_cosim.fmus.packaging.builder import build
 from amb_cosim.fmus.packaging.bundle import HOST_TEXT
 
+#: (on one worker: its tests share the venv without scipy)
+pytestmark = pytest.mark.xdist_group("bare-python")
+
 #: instantiate (logging on or off) and, if that works, initialize and step once, with fmpy's defaults
 LOAD = r"""
 import sys
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
+
 path, logging = sys.argv[1], sys.argv[2] == "on"
 md = read_model_description(path)
 cls = FMU2Slave if md.fmiVersion.startswith("2") else FMU3Slave

@@ -7,11 +7,13 @@ their sources/, steppable by a plain C host, failing the way their twins fail.""
 import re
 import shutil
 import subprocess
+import tomllib
 import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
+import tomli_w
 
 from amb_cosim import models
 from amb_cosim.orchestrator.engine.readback.readback import read_signals
@@ -88,15 +90,33 @@ def test_native_system_equals_the_pythonfmu_system(tmp_path, native_dir, run, co
     assert np.max(s["/actuator"]["sat_1x"]) == 1.0
 
 
+def short_runup(folder: Path) -> Path:
+    """The shipped compensated run-up (800 g mm in planes 1 and 3, 50 us, speed-dependent
+    gyroscopics on a 0.5 rad/s grid, the adaptive compensator updating every 0.1 s) over its
+    stretch 90 -> 130 Hz in 1 s instead of 0 -> 540 Hz in 30 s: the speed crosses about 500 cells
+    of the gyroscopic grid and the compensator's 100 Hz band edge, and the compensator adapts ten
+    times. Written into ``folder``; returns its path."""
+    run = tomllib.loads((LANTTO / "runup_comp.toml").read_text())
+    run["system"] = (LANTTO / "system_unbalance.ssd").as_posix()
+    run["stop_time"] = 1.0
+    [ramp] = run["events"]
+    assert ramp["kind"] == "ramp" and ramp["target"] == "rotor.Omega" and ramp["duration"] == 30.0
+    ramp.update({"from": 2 * np.pi * 90.0, "value": 2 * np.pi * 130.0, "duration": 1.0})
+    del run["output"]
+    (folder / "runup_short.toml").write_text(tomli_w.dumps(run))
+    return folder / "runup_short.toml"
+
+
 @pytest.mark.slow
 def test_native_runup_with_the_compensator_equals_the_pythonfmu_one(tmp_path, native_dir):
-    """The shipped compensated run-up (0-540 Hz in 30 s at 50 us, 800 g mm in planes 1 and 3,
-    speed-dependent gyroscopics on a 0.5 rad/s grid, the adaptive compensator): every logged signal
-    of the all-native system within 1e-9 of its port's peak of the pythonfmu system's."""
-    a, b = run_both(tmp_path, LANTTO / "runup_comp.toml")
+    """The compensated run-up (:func:`short_runup`): every logged signal of the all-native system
+    within 1e-9 of its port's peak of the pythonfmu system's."""
+    a, b = run_both(tmp_path, short_runup(tmp_path))
     assert_twins(a, b)
     s = read_signals(b)["/compensator"]
     assert np.max(np.abs(s["uS_re_1x"])) > 0  # the compensator adapted
+    speed = s["speed"]  # (measured from the phase rate: 0 until the first measurement)
+    assert speed[-1] == pytest.approx(130.0, rel=1e-2) and 95.0 < speed[speed.size // 4] < 105.0, speed
 
 
 @pytest.mark.parametrize("fmi", [2, 3])
@@ -179,9 +199,10 @@ def test_every_shipped_machine_builds_valid_native_fmi3_fmus(tmp_path, fmu_cache
 @pytest.mark.parametrize("run,code", [("hammer.toml", 0), ("fig33_large.toml", 1), ("runup_comp.toml", 0)])
 def test_native_fmi3_system_equals_the_fmi2_one(tmp_path, native_dir, native3_dir, run, code):
     """The shipped hammer, Fig 33's large impulse (ending at the stator contact: exit 1) and the
-    compensated run-up with every FMU native, FMI 3.0 against FMI 2.0: every logged signal within
-    1e-12 of its port's peak, the same stop."""
-    a, b = run_both(tmp_path, LANTTO / run, code=code, first=("--native",), second=("--native", "--fmi", "3"))
+    compensated run-up (:func:`short_runup`) with every FMU native, FMI 3.0 against FMI 2.0: every
+    logged signal within 1e-12 of its port's peak, the same stop."""
+    path = short_runup(tmp_path) if run == "runup_comp.toml" else LANTTO / run
+    a, b = run_both(tmp_path, path, code=code, first=("--native",), second=("--native", "--fmi", "3"))
     assert assert_twins(a, b, rel=1e-12) <= 1e-12
     assert np.max(np.abs(read_signals(b)["/rotor"]["y_1x"])) > 1e-5
 

@@ -14,6 +14,7 @@ locally to explore more cases with a fresh random seed. The module prints what t
 from __future__ import annotations
 
 import collections
+import functools
 import os
 import string
 import tomllib
@@ -574,6 +575,14 @@ def cli_inputs(tmp_path_factory):
     return [str(d / n) for n in ("empty.toml", "latin1.toml", "garbage.mcap", "folder", "run.toml", "nope.toml")]
 
 
+@functools.cache
+def command_parsers() -> dict:
+    """{subcommand: its argument parser} (built once: the cases draw from it)."""
+    from amb_cosim.orchestrator.cli.main import parser, subcommands
+
+    return subcommands(parser())
+
+
 @cases(1000)
 @given(data=st.data())
 def test_random_command_lines_end_in_one_line(data, cli_inputs, tmp_path):
@@ -583,9 +592,9 @@ def test_random_command_lines_end_in_one_line(data, cli_inputs, tmp_path):
     import contextlib
     import io
 
-    from amb_cosim.orchestrator.cli.main import main, parser, subcommands
+    from amb_cosim.orchestrator.cli.main import main
 
-    subs = subcommands(parser())
+    subs = command_parsers()
     # (validate takes no input: every line of it is minutes of work on the shipped data; its
     # options and output folder are tested in tests/studies/test_validation.py)
     cmd = data.draw(st.sampled_from(sorted(set(subs) - {"validate"})))
@@ -600,13 +609,17 @@ def test_random_command_lines_end_in_one_line(data, cli_inputs, tmp_path):
         argv.append(data.draw(st.sampled_from(options)) if options else data.draw(word))
         if data.draw(st.booleans()):
             argv.append(data.draw(word))
-    if "--machine" in options and "--machine" not in argv:
-        argv += ["--machine", data.draw(st.sampled_from(cli_inputs))]  # (never the shipped machine: seconds of work)
+    # (never the shipped machine or system, the defaults of --machine and describe's --system:
+    # seconds of work each, which the tests of those commands do once)
+    for option in ("--machine", "--system"):
+        if option in options and option not in argv:
+            argv += [option, data.draw(st.sampled_from(cli_inputs))]
     positionals = [a for a in subs[cmd]._actions if not a.option_strings and a.dest != "help"]
     for _ in positionals:
         argv.append(data.draw(st.sampled_from(cli_inputs)))
     out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+    # (in a folder of the test's: what a command writes by default goes there, not where pytest runs)
+    with contextlib.chdir(tmp_path), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         try:
             code = main(argv)
         except SystemExit as e:  # argparse: usage errors (2), --version and completion (0)

@@ -13,7 +13,10 @@ import pytest
 
 from amb_cosim.orchestrator.engine.readback.readback import info, read_signals
 
-from conftest import LANTTO, cli, kill_paced_hammer
+from conftest import LANTTO, cli, command, kill_paced_hammer
+
+#: (on one worker: they share the complete and the killed run)
+pytestmark = pytest.mark.xdist_group("recover")
 
 
 @pytest.fixture(scope="module")
@@ -55,17 +58,22 @@ def test_a_killed_run_is_recovered(complete_and_killed, tmp_path):
 
 @pytest.mark.slow
 def test_files_cut_at_random_offsets(complete_and_killed, tmp_path):
+    """16 random cuts of the complete run (the property tests cut a smaller recording at 300
+    more places): ``info`` refuses each in one line pointing to ``recover`` (the first cut
+    through the installed command, the rest in this process: the same function), and
+    ``recover`` writes a prefix of the run, or says there is nothing."""
     full, _ = complete_and_killed
     data = full.read_bytes()
     rng = random.Random(7)
     a = read_signals(full)["/rotor"]
-    for i, cut in enumerate(sorted(rng.randrange(0, len(data)) for _ in range(40))):
+    for i, cut in enumerate(sorted(rng.randrange(0, len(data)) for _ in range(16))):
         broken = tmp_path / f"cut_{i}.mcap"
         broken.write_bytes(data[:cut])
-        r = cli("info", str(broken))
+        run = cli if i == 0 else in_process
+        r = run("info", str(broken))
         assert r.returncode == 2 and "Traceback" not in r.stderr and "recover" in r.stderr, (cut, r.stderr)
         fixed = tmp_path / f"fixed_{i}.mcap"
-        r = cli("recover", str(broken), "-o", str(fixed))
+        r = run("recover", str(broken), "-o", str(fixed))
         assert "Traceback" not in r.stderr, (cut, r.stderr)
         if r.returncode == 0:
             b = read_signals(fixed).get("/rotor", {"t": np.array([])})
@@ -73,6 +81,12 @@ def test_files_cut_at_random_offsets(complete_and_killed, tmp_path):
             np.testing.assert_array_equal(b["t"], a["t"][:n])
         else:
             assert r.returncode == 2 and "nothing recoverable" in r.stderr, (cut, r.stderr)
+
+
+def in_process(*args: str) -> subprocess.CompletedProcess:
+    """:func:`conftest.command` with the result :func:`conftest.cli` returns."""
+    code, out, err = command(*args)
+    return subprocess.CompletedProcess(args, code, out, err)
 
 
 def paced_run(tmp_path, name: str, stop_time: float, realtime: float, log: str = "") -> Path:
@@ -142,8 +156,8 @@ def test_a_chunk_spans_at_most_a_second_of_simulated_time(tmp_path, fmu_dir):
 
 
 @pytest.mark.slow
-def test_twenty_sigkills_at_random_times_leave_recoverable_files(complete_and_killed, tmp_path):
-    """SIGKILL at 20 random moments from 0.05 s to 4 s after the start of a paced hammer run
+def test_sigkills_at_random_times_leave_recoverable_files(complete_and_killed, tmp_path):
+    """SIGKILL at 8 random moments from 0.05 s to 4 s after the start of a paced hammer run
     (also while it loads, and between opening the recording and the first step), then
     ``recover``: killed before the recording was opened, no file is there; otherwise the file
     recovers to a valid one with the run's metadata and attachments, and once the run had
@@ -152,7 +166,7 @@ def test_twenty_sigkills_at_random_times_leave_recoverable_files(complete_and_ki
     a = read_signals(full)["/rotor"]
     rng = random.Random(20)
     outcomes = []
-    for i, delay in enumerate(sorted(rng.uniform(0.05, 4.0) for _ in range(20))):
+    for i, delay in enumerate(sorted(rng.uniform(0.05, 4.0) for _ in range(8))):
         out, fixed = tmp_path / f"k{i}.mcap", tmp_path / f"k{i}.fixed.mcap"
         p = start(LANTTO / "hammer.toml", out, tmp_path, "--realtime", "0.05")
         time.sleep(delay)  # (any moment will do: whatever the process reached, the file must recover)

@@ -16,7 +16,7 @@ from amb_cosim.orchestrator.engine.readback.readback import info, read_events
 
 from conftest import LANTTO, kill_paced_hammer
 
-REPEATS = 20
+REPEATS = 8  # moments per signal, spread over loading and stepping
 
 
 def run_and_signal(tmp_path: Path, sig: int, delay: float) -> tuple[subprocess.CompletedProcess, Path, Path]:

@@ -12,6 +12,9 @@ import pytest
 from amb_cosim import models
 from amb_cosim.components.voltage_amb import VoltageAmbModel
 
+#: (on one worker: its tests share the LMI design)
+pytestmark = pytest.mark.xdist_group("mbc500")
+
 MBC500 = models.DATA / "mbc500"
 
 
@@ -142,13 +145,20 @@ CORNERS.update(
 )
 
 
-def shipped_run(tmp_path, name: str, plant: dict) -> "Path":
-    """The shipped run file ``name`` with [parameters.plant] values added (system by absolute path)."""
+def shipped_run(tmp_path, name: str, plant: dict, earlier: float = 0.0) -> "Path":
+    """The shipped run file ``name`` with [parameters.plant] values added (system by absolute path);
+    ``earlier`` [s]: its events and its end that much earlier (a run from rest at the centre is
+    at rest until its first event)."""
     import tomli_w
 
     doc = tomllib.loads((MBC500 / name).read_text())
     doc["system"] = (MBC500 / doc["system"]).as_posix()
     doc.setdefault("parameters", {}).setdefault("plant", {}).update(plant)
+    if earlier:
+        assert doc["start"] == "rest" and all(e["time"] >= earlier for e in doc["events"])
+        doc["stop_time"] -= earlier
+        for e in doc["events"]:
+            e["time"] -= earlier
     p = tmp_path / f"{name[:-5]}_{len(list(tmp_path.iterdir()))}.toml"
     p.write_text(tomli_w.dumps(doc))
     return p
@@ -171,16 +181,19 @@ def test_table_3_cases_settle_within_half_a_second(tmp_path, corner, fmu_cache):
     """Levitation from 0.25 mm (Fig 5), a 0.1 mm vertical reference step at 2 s (Fig 6) and a 0.1 mm
     output disturbance at 2 s (Fig 7), at nominal R, M, at the four (R, M) corners of Table 2 and
     in the three spinning cases of Table 3 (0, 5000, 10,000 1/min):
-    within 2 % of the step after 0.5 s, zero steady-state error, coil voltages within 24 V."""
+    within 2 % of the step after 0.5 s, zero steady-state error, coil voltages within 24 V. (The
+    step and the disturbance 1.8 s earlier than the shipped runs have them, at 0.2 s, each run
+    ending 1 s after it as the shipped one does.)"""
     ps = CORNERS[corner]
     lev = recorded(tmp_path, shipped_run(tmp_path, "levitation.toml", ps))
     t, g = lev["/plant"]["t"], lev["/plant"]
     late = t >= 0.5
     assert max(np.max(np.abs(g[f"g_{a}"][late])) for a in ("l1", "r1", "l3", "r3")) < 0.02 * 2.5e-4
     for run, axis, target in (("reference_step.toml", "y_l1", 1e-4), ("disturbance.toml", "y_l1", 0.0)):
-        s = recorded(tmp_path, shipped_run(tmp_path, run, ps))
+        s = recorded(tmp_path, shipped_run(tmp_path, run, ps, earlier=1.8))
         t, y = s["/plant"]["t"], s["/plant"]
-        after = t >= 2.5
+        assert t[-1] == pytest.approx(1.2)
+        after = t >= 0.7
         assert np.max(np.abs(y[axis][after] - target)) < 0.02 * 1e-4, (run, corner)
         assert np.max(np.abs(y["y_l3"][after])) < 0.02 * 1e-4
         assert abs(y[axis][-1] - target) < 1e-8  # the integrator: no offset

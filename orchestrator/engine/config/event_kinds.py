@@ -9,6 +9,7 @@ event's start), applied in event order to the input's unmanipulated value v:
 * ``("set", c)``                 v = c
 * ``("add", c)``                 v += c
 * ``("sine", c, w, te, ph)``     v += c sin(w (t - te) + ph)   (w [rad/s], ph [rad])
+* ``("ramp", v0, v1, te, d)``    v = v0 + (v1 - v0) f,  f = (t - te) / d clipped to [0, 1]
 
 or :data:`SKIP` (nothing in the interval) or :data:`CHANGES` (the term is not one over the
 interval: the event ends or switches inside it). At a single point (t0 == t1) a term is always
@@ -52,6 +53,9 @@ def apply_term(term: Term, v: float, t: float) -> float:
         return term[1]
     if kind == "add":
         return v + term[1]
+    if kind == "ramp":
+        _, v0, v1, te, d = term
+        return v0 + (v1 - v0) * min(max((t - te) / d, 0.0), 1.0)
     return v + term[1] * math.sin(term[2] * (t - term[3]) + term[4])
 
 
@@ -131,9 +135,7 @@ class EventKind:
 
     :meth:`term` gives the event's term over [t0, t1] (``time``: the event's time, ``a``: its
     arguments, ``held``: the input's value when the event started, or None where not known);
-    :meth:`at` its term at one point (the same as over [t, t] unless the kind says otherwise: a
-    running ramp has a value at every point but no program over any interval, not even [t, t],
-    so the compiled loop leaves its points to the Python loop); :meth:`edges` the times at or
+    :meth:`at` its term at one point (the same as over [t, t]); :meth:`edges` the times at or
     after which the term may change (the event's start excluded).
     """
 
@@ -189,14 +191,11 @@ class RampKind(EventKind):
 
     def term(self, a, time, t0, t1, eps, held):
         v0 = a.get("from", held)
-        if v0 is None or (t0 - time) / a["duration"] < 1.0:
-            return CHANGES  # running (or its start value not known yet)
+        if v0 is None:
+            return CHANGES  # its start value is not known yet (the point it starts at knows it)
+        if (t0 - time) / a["duration"] < 1.0:
+            return ("ramp", v0, a["value"], time, a["duration"])  # running (held at its end)
         return ("set", v0 + (a["value"] - v0) * 1.0)
-
-    def at(self, a, time, t, eps, held):
-        v0 = a.get("from", held)
-        frac = min(max((t - time) / a["duration"], 0.0), 1.0)
-        return ("set", v0 + (a["value"] - v0) * frac)
 
     def edges(self, a, time, eps, t):
         return [time + a["duration"]]

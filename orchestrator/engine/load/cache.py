@@ -5,6 +5,11 @@ the user's own: :func:`private_folder` creates it with mode 0700 and refuses, wi
 folder that another user owns or that others may write into. Each cached file has its SHA-256
 beside it (``<file>.sha256``, written by :func:`install`); :func:`cached` uses a file only while
 it still has it, so a damaged or replaced file is rebuilt instead of used.
+
+Processes that need the same missing file at once (two runs started together, a sweep's workers,
+parallel test workers) build it once: :func:`cached` builds while holding an exclusive lock on
+``<file>.lock`` (POSIX ``flock``; where there is none, each may build, and the last install wins,
+which is correct but repeats the work), and looks again once it holds the lock.
 """
 
 from __future__ import annotations
@@ -12,8 +17,14 @@ from __future__ import annotations
 import hashlib
 import os
 import stat
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
+
+try:
+    import fcntl
+except ImportError:  # (Windows)
+    fcntl = None  # type: ignore[assignment]
 
 from ..errors import UserError
 
@@ -75,15 +86,34 @@ def verified(file: Path) -> bool:
         return False
 
 
+@contextmanager
+def exclusive(file: Path) -> Iterator[None]:
+    """Hold an exclusive lock on ``<file>.lock`` (created if missing, never removed: removing it
+    would let a third process lock a new file while the second still holds the old one)."""
+    if fcntl is None:
+        yield
+        return
+    with open(file.with_name(file.name + ".lock"), "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+
+
 def cached(file: Path, build: Callable[[Path], None]) -> Path:
     """``file``, verified; else (missing, without its hash, or changed since) ``build(tmp)``
-    writes it anew into the temporary path ``tmp`` beside it, which is then installed."""
-    if not verified(file):
-        tmp = file.with_name(f".{file.name}.{os.getpid()}.part")
-        try:
-            build(tmp)
-            install(tmp, file)
-        finally:
-            tmp.unlink(missing_ok=True)
-            _sidecar(tmp).unlink(missing_ok=True)
+    writes it anew into the temporary path ``tmp`` beside it, which is then installed. Another
+    process building the same file meanwhile is waited for, and its file used."""
+    if verified(file):
+        return file
+    with exclusive(file):
+        if not verified(file):
+            tmp = file.with_name(f".{file.name}.{os.getpid()}.part")
+            try:
+                build(tmp)
+                install(tmp, file)
+            finally:
+                tmp.unlink(missing_ok=True)
+                _sidecar(tmp).unlink(missing_ok=True)
     return file

@@ -59,7 +59,7 @@ class InputManipulator:
 
     def terms_over(self, t0: float, t1: float) -> list[Term] | None:
         """The manipulation as one program of terms (:mod:`..config.event_kinds`) for every
-        t0 <= t <= t1, or None where it changes form there (an event starts or ends, a ramp runs).
+        t0 <= t <= t1, or None where it changes form there (an event starts or ends).
         Applied in order to the base value, it gives ``self(t, base)`` exactly."""
         terms: list[Term] = []
         for i, e in enumerate(self.events):

@@ -7,7 +7,7 @@
  * are set; the limits are checked; at a logged point (k % every == 0) every output buffer is
  * copied into the next row of `rows`; then every due instance steps doStep(t_k + offset,
  * multiple h). Inputs are copies, unit conversions (a * src + b) and event manipulations: a program
- * of terms (set, add, sine) applied to the unmanipulated value in the order and with the operations
+ * of terms (set, add, sine, ramp) applied to the unmanipulated value in the order and with the operations
  * of events.py, so the values are the Python loop's bit for bit (the caller ends a block where a
  * manipulation changes form).
  *
@@ -41,8 +41,8 @@ typedef int (*GetFloat64)(void *, const unsigned *, size_t, double *, size_t);
 typedef int (*DoStep3)(void *, double, double, bool, bool *, bool *, bool *, double *);
 
 typedef struct {                /* an event's term on a manipulated input (events.py terms_over) */
-    int kind;                   /* 0 set: v = c; 1 add: v += c; 2 sine: v += c sin(w (t - te) + ph) */
-    double c, w, te, ph;
+    int kind;                   /* 0 set: v = c; 1 add: v += c; 2 sine: v += c sin(w (t - te) + ph); */
+    double c, w, te, ph;        /* 3 ramp: v = c + (w - c) f, f = (t - te) / ph clipped to [0, 1] */
 } Term;
 
 typedef struct {
@@ -205,7 +205,13 @@ static int apply(const Inst *in, const Batch *b, int nb, double t, int *batch, i
                 const Term *e = &op->terms[k];
                 if (e->kind == 0) v = e->c;
                 else if (e->kind == 1) v += e->c;
-                else v += e->c * sin(e->w * (t - e->te) + e->ph);
+                else if (e->kind == 2) v += e->c * sin(e->w * (t - e->te) + e->ph);
+                else {
+                    double f = (t - e->te) / e->ph;
+                    f = f > 0.0 ? f : 0.0;  /* as event_kinds.apply_term: min(max(f, 0.0), 1.0) */
+                    f = f < 1.0 ? f : 1.0;
+                    v = e->c + (e->w - e->c) * f;
+                }
             }
             x->values[op->j] = v;
         }

@@ -71,7 +71,7 @@ class Op(ctypes.Structure):
 
 
 COPY, AFFINE, CONSTANT = 0, 1, 2
-TERM_KINDS = {"set": 0, "add": 1, "sine": 2}
+TERM_KINDS = {"set": 0, "add": 1, "sine": 2, "ramp": 3}
 
 
 class Typed(ctypes.Structure):
@@ -449,7 +449,7 @@ class FastPath:
         tk = t0 + k * h
         for ops, idx, src, base, m in self._manipulated:
             if m.terms_over(tk, tk) is None:
-                return k  # changing form at this very point (a ramp runs)
+                return k  # changing form at this very point (an event starts here)
             # the longest block [k, end) over which the manipulation keeps one program: up to the
             # next change (an estimate), by bisection where that estimate is too long (the property
             # is monotone: a sub-interval of an interval with one program has that program)

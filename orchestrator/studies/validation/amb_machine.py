@@ -38,6 +38,8 @@ Quantity sets (``[document] sets`` of literature.toml) and the keys each gives:
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
 import math
 import tempfile
 from pathlib import Path
@@ -157,12 +159,28 @@ def loop_set(lit: Literature) -> dict:
     return out
 
 
+#: compensation_margins by the digest of what they are computed from (a report's rows and its
+#: figure take the same margins of the same run's loop)
+_MARGINS: dict[str, tuple] = {}
+
+
 def compensation_margins(lit: Literature, loop) -> tuple[np.ndarray, list[tuple[tuple[float, float], str, np.ndarray]]]:
     """Sec 4.3 / Fig 41 on the loop at each speed of the settings' grid [Hz] (its rotation
     frequency, the document's sensor error): per band of the text's schedule (``bands_hz``) and the
     machine's k_unb for it (compensator.toml's bands, in order), the robust-stability margin of
     Eq 43 with the uncertainty region phi(K_in) of Fig A4 (positive: converges robustly).
-    Returns (speeds, [(band, "k_unb 0.2 e^-j90", margin per speed)])."""
+    Returns (speeds, [(band, "k_unb 0.2 e^-j90", margin per speed)]). ``loop`` is the loop of the
+    settings' run (``loop_from_run``); a second call on the same machine data returns the first's."""
+    h = hashlib.sha256(json.dumps(lit.settings, sort_keys=True, default=str).encode())
+    for _, f in [*machine(lit.folder).hashed_files(), ("run", lit.folder / lit.settings["run"])]:
+        h.update(f.read_bytes())
+    key = h.hexdigest()
+    if key not in _MARGINS:
+        _MARGINS[key] = _compensation_margins(lit, loop)
+    return _MARGINS[key]
+
+
+def _compensation_margins(lit: Literature, loop) -> tuple:
     s = lit.settings["compensation"]
     f = np.arange(s["from_hz"], s["to_hz"] + 0.5, s["step_hz"])
     verts = sensor_vertices(lit.settings["sensor_error"])
